@@ -1,0 +1,100 @@
+"""The aggregate (DELTA / MOVES) method: the fleet as one average vehicle (report IV.b; MOVES).
+
+State X is the equivalent cumulative TVG, a position on the group's TVG–TVV curve. A warming hour
+moves X along the curve and vents the curve's increase; a cooling hour clamps X at the average
+capacity K̄ (vapor past it was vented and is never recovered) and backpurges by the drop, as
+MOVES' ``(1 − bp)·min(X, K̄)`` does per full cooling leg. A drive purges ``min(X, K̄)`` likewise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from fleetsim.engine.timeline import Drive, Timeline
+from fleetsim.physics.canister import backpurge_factor
+from fleetsim.physics.vapor import tank_vapor_generated
+
+Curve = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class AverageVehicle:
+    """The aggregate method's single vehicle: weighted-average headspace and capacity, fuel, bp."""
+
+    headspace_gal: float
+    average_capacity_g: float
+    backpurge_fraction: float
+    rvp_psi: float
+    ethanol_pct: float
+
+
+def run_aggregate(vehicle: AverageVehicle, curve: Curve, timeline: Timeline, *,
+                  pressure_inhg: float, initial_x_g: float = 0.0) -> dict[str, np.ndarray]:
+    """Step the average vehicle through the timeline.
+
+    Parameters
+    ----------
+    vehicle : AverageVehicle
+    curve : callable
+        Cumulative TVV [g] as a function of equivalent cumulative TVG X [g] (the group's weighted
+        curve, its fitted hyperbola, or a published set).
+    timeline : Timeline
+    pressure_inhg : float
+        Barometric pressure [inHg].
+    initial_x_g : float
+        X at the start [g] (the scenario's initial canister load).
+
+    Returns
+    -------
+    dict of numpy.ndarray, each shape (n_steps,)
+        ``tvg_g``, ``tvv_g``, ``backpurge_g`` (mass removed from X by backpurge) and ``load_g``
+        (X after the step), and ``drive_purge_g`` by step index of the drive's following step.
+
+    References
+    ----------
+    .. [1] DELTA report, sections III.d.ii (Figures 3–8) and IV.b (Figure 11).
+    .. [2] EPA MOVES5, MultidayTankVaporVentingCalculator.sql.
+    """
+    tvg = tank_vapor_generated(vehicle.rvp_psi, timeline.t_prev_f, timeline.t_now_f,
+                               headspace_gal=vehicle.headspace_gal,
+                               ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg)
+    tvg = np.atleast_1d(tvg)
+    n = timeline.n_steps
+    out = {k: np.zeros(n) for k in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}
+    k_bar = vehicle.average_capacity_g
+    x = float(initial_x_g)
+    for segment in timeline.segments:
+        if isinstance(segment, Drive):
+            x = min(x, k_bar) * (1.0 - segment.purge_fraction)
+            continue
+        for k in range(segment[1], segment[2]):
+            t_prev, t_now = timeline.t_prev_f[k], timeline.t_now_f[k]
+            if t_now > t_prev:
+                g = tvg[k]
+                out["tvg_g"][k] = g
+                out["tvv_g"][k] = max(0.0, float(curve(x + g)) - float(curve(x)))
+                x += g
+            elif t_now < t_prev:
+                held = min(x, k_bar)
+                retained = float(backpurge_factor(vehicle.backpurge_fraction, t_prev - t_now,
+                                                  timeline.reference_drop_f))
+                out["backpurge_g"][k] = held * (1.0 - retained)
+                x = held * retained
+            out["load_g"][k] = x
+    return out
+
+
+def moves_daily_x(tvg_day_g: float, average_capacity_g: float, backpurge_fraction: float,
+                  days: int) -> np.ndarray:
+    """MOVES' daily recurrence ``X₁ = TVG_day``, ``Xₙ = (1 − bp)·min(Xₙ₋₁, K̄) + TVG_day``.
+
+    Valid for a diurnal profile whose minimum is its first hour (MODEL.md §6).
+    """
+    x = np.empty(days)
+    x[0] = tvg_day_g
+    for n in range(1, days):
+        x[n] = (1.0 - backpurge_fraction) * min(x[n - 1], average_capacity_g) + tvg_day_g
+    return x

@@ -1,0 +1,1 @@
+"""From runs to answers: curves, hyperbola fits, the method comparison, SHED reconstruction."""

@@ -1,0 +1,61 @@
+"""Fleet TVG–TVV curves of one group of a run (report IV.a, V.b, VI; MODEL.md §4)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fleetsim.physics.curves import normalized_curve, weighted_fleet_curve
+
+
+def curve_grid(max_effective_capacity_g: float, max_tvg_g: float | None, points: int):
+    """TVG grid [g]: 0 .. ``max_tvg_g`` (default max(500, 2.5 × the largest f·K), to 50 g)."""
+    if max_tvg_g is None:
+        max_tvg_g = 50.0 * np.ceil(max(500.0, 2.5 * max_effective_capacity_g) / 50.0)
+    return np.linspace(0.0, max_tvg_g, points)
+
+
+def simulated_curve(trace_tvg_g, trace_tvv_g, trace_weight, grid_g):
+    """Bin the run's own point cloud into a weighted fleet curve (report V.b).
+
+    Each traced vehicle contributes its pairs (cumulative TVG, cumulative TVV) at its warming
+    hours; cooling hours are removed and the warming hours closed up, as the report does for E77.
+    At each grid TVG the curve is the weighted mean TVV of the vehicles whose cloud reaches it.
+
+    Parameters
+    ----------
+    trace_tvg_g, trace_tvv_g : numpy.ndarray, shape (n_vehicles, n_steps)
+        Hourly TVG and TVV of the traced vehicles [g].
+    trace_weight : numpy.ndarray, shape (n_vehicles,)
+    grid_g : numpy.ndarray
+        TVG values at which to evaluate [g].
+
+    Returns
+    -------
+    tvv_g, weight_share : numpy.ndarray
+        Fleet TVV at each grid point [g] (NaN where no vehicle reaches it) and the share of the
+        traced weight behind it.
+    """
+    total = np.zeros_like(grid_g)
+    covered = np.zeros_like(grid_g)
+    for tvg, tvv, w in zip(trace_tvg_g, trace_tvv_g, trace_weight):
+        warming = tvg > 0
+        x = np.concatenate([[0.0], np.cumsum(tvg[warming])])
+        y = np.concatenate([[0.0], np.cumsum(tvv[warming])])
+        reach = grid_g <= x[-1]
+        total[reach] += w * np.interp(grid_g[reach], x, y)
+        covered[reach] += w
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tvv = np.where(covered > 0, total / covered, np.nan)
+    return tvv, covered / max(float(np.sum(trace_weight)), 1e-300)
+
+
+def group_curves(grid_g, effective_capacity_g, capacity_fraction, canister_g, weight):
+    """The ``weighted`` (IV.a) and ``normalized`` (VI) curves of a group on a grid [g].
+
+    The normalized curve uses the group's weighted average theoretical capacity K̄.
+    """
+    average_capacity = float(np.average(canister_g, weights=weight))
+    return {
+        "weighted": weighted_fleet_curve(grid_g, effective_capacity_g, weight),
+        "normalized": normalized_curve(grid_g, capacity_fraction, average_capacity, weight),
+    }

@@ -1,0 +1,171 @@
+"""The command line: thin, it parses, calls the library and prints a short summary.
+
+Bad input of any kind is one line on stderr naming the key, exit status 2, no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from fleetsim.errors import FleetsimInputError
+
+EXIT_BAD_INPUT = 2
+
+
+def _fmt_table(df, floats: str = "{:,.2f}") -> str:
+    cols = list(df.columns)
+    cells = [[c for c in cols]]
+    for _, r in df.iterrows():
+        cells.append([floats.format(v) if isinstance(v, float) else str(v) for v in r])
+    widths = [max(len(row[i]) for row in cells) for i in range(len(cols))]
+    lines = ["  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(row, widths)))
+             for row in cells]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def _summary_text(result) -> str:
+    s = result.summary.copy()
+    table = s.rename(columns={"tvg_g": "TVG g/veh", "tvv_g": "TVV g/veh",
+                              "vented_share": "vented %", "aggregate_tvv_g": "aggregate TVV",
+                              "aggregate_fit_tvv_g": "agg-fit TVV"})
+    table["vented %"] = table["vented %"] * 100
+    table = table.drop(columns=["per_vehicle_tvv_g"])
+    comparison = result.comparison
+    lines = [f"fleetsim run {result.scenario.name}: {int(s['vehicles'].sum()):,} vehicles, "
+             f"{result.manifest['park_hours']} park hours, engine "
+             f"{result.manifest['engine']}, {result.manifest['seconds']['total']:.1f} s",
+             "", "Per group (weighted mean per vehicle over the whole run):",
+             _fmt_table(table), "",
+             "Daily TVV per vehicle [g]: every vehicle simulated vs the aggregate method:"]
+    cmp = comparison[["group", "day", "per_vehicle_tvv_g", "aggregate_tvv_g",
+                      "aggregate_fit_tvv_g", "rel_diff"]].rename(columns={
+                          "per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
+                          "aggregate_fit_tvv_g": "aggregate-fit", "rel_diff": "agg vs pv %"})
+    cmp["agg vs pv %"] = cmp["agg vs pv %"] * 100
+    lines += [_fmt_table(cmp), "", f"Wrote {result.path}"]
+    return "\n".join(lines)
+
+
+def cmd_run(args) -> int:
+    from fleetsim import load_scenario
+    from fleetsim.runner import default_out_dir, run
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else default_out_dir(scenario)
+    result = run(scenario, out, force=args.force, engine=args.engine,
+                 hourly_vehicles=True if args.hourly_vehicles else None,
+                 chunk_size=args.chunk_size, figures=not args.no_figures,
+                 workers=args.workers, scheduler=args.scheduler)
+    print(_summary_text(result))
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from fleetsim import load_scenario
+    from fleetsim.fleet import plan_fleet
+
+    scenario = load_scenario(args.scenario)
+    plan = plan_fleet(scenario)  # reads and checks the vehicle tables too
+    print(f"{args.scenario}: ok — scenario {scenario.name!r}, {len(scenario.groups)} groups, "
+          f"{plan.n_vehicles:,} vehicles, {scenario.total_hours} clock hours")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from fleetsim.plot import plot_run
+
+    for path in plot_run(args.run_dir):
+        print(path)
+    return 0
+
+
+def cmd_reconstruct(args) -> int:
+    from fleetsim.analysis.shed import reconstruct_file
+
+    result = reconstruct_file(args.record, out=args.out, force=args.force,
+                              rvp_psi=args.rvp_psi, ethanol_pct=args.ethanol_pct,
+                              pressure_inhg=args.pressure_inhg, headspace_gal=args.headspace_gal,
+                              canister_g=args.canister_g)
+    print(result.describe())
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from fleetsim.sweep import run_sweep_file
+
+    result = run_sweep_file(args.sweep, out=args.out, force=args.force, engine=args.engine,
+                            workers=args.workers, scheduler=args.scheduler)
+    print(result.describe())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fleetsim", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def engine_options(sp):
+        sp.add_argument("--engine", choices=("vectorized", "agents", "dask"),
+                        help="override the scenario's engine")
+        sp.add_argument("--workers", type=int, help="dask: local cluster workers")
+        sp.add_argument("--scheduler", help="dask: address of an existing scheduler")
+
+    r = sub.add_parser("run", help="run a scenario and write its output folder")
+    r.add_argument("scenario")
+    r.add_argument("--out", help="output folder (default outputs/<scenario name>)")
+    r.add_argument("--force", action="store_true", help="replace an existing output folder")
+    engine_options(r)
+    r.add_argument("--hourly-vehicles", action="store_true",
+                   help="also write per-vehicle hourly rows (large)")
+    r.add_argument("--chunk-size", type=int, help="vehicles per chunk (bounded memory)")
+    r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.set_defaults(func=cmd_run)
+
+    v = sub.add_parser("validate", help="check a scenario file without running it")
+    v.add_argument("scenario")
+    v.set_defaults(func=cmd_validate)
+
+    pl = sub.add_parser("plot", help="(re)draw the figures of a run folder")
+    pl.add_argument("run_dir")
+    pl.set_defaults(func=cmd_plot)
+
+    rc = sub.add_parser("reconstruct", help="SHED record -> TVG–TVV points and breakthrough")
+    rc.add_argument("record", help="CSV with columns time_h, temp_f, breakthrough_g")
+    rc.add_argument("--rvp-psi", type=float, required=True)
+    rc.add_argument("--ethanol-pct", type=float, default=0.0)
+    rc.add_argument("--pressure-inhg", type=float, default=29.069)
+    rc.add_argument("--headspace-gal", type=float, required=True)
+    rc.add_argument("--canister-g", type=float, required=True)
+    rc.add_argument("--out", help="output folder (default: beside the record, <name>-tvg-tvv)")
+    rc.add_argument("--force", action="store_true")
+    rc.set_defaults(func=cmd_reconstruct)
+
+    sw = sub.add_parser("sweep", help="run a base scenario over a grid of overrides")
+    sw.add_argument("sweep")
+    sw.add_argument("--out")
+    sw.add_argument("--force", action="store_true")
+    engine_options(sw)
+    sw.set_defaults(func=cmd_sweep)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "chunk_size", None) is not None and args.chunk_size < 1:
+        print("fleetsim: error: --chunk-size: must be a whole number >= 1", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        return args.func(args)
+    except FleetsimInputError as exc:
+        print(f"fleetsim: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("fleetsim: interrupted; no output was written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

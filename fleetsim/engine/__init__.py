@@ -1,0 +1,1 @@
+"""SimPy engine: the timeline and the two steppers (``agents`` and ``vectorized``)."""

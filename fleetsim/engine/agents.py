@@ -1,0 +1,114 @@
+"""The ``agents`` stepper: one SimPy process per vehicle, the readable reference.
+
+Each :class:`VehicleAgent` owns its tank, canister and capacity fraction and walks the timeline
+hour by hour, calling the same physics functions as the vectorized stepper on its own scalars.
+Results go straight into the chunk's preallocated arrays (no per-step objects are collected).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import simpy
+
+from fleetsim.engine.results import ChunkResult, forward_fill_days, trace_count
+from fleetsim.engine.timeline import Drive, Timeline
+from fleetsim.engine.vectorized import HourCallback
+from fleetsim.fleet import FleetChunk
+from fleetsim.physics import canister
+from fleetsim.physics.vapor import tank_vapor_generated
+
+
+class VehicleAgent:
+    """One parked vehicle: its tank, its canister, its state."""
+
+    def __init__(self, i: int, chunk: FleetChunk, timeline: Timeline, res: ChunkResult,
+                 pressure_inhg: float, initial_load_g: float, hourly: dict | None):
+        self.i, self.timeline, self.res, self.hourly = i, timeline, res, hourly
+        self.weight = float(chunk.weight[i])
+        self.headspace_gal = float(chunk.headspace_gal[i])
+        self.effective_capacity_g = float(chunk.effective_capacity_g[i])
+        self.rvp_psi = float(chunk.rvp_psi[i])
+        self.ethanol_pct = float(chunk.ethanol_pct[i])
+        self.backpurge_fraction = float(chunk.backpurge_fraction[i])
+        self.pressure_inhg = pressure_inhg
+        self.load_g = initial_load_g
+        self.traced = i < res.traces["load_g"].shape[0]
+        self.written = np.zeros(timeline.n_days, dtype=bool)
+
+    def park_hour(self, k: int) -> None:
+        tl, res, i, w = self.timeline, self.res, self.i, self.weight
+        t = tl.step_hour[k]
+        t_prev, t_now = tl.tank_f[t - 1], tl.tank_f[t]
+        d = tl.step_day[k]
+        tvg = tvv = purged = 0.0
+        if t_now > t_prev:
+            tvg = tank_vapor_generated(self.rvp_psi, t_prev, t_now,
+                                       headspace_gal=self.headspace_gal,
+                                       ethanol_pct=self.ethanol_pct,
+                                       pressure_inhg=self.pressure_inhg)
+            self.load_g, tvv = canister.warm(self.load_g, tvg, self.effective_capacity_g)
+        elif t_now < t_prev:
+            retained = canister.backpurge_factor(self.backpurge_fraction, t_prev - t_now,
+                                                 tl.reference_drop_f)
+            self.load_g, purged = canister.cool(self.load_g, retained)
+        for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("backpurge_g", purged)):
+            res.daily[name][d, i] += value
+            res.hourly[name][k] += w * value
+        res.hourly["load_g"][k] += w * self.load_g
+        if self.traced:
+            for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("load_g", self.load_g)):
+                res.traces[name][i, k] = value
+        if self.hourly is not None:
+            for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("backpurge_g", purged),
+                                ("load_g", self.load_g)):
+                self.hourly[name][k, i] = value
+        if tl.day_last_step[k]:
+            self.end_of_day(d)
+
+    def drive(self, event: Drive) -> None:
+        self.load_g, purged = canister.drive_purge(self.load_g, event.purge_fraction)
+        self.res.daily["drive_purge_g"][event.day, self.i] += purged
+        self.end_of_day(event.day)
+
+    def end_of_day(self, d: int) -> None:
+        self.res.daily["load_end_g"][d, self.i] = self.load_g
+        self.written[d] = True
+
+    def run(self, env: simpy.Environment):
+        for segment in self.timeline.segments:
+            if isinstance(segment, Drive):
+                self.drive(segment)
+                if segment.hours:
+                    yield env.timeout(segment.hours)
+            else:
+                for k in range(segment[1], segment[2]):
+                    yield env.timeout(1)
+                    self.park_hour(k)
+
+
+def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
+              initial_load_g: float, trace_vehicles: int = 0,
+              on_hour: HourCallback | None = None) -> ChunkResult:
+    """Simulate one chunk with one SimPy process per vehicle; same contract as vectorized."""
+    n, n_steps = len(chunk), timeline.n_steps
+    res = ChunkResult.empty(timeline.n_days, n, n_steps,
+                            trace_count(chunk.start, n, trace_vehicles), float(chunk.weight.sum()))
+    hourly = ({f: np.zeros((n_steps, n)) for f in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}
+              if on_hour is not None else None)
+    env = simpy.Environment()
+    agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, initial_load_g, hourly)
+              for i in range(n)]
+    for agent in agents:
+        env.process(agent.run(env))
+    env.run()
+    # Days on which nothing happened (inside a long drive) keep the previous day's load.
+    for agent in agents:
+        column = res.daily["load_end_g"][:, agent.i]
+        forward_fill_days(column, agent.written, initial_load_g)
+    # Daily TVG is summed the same way for every vehicle; the vectorized stepper adds the daily
+    # per-gallon sums first, which can differ in the last bit only.
+    if hourly is not None:
+        for k in range(n_steps):
+            on_hour(k, hourly["tvg_g"][k], hourly["tvv_g"][k], hourly["backpurge_g"][k],
+                    hourly["load_g"][k])
+    return res

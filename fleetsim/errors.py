@@ -1,0 +1,54 @@
+"""The one exception users see for bad input, and the argument checks that raise it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class FleetsimInputError(ValueError):
+    """Bad input: a scenario key, a table cell or a function argument out of its allowed range.
+
+    The message is one line that names the key (or argument) and what is allowed; the CLI prints it
+    and exits with status 2, without a traceback.
+    """
+
+
+def check_range(
+    name: str,
+    value,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> np.ndarray:
+    """Return ``value`` as a float array after checking it is finite and inside the range.
+
+    Raises
+    ------
+    FleetsimInputError
+        Naming ``name``, the allowed range and the first offending value.
+    """
+    arr = np.asarray(value, dtype=float)
+    bad = ~np.isfinite(arr)
+    if low is not None:
+        bad |= (arr <= low) if low_open else (arr < low)
+    if high is not None:
+        bad |= (arr >= high) if high_open else (arr > high)
+    if np.any(bad):
+        first = arr[bad].flat[0] if arr.ndim else float(arr)
+        raise FleetsimInputError(f"{name}: must be {describe_range(low, high, low_open, high_open)}"
+                                 f", got {first:g}")
+    return arr
+
+
+def describe_range(low, high, low_open=False, high_open=False) -> str:
+    """Human wording of a numeric range, e.g. ``a finite number in [4, 16]``."""
+    if low is not None and high is not None:
+        return (f"a finite number in {'(' if low_open else '['}{low:g}, {high:g}"
+                f"{')' if high_open else ']'}")
+    if low is not None:
+        return f"a finite number {'>' if low_open else '>='} {low:g}"
+    if high is not None:
+        return f"a finite number {'<' if high_open else '<='} {high:g}"
+    return "a finite number"

@@ -1,0 +1,268 @@
+"""The fleet as arrays (struct of arrays): sampled from a group's distributions or read from a table.
+
+Randomness is drawn in fixed blocks of :data:`SAMPLING_BLOCK` vehicles, each from its own
+``numpy.random.SeedSequence(seed, spawn_key=(group_index, block))``, so a vehicle's attributes
+depend only on the seed, its group and its index, never on how the run is chunked.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.special import ndtr
+
+from fleetsim.errors import FleetsimInputError, describe_range
+from fleetsim.scenario import (
+    VEHICLE_ATTRIBUTES,
+    Distribution,
+    Group,
+    Scenario,
+    attribute_bounds,
+)
+
+SAMPLING_BLOCK = 65_536
+DEFAULT_FILL_FRACTION = 0.4  # MOVES' light-duty tankFillFraction
+DEFAULT_CAPACITY_FRACTION = 1.0  # an ideal canister (report III)
+_ATTR_ORDER = tuple(VEHICLE_ATTRIBUTES)  # column of the standard-normal draw for each attribute
+TABLE_COLUMNS = ("vehicle_id", "weight", *_ATTR_ORDER)
+
+
+@dataclass
+class FleetChunk:
+    """Vehicles ``start .. start + n`` of one group, one array per attribute (SI: see names)."""
+
+    group: str
+    group_index: int
+    start: int  # index of the first vehicle within its group
+    vehicle_id: np.ndarray  # int64, unique across the fleet
+    weight: np.ndarray  # share of the whole fleet; sums to 1 over all vehicles
+    tank_gal: np.ndarray
+    fill_fraction: np.ndarray
+    headspace_gal: np.ndarray
+    canister_g: np.ndarray
+    capacity_fraction: np.ndarray
+    rvp_psi: np.ndarray
+    ethanol_pct: np.ndarray
+    backpurge_fraction: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.vehicle_id)
+
+    @property
+    def effective_capacity_g(self) -> np.ndarray:
+        """f·K [g]."""
+        return self.capacity_fraction * self.canister_g
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if isinstance(getattr(self, f.name), np.ndarray)}
+
+
+@dataclass(frozen=True)
+class FleetPlan:
+    """How many vehicles each group has and their weights, before any vehicle is built."""
+
+    scenario: Scenario
+    sizes: tuple[int, ...]
+    group_shares: tuple[float, ...]  # normalised group weights
+    tables: tuple[pd.DataFrame | None, ...]
+    id_offsets: tuple[int, ...]
+
+    @property
+    def n_vehicles(self) -> int:
+        return sum(self.sizes)
+
+    def chunks(self, chunk_size: int):
+        """(group_index, start, stop) for every chunk, in vehicle order."""
+        for gi, n in enumerate(self.sizes):
+            for start in range(0, n, chunk_size):
+                yield gi, start, min(n, start + chunk_size)
+
+    def build(self, gi: int, start: int, stop: int) -> FleetChunk:
+        group = self.scenario.groups[gi]
+        table = self.tables[gi]
+        if table is None:
+            values = _sample(group, gi, start, stop, self.scenario.seed)
+            within = np.full(stop - start, 1.0 / self.sizes[gi])
+        else:
+            part = table.iloc[start:stop]
+            values = {c: part[c].to_numpy(dtype=float) for c in _ATTR_ORDER if c in part}
+            within = part["weight"].to_numpy(dtype=float) / table["weight"].sum()
+        return _assemble(self.scenario, group, gi, start, stop, values,
+                         within * self.group_shares[gi], self.id_offsets[gi])
+
+
+def plan_fleet(scenario: Scenario) -> FleetPlan:
+    """Read the vehicle tables and size every group (validating what a table holds)."""
+    tables = tuple(read_vehicle_table(g, i) if g.table is not None else None
+                   for i, g in enumerate(scenario.groups))
+    sizes = tuple(len(t) if t is not None else g.vehicles for g, t in zip(scenario.groups, tables))
+    total_weight = sum(g.weight for g in scenario.groups)
+    offsets = tuple(int(x) for x in np.concatenate([[0], np.cumsum(sizes)[:-1]]))
+    return FleetPlan(scenario, sizes, tuple(g.weight / total_weight for g in scenario.groups),
+                     tables, offsets)
+
+
+def build_fleet(scenario: Scenario) -> FleetChunk:
+    """The whole fleet as one chunk per group, concatenated (small fleets and tests)."""
+    plan = plan_fleet(scenario)
+    parts = [plan.build(gi, s, e) for gi, s, e in plan.chunks(max(plan.sizes))]
+    return concatenate(parts)
+
+
+def concatenate(parts: list[FleetChunk]) -> FleetChunk:
+    first = parts[0]
+    arrays = {k: np.concatenate([p.arrays()[k] for p in parts]) for k in first.arrays()}
+    return FleetChunk(group="+".join(dict.fromkeys(p.group for p in parts)),
+                      group_index=first.group_index, start=first.start, **arrays)
+
+
+# ------------------------------------------------------------------------------------------------
+
+
+def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
+    """Load and validate a group's vehicle table (CSV or Parquet)."""
+    key = f"groups[{gi}].table"
+    path: Path = group.table
+    try:
+        df = pd.read_parquet(path) if path.suffix.lower() == ".parquet" else pd.read_csv(path)
+    except Exception as exc:  # noqa: BLE001 - any reader failure is the user's malformed file
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise FleetsimInputError(f"{key}: cannot read {path.name}: {first}") from None
+    unknown = [c for c in df.columns if c not in TABLE_COLUMNS]
+    if unknown:
+        raise FleetsimInputError(f"{key}: unknown column {unknown[0]!r} in {path.name}; "
+                                 f"allowed: {', '.join(TABLE_COLUMNS)}")
+    if df.empty:
+        raise FleetsimInputError(f"{key}: {path.name} has no vehicles")
+    for col in df.columns:
+        if col in dict(group.attributes):
+            raise FleetsimInputError(f"groups[{gi}].{col}: given both as a group value and as a "
+                                     f"column of {path.name}; keep one")
+    if "weight" not in df:
+        df["weight"] = 1.0
+    if "vehicle_id" not in df:
+        df["vehicle_id"] = np.arange(len(df))
+    for col in ("weight", *[c for c in _ATTR_ORDER if c in df]):
+        values = pd.to_numeric(df[col], errors="coerce").to_numpy(dtype=float)
+        if col == "weight":
+            low, high, low_open, high_open = 0.0, None, False, False
+        else:
+            b = attribute_bounds(col)
+            low, high, low_open, high_open = b["low"], b["high"], b["low_open"], b["high_open"]
+        bad = ~np.isfinite(values)
+        if low is not None:
+            bad |= values <= low if low_open else values < low
+        if high is not None:
+            bad |= values >= high if high_open else values > high
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise FleetsimInputError(
+                f"{key}: {path.name} row {row + 2} column {col}: must be "
+                f"{describe_range(low, high, low_open, high_open)}, got {df[col].iloc[row]!r}")
+        df[col] = values
+    if df["weight"].sum() <= 0:
+        raise FleetsimInputError(f"{key}: {path.name} weights must not all be 0")
+    has = set(df.columns) | set(dict(group.attributes))
+    if "canister_g" not in has:
+        raise FleetsimInputError(f"{key}: {path.name} needs a canister_g column "
+                                 f"(or the group's canister_g)")
+    if "tank_gal" not in has and "headspace_gal" not in has:
+        raise FleetsimInputError(f"{key}: {path.name} needs tank_gal (with fill_fraction) or "
+                                 f"headspace_gal")
+    return df.reset_index(drop=True)
+
+
+def _sample(group: Group, gi: int, start: int, stop: int, seed: int) -> dict[str, np.ndarray]:
+    """Draw attributes for vehicles ``start..stop`` of a sampled group, block by block."""
+    first, last = start // SAMPLING_BLOCK, (stop - 1) // SAMPLING_BLOCK
+    blocks = []
+    for b in range(first, last + 1):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(gi, b)))
+        blocks.append(rng.standard_normal((SAMPLING_BLOCK, len(_ATTR_ORDER))))
+    z = np.concatenate(blocks)[start - first * SAMPLING_BLOCK: stop - first * SAMPLING_BLOCK]
+    col = {name: z[:, i] for i, name in enumerate(_ATTR_ORDER)}
+    rho = group.tank_canister_correlation
+    if rho:
+        # Gaussian copula: tank size (or headspace) and canister capacity share a normal score.
+        size_key = "tank_gal" if group.attribute("tank_gal") is not None else "headspace_gal"
+        col["canister_g"] = rho * col[size_key] + math.sqrt(1.0 - rho * rho) * col["canister_g"]
+    values = {}
+    for name, spec in group.attributes:
+        values[name] = _transform(spec, col[name], stop - start)
+        _check_sampled(values[name], name, gi)
+    return values
+
+
+def _transform(spec, z: np.ndarray, n: int) -> np.ndarray:
+    """Map standard-normal scores to the attribute's distribution, then clip to min/max."""
+    if not isinstance(spec, Distribution):
+        return np.full(n, float(spec))
+    if spec.dist == "normal":
+        x = spec.param("mean") + spec.param("sd") * z
+    elif spec.dist == "lognormal":
+        mean, sd = spec.param("mean"), spec.param("sd")
+        sigma2 = math.log1p((sd / mean) ** 2)  # mean and sd are of the variable itself
+        x = np.exp(math.log(mean) - sigma2 / 2 + math.sqrt(sigma2) * z)
+    elif spec.dist == "uniform":
+        low, high = spec.param("low"), spec.param("high")
+        x = low + (high - low) * ndtr(z)
+    else:
+        vals = np.asarray(spec.param("values"), dtype=float)
+        w = np.asarray(spec.param("weights", np.ones(len(vals))), dtype=float)
+        edges = np.cumsum(w) / w.sum()
+        x = vals[np.minimum(np.searchsorted(edges, ndtr(z), side="right"), len(vals) - 1)]
+    if spec.min is not None or spec.max is not None:
+        x = np.clip(x, spec.min, spec.max)
+    return x
+
+
+def _check_sampled(values: np.ndarray, name: str, gi: int) -> None:
+    b = attribute_bounds(name)
+    low, high = b["low"], b["high"]
+    bad = (values <= low if b["low_open"] else values < low) if low is not None else False
+    if high is not None:
+        bad = bad | (values >= high if b["high_open"] else values > high)
+    if np.any(bad):
+        raise FleetsimInputError(
+            f"groups[{gi}].{name}: sampled values fall outside "
+            f"{describe_range(low, high, b['low_open'], b['high_open'])}; add min/max bounds")
+
+
+def _assemble(scenario: Scenario, group: Group, gi: int, start: int, stop: int,
+              values: dict[str, np.ndarray], weight: np.ndarray, id_offset: int) -> FleetChunk:
+    n = stop - start
+
+    def get(name, default):
+        if name in values:
+            return values[name]
+        spec = group.attribute(name)
+        if spec is not None:  # a table group's constant
+            return np.full(n, float(spec))
+        return np.full(n, float(default))
+
+    nan = float("nan")
+    if "headspace_gal" in values or group.attribute("headspace_gal") is not None:
+        headspace = get("headspace_gal", nan)
+        tank = get("tank_gal", nan)
+        if np.any(headspace > tank):
+            raise FleetsimInputError(f"groups[{gi}].headspace_gal: must be <= tank_gal")
+        fill = 1.0 - headspace / tank
+    else:
+        tank = get("tank_gal", nan)
+        fill = get("fill_fraction", DEFAULT_FILL_FRACTION)
+        headspace = tank * (1.0 - fill)
+    return FleetChunk(
+        group=group.name, group_index=gi, start=start,
+        vehicle_id=np.arange(id_offset + start, id_offset + stop, dtype=np.int64),
+        weight=weight, tank_gal=tank, fill_fraction=fill, headspace_gal=headspace,
+        canister_g=get("canister_g", nan),
+        capacity_fraction=get("capacity_fraction", DEFAULT_CAPACITY_FRACTION),
+        rvp_psi=get("rvp_psi", scenario.fuel.rvp_psi),
+        ethanol_pct=get("ethanol_pct", scenario.fuel.ethanol_pct),
+        backpurge_fraction=get("backpurge_fraction", scenario.canister.backpurge_fraction),
+    )

@@ -1,0 +1,104 @@
+"""The MOVES export: ``cumtvvcoeffs.csv``, one row per group, in cumTVVCoeffs terms.
+
+MOVES stores the cumulative TVV equation as an expression string (column ``tvvEquation``) beside
+``backPurgeFactor``, ``averageCanisterCapacity``, ``tankSize`` and ``tankFillFraction``. fleetsim
+writes the fitted hyperbola in that form, with the six numbers in their own columns too.
+The expression's variable is ``X``, the cumulative equivalent tank vapor generated [g]; it
+evaluates to cumulative TVV [g]. :func:`parse_expression` reads one back.
+"""
+
+from __future__ import annotations
+
+import ast
+import csv
+import math
+import re
+from pathlib import Path
+
+from fleetsim.physics.hyperbola import Hyperbola
+
+FILE_NAME = "cumtvvcoeffs.csv"
+#: (column, unit, meaning) — the CSV's columns, in order (docs/outputs.md lists them).
+COLUMNS = (
+    ("group", "-", "fleet group name"),
+    ("tvvEquation", "-", "MOVES expression of cumulative TVV [g] in X = cumulative TVG [g]"),
+    ("A", "1", "hyperbola coefficient A"), ("B", "1", "hyperbola coefficient B"),
+    ("C", "1", "hyperbola coefficient C"), ("D", "1", "hyperbola coefficient D"),
+    ("E", "1", "hyperbola coefficient E"), ("F", "1", "hyperbola coefficient F"),
+    ("slope", "g/g", "asymptotic slope of the hyperbola"),
+    ("averageCanisterCapacity", "g", "weighted mean theoretical canister capacity K̄"),
+    ("tankSize", "gal", "weighted mean tank size (empty when only headspace was given)"),
+    ("tankFillFraction", "-", "weighted mean fill fraction (empty when unknown)"),
+    ("headspace_gal", "gal", "weighted mean headspace"),
+    ("backPurgeFactor", "-", "weighted mean backpurge fraction per diurnal"),
+    ("fit_points", "-", "curve the hyperbola was fitted to (weighted or normalized)"),
+    ("rmse_g", "g", "fit RMSE on those points"),
+)
+
+
+def expression(h: Hyperbola) -> str:
+    """The hyperbola as a MOVES-style expression string in ``X``."""
+    a, b, c, d, e, f = (repr(float(v)) for v in h.coefficients)
+    return (f"greatest(0,(-({b}*X+{e})+sqrt(greatest(0,power({b}*X+{e},2)"
+            f"-4*{c}*({a}*power(X,2)+{d}*X+{f}))))/(2*{c}))")
+
+
+_NUM = r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
+_EXPRESSION = re.compile(
+    r"greatest\(0,\(-\({n}\*X\+{n}\)\+sqrt\(greatest\(0,power\({n}\*X\+{n},2\)"
+    r"-4\*{n}\*\({n}\*power\(X,2\)\+{n}\*X\+{n}\)\)\)\)/\(2\*{n}\)\)$".replace("{n}", _NUM))
+
+
+def parse_expression(text: str) -> Hyperbola:
+    """Read the six coefficients back from :func:`expression`'s output (ValueError otherwise)."""
+    m = _EXPRESSION.match(text.strip())
+    if m is None:
+        raise ValueError(f"not a fleetsim cumulative TVV expression: {text[:60]!r}")
+    b, e, b2, e2, c, a, d, f, c2 = (float(v) for v in m.groups())
+    if (b, e, c) != (b2, e2, c2):
+        raise ValueError("inconsistent coefficients in the expression")
+    return Hyperbola(a, b, c, d, e, f)
+
+
+def evaluate_expression(text: str, x: float) -> float:
+    """Evaluate a MOVES expression string at ``X = x`` with a tiny, safe evaluator."""
+    tree = ast.parse(text.replace("power", "pow"), mode="eval")
+    funcs = {"greatest": max, "pow": math.pow, "sqrt": math.sqrt}
+
+    def ev(node):
+        if isinstance(node, ast.Expression):
+            return ev(node.body)
+        if isinstance(node, ast.Constant):
+            return float(node.value)
+        if isinstance(node, ast.Name) and node.id == "X":
+            return float(x)
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+            return -ev(node.operand)
+        if isinstance(node, ast.BinOp):
+            ops = {ast.Add: float.__add__, ast.Sub: float.__sub__, ast.Mult: float.__mul__,
+                   ast.Div: float.__truediv__}
+            return ops[type(node.op)](ev(node.left), ev(node.right))
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+            return funcs[node.func.id](*[ev(a) for a in node.args])
+        raise ValueError(f"unsupported expression element {ast.dump(node)}")
+
+    return ev(tree)
+
+
+def row(group: str, h: Hyperbola, *, points: str, rmse_g: float,
+        average_canister_capacity_g: float, tank_gal: float, fill_fraction: float,
+        headspace_gal: float, backpurge_fraction: float) -> dict:
+    coeffs = dict(zip("ABCDEF", (float(v) for v in h.coefficients)))
+    return {"group": group, "tvvEquation": expression(h), **coeffs, "slope": h.slope,
+            "averageCanisterCapacity": average_canister_capacity_g, "tankSize": tank_gal,
+            "tankFillFraction": fill_fraction, "headspace_gal": headspace_gal,
+            "backPurgeFactor": backpurge_fraction, "fit_points": points, "rmse_g": rmse_g}
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    with Path(path).open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=[c[0] for c in COLUMNS])
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if isinstance(v, float) and math.isnan(v) else
+                            (repr(v) if isinstance(v, float) else v)) for k, v in r.items()})

@@ -1,0 +1,144 @@
+"""Every output column: its name, Arrow type, unit and meaning. The one place they are defined.
+
+Each Parquet column carries ``unit`` and ``description`` in its Arrow field metadata; each file's
+schema metadata carries ``fleetsim_version`` and ``scenario_sha256``. ``docs/outputs.md`` is
+generated from this module's tables (``python -m fleetsim.io.schema``).
+"""
+
+from __future__ import annotations
+
+import pyarrow as pa
+
+from fleetsim import __version__
+
+I64, I32, F64, STR = pa.int64(), pa.int32(), pa.float64(), pa.string()
+
+# (name, type, unit, description)
+_VEHICLE_KEYS = [
+    ("vehicle_id", I64, "-", "vehicle index, unique in the run (groups in scenario order)"),
+    ("group", STR, "-", "fleet group name"),
+]
+_DAY = ("day", I32, "day", "day of the run, from 1; day d covers clock hours 24(d-1)+1 .. 24d")
+_HOUR = ("hour", I32, "h", "global clock hour at the end of the park step (from 1)")
+
+TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
+    "vehicles": _VEHICLE_KEYS + [
+        ("weight", F64, "-", "share of the whole fleet (sums to 1 over all vehicles)"),
+        ("tank_gal", F64, "gal", "tank size (NaN when only headspace was given)"),
+        ("fill_fraction", F64, "-", "fuel fill fraction of the tank"),
+        ("headspace_gal", F64, "gal", "tank headspace S = tank × (1 − fill)"),
+        ("canister_g", F64, "g", "theoretical canister capacity K (butane working capacity)"),
+        ("capacity_fraction", F64, "-", "real-world fraction f of K; K_eff = f·K"),
+        ("effective_capacity_g", F64, "g", "f·K, where breakthrough starts"),
+        ("rvp_psi", F64, "psi", "fuel Reid vapor pressure"),
+        ("ethanol_pct", F64, "%", "fuel ethanol content by volume"),
+        ("backpurge_fraction", F64, "-", "load share backpurged by a full diurnal cooling leg"),
+    ],
+    "vehicle_daily": _VEHICLE_KEYS + [
+        _DAY,
+        ("tvg_g", F64, "g", "tank vapor generated during the day's park hours"),
+        ("tvv_g", F64, "g", "tank vapor vented (canister breakthrough)"),
+        ("backpurge_g", F64, "g", "vapor returned to the tank by backpurge"),
+        ("drive_purge_g", F64, "g", "vapor purged by drives"),
+        ("load_end_g", F64, "g", "canister load at the end of the day"),
+    ],
+    "vehicle_hourly": _VEHICLE_KEYS + [
+        _HOUR, _DAY,
+        ("tvg_g", F64, "g", "tank vapor generated in the hour"),
+        ("tvv_g", F64, "g", "tank vapor vented in the hour"),
+        ("backpurge_g", F64, "g", "vapor backpurged in the hour"),
+        ("load_g", F64, "g", "canister load (per-vehicle) or equivalent TVG X (aggregate) "
+                            "after the hour"),
+    ],
+    "traces": _VEHICLE_KEYS + [
+        _HOUR, _DAY,
+        ("tvg_g", F64, "g", "tank vapor generated in the hour (traced sample of the group)"),
+        ("tvv_g", F64, "g", "tank vapor vented in the hour"),
+        ("load_g", F64, "g", "canister load after the hour"),
+    ],
+    "fleet_hourly": [
+        ("method", STR, "-", "per-vehicle, aggregate, aggregate-fit or aggregate-published"),
+        ("group", STR, "-", "fleet group name"),
+        _HOUR, _DAY,
+        ("ambient_f", F64, "°F", "ambient temperature at the end of the hour"),
+        ("tank_f", F64, "°F", "tank temperature at the end of the hour"),
+        ("tvg_g", F64, "g", "weighted mean per vehicle: tank vapor generated in the hour"),
+        ("tvv_g", F64, "g", "weighted mean per vehicle: tank vapor vented in the hour"),
+        ("backpurge_g", F64, "g", "weighted mean per vehicle: vapor backpurged in the hour "
+                                  "(aggregate: drop of X)"),
+        ("load_g", F64, "g", "weighted mean per vehicle: canister load after the hour "
+                             "(aggregate: equivalent TVG X)"),
+    ],
+    "curves": [
+        ("group", STR, "-", "fleet group name"),
+        ("source", STR, "-", "weighted, normalized, simulated, fit, fit-slope1 or published"),
+        ("tvg_g", F64, "g", "cumulative (equivalent) tank vapor generated"),
+        ("tvv_g", F64, "g", "cumulative tank vapor vented"),
+        ("weight_share", F64, "-", "simulated: share of the group's traced weight reaching this "
+                                   "TVG; 1 elsewhere"),
+    ],
+    "fits": [
+        ("group", STR, "-", "fleet group name"),
+        ("points", STR, "-", "curve source the fit was scored on"),
+        ("kind", STR, "-", "free, slope1 (asymptotic slope fixed at 1) or published"),
+        ("curve_name", STR, "-", "the published set's name, or fleetsim's fit label"),
+        ("A", F64, "1", "hyperbola coefficient A (x² term)"),
+        ("B", F64, "1", "hyperbola coefficient B (xy term)"),
+        ("C", F64, "1", "hyperbola coefficient C (y² term)"),
+        ("D", F64, "1", "hyperbola coefficient D (x term)"),
+        ("E", F64, "1", "hyperbola coefficient E (y term)"),
+        ("F", F64, "1", "hyperbola coefficient F (constant)"),
+        ("slope", F64, "g/g", "asymptotic slope of the hyperbola"),
+        ("rmse_g", F64, "g", "root-mean-square error over all points"),
+        ("rmse_below_200g", F64, "g", "RMSE over points with TVG < 200 g"),
+        ("max_abs_err_g", F64, "g", "largest absolute error"),
+        ("n_points", I64, "-", "points scored"),
+        ("status", STR, "-", "ok, or negative-discriminant / not-converged with detail"),
+    ],
+    "comparison": [
+        ("group", STR, "-", "fleet group name"),
+        _DAY,
+        ("per_vehicle_tvv_g", F64, "g", "weighted mean TVV per vehicle, every vehicle simulated"),
+        ("aggregate_tvv_g", F64, "g", "aggregate method on the group's weighted curve"),
+        ("aggregate_fit_tvv_g", F64, "g", "aggregate method on the group's fitted hyperbola"),
+        ("aggregate_published_tvv_g", F64, "g", "aggregate method on the scenario's published "
+                                                "curve (NaN if none named)"),
+        ("diff_g", F64, "g", "aggregate − per-vehicle"),
+        ("rel_diff", F64, "-", "(aggregate − per-vehicle) / per-vehicle (NaN where 0)"),
+        ("fit_diff_g", F64, "g", "aggregate-fit − per-vehicle"),
+        ("fit_rel_diff", F64, "-", "(aggregate-fit − per-vehicle) / per-vehicle"),
+    ],
+}
+
+
+def schema(table: str, scenario_sha256: str = "") -> pa.Schema:
+    """The Arrow schema of an output table, with units in field and version in file metadata."""
+    fields = [pa.field(name, typ, metadata={"unit": unit, "description": desc})
+              for name, typ, unit, desc in TABLES[table]]
+    return pa.schema(fields, metadata={"fleetsim_version": __version__,
+                                       "scenario_sha256": scenario_sha256, "table": table})
+
+
+def columns(table: str) -> list[str]:
+    return [c[0] for c in TABLES[table]]
+
+
+def to_arrow(table: str, data, scenario_sha256: str = "") -> pa.Table:
+    """Build an Arrow table from a mapping of column -> array (or a DataFrame) in schema order."""
+    sch = schema(table, scenario_sha256)
+    arrays = [pa.array(data[f.name], type=f.type) for f in sch]
+    return pa.Table.from_arrays(arrays, schema=sch)
+
+
+def markdown() -> str:
+    """The column reference of docs/outputs.md."""
+    out = []
+    for table, cols in TABLES.items():
+        out.append(f"### `{table}`\n\n| column | type | unit | meaning |\n|---|---|---|---|")
+        out += [f"| `{n}` | {t} | {u} | {d} |" for n, t, u, d in cols]
+        out.append("")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    print(markdown())

@@ -1,0 +1,1 @@
+"""Published parameter sets as data, each with its citation (one place for each fact)."""

@@ -1,0 +1,1 @@
+"""Pure, vectorised physics: no SimPy, pandas or I/O. One quantity per module."""

@@ -1,0 +1,166 @@
+"""The carbon canister, one hour at a time, for arrays of vehicles (DELTA report III.b–III.d).
+
+Each function is pure by default. The vectorized stepper passes ``out_*`` buffers to update its
+state arrays in place (no per-hour allocation); the results are the same floating-point
+operations either way, which is what lets the two steppers agree to rounding.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class HourStep(NamedTuple):
+    """What one hour did to each vehicle's canister [g]."""
+
+    tvg_g: np.ndarray
+    tvv_g: np.ndarray
+    backpurge_g: np.ndarray
+    load_g: np.ndarray
+
+
+def warm(load_g, tvg_g, effective_capacity_g, *, out_load=None, out_tvv=None, scratch=None):
+    """Load a warming hour's vapor; what exceeds the effective capacity breaks through.
+
+    ``L ← L + g``; ``TVV = max(0, L − f·K)``; ``L ← L − TVV`` (report III.b, III.d.i: an ideal
+    canister holds everything up to its capacity and vents every gram beyond it).
+
+    Parameters
+    ----------
+    load_g : array_like
+        Canister load before the hour [g].
+    tvg_g : array_like
+        Tank vapor generated this hour [g], >= 0.
+    effective_capacity_g : array_like
+        Real-world capacity f·K [g], >= 0.
+    out_load, out_tvv, scratch : numpy.ndarray, optional
+        Buffers for the new load, the vented mass and the pre-breakthrough total (in-place use).
+
+    Returns
+    -------
+    load_g, tvv_g : numpy.ndarray
+        New load [g] and tank vapor vented this hour [g].
+
+    References
+    ----------
+    .. [1] DELTA report, sections III.b and III.d.i (Figure 2).
+    """
+    total = np.add(load_g, tvg_g, out=scratch)
+    new_load = np.minimum(total, effective_capacity_g, out=out_load)
+    tvv = np.subtract(total, new_load, out=out_tvv)
+    return new_load, tvv
+
+
+def backpurge_factor(backpurge_fraction, drop_f, reference_drop_f):
+    """Share of the load that stays after a cooling of ``drop_f`` degrees.
+
+    ``(1 − bp) ^ (drop / ΔT_ref)``: a full diurnal cooling leg (``drop = ΔT_ref``) removes exactly
+    ``bp`` of the load, as MOVES' ``(1 − bp)·min(X, K)`` does, and a small dip removes little.
+
+    Parameters
+    ----------
+    backpurge_fraction : array_like
+        Backpurge fraction per full diurnal cooling leg, in [0, 1].
+    drop_f : array_like
+        Temperature drop of the hour [°F], >= 0.
+    reference_drop_f : float
+        The drop of a full cooling leg [°F], > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        Retained share of the load, in [0, 1].
+
+    References
+    ----------
+    .. [1] DELTA report, section III.c; EPA420-R-08-014 chapter 5 (marine canister backpurge).
+    """
+    return np.power(1.0 - np.asarray(backpurge_fraction, dtype=float),
+                    np.asarray(drop_f, dtype=float) / reference_drop_f)
+
+
+def cool(load_g, retained_fraction, *, out_load=None, out_backpurge=None):
+    """Backpurge during a cooling hour: fresh air strips ``1 − retained`` of the load.
+
+    Vapor already vented is never recovered (report III.d.ii); only the stored load shrinks.
+
+    Parameters
+    ----------
+    load_g : array_like
+        Canister load before the hour [g].
+    retained_fraction : array_like
+        From :func:`backpurge_factor`.
+    out_load, out_backpurge : numpy.ndarray, optional
+        Buffers for in-place use (``out_load`` may be ``load_g`` itself).
+
+    Returns
+    -------
+    load_g, backpurge_g : numpy.ndarray
+        New load [g] and the mass returned to the tank [g].
+
+    References
+    ----------
+    .. [1] DELTA report, sections III.c and III.d.ii (Figures 4 and 6).
+    """
+    purged = np.multiply(load_g, np.subtract(1.0, retained_fraction), out=out_backpurge)
+    new_load = np.subtract(load_g, purged, out=out_load)
+    return new_load, purged
+
+
+def drive_purge(load_g, purge_fraction, *, out_load=None, out_purged=None):
+    """Active purge by a drive between parks: ``L ← L · (1 − purge_fraction)``.
+
+    Returns
+    -------
+    load_g, purged_g : numpy.ndarray
+        New load [g] and the mass drawn into the engine [g].
+    """
+    purged = np.multiply(load_g, purge_fraction, out=out_purged)
+    new_load = np.subtract(load_g, purged, out=out_load)
+    return new_load, purged
+
+
+def hour_step(load_g, effective_capacity_g, tvg_g, t_prev_f, t_now_f, backpurge_fraction,
+              reference_drop_f) -> HourStep:
+    """One hour for an array of vehicles sharing the hour's tank temperatures.
+
+    Warming (``t_now_f > t_prev_f``) loads ``tvg_g`` with breakthrough at the effective capacity;
+    cooling backpurges by the drop; a flat hour changes nothing.
+
+    Parameters
+    ----------
+    load_g : array_like
+        Canister load [g].
+    effective_capacity_g : array_like
+        f·K [g].
+    tvg_g : array_like
+        This hour's tank vapor generated [g] (0 unless warming).
+    t_prev_f, t_now_f : float
+        Tank temperature at the start and end of the hour [°F].
+    backpurge_fraction : array_like
+        Per full cooling leg.
+    reference_drop_f : float
+        ΔT_ref [°F].
+
+    Returns
+    -------
+    HourStep
+        tvg_g, tvv_g, backpurge_g and the new load_g, each shaped like ``load_g``.
+
+    References
+    ----------
+    .. [1] DELTA report, sections III.b–III.d; fleetsim MODEL.md §3.
+    """
+    load = np.asarray(load_g, dtype=float)
+    zeros = np.zeros_like(load)
+    if t_now_f > t_prev_f:
+        tvg = np.broadcast_to(np.asarray(tvg_g, dtype=float), load.shape)
+        new_load, tvv = warm(load, tvg, effective_capacity_g)
+        return HourStep(np.array(tvg), tvv, zeros, new_load)
+    if t_now_f < t_prev_f:
+        retained = backpurge_factor(backpurge_fraction, t_prev_f - t_now_f, reference_drop_f)
+        new_load, purged = cool(load, retained)
+        return HourStep(zeros, zeros.copy(), purged, new_load)
+    return HourStep(zeros, zeros.copy(), zeros.copy(), load.copy())

@@ -1,0 +1,93 @@
+"""The rotated hyperbola MOVES uses for cumulative TVV (DELTA report IV.c, Equation 2)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Hyperbola:
+    """``y = (−(B·x + E) + sqrt((B·x + E)² − 4·C·(A·x² + D·x + F))) / (2·C)``, clamped at y >= 0.
+
+    x is cumulative (equivalent) tank vapor generated [g], y cumulative tank vapor vented [g]. The
+    positive root is taken, as MOVES evaluates it. A negative discriminant is treated as 0 under
+    the root; :meth:`negative_discriminant` says where that happens so a fitter can report it.
+
+    References
+    ----------
+    .. [1] DELTA report, section IV.c, Equation 2; Tables 6–8.
+    .. [2] EPA MOVES5 default table cumTVVCoeffs.
+    """
+
+    A: float
+    B: float
+    C: float
+    D: float
+    E: float
+    F: float
+    name: str = field(default="", compare=False)
+    source: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        values = np.array(self.coefficients)
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"Hyperbola coefficients must be finite, got {self.coefficients}")
+        if self.C == 0:
+            raise ValueError("Hyperbola: C must be non-zero (it divides the root)")
+
+    @property
+    def coefficients(self) -> tuple[float, float, float, float, float, float]:
+        """(A, B, C, D, E, F)."""
+        return (self.A, self.B, self.C, self.D, self.E, self.F)
+
+    def discriminant(self, tvg_g):
+        """``(B·x + E)² − 4·C·(A·x² + D·x + F)`` at ``tvg_g``."""
+        x = np.asarray(tvg_g, dtype=float)
+        bxe = self.B * x + self.E
+        return bxe * bxe - 4.0 * self.C * (self.A * x * x + self.D * x + self.F)
+
+    def negative_discriminant(self, tvg_g) -> np.ndarray:
+        """Boolean mask of the x values where the discriminant is negative."""
+        return self.discriminant(tvg_g) < 0
+
+    def __call__(self, tvg_g):
+        """Cumulative TVV [g] at cumulative TVG ``tvg_g`` [g]; broadcasts."""
+        x = np.asarray(tvg_g, dtype=float)
+        root = np.sqrt(np.maximum(self.discriminant(x), 0.0))
+        y = np.maximum((-(self.B * x + self.E) + root) / (2.0 * self.C), 0.0)
+        return float(y) if y.ndim == 0 else y
+
+    @property
+    def slope(self) -> float:
+        """Asymptotic slope m, the root of ``C·m² + B·m + A = 0`` that the positive branch takes.
+
+        As x → ∞ the positive root behaves as ``x·(−B + sqrt(B² − 4·A·C)) / (2·C)``. Physically it
+        is 1 (past saturation every extra gram vents); Table 6 gives 1.10 and Table 7 0.79. NaN if
+        the hyperbola has no real asymptote.
+        """
+        disc = self.B * self.B - 4.0 * self.A * self.C
+        if disc < 0:
+            return float("nan")
+        return (-self.B + np.sqrt(disc)) / (2.0 * self.C)
+
+
+@dataclass(frozen=True)
+class HyperbolaBlend:
+    """A weighted sum of hyperbolas, as MOVES blends curves for the 1996–98 phase-in years.
+
+    Each component is evaluated (clamped at 0) and the results are weighted: ``Σ wᵢ·yᵢ(x)``.
+    """
+
+    components: tuple[tuple[float, Hyperbola], ...]
+    name: str = field(default="", compare=False)
+    source: str = field(default="", compare=False)
+
+    def __call__(self, tvg_g):
+        y = sum(w * np.asarray(h(tvg_g)) for w, h in self.components)
+        return float(y) if np.ndim(y) == 0 else y
+
+    @property
+    def slope(self) -> float:
+        return float(sum(w * h.slope for w, h in self.components))

@@ -1,0 +1,131 @@
+"""Figures of a run folder (matplotlib PNGs in ``figures/``), like the report's Figures 12, 19–25."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; no display is needed or assumed
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from fleetsim.errors import FleetsimInputError  # noqa: E402
+
+STYLE = {
+    "weighted": dict(color="tab:blue", lw=2, label="weighted vehicle curves (IV.a)"),
+    "normalized": dict(color="tab:green", lw=2, label="normalised non-ideal (VI)"),
+    "simulated": dict(color="0.4", lw=0, marker=".", ms=3, label="simulated point cloud (V.b)"),
+    "fit": dict(color="tab:red", lw=1.5, ls="--", label="fitted hyperbola"),
+    "fit-slope1": dict(color="tab:orange", lw=1, ls=":", label="fit, slope 1"),
+    "published": dict(color="k", lw=1.2, ls="-.", label="published set"),
+}
+METHOD_COLORS = {"per-vehicle": "tab:blue", "aggregate": "tab:orange",
+                 "aggregate-fit": "tab:red", "aggregate-published": "0.3"}
+
+
+def _grid(n):
+    cols = min(n, 3)
+    return (n + cols - 1) // cols, cols
+
+
+def plot_curves(curves: pd.DataFrame, path: Path) -> None:
+    groups = list(dict.fromkeys(curves["group"]))
+    rows, cols = _grid(len(groups))
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.2 * rows), squeeze=False)
+    for ax, group in zip(axes.flat, groups):
+        sub = curves[curves["group"] == group]
+        for source, style in STYLE.items():
+            part = sub[sub["source"] == source]
+            if source == "simulated":
+                part = part[part["weight_share"] >= 0.5]
+            if len(part):
+                ax.plot(part["tvg_g"], part["tvv_g"], **style)
+        ax.set_title(group)
+        ax.set_xlabel("cumulative TVG [g]")
+        ax.set_ylabel("cumulative TVV [g]")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(groups):]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=7, loc="upper left")
+    fig.suptitle("TVG–TVV curves by group")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_daily(comparison_hourly: pd.DataFrame, path: Path) -> None:
+    daily = comparison_hourly.groupby(["group", "day", "method"], sort=False)["tvv_g"].sum()
+    groups = list(dict.fromkeys(comparison_hourly["group"]))
+    rows, cols = _grid(len(groups))
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
+    for ax, group in zip(axes.flat, groups):
+        table = daily[group].unstack("method")
+        methods = [m for m in METHOD_COLORS if m in table]
+        width = 0.8 / len(methods)
+        for i, m in enumerate(methods):
+            ax.bar(table.index + (i - (len(methods) - 1) / 2) * width, table[m], width,
+                   color=METHOD_COLORS[m], label=m)
+        ax.set_title(group)
+        ax.set_xlabel("day")
+        ax.set_ylabel("TVV per vehicle [g/day]")
+        ax.set_xticks(table.index)
+        ax.grid(alpha=0.3, axis="y")
+    for ax in list(axes.flat)[len(groups):]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle("Daily vented mass: every vehicle simulated vs the aggregate method")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_traces(traces: pd.DataFrame, vehicles: pd.DataFrame, path: Path,
+                per_group: int = 12) -> None:
+    groups = list(dict.fromkeys(traces["group"]))
+    rows, cols = _grid(len(groups))
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
+    capacity = vehicles.set_index("vehicle_id")["effective_capacity_g"]
+    for ax, group in zip(axes.flat, groups):
+        sub = traces[traces["group"] == group]
+        for i, (vid, part) in enumerate(sub.groupby("vehicle_id", sort=False)):
+            if i >= per_group:
+                break
+            line, = ax.plot(part["hour"], part["load_g"], lw=1)
+            ax.axhline(capacity.get(vid, np.nan), color=line.get_color(), lw=0.5, ls=":")
+        ax.set_title(f"{group}: canister load (dotted: f·K)")
+        ax.set_xlabel("hour of the run")
+        ax.set_ylabel("load [g]")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(groups):]:
+        ax.set_visible(False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_run(run_dir) -> list[Path]:
+    """Draw every figure of a run folder into ``run_dir/figures``; return the files."""
+    run_dir = Path(run_dir)
+    needed = ("curves", "fleet_hourly", "traces", "vehicles")
+    for name in needed:
+        if not (run_dir / f"{name}.parquet").is_file():
+            raise FleetsimInputError(f"RUN_DIR: {run_dir} has no {name}.parquet; "
+                                     "is it a fleetsim run folder?")
+    out = run_dir / "figures"
+    out.mkdir(exist_ok=True)
+    files = [out / "tvg_tvv_curves.png", out / "daily_tvv_by_method.png",
+             out / "load_traces.png"]
+    plot_curves(pd.read_parquet(run_dir / "curves.parquet"), files[0])
+    plot_daily(pd.read_parquet(run_dir / "fleet_hourly.parquet"), files[1])
+    traces = pd.read_parquet(run_dir / "traces.parquet")
+    if len(traces):
+        ids = [int(v) for v in traces["vehicle_id"].unique()]
+        vehicles = pd.read_parquet(run_dir / "vehicles.parquet",
+                                   columns=["vehicle_id", "effective_capacity_g"],
+                                   filters=[("vehicle_id", "in", ids)])
+        plot_traces(traces, vehicles, files[2])
+    else:
+        files.pop()
+    return files

@@ -1,0 +1,283 @@
+"""One scenario, one run: build the fleet chunk by chunk, step it, analyse, write the folder.
+
+The run streams vehicle rows to Parquet as chunks finish (memory is bounded by the chunk size),
+keeps per-group weighted hourly sums and a trace sample, then computes the curves, fits, the
+aggregate method and the comparison from those, and renames the finished folder into place.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import platform
+import tempfile
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from fleetsim import __version__
+from fleetsim.engine import agents, vectorized
+from fleetsim.engine.results import DAILY_FIELDS, HOURLY_FIELDS, ChunkResult
+from fleetsim.engine.timeline import Timeline, build_timeline
+from fleetsim.errors import FleetsimInputError
+from fleetsim.fleet import FleetChunk, FleetPlan, plan_fleet
+from fleetsim.io.writer import RunWriter, check_target
+from fleetsim.progress import Progress
+from fleetsim.scenario import Scenario
+
+STEPPERS = {"vectorized": vectorized.run_chunk, "agents": agents.run_chunk}
+_VEHICLE_COLUMNS = ("weight", "tank_gal", "fill_fraction", "headspace_gal", "canister_g",
+                    "capacity_fraction", "rvp_psi", "ethanol_pct", "backpurge_fraction")
+HOURLY_ROWS_PER_GROUP = 1_000_000
+
+
+@dataclass
+class GroupTotals:
+    """What the analysis needs of a group, gathered chunk by chunk (no per-vehicle rows kept
+    beyond the capacity arrays and the trace sample)."""
+
+    name: str
+    n_steps: int
+    hourly: dict[str, np.ndarray] = field(default_factory=dict)
+    weight_sum: float = 0.0
+    sums: dict[str, float] = field(default_factory=dict)  # Σ w·attribute, NaN-aware
+    sums_weight: dict[str, float] = field(default_factory=dict)  # Σ w where attribute is known
+    effective_capacity_g: list = field(default_factory=list)
+    capacity_fraction: list = field(default_factory=list)
+    canister_g: list = field(default_factory=list)
+    weight: list = field(default_factory=list)
+    traces: dict[str, list] = field(default_factory=lambda: {"tvg_g": [], "tvv_g": [],
+                                                             "load_g": [], "vehicle_id": [],
+                                                             "weight": []})
+    n_vehicles: int = 0
+
+    def add(self, chunk: FleetChunk, res: ChunkResult) -> None:
+        for f in HOURLY_FIELDS:
+            self.hourly[f] = self.hourly.get(f, np.zeros(self.n_steps)) + res.hourly[f]
+        self.weight_sum += res.weight_sum
+        w = chunk.weight
+        for col in _VEHICLE_COLUMNS[1:]:
+            values = getattr(chunk, col)
+            known = np.isfinite(values)
+            self.sums[col] = self.sums.get(col, 0.0) + float(w[known] @ values[known])
+            self.sums_weight[col] = self.sums_weight.get(col, 0.0) + float(w[known].sum())
+        self.effective_capacity_g.append(chunk.effective_capacity_g)
+        self.capacity_fraction.append(chunk.capacity_fraction)
+        self.canister_g.append(chunk.canister_g)
+        self.weight.append(w)
+        n_trace = res.traces["load_g"].shape[0]
+        for f in ("tvg_g", "tvv_g", "load_g"):
+            self.traces[f].append(res.traces[f])
+        self.traces["vehicle_id"].append(chunk.vehicle_id[:n_trace])
+        self.traces["weight"].append(w[:n_trace])
+        self.n_vehicles += len(chunk)
+
+    def mean(self, col: str) -> float:
+        sw = self.sums_weight.get(col, 0.0)
+        return self.sums[col] / sw if sw > 0 else float("nan")
+
+    def array(self, name: str) -> np.ndarray:
+        return np.concatenate(getattr(self, name))
+
+    def trace(self, name: str) -> np.ndarray:
+        return np.concatenate(self.traces[name])
+
+
+class HourlyVehicleSink:
+    """Streams opt-in per-vehicle hourly rows as row groups of about a million rows."""
+
+    def __init__(self, writer: RunWriter, chunk: FleetChunk, timeline: Timeline):
+        self.writer, self.chunk, self.timeline = writer, chunk, timeline
+        self.buffer: list[tuple[int, list[np.ndarray]]] = []
+        self.rows = 0
+
+    def __call__(self, k, tvg, tvv, backpurge, load) -> None:
+        self.buffer.append((k, [tvg.copy(), tvv.copy(), backpurge.copy(), load.copy()]))
+        self.rows += len(load)
+        if self.rows >= HOURLY_ROWS_PER_GROUP:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.buffer:
+            return
+        n = len(self.chunk)
+        ks = np.array([k for k, _ in self.buffer])
+        cols = [np.concatenate([v[i] for _, v in self.buffer]) for i in range(4)]
+        self.writer.append("vehicle_hourly", {
+            "vehicle_id": np.tile(self.chunk.vehicle_id, len(ks)),
+            "group": np.full(n * len(ks), self.chunk.group, dtype=object),
+            "hour": np.repeat(self.timeline.step_hour[ks], n).astype(np.int32),
+            "day": np.repeat(self.timeline.step_day[ks] + 1, n).astype(np.int32),
+            "tvg_g": cols[0], "tvv_g": cols[1], "backpurge_g": cols[2], "load_g": cols[3],
+        })
+        self.buffer, self.rows = [], 0
+
+
+@dataclass
+class RunResult:
+    """A finished run: its folder and its tables (read from the Parquet files when asked)."""
+
+    path: Path
+    scenario: Scenario
+    summary: pd.DataFrame
+    _tmp: tempfile.TemporaryDirectory | None = None
+
+    def table(self, name: str) -> pd.DataFrame:
+        return pd.read_parquet(self.path / f"{name}.parquet")
+
+    vehicles = property(lambda self: self.table("vehicles"))
+    vehicle_daily = property(lambda self: self.table("vehicle_daily"))
+    fleet_hourly = property(lambda self: self.table("fleet_hourly"))
+    curves = property(lambda self: self.table("curves"))
+    fits = property(lambda self: self.table("fits"))
+    comparison = property(lambda self: self.table("comparison"))
+    traces = property(lambda self: self.table("traces"))
+
+    @property
+    def manifest(self) -> dict:
+        return json.loads((self.path / "manifest.json").read_text())
+
+
+def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine: str,
+               on_hour=None) -> ChunkResult:
+    """Run one chunk of vehicles through the chosen stepper."""
+    return STEPPERS[engine](chunk, timeline, pressure_inhg=scenario.environment.pressure_inhg,
+                            initial_load_g=scenario.canister.initial_load_g,
+                            trace_vehicles=scenario.output.trace_vehicles, on_hour=on_hour)
+
+
+def chunk_tables(chunk: FleetChunk, res: ChunkResult, n_days: int) -> tuple[dict, dict]:
+    """The rows of vehicles.parquet and vehicle_daily.parquet for one chunk."""
+    n = len(chunk)
+    group = np.full(n, chunk.group, dtype=object)
+    vehicles = {"vehicle_id": chunk.vehicle_id, "group": group,
+                **{c: getattr(chunk, c) for c in _VEHICLE_COLUMNS},
+                "effective_capacity_g": chunk.effective_capacity_g}
+    daily = {"vehicle_id": np.repeat(chunk.vehicle_id, n_days),
+             "group": np.repeat(group, n_days),
+             "day": np.tile(np.arange(1, n_days + 1, dtype=np.int32), n)}
+    for f in DAILY_FIELDS:
+        daily[f] = res.daily[f].T.ravel()  # vehicle-major, days within
+    return vehicles, daily
+
+
+def default_out_dir(scenario: Scenario) -> Path:
+    return Path("outputs") / scenario.name
+
+
+def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | None = None,
+        hourly_vehicles: bool | None = None, chunk_size: int | None = None,
+        figures: bool = True, progress: bool | None = None, workers: int | None = None,
+        scheduler: str | None = None) -> RunResult:
+    """Run a scenario and write its folder.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`fleetsim.load_scenario`.
+    out_dir : path, optional
+        The run folder. ``None`` writes into a temporary folder that lives as long as the result.
+    force : bool
+        Replace an existing folder.
+    engine : {"vectorized", "agents", "dask"}, optional
+        Overrides the scenario's engine.
+    hourly_vehicles : bool, optional
+        Also write per-vehicle hourly rows (large).
+    chunk_size : int, optional
+        Vehicles per chunk (bounded memory); results do not depend on it.
+    figures : bool
+        Draw the PNG figures.
+    progress : bool, optional
+        Progress bar on stderr (default: when stderr is a terminal).
+    workers, scheduler
+        For ``engine="dask"``: local cluster size, or the address of an existing scheduler.
+
+    Returns
+    -------
+    RunResult
+    """
+    from fleetsim.analysis.report import analyse  # heavy (scipy, matplotlib): after validation
+
+    engine = engine or scenario.engine
+    if engine not in (*STEPPERS, "dask"):
+        raise FleetsimInputError(f"--engine: must be one of vectorized, agents, dask, "
+                                 f"got {engine!r}")
+    hourly_vehicles = scenario.output.hourly_vehicles if hourly_vehicles is None else hourly_vehicles
+    chunk_size = chunk_size or scenario.output.chunk_size
+    tmp = None
+    if out_dir is None:
+        tmp = tempfile.TemporaryDirectory(prefix=f"fleetsim-{scenario.name}-")
+        out_dir = Path(tmp.name) / scenario.name
+    out_dir = Path(out_dir)
+    check_target(out_dir, force)
+    t0 = time.perf_counter()
+    plan = plan_fleet(scenario)
+    timeline = build_timeline(scenario)
+    writer = RunWriter(out_dir, force=force, scenario_sha256=scenario.sha256)
+    try:
+        totals = [GroupTotals(g.name, timeline.n_steps) for g in scenario.groups]
+        bar = Progress(plan.n_vehicles * timeline.n_steps, f"{scenario.name}", enabled=progress)
+        if engine == "dask":
+            from fleetsim.engine.dask_engine import run_chunks_on_dask
+
+            for gi, chunk, res in run_chunks_on_dask(plan, timeline, chunk_size, writer,
+                                                     workers=workers, scheduler=scheduler):
+                totals[gi].add(chunk, res)
+                bar.advance(len(chunk) * timeline.n_steps)
+        else:
+            for gi, start, stop in plan.chunks(chunk_size):
+                chunk = plan.build(gi, start, stop)
+                sink = HourlyVehicleSink(writer, chunk, timeline) if hourly_vehicles else None
+                res = step_chunk(scenario, chunk, timeline, engine, sink)
+                if sink is not None:
+                    sink.flush()
+                vehicles, daily = chunk_tables(chunk, res, timeline.n_days)
+                writer.append("vehicles", vehicles)
+                writer.append("vehicle_daily", daily)
+                totals[gi].add(chunk, res)
+                bar.advance(len(chunk) * timeline.n_steps)
+                del chunk, res, vehicles, daily
+        bar.close()
+        writer.close_streams()  # the analysis and the figures read the vehicle files back
+        t_sim = time.perf_counter() - t0
+        summary = analyse(scenario, timeline, totals, writer, figures=figures)
+        manifest = _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline,
+                             t_sim, time.perf_counter() - t0)
+        path = writer.commit(manifest)
+    except BaseException:
+        writer.abort()
+        raise
+    return RunResult(path=path, scenario=scenario, summary=summary, _tmp=tmp)
+
+
+def _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline, t_sim, t_total):
+    deps = {}
+    for dist in ("simpy", "numpy", "pandas", "scipy", "pyarrow", "matplotlib"):
+        try:
+            deps[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            deps[dist] = None
+    resolved = dataclasses.asdict(scenario)
+    resolved.pop("source_text")
+    return {
+        "fleetsim_version": __version__,
+        "python": platform.python_version(),
+        "dependencies": deps,
+        "scenario_name": scenario.name,
+        "scenario_sha256": scenario.sha256,
+        "scenario": resolved,
+        "scenario_toml": scenario.source_text,
+        "seed": scenario.seed,
+        "engine": engine,
+        "chunk_size": chunk_size,
+        "hourly_vehicles": hourly_vehicles,
+        "vehicles": plan.n_vehicles,
+        "park_hours": timeline.n_steps,
+        "days": timeline.n_days,
+        "backpurge_reference_drop_f": timeline.reference_drop_f,
+        "seconds": {"simulation": round(t_sim, 3), "total": round(t_total, 3)},
+    }

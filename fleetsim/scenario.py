@@ -1,0 +1,499 @@
+"""Scenario files: TOML -> frozen, validated dataclasses.
+
+Every error is a :class:`~fleetsim.errors.FleetsimInputError` with one line that names the key path
+(``groups[0].canister_g``; array indices count from 0 like TOML's own arrays) and what is allowed.
+Unknown keys are errors with a "did you mean" hint. ``scenarios/README.md`` documents every key.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fleetsim.errors import FleetsimInputError, describe_range
+from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
+from fleetsim.params.wade_reddy import ALTITUDE_PRESSURE_INHG, LOW_ALTITUDE_PRESSURE_INHG
+from fleetsim.physics.vapor import PRESSURE_RANGE_INHG, RVP_RANGE_PSI, TEMP_RANGE_F
+
+ENGINES = ("vectorized", "agents", "dask")
+TANK_TEMPERATURE_MODELS = ("ambient", "moves-cold-soak")
+DIURNAL_SHAPES = ("sine", "triangle")
+DISTRIBUTIONS = {
+    "normal": ("mean", "sd"),
+    "lognormal": ("mean", "sd"),
+    "uniform": ("low", "high"),
+    "empirical": ("values",),
+}
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+$")
+
+#: Vehicle attributes a group may give as a number or a distribution: (low, high, low_open).
+VEHICLE_ATTRIBUTES: dict[str, tuple[float | None, float | None, bool]] = {
+    "tank_gal": (0.0, None, True),
+    "fill_fraction": (0.0, 1.0, False),  # upper bound checked as open below
+    "headspace_gal": (0.0, None, True),
+    "canister_g": (0.0, None, True),
+    "capacity_fraction": (0.0, 2.0, False),
+    "rvp_psi": (RVP_RANGE_PSI[0], RVP_RANGE_PSI[1], False),
+    "ethanol_pct": (0.0, 100.0, False),
+    "backpurge_fraction": (0.0, 1.0, False),
+}
+HIGH_OPEN = {"fill_fraction"}
+TABLE_SUFFIXES = (".csv", ".parquet")
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A sampled vehicle attribute: ``dist`` with its parameters and optional bounds (clipped)."""
+
+    dist: str
+    params: tuple[tuple[str, Any], ...]
+    min: float | None = None
+    max: float | None = None
+
+    def param(self, key: str, default=None):
+        return dict(self.params).get(key, default)
+
+
+Attribute = float | Distribution
+
+
+@dataclass(frozen=True)
+class Group:
+    name: str
+    weight: float
+    vehicles: int
+    attributes: tuple[tuple[str, Attribute], ...] = ()
+    table: Path | None = None
+    tank_canister_correlation: float = 0.0
+    published_curve: str | None = None  # for the aggregate-published method and comparisons
+    published_capacity_g: float | None = None
+
+    def attribute(self, key: str, default=None):
+        return dict(self.attributes).get(key, default)
+
+
+@dataclass(frozen=True)
+class Event:
+    type: str  # "park" or "drive"
+    hours: int
+    purge_fraction: float = 0.0
+
+
+@dataclass(frozen=True)
+class Environment:
+    pressure_inhg: float
+    ambient_f: tuple[float, ...]
+    tank_temperature: str = "ambient"
+
+
+@dataclass(frozen=True)
+class Fuel:
+    rvp_psi: float
+    ethanol_pct: float = 0.0
+
+
+@dataclass(frozen=True)
+class Canister:
+    backpurge_fraction: float
+    initial_load_g: float = 0.0
+    backpurge_reference_drop_f: float | None = None
+
+
+@dataclass(frozen=True)
+class Aggregate:
+    """Defaults for the aggregate-published method of groups that name no curve of their own."""
+
+    published_curve: str | None = None
+    published_capacity_g: float | None = None
+
+
+@dataclass(frozen=True)
+class Output:
+    hourly_vehicles: bool = False
+    trace_vehicles: int = 200
+    chunk_size: int = 250_000
+
+
+@dataclass(frozen=True)
+class Analysis:
+    curve_max_tvg_g: float | None = None
+    curve_points: int = 201
+    fit_curve: str = "weighted"  # the curve whose fit drives aggregate-fit and the MOVES export
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    seed: int
+    engine: str
+    environment: Environment
+    fuel: Fuel
+    canister: Canister
+    events: tuple[Event, ...]
+    groups: tuple[Group, ...]
+    aggregate: Aggregate = field(default_factory=Aggregate)
+    output: Output = field(default_factory=Output)
+    analysis: Analysis = field(default_factory=Analysis)
+    source_text: str = ""
+    base_dir: Path = Path(".")
+
+    @property
+    def total_hours(self) -> int:
+        return sum(e.hours for e in self.events)
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.source_text.encode()).hexdigest()
+
+    @property
+    def n_vehicles(self) -> int:
+        return sum(g.vehicles for g in self.groups)
+
+
+# ------------------------------------------------------------------------------------------------
+# Reading helpers
+
+
+class _Table:
+    """A TOML table with its key path; hands out typed values and rejects unknown keys."""
+
+    def __init__(self, data: Any, path: str):
+        if not isinstance(data, dict):
+            raise FleetsimInputError(f"{path}: must be a table, got {type(data).__name__}")
+        self.data, self.path, self.used = data, path, set()
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}" if self.path else name
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def raw(self, name: str, default=None):
+        self.used.add(name)
+        return self.data.get(name, default)
+
+    def number(self, name, default=None, *, low=None, high=None, low_open=False, high_open=False,
+               required=False) -> float | None:
+        if name not in self.data:
+            if required:
+                raise FleetsimInputError(f"{self.key(name)}: required, "
+                                         f"{describe_range(low, high, low_open, high_open)}")
+            self.used.add(name)
+            return default
+        return check_number(self.key(name), self.raw(name), low, high, low_open, high_open)
+
+    def integer(self, name, default=None, *, low=None, high=None) -> int:
+        if name not in self.data:
+            self.used.add(name)
+            return default
+        value = self.raw(name)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise FleetsimInputError(f"{self.key(name)}: must be a whole number, got {value!r}")
+        if (low is not None and value < low) or (high is not None and value > high):
+            raise FleetsimInputError(f"{self.key(name)}: must be a whole number in "
+                                     f"[{low}, {high if high is not None else '∞'}], got {value}")
+        return value
+
+    def string(self, name, default=None, *, choices=None) -> str:
+        if name not in self.data:
+            self.used.add(name)
+            return default
+        value = self.raw(name)
+        if not isinstance(value, str):
+            raise FleetsimInputError(f"{self.key(name)}: must be a string, got {value!r}")
+        if choices is not None and value not in choices:
+            raise FleetsimInputError(f"{self.key(name)}: must be one of "
+                                     f"{', '.join(map(repr, choices))}, got {value!r}")
+        return value
+
+    def boolean(self, name, default=False) -> bool:
+        if name not in self.data:
+            self.used.add(name)
+            return default
+        value = self.raw(name)
+        if not isinstance(value, bool):
+            raise FleetsimInputError(f"{self.key(name)}: must be true or false, got {value!r}")
+        return value
+
+    def finish(self) -> None:
+        """Reject keys nobody asked for, with the nearest known key as a hint."""
+        for name in self.data:
+            if name not in self.used:
+                hint = difflib.get_close_matches(name, sorted(self.used), n=1)
+                suggestion = f" (did you mean {hint[0]!r}?)" if hint else ""
+                allowed = ", ".join(sorted(self.used))
+                raise FleetsimInputError(f"{self.key(name)}: unknown key{suggestion}; "
+                                         f"allowed here: {allowed}")
+
+
+def check_number(key, value, low=None, high=None, low_open=False, high_open=False) -> float:
+    """One finite number inside a range, or a one-line error naming ``key``."""
+    wanted = describe_range(low, high, low_open, high_open)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise FleetsimInputError(f"{key}: must be {wanted}, got {value!r}")
+    value = float(value)
+    if (not math.isfinite(value)
+            or (low is not None and (value <= low if low_open else value < low))
+            or (high is not None and (value >= high if high_open else value > high))):
+        raise FleetsimInputError(f"{key}: must be {wanted}, got {value:g}")
+    return value
+
+
+def attribute_bounds(name: str) -> dict:
+    low, high, low_open = VEHICLE_ATTRIBUTES[name]
+    return dict(low=low, high=high, low_open=low_open, high_open=name in HIGH_OPEN)
+
+
+# ------------------------------------------------------------------------------------------------
+# Sections
+
+
+def _environment(t: _Table) -> Environment:
+    if t.has("pressure_inhg") and t.has("altitude"):
+        raise FleetsimInputError(f"{t.key('altitude')}: give pressure_inhg or altitude, not both")
+    altitude = t.string("altitude", None, choices=tuple(ALTITUDE_PRESSURE_INHG))
+    pressure = t.number("pressure_inhg", LOW_ALTITUDE_PRESSURE_INHG,
+                        low=PRESSURE_RANGE_INHG[0], high=PRESSURE_RANGE_INHG[1])
+    if altitude is not None:
+        pressure = ALTITUDE_PRESSURE_INHG[altitude]
+    if t.has("ambient_f") == t.has("diurnal"):
+        raise FleetsimInputError(f"{t.key('ambient_f')}: give exactly one of ambient_f "
+                                 "(hourly °F, 24·n values) or diurnal = {min_f, max_f, shape}")
+    if t.has("ambient_f"):
+        values = t.raw("ambient_f")
+        key = t.key("ambient_f")
+        if not isinstance(values, list) or not values or len(values) % 24:
+            n = len(values) if isinstance(values, list) else type(values).__name__
+            raise FleetsimInputError(f"{key}: must be a list of 24·n hourly temperatures, got {n}")
+        ambient = tuple(check_number(f"{key}[{i}]", v, *TEMP_RANGE_F) for i, v in enumerate(values))
+    else:
+        d = _Table(t.raw("diurnal"), t.key("diurnal"))
+        low = d.number("min_f", required=True, low=TEMP_RANGE_F[0], high=TEMP_RANGE_F[1])
+        high = d.number("max_f", required=True, low=TEMP_RANGE_F[0], high=TEMP_RANGE_F[1])
+        shape = d.string("shape", "sine", choices=DIURNAL_SHAPES)
+        d.finish()
+        if high < low:
+            raise FleetsimInputError(f"{d.key('max_f')}: must be >= min_f ({low:g}), got {high:g}")
+        ambient = diurnal_profile(low, high, shape)
+    model = t.string("tank_temperature", "ambient", choices=TANK_TEMPERATURE_MODELS)
+    t.finish()
+    return Environment(pressure_inhg=pressure, ambient_f=ambient, tank_temperature=model)
+
+
+def diurnal_profile(min_f: float, max_f: float, shape: str) -> tuple[float, ...]:
+    """24 hourly temperatures [°F], minimum at hour 0 and maximum at hour 12.
+
+    ``sine``: ``min + (max − min)·(1 − cos(2π·h/24))/2``; ``triangle``: linear up for 12 hours,
+    linear down for 12.
+    """
+    span = max_f - min_f
+    if shape == "sine":
+        return tuple(min_f + span * (1 - math.cos(2 * math.pi * h / 24)) / 2 for h in range(24))
+    return tuple(min_f + span * (1 - abs(h - 12) / 12) for h in range(24))
+
+
+def _events(raw, days: int) -> tuple[Event, ...]:
+    if raw is None:
+        return (Event("park", 24 * days),)
+    if not isinstance(raw, list) or not raw:
+        raise FleetsimInputError("events: must be a non-empty array of [[events]] tables")
+    events = []
+    for i, item in enumerate(raw):
+        t = _Table(item, f"events[{i}]")
+        kind = t.string("type", None, choices=("park", "drive"))
+        if kind is None:
+            raise FleetsimInputError(f"events[{i}].type: required, one of 'park', 'drive'")
+        if kind == "park":
+            hours = t.integer("hours", None, low=1)
+            if hours is None:
+                raise FleetsimInputError(f"events[{i}].hours: required for a park, "
+                                         "a whole number >= 1")
+            events.append(Event("park", hours))
+        else:
+            if i == 0:
+                raise FleetsimInputError("events[0].type: the timeline must start with a park, "
+                                         "got 'drive'")
+            purge = t.number("purge_fraction", required=True, low=0.0, high=1.0)
+            events.append(Event("drive", t.integer("hours", 0, low=0), purge))
+        t.finish()
+    return tuple(events)
+
+
+def _attribute(key: str, value, name: str) -> Attribute:
+    bounds = attribute_bounds(name)
+    if not isinstance(value, dict):
+        return check_number(key, value, **bounds)
+    t = _Table(value, key)
+    dist = t.string("dist", None, choices=tuple(DISTRIBUTIONS))
+    if dist is None:
+        raise FleetsimInputError(f"{key}.dist: required, one of {', '.join(DISTRIBUTIONS)}")
+    params: list[tuple[str, Any]] = []
+    if dist == "empirical":
+        values = t.raw("values")
+        if not isinstance(values, list) or not values:
+            raise FleetsimInputError(f"{key}.values: must be a non-empty list of numbers")
+        vals = tuple(check_number(f"{key}.values[{i}]", v, **bounds) for i, v in enumerate(values))
+        params.append(("values", vals))
+        if t.has("weights"):
+            weights = t.raw("weights")
+            if not isinstance(weights, list) or len(weights) != len(vals):
+                raise FleetsimInputError(f"{key}.weights: must be a list as long as values "
+                                         f"({len(vals)})")
+            ws = tuple(check_number(f"{key}.weights[{i}]", w, low=0.0)
+                       for i, w in enumerate(weights))
+            if sum(ws) <= 0:
+                raise FleetsimInputError(f"{key}.weights: must not all be 0")
+            params.append(("weights", ws))
+    else:
+        for p in DISTRIBUTIONS[dist]:
+            positive = p == "sd"
+            params.append((p, t.number(p, required=True, low=0.0 if positive else None,
+                                       low_open=positive and dist == "lognormal")))
+        if dist == "uniform" and params[1][1] < params[0][1]:
+            raise FleetsimInputError(f"{key}.high: must be >= low ({params[0][1]:g})")
+        if dist == "lognormal" and params[0][1] <= 0:
+            raise FleetsimInputError(f"{key}.mean: must be > 0 for a lognormal, "
+                                     f"got {params[0][1]:g}")
+    lo = t.number("min", None, **{k: v for k, v in bounds.items()})
+    hi = t.number("max", None, **{k: v for k, v in bounds.items()})
+    if lo is not None and hi is not None and hi < lo:
+        raise FleetsimInputError(f"{key}.max: must be >= min ({lo:g}), got {hi:g}")
+    t.finish()
+    return Distribution(dist, tuple(params), lo, hi)
+
+
+def _group(t: _Table, index: int, base_dir: Path) -> Group:
+    name = t.string("name", None)
+    if name is None or not NAME_PATTERN.match(name):
+        raise FleetsimInputError(f"{t.key('name')}: required, letters, digits, '-' and '_', "
+                                 f"got {name!r}")
+    weight = t.number("weight", 1.0, low=0.0)
+    correlation = t.number("tank_canister_correlation", 0.0, low=-1.0, high=1.0)
+    table = None
+    if t.has("table"):
+        rel = t.string("table")
+        table = (base_dir / rel).resolve()
+        if table.suffix.lower() not in TABLE_SUFFIXES:
+            raise FleetsimInputError(f"{t.key('table')}: must be a .csv or .parquet file, "
+                                     f"got {rel!r}")
+        if not table.is_file():
+            raise FleetsimInputError(f"{t.key('table')}: file not found: {rel} "
+                                     f"(paths are relative to the scenario file)")
+    published = t.string("published_curve", None, choices=tuple(PUBLISHED_CURVES))
+    published_capacity = t.number("published_capacity_g", None, low=0.0, low_open=True)
+    attributes = []
+    for attr in VEHICLE_ATTRIBUTES:
+        if t.has(attr):
+            attributes.append((attr, _attribute(t.key(attr), t.raw(attr), attr)))
+    if table is None:
+        vehicles = t.integer("vehicles", None, low=1)
+        if vehicles is None:
+            raise FleetsimInputError(f"{t.key('vehicles')}: required without a table, "
+                                     "a whole number >= 1")
+        names = dict(attributes)
+        if "canister_g" not in names:
+            raise FleetsimInputError(f"{t.key('canister_g')}: required without a table, "
+                                     "a number > 0 or a distribution")
+        if "tank_gal" not in names and "headspace_gal" not in names:
+            raise FleetsimInputError(f"{t.key('tank_gal')}: required without a table "
+                                     "(or give headspace_gal)")
+    else:
+        vehicles = 0  # counted when the table is read
+    t.finish()
+    if table is not None:
+        for attr, spec in attributes:
+            if isinstance(spec, Distribution):
+                raise FleetsimInputError(f"{t.key(attr)}: a table group takes plain numbers only "
+                                         "(its table holds the per-vehicle values)")
+    return Group(name=name, weight=weight, vehicles=vehicles, attributes=tuple(attributes),
+                 table=table, tank_canister_correlation=correlation, published_curve=published,
+                 published_capacity_g=published_capacity)
+
+
+def parse_scenario(text: str, base_dir: Path = Path(".")) -> Scenario:
+    """Parse and validate scenario TOML text (paths resolve against ``base_dir``)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise FleetsimInputError(f"scenario: not valid TOML: {exc}") from None
+    top = _Table(data, "")
+    s = _Table(top.raw("scenario", {}), "scenario")
+    name = s.string("name", None)
+    if name is None or not NAME_PATTERN.match(name):
+        raise FleetsimInputError(f"scenario.name: required, letters, digits, '-' and '_', "
+                                 f"got {name!r}")
+    description = s.string("description", "")
+    seed = s.integer("seed", 0, low=0)
+    engine = s.string("engine", "vectorized", choices=ENGINES)
+    days = s.integer("days", 3, low=1, high=3650)
+    s.finish()
+
+    environment = _environment(_Table(top.raw("environment", {}), "environment"))
+    f = _Table(top.raw("fuel", {}), "fuel")
+    fuel = Fuel(f.number("rvp_psi", required=True, low=RVP_RANGE_PSI[0], high=RVP_RANGE_PSI[1]),
+                f.number("ethanol_pct", 0.0, low=0.0, high=100.0))
+    f.finish()
+    c = _Table(top.raw("canister", {}), "canister")
+    canister = Canister(
+        backpurge_fraction=c.number("backpurge_fraction", 0.238, low=0.0, high=1.0),
+        initial_load_g=c.number("initial_load_g", 0.0, low=0.0),
+        backpurge_reference_drop_f=c.number("backpurge_reference_drop_f", None, low=0.0,
+                                            low_open=True),
+    )
+    c.finish()
+    events = _events(top.raw("events"), days)
+
+    raw_groups = top.raw("groups")
+    if not isinstance(raw_groups, list) or not raw_groups:
+        raise FleetsimInputError("groups: the fleet is empty; give at least one [[groups]] table")
+    groups = tuple(_group(_Table(g, f"groups[{i}]"), i, base_dir)
+                   for i, g in enumerate(raw_groups))
+    seen = set()
+    for i, g in enumerate(groups):
+        if g.name in seen:
+            raise FleetsimInputError(f"groups[{i}].name: must be unique, {g.name!r} repeats")
+        seen.add(g.name)
+    if sum(g.weight for g in groups) <= 0:
+        raise FleetsimInputError("groups: weights must not all be 0")
+
+    a = _Table(top.raw("aggregate", {}), "aggregate")
+    aggregate = Aggregate(
+        published_curve=a.string("published_curve", None, choices=tuple(PUBLISHED_CURVES)),
+        published_capacity_g=a.number("published_capacity_g", None, low=0.0, low_open=True),
+    )
+    a.finish()
+    o = _Table(top.raw("output", {}), "output")
+    output = Output(hourly_vehicles=o.boolean("hourly_vehicles", False),
+                    trace_vehicles=o.integer("trace_vehicles", 200, low=0, high=100_000),
+                    chunk_size=o.integer("chunk_size", 250_000, low=1))
+    o.finish()
+    an = _Table(top.raw("analysis", {}), "analysis")
+    analysis = Analysis(curve_max_tvg_g=an.number("curve_max_tvg_g", None, low=0.0, low_open=True),
+                        curve_points=an.integer("curve_points", 201, low=10, high=100_000),
+                        fit_curve=an.string("fit_curve", "weighted",
+                                            choices=("weighted", "normalized")))
+    an.finish()
+    top.finish()
+    return Scenario(name=name, description=description, seed=seed, engine=engine,
+                    environment=environment, fuel=fuel, canister=canister, events=events,
+                    groups=groups, aggregate=aggregate, output=output, analysis=analysis,
+                    source_text=text, base_dir=base_dir)
+
+
+def load_scenario(path) -> Scenario:
+    """Read and validate a scenario file; vehicle tables are checked when the fleet is built."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise FleetsimInputError(f"scenario: file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FleetsimInputError(f"scenario: cannot read {path}: {exc}") from None
+    return parse_scenario(text, base_dir=path.resolve().parent)
