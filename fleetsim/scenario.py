@@ -72,6 +72,7 @@ class Group:
     table: Path | None = None
     tank_canister_correlation: float = 0.0
     published_curve: str | None = None  # for the aggregate-published method and comparisons
+    average_capacity_g: float | None = None  # K̄; default: the weighted mean canister_g
     published_capacity_g: float | None = None
 
     def attribute(self, key: str, default=None):
@@ -388,6 +389,7 @@ def _group(t: _Table, index: int, base_dir: Path) -> Group:
                                      f"(paths are relative to the scenario file)")
     published = t.string("published_curve", None, choices=tuple(PUBLISHED_CURVES))
     published_capacity = t.number("published_capacity_g", None, low=0.0, low_open=True)
+    average_capacity = t.number("average_capacity_g", None, low=0.0, low_open=True)
     attributes = []
     for attr in VEHICLE_ATTRIBUTES:
         if t.has(attr):
@@ -414,7 +416,7 @@ def _group(t: _Table, index: int, base_dir: Path) -> Group:
                                          "(its table holds the per-vehicle values)")
     return Group(name=name, weight=weight, vehicles=vehicles, attributes=tuple(attributes),
                  table=table, tank_canister_correlation=correlation, published_curve=published,
-                 published_capacity_g=published_capacity)
+                 published_capacity_g=published_capacity, average_capacity_g=average_capacity)
 
 
 def parse_scenario(text: str, base_dir: Path = Path(".")) -> Scenario:

@@ -49,12 +49,11 @@ def simulated_curve(trace_tvg_g, trace_tvv_g, trace_weight, grid_g):
     return tvv, covered / max(float(np.sum(trace_weight)), 1e-300)
 
 
-def group_curves(grid_g, effective_capacity_g, capacity_fraction, canister_g, weight):
+def group_curves(grid_g, effective_capacity_g, capacity_fraction, average_capacity, weight):
     """The ``weighted`` (IV.a) and ``normalized`` (VI) curves of a group on a grid [g].
 
-    The normalized curve uses the group's weighted average theoretical capacity K̄.
+    The normalized curve converts back with the group's average theoretical capacity K̄ [g].
     """
-    average_capacity = float(np.average(canister_g, weights=weight))
     return {
         "weighted": weighted_fleet_curve(grid_g, effective_capacity_g, weight),
         "normalized": normalized_curve(grid_g, capacity_fraction, average_capacity, weight),

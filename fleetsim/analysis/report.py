@@ -51,13 +51,13 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
         # Curves of the group (report IV.a and VI), on one grid.
         grid = curve_grid(float(caps.max()), scenario.analysis.curve_max_tvg_g,
                           scenario.analysis.curve_points)
-        curves = group_curves(grid, caps, fractions, canisters, weight)
+        k_bar = g.average_capacity_g or float(np.average(canisters, weights=weight))
+        curves = group_curves(grid, caps, fractions, k_bar, weight)
         tr_w = tot.trace("weight")
         if len(tr_w):
             curves["simulated"], share = simulated_curve(tot.trace("tvg_g"), tot.trace("tvv_g"),
                                                          tr_w, grid)
         fits: dict[str, FitResult] = {}
-        k_bar = float(np.average(canisters, weights=weight))
         for points in FIT_POINTS:
             for slope_one in (False, True):
                 fit = fit_hyperbola(grid, curves[points], slope_one=slope_one, capacity_g=k_bar,

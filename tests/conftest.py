@@ -1,0 +1,50 @@
+"""Shared helpers for the test-suite: small scenarios written on the fly."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "scenarios"
+
+
+def scenario_text(groups: str = "", *, name: str = "t", days: int = 3, extra: str = "",
+                  environment: str = 'diurnal = { min_f = 65.0, max_f = 105.0, shape = "sine" }',
+                  fuel: str = "rvp_psi = 10.0", canister: str = "backpurge_fraction = 0.35",
+                  engine: str = "vectorized", events: str = "") -> str:
+    groups = groups or textwrap.dedent("""
+        [[groups]]
+        name = "g"
+        vehicles = 1
+        headspace_gal = 10.5
+        canister_g = 80.0
+        """)
+    return textwrap.dedent(f"""
+        [scenario]
+        name = "{name}"
+        seed = 7
+        engine = "{engine}"
+        days = {days}
+
+        [environment]
+        {environment}
+
+        [fuel]
+        {fuel}
+
+        [canister]
+        {canister}
+        """) + events + groups + extra
+
+
+@pytest.fixture
+def write_scenario(tmp_path):
+    def _write(text: str, file_name: str = "s.toml") -> Path:
+        path = tmp_path / file_name
+        path.write_text(text)
+        return path
+
+    return _write
