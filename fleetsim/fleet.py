@@ -1,4 +1,4 @@
-"""The fleet as arrays (struct of arrays): sampled from a group's distributions or read from a table.
+"""The fleet as arrays, sampled from a group's distributions or read from a table.
 
 Randomness is drawn in fixed blocks of :data:`SAMPLING_BLOCK` vehicles, each from its own
 ``numpy.random.SeedSequence(seed, spawn_key=(group_index, block))``, so a vehicle's attributes
@@ -132,13 +132,13 @@ def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
         df = pd.read_parquet(path) if path.suffix.lower() == ".parquet" else pd.read_csv(path)
     except Exception as exc:  # noqa: BLE001 - any reader failure is the user's malformed file
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise FleetsimInputError(f"{key}: cannot read {path.name}: {first}") from None
+        raise FleetsimInputError(f"{key}: {path.name}: cannot read it: {first}") from None
     unknown = [c for c in df.columns if c not in TABLE_COLUMNS]
     if unknown:
-        raise FleetsimInputError(f"{key}: unknown column {unknown[0]!r} in {path.name}; "
+        raise FleetsimInputError(f"{key}: {path.name}: unknown column {unknown[0]!r}; "
                                  f"allowed: {', '.join(TABLE_COLUMNS)}")
     if df.empty:
-        raise FleetsimInputError(f"{key}: {path.name} has no vehicles")
+        raise FleetsimInputError(f"{key}: {path.name}: has no vehicles")
     for col in df.columns:
         if col in dict(group.attributes):
             raise FleetsimInputError(f"groups[{gi}].{col}: given both as a group value and as a "
@@ -162,17 +162,17 @@ def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise FleetsimInputError(
-                f"{key}: {path.name} row {row + 2} column {col}: must be "
+                f"{key}: {path.name}: row {row + 2} column {col}: must be "
                 f"{describe_range(low, high, low_open, high_open)}, got {df[col].iloc[row]!r}")
         df[col] = values
     if df["weight"].sum() <= 0:
-        raise FleetsimInputError(f"{key}: {path.name} weights must not all be 0")
+        raise FleetsimInputError(f"{key}: {path.name}: weights must not all be 0")
     has = set(df.columns) | set(dict(group.attributes))
     if "canister_g" not in has:
-        raise FleetsimInputError(f"{key}: {path.name} needs a canister_g column "
+        raise FleetsimInputError(f"{key}: {path.name}: needs a canister_g column "
                                  f"(or the group's canister_g)")
     if "tank_gal" not in has and "headspace_gal" not in has:
-        raise FleetsimInputError(f"{key}: {path.name} needs tank_gal (with fill_fraction) or "
+        raise FleetsimInputError(f"{key}: {path.name}: needs tank_gal (with fill_fraction) or "
                                  f"headspace_gal")
     return df.reset_index(drop=True)
 

@@ -1,4 +1,4 @@
-"""Figures of a run folder (matplotlib PNGs in ``figures/``), like the report's Figures 12, 19–25."""
+"""Figures of a run folder (PNGs in ``figures/``), like the report's Figures 12 and 19–25."""
 
 from __future__ import annotations
 

@@ -21,10 +21,16 @@ import pandas as pd
 
 from fleetsim import __version__
 from fleetsim.engine import agents, vectorized
-from fleetsim.engine.results import DAILY_FIELDS, HOURLY_FIELDS, ChunkResult
+from fleetsim.engine.results import (
+    DAILY_FIELDS,
+    HOURLY_FIELDS,
+    ChunkResult,
+    block_sums,
+    snap_chunk_size,
+)
 from fleetsim.engine.timeline import Timeline, build_timeline
 from fleetsim.errors import FleetsimInputError
-from fleetsim.fleet import FleetChunk, FleetPlan, plan_fleet
+from fleetsim.fleet import FleetChunk, plan_fleet
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.progress import Progress
 from fleetsim.scenario import Scenario
@@ -42,10 +48,10 @@ class GroupTotals:
 
     name: str
     n_steps: int
-    hourly: dict[str, np.ndarray] = field(default_factory=dict)
-    weight_sum: float = 0.0
-    sums: dict[str, float] = field(default_factory=dict)  # Σ w·attribute, NaN-aware
-    sums_weight: dict[str, float] = field(default_factory=dict)  # Σ w where attribute is known
+    hourly_blocks: dict[str, list] = field(default_factory=dict)
+    weight_blocks: list = field(default_factory=list)
+    sum_blocks: dict[str, list] = field(default_factory=dict)  # block sums of w·attribute
+    known_blocks: dict[str, list] = field(default_factory=dict)  # of w where it is known
     effective_capacity_g: list = field(default_factory=list)
     capacity_fraction: list = field(default_factory=list)
     canister_g: list = field(default_factory=list)
@@ -57,14 +63,14 @@ class GroupTotals:
 
     def add(self, chunk: FleetChunk, res: ChunkResult) -> None:
         for f in HOURLY_FIELDS:
-            self.hourly[f] = self.hourly.get(f, np.zeros(self.n_steps)) + res.hourly[f]
-        self.weight_sum += res.weight_sum
+            self.hourly_blocks.setdefault(f, []).append(res.hourly[f])
+        self.weight_blocks.append(res.weight)
         w = chunk.weight
         for col in _VEHICLE_COLUMNS[1:]:
             values = getattr(chunk, col)
             known = np.isfinite(values)
-            self.sums[col] = self.sums.get(col, 0.0) + float(w[known] @ values[known])
-            self.sums_weight[col] = self.sums_weight.get(col, 0.0) + float(w[known].sum())
+            self.sum_blocks.setdefault(col, []).append(block_sums(np.where(known, w * values, 0)))
+            self.known_blocks.setdefault(col, []).append(block_sums(np.where(known, w, 0.0)))
         self.effective_capacity_g.append(chunk.effective_capacity_g)
         self.capacity_fraction.append(chunk.capacity_fraction)
         self.canister_g.append(chunk.canister_g)
@@ -76,9 +82,19 @@ class GroupTotals:
         self.traces["weight"].append(w[:n_trace])
         self.n_vehicles += len(chunk)
 
+    @property
+    def weight_sum(self) -> float:
+        return float(np.concatenate(self.weight_blocks).sum())
+
+    @property
+    def hourly(self) -> dict[str, np.ndarray]:
+        """Σ weight·value per park step, added block by block in vehicle order."""
+        return {f: np.concatenate(b, axis=1).sum(axis=1) for f, b in self.hourly_blocks.items()}
+
     def mean(self, col: str) -> float:
-        sw = self.sums_weight.get(col, 0.0)
-        return self.sums[col] / sw if sw > 0 else float("nan")
+        """Weighted mean of a vehicle attribute over the vehicles where it is known."""
+        sw = float(np.concatenate(self.known_blocks[col]).sum())
+        return float(np.concatenate(self.sum_blocks[col]).sum()) / sw if sw > 0 else float("nan")
 
     def array(self, name: str) -> np.ndarray:
         return np.concatenate(getattr(self, name))
@@ -206,8 +222,9 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
     if engine not in (*STEPPERS, "dask"):
         raise FleetsimInputError(f"--engine: must be one of vectorized, agents, dask, "
                                  f"got {engine!r}")
-    hourly_vehicles = scenario.output.hourly_vehicles if hourly_vehicles is None else hourly_vehicles
-    chunk_size = chunk_size or scenario.output.chunk_size
+    if hourly_vehicles is None:
+        hourly_vehicles = scenario.output.hourly_vehicles
+    chunk_size = snap_chunk_size(chunk_size or scenario.output.chunk_size)
     tmp = None
     if out_dir is None:
         tmp = tempfile.TemporaryDirectory(prefix=f"fleetsim-{scenario.name}-")

@@ -45,7 +45,8 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
         weight = tot.array("weight")
         caps, fractions, canisters = (tot.array("effective_capacity_g"),
                                       tot.array("capacity_fraction"), tot.array("canister_g"))
-        per_vehicle = {f: tot.hourly[f] / tot.weight_sum for f in tot.hourly}
+        weight_sum = tot.weight_sum
+        per_vehicle = {f: v / weight_sum for f, v in tot.hourly.items()}
         hourly_parts.append(_hourly_rows("per-vehicle", g.name, timeline, per_vehicle))
 
         # Curves of the group (report IV.a and VI), on one grid.

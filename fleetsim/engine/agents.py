@@ -10,7 +10,13 @@ from __future__ import annotations
 import numpy as np
 import simpy
 
-from fleetsim.engine.results import ChunkResult, forward_fill_days, trace_count
+from fleetsim.engine.results import (
+    HOURLY_FIELDS,
+    ChunkResult,
+    block_sums,
+    forward_fill_days,
+    trace_count,
+)
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.engine.vectorized import HourCallback
 from fleetsim.fleet import FleetChunk
@@ -22,7 +28,7 @@ class VehicleAgent:
     """One parked vehicle: its tank, its canister, its state."""
 
     def __init__(self, i: int, chunk: FleetChunk, timeline: Timeline, res: ChunkResult,
-                 pressure_inhg: float, initial_load_g: float, hourly: dict | None):
+                 pressure_inhg: float, initial_load_g: float, hourly: dict):
         self.i, self.timeline, self.res, self.hourly = i, timeline, res, hourly
         self.weight = float(chunk.weight[i])
         self.headspace_gal = float(chunk.headspace_gal[i])
@@ -36,7 +42,7 @@ class VehicleAgent:
         self.written = np.zeros(timeline.n_days, dtype=bool)
 
     def park_hour(self, k: int) -> None:
-        tl, res, i, w = self.timeline, self.res, self.i, self.weight
+        tl, res, i = self.timeline, self.res, self.i
         t = tl.step_hour[k]
         t_prev, t_now = tl.tank_f[t - 1], tl.tank_f[t]
         d = tl.step_day[k]
@@ -53,15 +59,12 @@ class VehicleAgent:
             self.load_g, purged = canister.cool(self.load_g, retained)
         for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("backpurge_g", purged)):
             res.daily[name][d, i] += value
-            res.hourly[name][k] += w * value
-        res.hourly["load_g"][k] += w * self.load_g
+        for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("backpurge_g", purged),
+                            ("load_g", self.load_g)):
+            self.hourly[name][k, i] = value
         if self.traced:
             for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("load_g", self.load_g)):
                 res.traces[name][i, k] = value
-        if self.hourly is not None:
-            for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("backpurge_g", purged),
-                                ("load_g", self.load_g)):
-                self.hourly[name][k, i] = value
         if tl.day_last_step[k]:
             self.end_of_day(d)
 
@@ -92,9 +95,10 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     """Simulate one chunk with one SimPy process per vehicle; same contract as vectorized."""
     n, n_steps = len(chunk), timeline.n_steps
     res = ChunkResult.empty(timeline.n_days, n, n_steps,
-                            trace_count(chunk.start, n, trace_vehicles), float(chunk.weight.sum()))
-    hourly = ({f: np.zeros((n_steps, n)) for f in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}
-              if on_hour is not None else None)
+                            trace_count(chunk.start, n, trace_vehicles), chunk.weight)
+    # Each agent records its hours here; fleet sums are reduced from it like the vectorized
+    # stepper's (agents run small fleets, so an hours x vehicles array is cheap).
+    hourly = {f: np.zeros((n_steps, n)) for f in HOURLY_FIELDS}
     env = simpy.Environment()
     agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, initial_load_g, hourly)
               for i in range(n)]
@@ -105,9 +109,9 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     for agent in agents:
         column = res.daily["load_end_g"][:, agent.i]
         forward_fill_days(column, agent.written, initial_load_g)
-    # Daily TVG is summed the same way for every vehicle; the vectorized stepper adds the daily
-    # per-gallon sums first, which can differ in the last bit only.
-    if hourly is not None:
+    for name in HOURLY_FIELDS:
+        block_sums(chunk.weight * hourly[name], out=res.hourly[name])
+    if on_hour is not None:
         for k in range(n_steps):
             on_hour(k, hourly["tvg_g"][k], hourly["tvv_g"][k], hourly["backpurge_g"][k],
                     hourly["load_g"][k])

@@ -1,4 +1,10 @@
-"""What a stepper hands back for one chunk of vehicles: arrays, never per-agent objects."""
+"""What a stepper hands back for one chunk of vehicles: arrays, never per-agent objects.
+
+Fleet sums are reduced in fixed blocks of :data:`REDUCTION_BLOCK` vehicles (aligned to the start
+of the group), and the per-block partial sums are added only at the end of the run, in block
+order. Chunks always start on a block boundary, so the floating-point sums, and with them every
+output byte, are the same whatever the chunk size.
+"""
 
 from __future__ import annotations
 
@@ -9,27 +15,62 @@ import numpy as np
 DAILY_FIELDS = ("tvg_g", "tvv_g", "backpurge_g", "drive_purge_g", "load_end_g")
 HOURLY_FIELDS = ("tvg_g", "tvv_g", "backpurge_g", "load_g")
 TRACE_FIELDS = ("tvg_g", "tvv_g", "load_g")
+REDUCTION_BLOCK = 4096
+
+
+def n_blocks(n: int) -> int:
+    return -(-n // REDUCTION_BLOCK)
+
+
+def block_sums(values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Sums over consecutive blocks of REDUCTION_BLOCK vehicles (the last may be short).
+
+    ``values`` has vehicles on its last axis; the result has blocks there instead.
+    """
+    n = values.shape[-1]
+    full = n // REDUCTION_BLOCK * REDUCTION_BLOCK
+    if out is None:
+        out = np.empty(values.shape[:-1] + (n_blocks(n),))
+    if full:
+        head = values[..., :full].reshape(values.shape[:-1] + (-1, REDUCTION_BLOCK))
+        np.sum(head, axis=-1, out=out[..., : full // REDUCTION_BLOCK])
+    if full < n:
+        out[..., -1] = values[..., full:].sum(axis=-1)
+    return out
+
+
+def snap_chunk_size(chunk_size: int) -> int:
+    """Chunk sizes are rounded up to whole reduction blocks."""
+    return max(1, -(-chunk_size // REDUCTION_BLOCK)) * REDUCTION_BLOCK
 
 
 @dataclass
 class ChunkResult:
-    """Per-vehicle daily totals, weighted hourly sums of the chunk, and traces of a sample.
+    """Per-vehicle daily totals, block sums of weighted hourly values, traces of a sample.
 
-    daily[f] has shape (n_days, n_vehicles); hourly[f] (n_steps,) holds Σ weight·value over the
-    chunk's vehicles; traces[f] (n_trace, n_steps) holds the first ``n_trace`` vehicles' hours.
+    daily[f] has shape (n_days, n_vehicles); hourly[f] (n_steps, n_blocks) holds the block sums
+    of weight·value; traces[f] (n_trace, n_steps) holds the first ``n_trace`` vehicles' hours;
+    weight (n_blocks,) the block sums of the weights.
     """
 
     daily: dict[str, np.ndarray]
     hourly: dict[str, np.ndarray]
     traces: dict[str, np.ndarray]
-    weight_sum: float
+    weight: np.ndarray
 
     @classmethod
-    def empty(cls, n_days: int, n: int, n_steps: int, n_trace: int, weight_sum: float):
+    def empty(cls, n_days: int, n: int, n_steps: int, n_trace: int, weight: np.ndarray):
         return cls(daily={f: np.zeros((n_days, n)) for f in DAILY_FIELDS},
-                   hourly={f: np.zeros(n_steps) for f in HOURLY_FIELDS},
+                   hourly={f: np.zeros((n_steps, n_blocks(n))) for f in HOURLY_FIELDS},
                    traces={f: np.zeros((n_trace, n_steps)) for f in TRACE_FIELDS},
-                   weight_sum=weight_sum)
+                   weight=block_sums(weight))
+
+    @property
+    def weight_sum(self) -> float:
+        return float(self.weight.sum())
+
+    def hourly_sum(self, name: str) -> np.ndarray:
+        return self.hourly[name].sum(axis=1)
 
 
 def trace_count(chunk_start: int, n: int, trace_vehicles: int) -> int:

@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 import simpy
 
-from fleetsim.engine.results import ChunkResult, forward_fill_days, trace_count
+from fleetsim.engine.results import ChunkResult, block_sums, forward_fill_days, trace_count
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.fleet import FleetChunk
 from fleetsim.physics import canister
@@ -47,21 +47,26 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     n, n_steps = len(chunk), timeline.n_steps
     n_trace = trace_count(chunk.start, n, trace_vehicles)
     w = chunk.weight
-    res = ChunkResult.empty(timeline.n_days, n, n_steps, n_trace, float(w.sum()))
+    res = ChunkResult.empty(timeline.n_days, n, n_steps, n_trace, w)
     headspace, capacity = chunk.headspace_gal, chunk.effective_capacity_g
     per_gal, fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
     one_fuel = per_gal.shape[0] == 1
-    w_headspace = float(w @ headspace)
-    bp = chunk.backpurge_fraction
-    one_bp = bool(np.all(bp == bp[0])) if n else True
+    # Backpurge retention is computed per distinct fraction (like the fuels), always through the
+    # same array path, so a value does not depend on which other vehicles share the chunk.
+    bp_values, bp_index = np.unique(chunk.backpurge_fraction, return_inverse=True)
+    one_bp = len(bp_values) == 1
     t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
     day, day_end = timeline.step_day, timeline.day_last_step
 
     load = np.full(n, initial_load_g)
-    tvg, tvv, flow, scratch = (np.zeros(n) for _ in range(4))
+    tvg, tvv, flow, scratch, weighted = (np.zeros(n) for _ in range(5))
     zeros = np.zeros(n)
     written = np.zeros(timeline.n_days, dtype=bool)
     daily, hourly, traces = res.daily, res.hourly, res.traces
+
+    def weighted_sums(name: str, k: int, values: np.ndarray) -> None:
+        np.multiply(w, values, out=weighted)
+        block_sums(weighted, out=hourly[name][k])
 
     def step(k: int) -> None:
         d = day[k]
@@ -71,18 +76,18 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
             np.multiply(headspace, g, out=tvg)
             canister.warm(load, tvg, capacity, out_load=load, out_tvv=tvv, scratch=scratch)
             daily["tvv_g"][d] += tvv
-            hourly["tvg_g"][k] = g * w_headspace if one_fuel else w @ tvg
-            hourly["tvv_g"][k] = w @ tvv
+            weighted_sums("tvg_g", k, tvg)
+            weighted_sums("tvv_g", k, tvv)
             vented = tvv
         elif t_now[k] < t_prev[k]:
             drop = t_prev[k] - t_now[k]
-            retained = canister.backpurge_factor(bp[0] if one_bp else bp, drop,
-                                                 timeline.reference_drop_f)
-            canister.cool(load, retained, out_load=load, out_backpurge=flow)
+            retained = canister.backpurge_factor(bp_values, drop, timeline.reference_drop_f)
+            canister.cool(load, retained[0] if one_bp else retained[bp_index], out_load=load,
+                          out_backpurge=flow)
             daily["backpurge_g"][d] += flow
-            hourly["backpurge_g"][k] = w @ flow
+            weighted_sums("backpurge_g", k, flow)
             purged = flow
-        hourly["load_g"][k] = w @ load
+        weighted_sums("load_g", k, load)
         if n_trace:
             traces["tvg_g"][:, k] = tvg[:n_trace] if vented is tvv else 0.0
             traces["tvv_g"][:, k] = vented[:n_trace]

@@ -26,6 +26,11 @@ def check_target(out_dir: Path, force: bool) -> None:
         raise FleetsimInputError(f"--out: {out_dir} exists and is not a folder")
 
 
+#: Rows per Parquet row group of a streamed table. Rows are re-cut to this size as they arrive,
+#: so the files do not depend on how the run was chunked.
+ROW_GROUP_ROWS = 1 << 20
+
+
 class RunWriter:
     """Streams Parquet tables into a hidden sibling folder and renames it into place on commit."""
 
@@ -39,24 +44,39 @@ class RunWriter:
         self.tmp.mkdir()
         self.sha = scenario_sha256
         self.streams: dict[str, pq.ParquetWriter] = {}
+        self.pending: dict[str, list[pa.Table]] = {}
         self.rows: dict[str, int] = {}
 
     def path(self, name: str) -> Path:
         return self.tmp / name
 
-    def append(self, table: str, data, file_name: str | None = None) -> None:
-        """Append one row group to a streamed table (opened on first use)."""
+    def append(self, table: str, data) -> None:
+        """Append rows to a streamed table; full row groups are written as they fill."""
         arrow = sch.to_arrow(table, data, self.sha)
         if table not in self.streams:
-            self.streams[table] = pq.ParquetWriter(self.path(file_name or f"{table}.parquet"),
-                                                   arrow.schema)
-        self.streams[table].write_table(arrow)
+            self.streams[table] = pq.ParquetWriter(self.path(f"{table}.parquet"), arrow.schema)
+        pending = self.pending.setdefault(table, [])
+        pending.append(arrow)
         self.rows[table] = self.rows.get(table, 0) + arrow.num_rows
+        buffered = sum(t.num_rows for t in pending)
+        if buffered >= ROW_GROUP_ROWS:
+            whole = pa.concat_tables(pending)
+            cut = buffered // ROW_GROUP_ROWS * ROW_GROUP_ROWS
+            self.streams[table].write_table(whole.slice(0, cut), row_group_size=ROW_GROUP_ROWS)
+            self.pending[table] = [whole.slice(cut)]
+
+    def close(self, table: str) -> None:
+        """Write what is buffered of a streamed table and close its file."""
+        writer = self.streams.pop(table)
+        pending = [t for t in self.pending.pop(table, []) if t.num_rows]
+        if pending:
+            writer.write_table(pa.concat_tables(pending), row_group_size=ROW_GROUP_ROWS)
+        writer.close()
 
     def write(self, table: str, data) -> None:
         """Write a whole (small) table in one go."""
         self.append(table, data)
-        self.streams.pop(table).close()
+        self.close(table)
 
     def write_empty(self, table: str) -> None:
         schema = sch.schema(table, self.sha)
@@ -64,9 +84,8 @@ class RunWriter:
         self.rows[table] = 0
 
     def close_streams(self) -> None:
-        for writer in self.streams.values():
-            writer.close()
-        self.streams.clear()
+        for table in list(self.streams):
+            self.close(table)
 
     def commit(self, manifest: dict) -> Path:
         """Close everything, write the manifest with file hashes, and move the folder into place."""
@@ -93,6 +112,7 @@ class RunWriter:
             except Exception:  # noqa: BLE001 - best effort while unwinding another error
                 pass
         self.streams.clear()
+        self.pending.clear()
         shutil.rmtree(self.tmp, ignore_errors=True)
 
 

@@ -1,0 +1,48 @@
+"""Tier 1: the aggregate (DELTA/MOVES) method against MOVES' worked case (MODEL.md §6)."""
+
+import numpy as np
+import pytest
+
+from fleetsim.aggregate import AverageVehicle, moves_daily_x, run_aggregate
+from fleetsim.engine.timeline import build_timeline
+from fleetsim.params.hyperbola_sets import MOVES_T1
+from fleetsim.physics.vapor import tank_vapor_generated
+from fleetsim.scenario import parse_scenario
+
+from .conftest import scenario_text
+
+MOVES_X = [25.48, 44.90, 59.70, 70.98, 79.57]  # MODEL.md §6, days 1–5
+
+
+def test_moves_daily_recurrence():
+    tvg_day = tank_vapor_generated(9.0, 72.0, 96.0, headspace_gal=19.1 * 0.6, ethanol_pct=10.0)
+    assert moves_daily_x(tvg_day, 137.5, 0.238, 5) == pytest.approx(MOVES_X, abs=0.006)
+
+
+def test_hourly_aggregate_reproduces_the_daily_form():
+    """Hour by hour, the X after each day's warming leg is MOVES' X_n."""
+    s = parse_scenario(scenario_text(
+        days=5, environment='diurnal = { min_f = 72.0, max_f = 96.0, shape = "triangle" }',
+        fuel="rvp_psi = 9.0\nethanol_pct = 10.0", canister="backpurge_fraction = 0.238"))
+    tl = build_timeline(s)
+    vehicle = AverageVehicle(19.1 * 0.6, 137.5, 0.238, 9.0, 10.0)
+    out = run_aggregate(vehicle, MOVES_T1, tl, pressure_inhg=29.069)
+    peaks = out["load_g"][11::24]  # end of hour 12 of each day: the top of the warming leg
+    assert peaks == pytest.approx(MOVES_X, abs=0.006)
+    # TVV is the curve's increase: day 1 vents MOVES_T1(25.48) − MOVES_T1(0).
+    day1 = out["tvv_g"][:24].sum()
+    assert day1 == pytest.approx(MOVES_T1(peaks[0]) - MOVES_T1(0.0), rel=1e-9)
+    # Mass drops out of X only through backpurge (X stays below K̄ here).
+    np.testing.assert_allclose(np.cumsum(out["tvg_g"] - out["backpurge_g"]), out["load_g"],
+                               rtol=1e-9)
+
+
+def test_clamp_at_average_capacity_before_backpurge():
+    # Report Figure 6: backpurge starts from the capacity, not from the vented total.
+    s = parse_scenario(scenario_text(days=2))
+    tl = build_timeline(s)
+    g = tank_vapor_generated(10.0, 65.0, 105.0, headspace_gal=10.5)
+    out = run_aggregate(AverageVehicle(10.5, 30.0, 0.35, 10.0, 0.0), lambda x: np.maximum(
+        0.0, np.asarray(x) - 30.0), tl, pressure_inhg=29.069)
+    assert out["load_g"][23] == pytest.approx(30.0 * 0.65)
+    assert out["tvv_g"][:24].sum() == pytest.approx(g - 30.0)

@@ -1,0 +1,58 @@
+"""Tier 1–2: vehicle and fleet TVG–TVV curves (MODEL.md §4)."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from fleetsim.params import e77
+from fleetsim.physics.curves import (
+    WeightedFleetCurve,
+    normalized_curve,
+    vehicle_curve,
+    weighted_fleet_curve,
+)
+
+
+def test_vehicle_curve_is_zero_then_slope_one():
+    assert list(vehicle_curve([0.0, 80.0, 100.0], 80.0)) == [0.0, 0.0, 20.0]
+
+
+def test_weighted_curve_written_out():
+    # Two vehicles, weights 1 and 3, capacities 50 and 100: at X = 120,
+    # (1·70 + 3·20) / 4 = 32.5; at X = 75: (1·25) / 4 = 6.25.
+    y = weighted_fleet_curve([75.0, 120.0], [50.0, 100.0], [1.0, 3.0])
+    assert y == pytest.approx([6.25, 32.5])
+
+
+@given(hnp.arrays(float, st.integers(1, 40), elements=st.floats(0, 400)),
+       st.floats(0, 800))
+def test_sorted_evaluation_equals_the_direct_sum(caps, x):
+    w = np.linspace(0.5, 2.0, len(caps))
+    direct = np.sum(w * np.maximum(0.0, x - caps)) / w.sum()
+    assert WeightedFleetCurve(caps, w)(x) == pytest.approx(direct, rel=1e-9, abs=1e-9)
+
+
+def test_normalized_curve_equals_its_closed_form_on_table4():
+    # MODEL.md §4: TVV(X) = mean_i max(0, X − f_i·K̄), K̄ = 152.8 g for Tier 2.
+    f = np.array([t.capacity_fraction for t in e77.TABLE4_TIER2_BREAKTHROUGH])
+    x = np.linspace(0, 600, 301)
+    closed = np.maximum(0.0, x[:, None] - f * 152.8).mean(axis=1)
+    np.testing.assert_allclose(normalized_curve(x, f, 152.8), closed, rtol=1e-9, atol=1e-12)
+
+
+def test_ideal_fleet_curve_has_no_sharp_knee():
+    # Figure 12: the weighted ideal fleet curve rises gradually, vehicle by vehicle.
+    caps = [r.canister_g for r in e77.TABLE3_TIER2]
+    x = np.linspace(0, 300, 301)
+    slope = np.diff(weighted_fleet_curve(x, caps, 1.0))
+    assert np.all(np.diff(slope) >= -1e-12)  # convex
+    assert 0 < slope[100] < 1  # partly vented between the smallest and largest canister
+
+
+@given(hnp.arrays(float, 10, elements=st.floats(0.1, 1.5)))
+def test_curves_bounded_by_zero_and_tvg(f):
+    x = np.linspace(0, 500, 51)
+    for y in (normalized_curve(x, f, 120.0), weighted_fleet_curve(x, f * 120.0, 1.0)):
+        assert np.all(y >= 0) and np.all(y <= x + 1e-9)

@@ -1,0 +1,159 @@
+"""Tiers 2–3: the two steppers agree, mass balances, identical vehicles scale, the III.d story."""
+
+import textwrap
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fleetsim.engine import agents, vectorized
+from fleetsim.engine.timeline import build_timeline
+from fleetsim.fleet import build_fleet
+from fleetsim.physics.vapor import tank_vapor_generated
+from fleetsim.scenario import parse_scenario
+
+from .conftest import scenario_text
+
+
+def _run(scenario, stepper):
+    fleet = build_fleet(scenario)
+    tl = build_timeline(scenario)
+    return fleet, tl, stepper(fleet, tl, pressure_inhg=scenario.environment.pressure_inhg,
+                              initial_load_g=scenario.canister.initial_load_g,
+                              trace_vehicles=5)
+
+
+def random_scenario(seed, n, days, bp, cold_soak, drives, rho, altitude, init):
+    events = ""
+    if drives:
+        events = textwrap.dedent(f"""
+            [[events]]
+            type = "park"
+            hours = {24 * days - 7}
+            [[events]]
+            type = "drive"
+            purge_fraction = 0.6
+            hours = 3
+            [[events]]
+            type = "park"
+            hours = 30
+            [[events]]
+            type = "drive"
+            purge_fraction = 0.2
+            [[events]]
+            type = "park"
+            hours = 5
+            """)
+    group = textwrap.dedent(f"""
+        [[groups]]
+        name = "a"
+        vehicles = {n}
+        tank_gal = {{ dist = "normal", mean = 18.0, sd = 4.0, min = 6.0 }}
+        fill_fraction = {{ dist = "uniform", low = 0.05, high = 0.95 }}
+        canister_g = {{ dist = "lognormal", mean = 110.0, sd = 40.0, min = 10.0 }}
+        capacity_fraction = {{ dist = "empirical", values = [0.3, 0.8, 1.2], weights = [1, 2, 1] }}
+        rvp_psi = {{ dist = "empirical", values = [7.0, 9.0, 11.5] }}
+        ethanol_pct = {{ dist = "empirical", values = [0.0, 10.0] }}
+        backpurge_fraction = {{ dist = "uniform", low = 0.0, high = 0.6 }}
+        tank_canister_correlation = {rho}
+
+        [[groups]]
+        name = "b"
+        weight = 0.4
+        vehicles = {max(1, n // 2)}
+        tank_gal = 25.0
+        canister_g = 150.0
+        """)
+    env = ('altitude = "high"\n' if altitude else "") + (
+        "ambient_f = [" + ", ".join(f"{70 + 18 * np.sin(h / 24 * 6.283) + (h % 5):.3f}"
+                                    for h in range(48)) + "]\n"
+        + ('tank_temperature = "moves-cold-soak"' if cold_soak else ""))
+    text = scenario_text(group, days=days, environment=env, events=events,
+                         canister=f"backpurge_fraction = {bp}\ninitial_load_g = {init}")
+    return parse_scenario(text.replace("seed = 7", f"seed = {seed}"))
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31), st.integers(1, 25), st.integers(1, 4), st.floats(0.0, 0.9),
+       st.booleans(), st.booleans(), st.floats(-0.9, 0.9), st.booleans(), st.floats(0, 40))
+def test_agents_and_vectorized_agree_on_random_fleets(seed, n, days, bp, cold_soak, drives,
+                                                      rho, altitude, init):
+    s = random_scenario(seed, n, days, bp, cold_soak, drives, rho, altitude, init)
+    _, _, a = _run(s, agents.run_chunk)
+    _, _, v = _run(s, vectorized.run_chunk)
+    for name in a.daily:
+        np.testing.assert_allclose(v.daily[name], a.daily[name], rtol=1e-9, atol=1e-9,
+                                   err_msg=name)
+    for name in a.hourly:
+        np.testing.assert_allclose(v.hourly[name], a.hourly[name], rtol=1e-9, atol=1e-12,
+                                   err_msg=name)
+    for name in a.traces:
+        np.testing.assert_allclose(v.traces[name], a.traces[name], rtol=1e-9, atol=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31), st.integers(1, 60), st.integers(1, 6), st.floats(0.0, 1.0),
+       st.booleans(), st.booleans(), st.floats(0, 40))
+def test_mass_balance_on_random_fleets(seed, n, days, bp, cold_soak, drives, init):
+    s = random_scenario(seed, n, days, bp, cold_soak, drives, 0.3, False, init)
+    fleet, _, r = _run(s, vectorized.run_chunk)
+    d = r.daily
+    lhs = d["tvg_g"].sum(axis=0)
+    rhs = (d["tvv_g"].sum(axis=0) + d["backpurge_g"].sum(axis=0)
+           + d["drive_purge_g"].sum(axis=0) + d["load_end_g"][-1] - init)
+    np.testing.assert_allclose(lhs, rhs, rtol=1e-9, atol=1e-9 * max(1.0, lhs.max()))
+    # bounds: load within 0..f·K, vented never negative
+    assert np.all(d["load_end_g"] >= 0)
+    assert np.all(d["load_end_g"] <= np.maximum(fleet.effective_capacity_g, init) + 1e-9)
+    assert np.all(d["tvv_g"] >= 0)
+
+
+def test_single_ideal_vehicle_tells_the_report_story():
+    """III.d.ii day by day through the engine (K = 80 g, bp 35 %, E77 set-up)."""
+    s = parse_scenario(scenario_text())
+    _, _, r = _run(s, vectorized.run_chunk)
+    g = tank_vapor_generated(10.0, 65.0, 105.0, headspace_gal=10.5)
+    tvv = r.daily["tvv_g"][:, 0]
+    load = r.daily["load_end_g"][:, 0]
+    assert list(r.daily["tvg_g"][:, 0]) == pytest.approx([g, g, g])
+    assert tvv[0] == 0.0 and load[0] == pytest.approx(0.65 * g)
+    assert tvv[1] == pytest.approx(0.65 * g + g - 80.0) and load[1] == pytest.approx(52.0)
+    assert tvv[2] == pytest.approx(52.0 + g - 80.0)
+    assert r.daily["backpurge_g"][1, 0] == pytest.approx(0.35 * 80.0)  # from K, not from K + TVV
+
+
+def test_n_identical_vehicles_give_n_times_one():
+    one = parse_scenario(scenario_text())
+    many = parse_scenario(scenario_text().replace("vehicles = 1", "vehicles = 37"))
+    _, _, r1 = _run(one, vectorized.run_chunk)
+    _, _, rn = _run(many, vectorized.run_chunk)
+    for name in r1.daily:
+        assert rn.daily[name].shape[1] == 37
+        np.testing.assert_array_equal(rn.daily[name], np.repeat(r1.daily[name], 37, axis=1))
+        assert rn.daily[name].sum() == pytest.approx(37 * r1.daily[name].sum(), rel=1e-12)
+    # weighted means per vehicle are the single vehicle's
+    np.testing.assert_allclose(rn.hourly_sum("tvv_g") / rn.weight_sum, r1.hourly_sum("tvv_g"),
+                               rtol=1e-12)
+
+
+def test_drive_purges_and_clock_runs_on():
+    events = textwrap.dedent("""
+        [[events]]
+        type = "park"
+        hours = 24
+        [[events]]
+        type = "drive"
+        purge_fraction = 1.0
+        hours = 24
+        [[events]]
+        type = "park"
+        hours = 24
+        """)
+    s = parse_scenario(scenario_text(events=events))
+    _, tl, r = _run(s, vectorized.run_chunk)
+    g = tank_vapor_generated(10.0, 65.0, 105.0, headspace_gal=10.5)
+    assert tl.n_days == 3 and list(tl.step_day[24:26]) == [2, 2]  # day 2 is spent driving
+    assert r.daily["drive_purge_g"][0, 0] == pytest.approx(0.65 * g)
+    assert r.daily["load_end_g"][:, 0] == pytest.approx([0.0, 0.0, 0.65 * g])
+    assert r.daily["tvg_g"][:, 0] == pytest.approx([g, 0.0, g])

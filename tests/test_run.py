@@ -1,0 +1,153 @@
+"""Tier 3: whole runs through the CLI and the Python API; the run folder's guarantees."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+import fleetsim
+from fleetsim.cli import main
+from fleetsim.io.schema import TABLES
+
+from .conftest import SCENARIOS, scenario_text
+
+BUNDLED = sorted(SCENARIOS.glob("*.toml"))
+PARQUET = ("vehicles", "vehicle_daily", "fleet_hourly", "curves", "fits", "comparison", "traces")
+
+
+@pytest.fixture(scope="module")
+def bundled_runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("runs")
+    out = {}
+    for path in BUNDLED:
+        target = root / path.stem
+        assert main(["run", str(path), "--out", str(target)]) == 0
+        out[path.stem] = target
+    return out
+
+
+def test_bundled_runs_write_every_file(bundled_runs):
+    for target in bundled_runs.values():
+        for name in PARQUET:
+            df = pd.read_parquet(target / f"{name}.parquet")
+            assert list(df.columns) == [c[0] for c in TABLES[name]]
+        assert (target / "cumtvvcoeffs.csv").is_file()
+        for png in ("tvg_tvv_curves.png", "daily_tvv_by_method.png", "load_traces.png"):
+            assert (target / "figures" / png).stat().st_size > 10_000
+        manifest = json.loads((target / "manifest.json").read_text())
+        assert manifest["row_counts"]["vehicles"] == manifest["vehicles"]
+        assert set(manifest["files_sha256"]) >= {f"{n}.parquet" for n in PARQUET}
+
+
+def test_mass_balance_per_vehicle_in_every_bundled_run(bundled_runs):
+    for name, target in bundled_runs.items():
+        d = pd.read_parquet(target / "vehicle_daily.parquet")
+        by = d.groupby("vehicle_id")
+        lhs = by["tvg_g"].sum()
+        last = d.loc[d.groupby("vehicle_id")["day"].idxmax()].set_index("vehicle_id")
+        rhs = (by["tvv_g"].sum() + by["backpurge_g"].sum() + by["drive_purge_g"].sum()
+               + last["load_end_g"])
+        np.testing.assert_allclose(lhs, rhs, rtol=1e-9, err_msg=name)
+
+
+def test_units_in_field_metadata_and_version_in_schema(bundled_runs):
+    schema = pq.read_schema(bundled_runs["e77-ideal"] / "vehicle_daily.parquet")
+    assert schema.field("tvv_g").metadata[b"unit"] == b"g"
+    assert schema.field("day").metadata[b"unit"] == b"day"
+    assert schema.metadata[b"fleetsim_version"] == fleetsim.__version__.encode()
+    manifest = json.loads((bundled_runs["e77-ideal"] / "manifest.json").read_text())
+    assert schema.metadata[b"scenario_sha256"].decode() == manifest["scenario_sha256"]
+
+
+def test_same_seed_gives_byte_identical_parquet(tmp_path):
+    path = SCENARIOS / "moves-ld-2010-5day.toml"
+    a, b = tmp_path / "a", tmp_path / "b"
+    fleetsim.run(path, a, figures=False)
+    fleetsim.run(path, b, figures=False, chunk_size=3_001)  # chunking changes nothing either
+    for name in PARQUET:
+        assert (a / f"{name}.parquet").read_bytes() != b"" and (
+            (a / f"{name}.parquet").read_bytes() == (b / f"{name}.parquet").read_bytes()), name
+
+
+def test_existing_folder_needs_force(tmp_path, capsys):
+    path = str(SCENARIOS / "mixed-cars-pickups.toml")
+    out = tmp_path / "o"
+    assert main(["run", path, "--out", str(out), "--no-figures"]) == 0
+    stamp = (out / "manifest.json").read_text()
+    assert main(["run", path, "--out", str(out), "--no-figures"]) == 2
+    assert "exists; pass --force" in capsys.readouterr().err
+    assert (out / "manifest.json").read_text() == stamp
+    assert main(["run", path, "--out", str(out), "--force", "--no-figures"]) == 0
+
+
+def test_failed_run_leaves_nothing(tmp_path, monkeypatch):
+    import fleetsim.analysis.report as report
+
+    def boom(*a, **k):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(report, "compare", boom)
+    out = tmp_path / "o"
+    with pytest.raises(RuntimeError):
+        fleetsim.run(SCENARIOS / "mixed-cars-pickups.toml", out, figures=False)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_forced_run_keeps_the_old_folder(tmp_path, monkeypatch):
+    import fleetsim.analysis.report as report
+
+    out = tmp_path / "o"
+    fleetsim.run(SCENARIOS / "mixed-cars-pickups.toml", out, figures=False)
+    before = (out / "vehicles.parquet").read_bytes()
+    monkeypatch.setattr(report, "compare", lambda *a: 1 / 0)
+    with pytest.raises(ZeroDivisionError):
+        fleetsim.run(SCENARIOS / "mixed-cars-pickups.toml", out, figures=False, force=True)
+    assert (out / "vehicles.parquet").read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+
+
+def test_python_api_returns_dataframes():
+    result = fleetsim.run(SCENARIOS / "e77-ideal.toml", figures=False)
+    assert isinstance(result.vehicle_daily, pd.DataFrame)
+    assert set(result.fleet_hourly["method"]) == {"per-vehicle", "aggregate", "aggregate-fit"}
+    assert len(result.vehicles) == 9 + 23 + 18
+    assert list(result.summary["group"]) == ["pre-enhanced", "tier1", "tier2"]
+
+
+def test_agents_engine_through_the_cli_matches_vectorized(tmp_path):
+    path = str(SCENARIOS / "e77-nonideal.toml")
+    assert main(["run", path, "--out", str(tmp_path / "v"), "--no-figures"]) == 0
+    assert main(["run", path, "--out", str(tmp_path / "a"), "--engine", "agents",
+                 "--no-figures"]) == 0
+    for name in ("vehicle_daily", "fleet_hourly", "comparison"):
+        v = pd.read_parquet(tmp_path / "v" / f"{name}.parquet")
+        a = pd.read_parquet(tmp_path / "a" / f"{name}.parquet")
+        num = v.select_dtypes("number").columns
+        np.testing.assert_allclose(a[num].to_numpy(float), v[num].to_numpy(float), rtol=1e-9,
+                                   atol=1e-12)
+
+
+def test_hourly_vehicle_rows_add_up_to_the_daily_rows(tmp_path):
+    text = scenario_text().replace("vehicles = 1", "vehicles = 7")
+    (tmp_path / "s.toml").write_text(text)
+    for engine in ("vectorized", "agents"):
+        out = tmp_path / engine
+        assert main(["run", str(tmp_path / "s.toml"), "--out", str(out), "--hourly-vehicles",
+                     "--engine", engine, "--no-figures"]) == 0
+        hourly = pd.read_parquet(out / "vehicle_hourly.parquet")
+        daily = pd.read_parquet(out / "vehicle_daily.parquet")
+        assert len(hourly) == 7 * 72
+        sums = hourly.groupby(["vehicle_id", "day"])[["tvg_g", "tvv_g", "backpurge_g"]].sum()
+        d = daily.set_index(["vehicle_id", "day"])[["tvg_g", "tvv_g", "backpurge_g"]]
+        np.testing.assert_allclose(sums.to_numpy(), d.loc[sums.index].to_numpy(), rtol=1e-9,
+                                   atol=1e-12)
+
+
+def test_summary_is_printed(tmp_path, capsys):
+    assert main(["run", str(SCENARIOS / "e77-ideal.toml"), "--out", str(tmp_path / "o"),
+                 "--no-figures"]) == 0
+    out = capsys.readouterr().out
+    assert "fleetsim run e77-ideal: 50 vehicles" in out
+    assert "TVG g/veh" in out and "per-vehicle" in out and "aggregate" in out
