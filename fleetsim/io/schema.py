@@ -95,6 +95,10 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("n_points", I64, "-", "points scored"),
         ("status", STR, "-", "ok, or negative-discriminant / not-converged with detail"),
     ],
+    "shed_points": [
+        ("tvg_g", F64, "g", "cumulative TVG over the record's warming steps (gaps closed)"),
+        ("tvv_g", F64, "g", "cumulative breakthrough over the same steps"),
+    ],
     "comparison": [
         ("group", STR, "-", "fleet group name"),
         _DAY,

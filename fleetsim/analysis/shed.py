@@ -1,0 +1,143 @@
+"""Measured SHED records as TVG–TVV points (report V.b, Appendix B; V.c; MODEL.md §7).
+
+A record is a time series of temperature and cumulative canister breakthrough. TVG is computed
+for every step with the Wade–Reddy equation; the cooling steps are dropped and the warming steps
+closed up, and cumulative TVG is paired with cumulative breakthrough. The breakthrough point is
+the TVG at which more than 2 % of the canister's capacity has escaped (report V.c); the report's
+real-world fraction is breakthrough point / rated capacity. fleetsim also reports the venting
+onset, the breakthrough point less the 2 % already vented (venting runs at slope one once it has
+started), and its fraction, which is what the simulator's ``capacity_fraction`` means.
+Both include any vapor the canister backpurged during the record's cooling periods, as the
+report's reconstruction does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from fleetsim.errors import FleetsimInputError, check_range
+from fleetsim.io.writer import RunWriter, check_target
+from fleetsim.physics.vapor import tank_vapor_generated
+
+BREAKTHROUGH_SHARE = 0.02
+RECORD_COLUMNS = ("time_h", "temp_f", "breakthrough_g")
+
+
+@dataclass(frozen=True)
+class ShedResult:
+    points: pd.DataFrame  # tvg_g, tvv_g (warming steps only, gaps closed)
+    canister_g: float
+    breakthrough_point_g: float  # NaN if the record never passes 2 % of capacity
+    onset_g: float
+    path: Path | None = None
+
+    @property
+    def fraction_2pct(self) -> float:
+        """Breakthrough point / rated capacity, as the report's Tables 4 and 5."""
+        return self.breakthrough_point_g / self.canister_g
+
+    @property
+    def capacity_fraction(self) -> float:
+        """Venting onset / rated capacity (fleetsim's ``capacity_fraction``)."""
+        return self.onset_g / self.canister_g
+
+    def describe(self) -> str:
+        where = f"\nWrote {self.path}" if self.path else ""
+        if np.isnan(self.breakthrough_point_g):
+            return (f"{len(self.points)} TVG–TVV points; breakthrough never passed 2 % of "
+                    f"{self.canister_g:g} g{where}")
+        return (f"{len(self.points)} TVG–TVV points (warming steps)\n"
+                f"breakthrough point (2 % rule): {self.breakthrough_point_g:.1f} g TVG = "
+                f"{100 * self.fraction_2pct:.2f} % of rated capacity {self.canister_g:g} g\n"
+                f"venting onset: {self.onset_g:.1f} g TVG, capacity_fraction = "
+                f"{self.capacity_fraction:.4f}{where}")
+
+
+def reconstruct(time_h, temp_f, breakthrough_g, *, rvp_psi: float, headspace_gal: float,
+                canister_g: float, ethanol_pct: float = 0.0,
+                pressure_inhg: float = 29.069) -> ShedResult:
+    """Turn a SHED record into TVG–TVV points and its breakthrough point.
+
+    Parameters
+    ----------
+    time_h : array_like
+        Time of each sample [h], increasing.
+    temp_f : array_like
+        Fuel/SHED temperature at each sample [°F].
+    breakthrough_g : array_like
+        Cumulative canister breakthrough at each sample [g].
+    rvp_psi, headspace_gal, canister_g, ethanol_pct, pressure_inhg
+        The test's fuel, tank headspace [gal], rated canister capacity [g] and pressure [inHg].
+
+    Returns
+    -------
+    ShedResult
+
+    References
+    ----------
+    .. [1] DELTA report, sections V.b (Figures 13–14), V.c and Appendix B.
+    """
+    t = check_range("time_h", time_h)
+    temp = check_range("temp_f", temp_f, low=-40.0, high=140.0)
+    b = check_range("breakthrough_g", breakthrough_g, low=0.0)
+    check_range("canister_g", canister_g, low=0.0, low_open=True)
+    if len(t) < 2 or np.any(np.diff(t) <= 0):
+        raise FleetsimInputError("time_h: must increase from row to row (at least 2 rows)")
+    tvg = tank_vapor_generated(rvp_psi, temp[:-1], temp[1:], headspace_gal=headspace_gal,
+                               ethanol_pct=ethanol_pct, pressure_inhg=pressure_inhg)
+    warming = temp[1:] > temp[:-1]
+    x = np.concatenate([[0.0], np.cumsum(tvg[warming])])
+    y = np.concatenate([[0.0], np.cumsum(np.diff(b)[warming])])
+    threshold = BREAKTHROUGH_SHARE * canister_g
+    above = np.flatnonzero(y > threshold)
+    if len(above) == 0:
+        point = onset = float("nan")
+    else:
+        i = above[0]  # the crossing lies between points i - 1 and i: interpolate linearly
+        share = (threshold - y[i - 1]) / (y[i] - y[i - 1])
+        point = float(x[i - 1] + share * (x[i] - x[i - 1]))
+        onset = point - threshold
+    points = pd.DataFrame({"tvg_g": x, "tvv_g": y})
+    return ShedResult(points, float(canister_g), point, onset)
+
+
+def read_record(path: Path) -> pd.DataFrame:
+    try:
+        df = pd.read_csv(path)
+    except FileNotFoundError:
+        raise FleetsimInputError(f"RECORD: file not found: {path}") from None
+    except Exception as exc:  # noqa: BLE001 - any parse failure is the user's malformed file
+        raise FleetsimInputError(f"RECORD: {path.name}: cannot read it: {exc}") from None
+    missing = [c for c in RECORD_COLUMNS if c not in df]
+    if missing:
+        raise FleetsimInputError(f"RECORD: {path.name}: missing column {missing[0]!r}; "
+                                 f"needs {', '.join(RECORD_COLUMNS)}")
+    for c in RECORD_COLUMNS:
+        df[c] = pd.to_numeric(df[c], errors="coerce")
+    return df
+
+
+def reconstruct_file(record, *, out=None, force: bool = False, **test) -> ShedResult:
+    """Read a record CSV, reconstruct it, and write ``shed_points.parquet`` and a manifest."""
+    record = Path(record)
+    df = read_record(record)
+    out = Path(out) if out else record.with_name(f"{record.stem}-tvg-tvv")
+    check_target(out, force)
+    result = reconstruct(df["time_h"], df["temp_f"], df["breakthrough_g"], **test)
+    writer = RunWriter(out, force=force, scenario_sha256="")
+    try:
+        writer.write("shed_points", result.points)
+        path = writer.commit({"record": str(record), "test": test,
+                              "breakthrough_share": BREAKTHROUGH_SHARE,
+                              "breakthrough_point_g": result.breakthrough_point_g,
+                              "fraction_2pct": result.fraction_2pct, "onset_g": result.onset_g,
+                              "capacity_fraction": result.capacity_fraction})
+    except BaseException:
+        writer.abort()
+        raise
+    return ShedResult(result.points, result.canister_g, result.breakthrough_point_g,
+                      result.onset_g, path)

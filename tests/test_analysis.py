@@ -1,0 +1,151 @@
+"""Tiers 1 and 3: curves, fits against Tables 6–8, the aggregate comparison, the MOVES export."""
+
+import textwrap
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import fleetsim
+from fleetsim.analysis.fit import fit_hyperbola, score
+from fleetsim.io.moves_export import evaluate_expression, parse_expression
+from fleetsim.params import e77
+from fleetsim.params.hyperbola_sets import DELTA_TIER2, MOVES_T1, PUBLISHED_CURVES
+from fleetsim.physics.hyperbola import Hyperbola
+from fleetsim.scenario import parse_scenario
+
+from .conftest import SCENARIOS, scenario_text
+
+
+@pytest.fixture(scope="module")
+def nonideal(tmp_path_factory):
+    return fleetsim.run(SCENARIOS / "e77-nonideal.toml", tmp_path_factory.mktemp("r") / "n",
+                        figures=False)
+
+
+FRACTIONS = {
+    "tier2": ([t.capacity_fraction for t in e77.TABLE4_TIER2_BREAKTHROUGH], 152.8),
+    "tier1": ([t.capacity_fraction for t in e77.TABLE5_TIER1_BREAKTHROUGH], 134.6),
+    "pre-enhanced": ([t.capacity_fraction for t in e77.TABLE5_TIER1_BREAKTHROUGH], 72.8),
+}
+
+
+def test_normalized_curves_equal_the_section_vi_formula(nonideal):
+    curves = nonideal.curves
+    for group, (f, k_bar) in FRACTIONS.items():
+        c = curves[(curves.group == group) & (curves.source == "normalized")]
+        x = c.tvg_g.to_numpy()
+        expected = np.maximum(0.0, x[:, None] - np.asarray(f) * k_bar).mean(axis=1)
+        np.testing.assert_allclose(c.tvv_g, expected, rtol=1e-9, atol=1e-12)
+
+
+def test_fits_beat_tables_6_to_8_below_200_g(nonideal):
+    fits = nonideal.fits
+    norm = fits[fits.points == "normalized"]
+    for group, name in (("tier2", "delta-tier2"), ("tier1", "delta-tier1"),
+                        ("pre-enhanced", "delta-pre-enhanced")):
+        ours = norm[(norm.group == group) & (norm.kind == "free")].iloc[0]
+        published = norm[(norm.group == group) & (norm.kind == "published")].iloc[0]
+        assert published.curve_name == name
+        assert ours.rmse_below_200g <= published.rmse_below_200g
+        assert ours.rmse_g <= published.rmse_g
+        assert ours.status == "ok"
+        slope1 = norm[(norm.group == group) & (norm.kind == "slope1")].iloc[0]
+        assert slope1.slope == pytest.approx(1.0, abs=1e-12)
+    # The published rows score the published sets themselves: the report's slope of Table 6.
+    assert norm[norm.curve_name == "delta-tier2"].slope.iloc[0] == pytest.approx(1.0996, abs=1e-4)
+
+
+def test_published_score_is_recomputed_independently(nonideal):
+    c = nonideal.curves
+    c = c[(c.group == "tier2") & (c.source == "normalized")]
+    err = DELTA_TIER2(c.tvg_g.to_numpy()) - c.tvv_g.to_numpy()
+    low = c.tvg_g.to_numpy() < 200
+    row = nonideal.fits.query("group == 'tier2' and points == 'normalized' and kind == 'published'")
+    assert row.rmse_below_200g.iloc[0] == pytest.approx(np.sqrt(np.mean(err[low] ** 2)))
+    assert row.max_abs_err_g.iloc[0] == pytest.approx(np.abs(err).max())
+
+
+def test_fitter_reports_negative_discriminant():
+    h = Hyperbola(1.0, -2.0, 1.0, -1.0, 0.0, 30.0)
+    x = np.linspace(0, 100, 50)
+    assert score(h, x, np.zeros_like(x)).negative_discriminant > 0
+    # A fit on points that no real hyperbola through the data avoids: it must say so or be ok.
+    x = np.linspace(0, 400, 81)
+    fit = fit_hyperbola(x, np.maximum(0, x - 150.0) ** 1.02)
+    if fit.score.negative_discriminant:
+        assert fit.status.startswith("negative-discriminant")
+    else:
+        assert fit.status == "ok"
+
+
+def test_fitted_hyperbola_recovers_a_published_set():
+    x = np.linspace(0, 500, 201)
+    fit = fit_hyperbola(x, MOVES_T1(x), capacity_g=137.5)
+    assert fit.score.max_abs_err_g < 0.05
+
+
+def _one_vehicle(events: str = "", vehicles: int = 1):
+    text = scenario_text(events=events).replace("vehicles = 1", f"vehicles = {vehicles}")
+    return fleetsim.run(parse_scenario(text), figures=False)
+
+
+@pytest.mark.parametrize("vehicles", [1, 9])
+def test_one_vehicle_per_vehicle_and_aggregate_agree_hourly(vehicles):
+    events = textwrap.dedent("""
+        [[events]]
+        type = "park"
+        hours = 60
+        [[events]]
+        type = "drive"
+        purge_fraction = 0.5
+        [[events]]
+        type = "park"
+        hours = 60
+        """)
+    r = _one_vehicle(events, vehicles)
+    h = r.fleet_hourly
+    pv = h[h.method == "per-vehicle"].tvv_g.to_numpy()
+    agg = h[h.method == "aggregate"].tvv_g.to_numpy()
+    assert pv.sum() > 10  # it does vent
+    np.testing.assert_allclose(agg, pv, rtol=1e-9, atol=1e-9)
+    # X runs past the capacity while venting; the canister load is X clamped at K = 80 g.
+    np.testing.assert_allclose(np.minimum(h[h.method == "aggregate"].load_g, 80.0),
+                               h[h.method == "per-vehicle"].load_g, rtol=1e-9, atol=1e-9)
+
+
+def test_mixed_fleet_aggregate_over_predicts_as_the_report_warns():
+    r = fleetsim.run(SCENARIOS / "mixed-cars-pickups.toml", figures=False)
+    c = r.comparison
+    # Day 1: no vehicle's own canister is full, yet the average vehicle vents (IV.b).
+    assert c.per_vehicle_tvv_g.iloc[0] == 0.0 and c.aggregate_tvv_g.iloc[0] > 1.0
+    assert c.aggregate_tvv_g.sum() > 1.2 * c.per_vehicle_tvv_g.sum()
+    assert np.allclose(c.diff_g, c.aggregate_tvv_g - c.per_vehicle_tvv_g)
+
+
+def test_moves_export_parses_back_to_the_fitted_curve(nonideal):
+    coeffs = pd.read_csv(nonideal.path / "cumtvvcoeffs.csv")
+    assert list(coeffs.group) == ["tier2", "tier1", "pre-enhanced"]
+    curves = nonideal.curves
+    for _, row in coeffs.iterrows():
+        h = parse_expression(row.tvvEquation)
+        assert h.coefficients == pytest.approx(tuple(row[c] for c in "ABCDEF"), rel=1e-15)
+        fit = curves[(curves.group == row.group) & (curves.source == "fit")]
+        np.testing.assert_allclose(h(fit.tvg_g.to_numpy()), fit.tvv_g, rtol=1e-12, atol=1e-12)
+        assert evaluate_expression(row.tvvEquation, 250.0) == pytest.approx(h(250.0))
+        assert row.fit_points == "normalized"
+        assert row.backPurgeFactor == pytest.approx(0.35)
+        assert row.headspace_gal == pytest.approx(10.5)
+    assert coeffs.averageCanisterCapacity.tolist() == pytest.approx([152.8, 134.6, 72.8])
+
+
+def test_aggregate_published_runs_moves_t1(tmp_path):
+    r = fleetsim.run(SCENARIOS / "moves-ld-2010-5day.toml", tmp_path / "m", figures=False)
+    h = r.fleet_hourly
+    pub = h[h.method == "aggregate-published"]
+    assert len(pub) == 120
+    # Day 1 vents MOVES_T1(X1) − MOVES_T1(0), X1 = the average vehicle's day-1 TVG.
+    x1 = pub.tvg_g.to_numpy()[:24].sum()
+    assert pub.tvv_g.to_numpy()[:24].sum() == pytest.approx(MOVES_T1(x1) - MOVES_T1(0.0),
+                                                            rel=1e-9)
+    assert "moves-t1" in PUBLISHED_CURVES
