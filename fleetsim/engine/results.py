@@ -39,6 +39,19 @@ def block_sums(values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     return out
 
 
+def weighted_block_sums(weight: np.ndarray, values: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Block sums of ``weight · values`` in one pass and no temporary (a row-wise dot product)."""
+    n = values.shape[-1]
+    full = n // REDUCTION_BLOCK * REDUCTION_BLOCK
+    if full:
+        shape = (-1, REDUCTION_BLOCK)
+        np.einsum("ij,ij->i", weight[:full].reshape(shape), values[:full].reshape(shape),
+                  out=out[: full // REDUCTION_BLOCK])
+    if full < n:
+        out[-1] = np.einsum("i,i->", weight[full:], values[full:])
+    return out
+
+
 def snap_chunk_size(chunk_size: int) -> int:
     """Chunk sizes are rounded up to whole reduction blocks."""
     return max(1, -(-chunk_size // REDUCTION_BLOCK)) * REDUCTION_BLOCK

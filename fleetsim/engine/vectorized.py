@@ -1,9 +1,10 @@
 """The ``vectorized`` stepper: one SimPy process steps the whole chunk's state arrays each hour.
 
 Everything shared by the vehicles of an hour is computed once: the tank temperatures, the
-Wade–Reddy term per gallon for each distinct fuel, the backpurge retention for a common
-backpurge fraction. State lives in float64 arrays updated in place through the physics
-functions' ``out=`` buffers, so an hour allocates nothing of fleet size.
+Wade–Reddy term per gallon for each distinct fuel, the backpurge retention for each distinct
+backpurge fraction. State lives in float64 arrays updated in place by the fused canister kernels
+(one pass over memory per hour, which also reduces the fleet's weighted sums), so an hour
+allocates nothing of fleet size unless per-vehicle hourly rows were asked for.
 """
 
 from __future__ import annotations
@@ -13,14 +14,30 @@ from collections.abc import Callable
 import numpy as np
 import simpy
 
-from fleetsim.engine.results import ChunkResult, block_sums, forward_fill_days, trace_count
+from fleetsim.engine.results import (
+    REDUCTION_BLOCK,
+    ChunkResult,
+    forward_fill_days,
+    trace_count,
+    weighted_block_sums,
+)
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.fleet import FleetChunk
 from fleetsim.physics import canister
+from fleetsim.physics import canister_kernels as kernels
 from fleetsim.physics.vapor import tank_vapor_generated
 
 #: on_hour(step_index, tvg_g, tvv_g, backpurge_g, load_g), arrays over the chunk's vehicles.
 HourCallback = Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
+
+
+def distinct_rows(*columns: np.ndarray):
+    """Distinct value combinations of the columns and each vehicle's row, fast when all agree."""
+    if all(len(c) == 0 or c.min() == c.max() for c in columns):
+        return (np.array([[c[0] if len(c) else 0.0 for c in columns]]),
+                np.zeros(len(columns[0]), dtype=np.intp))
+    values, index = np.unique(np.stack(columns, axis=1), axis=0, return_inverse=True)
+    return values, index.ravel()
 
 
 def unit_tvg_by_fuel(chunk: FleetChunk, timeline: Timeline, pressure_inhg: float):
@@ -32,8 +49,7 @@ def unit_tvg_by_fuel(chunk: FleetChunk, timeline: Timeline, pressure_inhg: float
     fuel_index : numpy.ndarray, shape (n_vehicles,)
         Row of ``per_gal`` for each vehicle.
     """
-    fuels, fuel_index = np.unique(np.stack([chunk.rvp_psi, chunk.ethanol_pct], axis=1), axis=0,
-                                  return_inverse=True)
+    fuels, fuel_index = distinct_rows(chunk.rvp_psi, chunk.ethanol_pct)
     per_gal = tank_vapor_generated(fuels[:, :1], timeline.t_prev_f[None, :],
                                    timeline.t_now_f[None, :], ethanol_pct=fuels[:, 1:],
                                    pressure_inhg=pressure_inhg)
@@ -50,53 +66,60 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     res = ChunkResult.empty(timeline.n_days, n, n_steps, n_trace, w)
     headspace, capacity = chunk.headspace_gal, chunk.effective_capacity_g
     per_gal, fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
-    one_fuel = per_gal.shape[0] == 1
+    fuel_index = kernels.small_index(fuel_index, per_gal.shape[0])
+    per_gal_by_step = np.ascontiguousarray(per_gal.T)  # one row of fuels per park step
     # Backpurge retention is computed per distinct fraction (like the fuels), always through the
     # same array path, so a value does not depend on which other vehicles share the chunk.
-    bp_values, bp_index = np.unique(chunk.backpurge_fraction, return_inverse=True)
-    one_bp = len(bp_values) == 1
+    bp_values, bp_index = distinct_rows(chunk.backpurge_fraction)
+    bp_values = bp_values[:, 0]
+    bp_index = kernels.small_index(bp_index, len(bp_values))
     t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
     day, day_end = timeline.step_day, timeline.day_last_step
 
     load = np.full(n, initial_load_g)
-    tvg, tvv, flow, scratch, weighted = (np.zeros(n) for _ in range(5))
+    before = np.zeros(n) if (on_hour is not None or n_trace) else None
     zeros = np.zeros(n)
     written = np.zeros(timeline.n_days, dtype=bool)
     daily, hourly, traces = res.daily, res.hourly, res.traces
+    block = REDUCTION_BLOCK
 
-    def weighted_sums(name: str, k: int, values: np.ndarray) -> None:
-        np.multiply(w, values, out=weighted)
-        block_sums(weighted, out=hourly[name][k])
+    def record(k: int, tvg, tvv, purged) -> None:
+        if n_trace:
+            traces["tvg_g"][:, k] = tvg[:n_trace]
+            traces["tvv_g"][:, k] = tvv[:n_trace]
+            traces["load_g"][:, k] = load[:n_trace]
+        if on_hour is not None:
+            on_hour(k, tvg, tvv, purged, load)
 
     def step(k: int) -> None:
         d = day[k]
-        vented, purged = zeros, zeros
         if t_now[k] > t_prev[k]:
-            g = per_gal[0, k] if one_fuel else per_gal[fuel_index, k]
-            np.multiply(headspace, g, out=tvg)
-            canister.warm(load, tvg, capacity, out_load=load, out_tvv=tvv, scratch=scratch)
-            daily["tvv_g"][d] += tvv
-            weighted_sums("tvg_g", k, tvg)
-            weighted_sums("tvv_g", k, tvv)
-            vented = tvv
+            if before is not None:
+                before[:] = load
+            kernels.warm_hour(load, headspace, per_gal_by_step[k], fuel_index, capacity, w,
+                              daily["tvv_g"][d], block, hourly["tvg_g"][k], hourly["tvv_g"][k],
+                              hourly["load_g"][k])
+            if before is not None:  # per-vehicle hours only when someone asked for them
+                tvg = headspace * per_gal_by_step[k][fuel_index]
+                record(k, tvg, before + tvg - load, zeros)
         elif t_now[k] < t_prev[k]:
-            drop = t_prev[k] - t_now[k]
-            retained = canister.backpurge_factor(bp_values, drop, timeline.reference_drop_f)
-            canister.cool(load, retained[0] if one_bp else retained[bp_index], out_load=load,
-                          out_backpurge=flow)
-            daily["backpurge_g"][d] += flow
-            weighted_sums("backpurge_g", k, flow)
-            purged = flow
-        weighted_sums("load_g", k, load)
-        if n_trace:
-            traces["tvg_g"][:, k] = tvg[:n_trace] if vented is tvv else 0.0
-            traces["tvv_g"][:, k] = vented[:n_trace]
-            traces["load_g"][:, k] = load[:n_trace]
-        if on_hour is not None:
-            on_hour(k, tvg if vented is tvv else zeros, vented, purged, load)
+            if before is not None:
+                before[:] = load
+            retained = canister.backpurge_factor(bp_values, t_prev[k] - t_now[k],
+                                                 timeline.reference_drop_f)
+            kernels.cool_hour(load, retained, bp_index, w, daily["backpurge_g"][d], block,
+                              hourly["backpurge_g"][k], hourly["load_g"][k])
+            if before is not None:
+                record(k, zeros, zeros, before - load)
+        else:
+            weighted_block_sums(w, load, out=hourly["load_g"][k])
+            if before is not None:
+                record(k, zeros, zeros, zeros)
         if day_end[k]:
             daily["load_end_g"][d] = load
             written[d] = True
+
+    flow = np.zeros(n)
 
     def drive(event: Drive) -> None:
         canister.drive_purge(load, event.purge_fraction, out_load=load, out_purged=flow)
@@ -123,7 +146,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     per_gal_day = np.zeros((per_gal.shape[0], timeline.n_days))
     np.add.at(per_gal_day.T, day, per_gal.T)
     for d in range(timeline.n_days):
-        daily["tvg_g"][d] = headspace * (per_gal_day[0, d] if one_fuel
-                                         else per_gal_day[fuel_index, d])
+        np.multiply(headspace, per_gal_day[fuel_index, d] if per_gal.shape[0] > 1
+                    else per_gal_day[0, d], out=daily["tvg_g"][d])
     forward_fill_days(daily["load_end_g"], written, initial_load_g)
     return res

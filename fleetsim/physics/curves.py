@@ -79,11 +79,14 @@ def weighted_fleet_curve(tvg_g, effective_capacity_g, weight):
 
 
 def normalized_curve(tvg_g, capacity_fraction, average_capacity_g, weight=None):
-    """The section VI non-ideal fleet curve, step by step as the report builds it.
+    """The section VI non-ideal fleet curve.
 
     Per test i, ``x = TVG / K̄`` and ``y_i = max(0, 1 − f_i / x)``; y is averaged over the tests
     (weighted, if weights are given; the report weights equally) and converted back with the
     group's average capacity: ``TVV = y · TVG``. Algebraically ``mean_i max(0, X − f_i·K̄)``.
+    The average is taken through the tests sorted by f: at each x only the tests with
+    ``f_i < x`` contribute, ``ȳ(x) = (W(f < x) − Σ_{f < x} w·f / x) / W``, so a fleet of millions
+    costs O(n log n) rather than a grid × fleet matrix.
 
     Parameters
     ----------
@@ -109,9 +112,13 @@ def normalized_curve(tvg_g, capacity_fraction, average_capacity_g, weight=None):
     tvg = np.asarray(tvg_g, dtype=float)
     f = np.asarray(capacity_fraction, dtype=float).ravel()
     w = np.ones_like(f) if weight is None else np.broadcast_to(
-        np.asarray(weight, dtype=float), f.shape)
-    x = tvg / average_capacity_g
+        np.asarray(weight, dtype=float), f.shape).ravel()
+    order = np.argsort(f, kind="stable")
+    f_sorted, w_sorted = f[order], w[order]
+    cum_w = np.concatenate([[0.0], np.cumsum(w_sorted)])
+    cum_wf = np.concatenate([[0.0], np.cumsum(w_sorted * f_sorted)])
+    x = tvg / average_capacity_g  # the normalised axis, TVG / theoretical capacity
+    below = np.searchsorted(f_sorted, x, side="left")  # tests with f_i < x
     with np.errstate(divide="ignore", invalid="ignore"):
-        y_tests = np.where(x[..., None] > 0, np.maximum(0.0, 1.0 - f / x[..., None]), 0.0)
-    y = (y_tests * w).sum(axis=-1) / w.sum()
-    return y * tvg
+        y = np.where(x > 0, (cum_w[below] - cum_wf[below] / x) / cum_w[-1], 0.0)
+    return np.maximum(y, 0.0) * tvg

@@ -1,0 +1,147 @@
+"""Throughput and memory of fleetsim, every figure measured side by side in one invocation.
+
+    python benchmarks/throughput.py                 # the full table (about 3 minutes)
+    python benchmarks/throughput.py --quick         # 10^4..10^6 and agents 10^3 only
+
+Rows:
+* ``run vectorized N``: end to end through ``fleetsim.run`` with the default outputs (Parquet,
+  curves, fits, aggregate, comparison; figures off), a 120-hour park, each in its own child
+  process so that its peak resident memory is its own (``resource.getrusage``).
+* ``run agents N``: the same run with one SimPy process per vehicle, the obvious SimPy model.
+* ``stepper`` and ``probe``: the vectorized stepper alone on 10^6 vehicles, and the
+  memory-bandwidth probe on the same arrays: the fewest NumPy passes any stepper needs per hour
+  (warming: S·g, +load, min(load, f·K); cooling: load·retained), with no outputs at all.
+
+Every run also checks the fleet's totals, so a speed-up cannot hide a behaviour change: the mean
+TVG per vehicle must equal S̄ · TVG(72→96 °F) · 5 days (Wade–Reddy, telescoped), and the mean TVV
+must equal the value pinned in ``expected_totals.json`` (same seed, same vehicles) to 1e-9.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+HOURS = 120
+EXPECTED = HERE / "expected_totals.json"
+
+
+def scenario(n: int):
+    import fleetsim
+
+    s = fleetsim.load_scenario(HERE / "fleet.toml")
+    return dataclasses.replace(s, groups=(dataclasses.replace(s.groups[0], vehicles=n),))
+
+
+def child(n: int, engine: str) -> dict:
+    """One end-to-end run in this process; prints its figures as JSON."""
+    import fleetsim
+    from fleetsim.physics.vapor import tank_vapor_generated
+
+    s = scenario(n)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        result = fleetsim.run(s, Path(tmp) / "run", engine=engine, figures=False)
+        seconds = time.perf_counter() - t0
+        summary = result.summary.iloc[0]
+        vehicles = result.table("vehicles")
+        mean_headspace = float(np.average(vehicles.headspace_gal, weights=vehicles.weight))
+    expected_tvg = mean_headspace * 5 * tank_vapor_generated(9.0, 72.0, 96.0, ethanol_pct=10.0)
+    return {"n": n, "engine": engine, "seconds": seconds, "tvg_g": float(summary.tvg_g),
+            "tvv_g": float(summary.tvv_g), "expected_tvg_g": expected_tvg,
+            "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def run_child(n: int, engine: str) -> dict:
+    proc = subprocess.run([sys.executable, __file__, "--child", str(n), engine],
+                          capture_output=True, text=True, check=False)
+    if proc.returncode:
+        sys.exit(f"child run {engine} {n} failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def stepper_and_probe(n: int, repeats: int = 3) -> tuple[float, float]:
+    """Best-of-``repeats`` seconds of the vectorized stepper and of the bandwidth probe."""
+    from fleetsim.engine import vectorized
+    from fleetsim.engine.timeline import build_timeline
+    from fleetsim.fleet import plan_fleet
+
+    s = scenario(n)
+    tl = build_timeline(s)
+    chunk = plan_fleet(s).build(0, 0, n)
+    per_gal, _ = vectorized.unit_tvg_by_fuel(chunk, tl, s.environment.pressure_inhg)
+    warming = tl.t_now_f > tl.t_prev_f
+    retained = (1 - 0.238) ** ((tl.t_prev_f - tl.t_now_f) / tl.reference_drop_f)
+    headspace, capacity = chunk.headspace_gal, chunk.effective_capacity_g
+    best_step = best_probe = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        vectorized.run_chunk(chunk, tl, pressure_inhg=s.environment.pressure_inhg,
+                             initial_load_g=0.0, trace_vehicles=0)
+        best_step = min(best_step, time.perf_counter() - t0)
+        load, tmp = np.zeros(n), np.empty(n)
+        t0 = time.perf_counter()
+        for k in range(tl.n_steps):
+            if warming[k]:
+                np.multiply(headspace, per_gal[0, k], out=tmp)
+                np.add(load, tmp, out=load)
+                np.minimum(load, capacity, out=load)
+            else:
+                np.multiply(load, retained[k], out=load)
+        best_probe = min(best_probe, time.perf_counter() - t0)
+    return best_step, best_probe
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true")
+    p.add_argument("--child", nargs=2, metavar=("N", "ENGINE"), help=argparse.SUPPRESS)
+    p.add_argument("--pin", action="store_true", help="rewrite expected_totals.json")
+    args = p.parse_args()
+    if args.child:
+        print(json.dumps(child(int(args.child[0]), args.child[1])))
+        return
+
+    sizes = [10**4, 10**5, 10**6] if args.quick else [10**4, 10**5, 10**6, 10**7]
+    agent_sizes = [10**3] if args.quick else [10**3, 10**4]
+    rows = [run_child(n, "vectorized") for n in sizes]
+    rows += [run_child(n, "agents") for n in agent_sizes]
+    step_s, probe_s = stepper_and_probe(10**6)
+
+    expected = json.loads(EXPECTED.read_text()) if EXPECTED.exists() else {}
+    print(f"fleetsim throughput, {HOURS}-hour park, this machine, one invocation\n")
+    print(f"{'run':<24}{'vehicles':>12}{'seconds':>10}{'veh-h/s':>14}{'peak RSS MB':>13}"
+          f"{'TVG g/veh':>11}{'TVV g/veh':>11}")
+    for r in rows:
+        rate = r["n"] * HOURS / r["seconds"]
+        print(f"{'run ' + r['engine']:<24}{r['n']:>12,}{r['seconds']:>10.2f}{rate:>14,.0f}"
+              f"{r['max_rss_mb']:>13,.0f}{r['tvg_g']:>11.4f}{r['tvv_g']:>11.4f}")
+        assert abs(r["tvg_g"] - r["expected_tvg_g"]) <= 1e-9 * r["expected_tvg_g"], r
+        key = f"{r['n']}"
+        if key in expected and not args.pin:
+            assert abs(r["tvv_g"] - expected[key]) <= 1e-9 * max(expected[key], 1e-9), (
+                f"TVV changed for {key} vehicles: {r['tvv_g']!r} vs pinned {expected[key]!r}")
+        expected.setdefault(key, r["tvv_g"])
+    print(f"{'stepper vectorized':<24}{10**6:>12,}{step_s:>10.3f}{10**6 * HOURS / step_s:>14,.0f}")
+    print(f"{'probe (bandwidth)':<24}{10**6:>12,}{probe_s:>10.3f}{10**6 * HOURS / probe_s:>14,.0f}")
+    e2e = {r["n"]: r["n"] * HOURS / r["seconds"] for r in rows if r["engine"] == "vectorized"}
+    agents = max(r["n"] * HOURS / r["seconds"] for r in rows if r["engine"] == "agents")
+    print(f"\nend to end at 10^6 vs the agents stepper's best: {e2e[10**6] / agents:,.0f}x "
+          f"(goal >= 100x)")
+    print(f"vectorized stepper vs bandwidth probe: {step_s / probe_s:.2f}x slower (goal <= 3x)")
+    if args.pin or not EXPECTED.exists():
+        EXPECTED.write_text(json.dumps(expected, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

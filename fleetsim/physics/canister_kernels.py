@@ -1,0 +1,81 @@
+"""The canister hour of :mod:`fleetsim.physics.canister`, fused into one compiled pass.
+
+The vectorized stepper spends its time streaming fleet-sized arrays through memory; NumPy needs
+a pass per operation (TVG, load, clamp, vented, daily total, two weighted sums), these kernels do
+the same floating-point operations in the same order in a single pass per hour and also reduce
+the weighted block sums of the fleet on the way. ``tests/test_canister_kernels.py`` checks them
+against the NumPy functions on random arrays. Numba compiles them on first use and caches the
+machine code beside this file.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+# "reassoc" lets LLVM vectorise the block sums (their order is fixed by the block layout, so
+# still deterministic and chunk-independent); no "contract": no fused multiply-adds, so the
+# element-wise results round exactly as the NumPy functions do (tested bit for bit).
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
+
+
+@_jit
+def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, daily_tvv,
+              block, block_tvg, block_tvv, block_load):
+    """One warming hour, in place: ``tvg = S·g``; ``total = L + tvg``; ``L = min(total, f·K)``;
+    ``tvv = total − L``; ``daily_tvv += tvv``; block sums of w·tvg, w·tvv and w·L.
+
+    ``per_gal`` holds this hour's TVG per gallon for each distinct fuel, ``fuel_index`` each
+    vehicle's fuel (report III.b, III.d.i; see :func:`fleetsim.physics.canister.warm`).
+    """
+    n = load.shape[0]
+    # A loop-invariant test: LLVM unswitches it, so one fuel gets a loop without the gather.
+    uniform, g0 = per_gal.shape[0] == 1, per_gal[0]
+    for b in range(block_tvv.shape[0]):
+        s_tvg = 0.0
+        s_tvv = 0.0
+        s_load = 0.0
+        for i in range(b * block, min(n, (b + 1) * block)):
+            tvg = headspace_gal[i] * (g0 if uniform else per_gal[fuel_index[i]])
+            total = load[i] + tvg
+            new = min(total, capacity_g[i])
+            tvv = total - new
+            load[i] = new
+            daily_tvv[i] += tvv
+            s_tvg += weight[i] * tvg
+            s_tvv += weight[i] * tvv
+            s_load += weight[i] * new
+        block_tvg[b] = s_tvg
+        block_tvv[b] = s_tvv
+        block_load[b] = s_load
+
+
+@_jit
+def cool_hour(load, retained, bp_index, weight, daily_backpurge, block, block_backpurge,
+              block_load):
+    """One cooling hour, in place: ``purged = L·(1 − r)``; ``L = L − purged``;
+    ``daily_backpurge += purged``; block sums of w·purged and w·L.
+
+    ``retained`` holds the retained share for each distinct backpurge fraction, ``bp_index``
+    each vehicle's (report III.c; see :func:`fleetsim.physics.canister.cool`).
+    """
+    n = load.shape[0]
+    uniform, r0 = retained.shape[0] == 1, retained[0]
+    for b in range(block_load.shape[0]):
+        s_bp = 0.0
+        s_load = 0.0
+        for i in range(b * block, min(n, (b + 1) * block)):
+            purged = load[i] * (1.0 - (r0 if uniform else retained[bp_index[i]]))
+            new = load[i] - purged
+            load[i] = new
+            daily_backpurge[i] += purged
+            s_bp += weight[i] * purged
+            s_load += weight[i] * new
+        block_backpurge[b] = s_bp
+        block_load[b] = s_load
+
+
+def small_index(index: np.ndarray, n_values: int) -> np.ndarray:
+    """The narrowest unsigned integer copy of an index array (less memory to stream)."""
+    dtype = np.uint8 if n_values <= 256 else np.uint16 if n_values <= 65536 else np.uint32
+    return index.astype(dtype)

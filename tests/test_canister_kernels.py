@@ -1,0 +1,71 @@
+"""Tier 2: the fused kernels do exactly what the NumPy canister functions do."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fleetsim.engine.results import REDUCTION_BLOCK, block_sums
+from fleetsim.physics import canister
+from fleetsim.physics import canister_kernels as kernels
+
+
+def _arrays(seed, n):
+    rng = np.random.default_rng(seed)
+    return (rng.uniform(0, 200, n), rng.uniform(1, 30, n), rng.uniform(0, 250, n),
+            rng.uniform(0, 1, n))
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 3 * REDUCTION_BLOCK + 17), st.integers(1, 4))
+def test_warm_hour_matches_numpy(seed, n, n_fuels):
+    load0, headspace, cap, w = _arrays(seed, n)
+    load0 = np.minimum(load0, cap)
+    rng = np.random.default_rng(seed + 1)
+    per_gal = rng.uniform(0, 3, n_fuels)
+    fuel = rng.integers(0, n_fuels, n).astype(np.uint8)
+    tvg = headspace * per_gal[fuel]
+    expect_load, expect_tvv = canister.warm(load0, tvg, cap)
+
+    load, daily = load0.copy(), np.full(n, 1.5)
+    nb = -(-n // REDUCTION_BLOCK)
+    b_tvg, b_tvv, b_load = np.zeros(nb), np.zeros(nb), np.zeros(nb)
+    kernels.warm_hour(load, headspace, per_gal, fuel, cap, w, daily, REDUCTION_BLOCK,
+                      b_tvg, b_tvv, b_load)
+    np.testing.assert_array_equal(load, expect_load)
+    np.testing.assert_array_equal(daily, 1.5 + expect_tvv)
+    np.testing.assert_allclose(b_tvv, block_sums(w * expect_tvv), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(b_tvg, block_sums(w * tvg), rtol=1e-12)
+    np.testing.assert_allclose(b_load, block_sums(w * expect_load), rtol=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 2 * REDUCTION_BLOCK + 5), st.integers(1, 3))
+def test_cool_hour_matches_numpy(seed, n, n_bp):
+    load0, _, _, w = _arrays(seed, n)
+    rng = np.random.default_rng(seed + 2)
+    retained = canister.backpurge_factor(rng.uniform(0, 1, n_bp), 7.5, 40.0)
+    idx = rng.integers(0, n_bp, n).astype(np.uint8)
+    expect_load, expect_bp = canister.cool(load0, retained[idx])
+    load, daily = load0.copy(), np.zeros(n)
+    nb = -(-n // REDUCTION_BLOCK)
+    b_bp, b_load = np.zeros(nb), np.zeros(nb)
+    kernels.cool_hour(load, retained, idx, w, daily, REDUCTION_BLOCK, b_bp, b_load)
+    np.testing.assert_array_equal(load, expect_load)
+    np.testing.assert_array_equal(daily, expect_bp)
+    np.testing.assert_allclose(b_bp, block_sums(w * expect_bp), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(b_load, block_sums(w * expect_load), rtol=1e-12)
+
+
+def test_block_sums_do_not_depend_on_the_rest_of_the_array():
+    # Chunk independence: a block's sum is the same whether it is computed alone or in a row.
+    load0, headspace, cap, w = _arrays(3, 3 * REDUCTION_BLOCK)
+    per_gal, fuel = np.array([0.7]), np.zeros(len(w), np.uint8)
+    whole = [np.zeros(3) for _ in range(3)]
+    kernels.warm_hour(load0.copy(), headspace, per_gal, fuel, cap, w, np.zeros(len(w)),
+                      REDUCTION_BLOCK, *whole)
+    s = slice(REDUCTION_BLOCK, 2 * REDUCTION_BLOCK)
+    part = [np.zeros(1) for _ in range(3)]
+    kernels.warm_hour(load0[s].copy(), headspace[s], per_gal, fuel[s], cap[s], w[s],
+                      np.zeros(REDUCTION_BLOCK), REDUCTION_BLOCK, *part)
+    for a, b in zip(whole, part):
+        assert a[1] == b[0]
