@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 
 HERE = Path(__file__).resolve().parent
 HOURS = 120
@@ -53,13 +54,19 @@ def child(n: int, engine: str) -> dict:
         t0 = time.perf_counter()
         result = fleetsim.run(s, Path(tmp) / "run", engine=engine, figures=False)
         seconds = time.perf_counter() - t0
+        max_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         summary = result.summary.iloc[0]
-        vehicles = result.table("vehicles")
-        mean_headspace = float(np.average(vehicles.headspace_gal, weights=vehicles.weight))
+        sum_ws = sum_w = 0.0  # read back in batches: the check must not cost the memory it measures
+        for batch in pq.ParquetFile(result.path / "vehicles.parquet").iter_batches(
+                columns=["headspace_gal", "weight"]):
+            w = batch.column("weight").to_numpy()
+            sum_ws += float(w @ batch.column("headspace_gal").to_numpy())
+            sum_w += float(w.sum())
+        mean_headspace = sum_ws / sum_w
     expected_tvg = mean_headspace * 5 * tank_vapor_generated(9.0, 72.0, 96.0, ethanol_pct=10.0)
     return {"n": n, "engine": engine, "seconds": seconds, "tvg_g": float(summary.tvg_g),
             "tvv_g": float(summary.tvv_g), "expected_tvg_g": expected_tvg,
-            "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+            "max_rss_mb": max_rss_mb}
 
 
 def run_child(n: int, engine: str) -> dict:

@@ -31,6 +31,52 @@ class AverageVehicle:
     ethanol_pct: float
 
 
+def aggregate_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: float,
+                     initial_x_g: float = 0.0) -> dict[str, np.ndarray]:
+    """X through the timeline; it does not depend on the curve, only the vented mass does.
+
+    Returns
+    -------
+    dict of numpy.ndarray, each shape (n_steps,)
+        ``tvg_g``, ``backpurge_g`` (mass removed from X by backpurge), ``x_start_g`` and
+        ``load_g`` (X before and after the step) [g].
+    """
+    tvg = np.atleast_1d(tank_vapor_generated(
+        vehicle.rvp_psi, timeline.t_prev_f, timeline.t_now_f, headspace_gal=vehicle.headspace_gal,
+        ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg))
+    n = timeline.n_steps
+    out = {k: np.zeros(n) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
+    k_bar = vehicle.average_capacity_g
+    x = float(initial_x_g)
+    for segment in timeline.segments:
+        if isinstance(segment, Drive):
+            x = min(x, k_bar) * (1.0 - segment.purge_fraction)
+            continue
+        for k in range(segment[1], segment[2]):
+            t_prev, t_now = timeline.t_prev_f[k], timeline.t_now_f[k]
+            out["x_start_g"][k] = x
+            if t_now > t_prev:
+                out["tvg_g"][k] = tvg[k]
+                x += tvg[k]
+            elif t_now < t_prev:
+                held = min(x, k_bar)
+                retained = float(backpurge_factor(vehicle.backpurge_fraction, t_prev - t_now,
+                                                  timeline.reference_drop_f))
+                out["backpurge_g"][k] = held * (1.0 - retained)
+                x = held * retained
+            out["load_g"][k] = x
+    return out
+
+
+def vented(states: dict[str, np.ndarray], curve: Curve) -> np.ndarray:
+    """TVV of each step: the curve's increase over the warming steps, ``curve(X') − curve(X)``."""
+    warming = states["tvg_g"] > 0
+    tvv = np.zeros(len(warming))
+    tvv[warming] = np.maximum(0.0, np.asarray(curve(states["load_g"][warming]))
+                              - np.asarray(curve(states["x_start_g"][warming])))
+    return tvv
+
+
 def run_aggregate(vehicle: AverageVehicle, curve: Curve, timeline: Timeline, *,
                   pressure_inhg: float, initial_x_g: float = 0.0) -> dict[str, np.ndarray]:
     """Step the average vehicle through the timeline.
@@ -40,7 +86,7 @@ def run_aggregate(vehicle: AverageVehicle, curve: Curve, timeline: Timeline, *,
     vehicle : AverageVehicle
     curve : callable
         Cumulative TVV [g] as a function of equivalent cumulative TVG X [g] (the group's weighted
-        curve, its fitted hyperbola, or a published set).
+        curve, its fitted hyperbola, or a published set); called on arrays.
     timeline : Timeline
     pressure_inhg : float
         Barometric pressure [inHg].
@@ -50,41 +96,17 @@ def run_aggregate(vehicle: AverageVehicle, curve: Curve, timeline: Timeline, *,
     Returns
     -------
     dict of numpy.ndarray, each shape (n_steps,)
-        ``tvg_g``, ``tvv_g``, ``backpurge_g`` (mass removed from X by backpurge) and ``load_g``
-        (X after the step), and ``drive_purge_g`` by step index of the drive's following step.
+        ``tvg_g``, ``tvv_g``, ``backpurge_g`` and ``load_g`` (X after the step).
 
     References
     ----------
     .. [1] DELTA report, sections III.d.ii (Figures 3–8) and IV.b (Figure 11).
     .. [2] EPA MOVES5, MultidayTankVaporVentingCalculator.sql.
     """
-    tvg = tank_vapor_generated(vehicle.rvp_psi, timeline.t_prev_f, timeline.t_now_f,
-                               headspace_gal=vehicle.headspace_gal,
-                               ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg)
-    tvg = np.atleast_1d(tvg)
-    n = timeline.n_steps
-    out = {k: np.zeros(n) for k in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}
-    k_bar = vehicle.average_capacity_g
-    x = float(initial_x_g)
-    for segment in timeline.segments:
-        if isinstance(segment, Drive):
-            x = min(x, k_bar) * (1.0 - segment.purge_fraction)
-            continue
-        for k in range(segment[1], segment[2]):
-            t_prev, t_now = timeline.t_prev_f[k], timeline.t_now_f[k]
-            if t_now > t_prev:
-                g = tvg[k]
-                out["tvg_g"][k] = g
-                out["tvv_g"][k] = max(0.0, float(curve(x + g)) - float(curve(x)))
-                x += g
-            elif t_now < t_prev:
-                held = min(x, k_bar)
-                retained = float(backpurge_factor(vehicle.backpurge_fraction, t_prev - t_now,
-                                                  timeline.reference_drop_f))
-                out["backpurge_g"][k] = held * (1.0 - retained)
-                x = held * retained
-            out["load_g"][k] = x
-    return out
+    states = aggregate_states(vehicle, timeline, pressure_inhg=pressure_inhg,
+                              initial_x_g=initial_x_g)
+    return {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve),
+            "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
 
 
 def moves_daily_x(tvg_day_g: float, average_capacity_g: float, backpurge_fraction: float,

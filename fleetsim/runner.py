@@ -43,8 +43,8 @@ HOURLY_ROWS_PER_GROUP = 1_000_000
 
 @dataclass
 class GroupTotals:
-    """What the analysis needs of a group, gathered chunk by chunk (no per-vehicle rows kept
-    beyond the capacity arrays and the trace sample)."""
+    """What the analysis needs of a group, gathered chunk by chunk: block sums and the trace
+    sample, nothing that grows with the fleet beyond one number per 4096 vehicles."""
 
     name: str
     n_steps: int
@@ -52,10 +52,7 @@ class GroupTotals:
     weight_blocks: list = field(default_factory=list)
     sum_blocks: dict[str, list] = field(default_factory=dict)  # block sums of w·attribute
     known_blocks: dict[str, list] = field(default_factory=dict)  # of w where it is known
-    effective_capacity_g: list = field(default_factory=list)
-    capacity_fraction: list = field(default_factory=list)
-    canister_g: list = field(default_factory=list)
-    weight: list = field(default_factory=list)
+    max_effective_capacity_g: float = 0.0
     traces: dict[str, list] = field(default_factory=lambda: {"tvg_g": [], "tvv_g": [],
                                                              "load_g": [], "vehicle_id": [],
                                                              "weight": []})
@@ -71,10 +68,8 @@ class GroupTotals:
             known = np.isfinite(values)
             self.sum_blocks.setdefault(col, []).append(block_sums(np.where(known, w * values, 0)))
             self.known_blocks.setdefault(col, []).append(block_sums(np.where(known, w, 0.0)))
-        self.effective_capacity_g.append(chunk.effective_capacity_g)
-        self.capacity_fraction.append(chunk.capacity_fraction)
-        self.canister_g.append(chunk.canister_g)
-        self.weight.append(w)
+        self.max_effective_capacity_g = max(self.max_effective_capacity_g,
+                                            float(chunk.effective_capacity_g.max()))
         n_trace = res.traces["load_g"].shape[0]
         for f in ("tvg_g", "tvv_g", "load_g"):
             self.traces[f].append(res.traces[f])
@@ -95,9 +90,6 @@ class GroupTotals:
         """Weighted mean of a vehicle attribute over the vehicles where it is known."""
         sw = float(np.concatenate(self.known_blocks[col]).sum())
         return float(np.concatenate(self.sum_blocks[col]).sum()) / sw if sw > 0 else float("nan")
-
-    def array(self, name: str) -> np.ndarray:
-        return np.concatenate(getattr(self, name))
 
     def trace(self, name: str) -> np.ndarray:
         return np.concatenate(self.traces[name])

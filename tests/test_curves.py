@@ -8,8 +8,9 @@ from hypothesis.extra import numpy as hnp
 
 from fleetsim.params import e77
 from fleetsim.physics.curves import (
-    WeightedFleetCurve,
+    TabulatedCurve,
     normalized_curve,
+    threshold_sums,
     vehicle_curve,
     weighted_fleet_curve,
 )
@@ -27,11 +28,27 @@ def test_weighted_curve_written_out():
 
 
 @given(hnp.arrays(float, st.integers(1, 40), elements=st.floats(0, 400)),
-       st.floats(0, 800))
-def test_sorted_evaluation_equals_the_direct_sum(caps, x):
+       hnp.arrays(float, st.integers(1, 9), elements=st.floats(0, 800)))
+def test_binned_evaluation_equals_the_direct_sum(caps, x):
     w = np.linspace(0.5, 2.0, len(caps))
-    direct = np.sum(w * np.maximum(0.0, x - caps)) / w.sum()
-    assert WeightedFleetCurve(caps, w)(x) == pytest.approx(direct, rel=1e-9, abs=1e-9)
+    direct = (w * np.maximum(0.0, x[:, None] - caps)).sum(axis=1) / w.sum()
+    np.testing.assert_allclose(weighted_fleet_curve(x, caps, w), direct, rtol=1e-9, atol=1e-9)
+
+
+def test_threshold_sums_add_up_over_batches():
+    rng = np.random.default_rng(1)
+    caps, w, pts = rng.uniform(0, 200, 1000), rng.uniform(0, 1, 1000), rng.uniform(0, 300, 17)
+    whole = threshold_sums(pts, caps, w)
+    parts = [threshold_sums(pts, caps[s], w[s]) for s in (slice(0, 333), slice(333, None))]
+    for i in range(2):
+        np.testing.assert_allclose(parts[0][i] + parts[1][i], whole[i], rtol=1e-12)
+
+
+def test_tabulated_curve_only_where_tabulated():
+    c = TabulatedCurve([3.0, 1.0, 2.0], [30.0, 10.0, 20.0])
+    assert list(c(np.array([1.0, 3.0]))) == [10.0, 30.0]
+    with pytest.raises(ValueError, match="not tabulated"):
+        c(1.5)
 
 
 def test_normalized_curve_equals_its_closed_form_on_table4():

@@ -3,8 +3,16 @@
 from __future__ import annotations
 
 import numpy as np
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 
-from fleetsim.physics.curves import normalized_curve, weighted_fleet_curve
+from fleetsim.physics.curves import (
+    normalized_curve_from_sums,
+    threshold_sums,
+    weighted_curve_from_sums,
+)
+
+BATCH_ROWS = 1 << 20
 
 
 def curve_grid(max_effective_capacity_g: float, max_tvg_g: float | None, points: int):
@@ -49,12 +57,26 @@ def simulated_curve(trace_tvg_g, trace_tvv_g, trace_weight, grid_g):
     return tvv, covered / max(float(np.sum(trace_weight)), 1e-300)
 
 
-def group_curves(grid_g, effective_capacity_g, capacity_fraction, average_capacity, weight):
-    """The ``weighted`` (IV.a) and ``normalized`` (VI) curves of a group on a grid [g].
+def group_curves(vehicle_files, group: str, points_g, average_capacity_g: float):
+    """The ``weighted`` (IV.a) and ``normalized`` (VI) curves of a group at ``points_g`` [g].
 
-    The normalized curve converts back with the group's average theoretical capacity K̄ [g].
+    Streams the group's rows of the run's vehicles Parquet file(s) in batches, so the memory it
+    needs does not grow with the fleet. The normalized curve converts back with K̄ [g].
     """
-    return {
-        "weighted": weighted_fleet_curve(grid_g, effective_capacity_g, weight),
-        "normalized": normalized_curve(grid_g, capacity_fraction, average_capacity, weight),
-    }
+    points = np.asarray(points_g, dtype=float)
+    sums = np.zeros((4, len(points)))
+    total = 0.0
+    for path in vehicle_files:
+        columns = ["group", "weight", "effective_capacity_g", "capacity_fraction"]
+        for batch in pq.ParquetFile(path).iter_batches(batch_size=BATCH_ROWS, columns=columns):
+            batch = batch.filter(pc.equal(batch.column("group"), group))
+            if batch.num_rows == 0:
+                continue
+            w = batch.column("weight").to_numpy()
+            sums[0:2] += threshold_sums(points, batch.column("effective_capacity_g").to_numpy(), w)
+            sums[2:4] += threshold_sums(points / average_capacity_g,
+                                        batch.column("capacity_fraction").to_numpy(), w)
+            total += float(w.sum())
+    return {"weighted": weighted_curve_from_sums(points, sums[0], sums[1], total),
+            "normalized": normalized_curve_from_sums(points, sums[2], sums[3], total,
+                                                     average_capacity_g)}

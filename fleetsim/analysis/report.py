@@ -5,17 +5,19 @@ Works only from the per-group totals the runner gathered, so it costs the same f
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 
-from fleetsim.aggregate import AverageVehicle, run_aggregate
+from fleetsim.aggregate import AverageVehicle, aggregate_states, vented
 from fleetsim.analysis.comparison import compare
 from fleetsim.analysis.curves import curve_grid, group_curves, simulated_curve
 from fleetsim.analysis.fit import FitResult, fit_hyperbola, score
 from fleetsim.engine.timeline import Timeline
 from fleetsim.io import moves_export
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
-from fleetsim.physics.curves import WeightedFleetCurve
+from fleetsim.physics.curves import TabulatedCurve
 from fleetsim.scenario import Scenario
 
 FIT_POINTS = ("weighted", "normalized")
@@ -41,37 +43,46 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
     """Write fleet_hourly, curves, fits, comparison, traces and cumtvvcoeffs; return a summary."""
     hourly_parts, curve_parts, fit_rows, trace_parts, export_rows, summary = [], [], [], [], [], []
     pressure = scenario.environment.pressure_inhg
+    vehicle_files = [writer.path("vehicles.parquet")]
     for g, tot in zip(scenario.groups, totals):
-        weight = tot.array("weight")
-        caps, fractions, canisters = (tot.array("effective_capacity_g"),
-                                      tot.array("capacity_fraction"), tot.array("canister_g"))
         weight_sum = tot.weight_sum
         per_vehicle = {f: v / weight_sum for f, v in tot.hourly.items()}
         hourly_parts.append(_hourly_rows("per-vehicle", g.name, timeline, per_vehicle))
 
-        # Curves of the group (report IV.a and VI), on one grid.
-        grid = curve_grid(float(caps.max()), scenario.analysis.curve_max_tvg_g,
+        # The average vehicle of the aggregate method: its X path does not depend on the curve.
+        k_bar = g.average_capacity_g or tot.mean("canister_g")
+        avg = AverageVehicle(headspace_gal=tot.mean("headspace_gal"), average_capacity_g=k_bar,
+                             backpurge_fraction=tot.mean("backpurge_fraction"),
+                             rvp_psi=tot.mean("rvp_psi"), ethanol_pct=tot.mean("ethanol_pct"))
+        states = aggregate_states(avg, timeline, pressure_inhg=pressure,
+                                  initial_x_g=scenario.canister.initial_load_g)
+
+        # Curves of the group (report IV.a and VI) on the grid and on the aggregate's X path.
+        grid = curve_grid(tot.max_effective_capacity_g, scenario.analysis.curve_max_tvg_g,
                           scenario.analysis.curve_points)
-        k_bar = g.average_capacity_g or float(np.average(canisters, weights=weight))
-        curves = group_curves(grid, caps, fractions, k_bar, weight)
+        points = np.concatenate([grid, states["x_start_g"], states["load_g"]])
+        at_points = group_curves(vehicle_files, g.name, points, k_bar)
+        curves = {name: values[: len(grid)] for name, values in at_points.items()}
         tr_w = tot.trace("weight")
         if len(tr_w):
             curves["simulated"], share = simulated_curve(tot.trace("tvg_g"), tot.trace("tvv_g"),
                                                          tr_w, grid)
         fits: dict[str, FitResult] = {}
-        for points in FIT_POINTS:
+        for points_name in FIT_POINTS:
             for slope_one in (False, True):
-                fit = fit_hyperbola(grid, curves[points], slope_one=slope_one, capacity_g=k_bar,
-                                    name=f"fit{'-slope1' if slope_one else ''}-{points}")
+                fit = fit_hyperbola(grid, curves[points_name], slope_one=slope_one,
+                                    capacity_g=k_bar,
+                                    name=f"fit{'-slope1' if slope_one else ''}-{points_name}")
                 fits[fit.hyperbola.name] = fit
-                fit_rows.append(_fit_row(g.name, points, "slope1" if slope_one else "free",
+                fit_rows.append(_fit_row(g.name, points_name, "slope1" if slope_one else "free",
                                          fit.hyperbola.name, fit.hyperbola, fit.score, fit.status))
         published_name = g.published_curve or scenario.aggregate.published_curve
         published = PUBLISHED_CURVES[published_name] if published_name else None
         if published is not None:
-            for points in FIT_POINTS:
-                fit_rows.append(_fit_row(g.name, points, "published", published_name, published,
-                                         score(published, grid, curves[points]), "published"))
+            for points_name in FIT_POINTS:
+                fit_rows.append(_fit_row(g.name, points_name, "published", published_name,
+                                         published, score(published, grid, curves[points_name]),
+                                         "published"))
         main = scenario.analysis.fit_curve
         curves["fit"] = fits[f"fit-{main}"].hyperbola(grid)
         curves["fit-slope1"] = fits[f"fit-slope1-{main}"].hyperbola(grid)
@@ -82,20 +93,19 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
                 "group": g.name, "source": source, "tvg_g": grid, "tvv_g": tvv,
                 "weight_share": share if source == "simulated" else 1.0}))
 
-        # The aggregate method: one average vehicle on the weighted curve, its fit, a published set.
-        avg = AverageVehicle(headspace_gal=tot.mean("headspace_gal"), average_capacity_g=k_bar,
-                             backpurge_fraction=tot.mean("backpurge_fraction"),
-                             rvp_psi=tot.mean("rvp_psi"), ethanol_pct=tot.mean("ethanol_pct"))
-        methods = {"aggregate": (WeightedFleetCurve(caps, weight), avg),
-                   "aggregate-fit": (fits[f"fit-{main}"].hyperbola, avg)}
+        # The aggregate method on the weighted curve, on its fit, and on a published set.
+        methods = {"aggregate": (states, TabulatedCurve(points, at_points["weighted"])),
+                   "aggregate-fit": (states, fits[f"fit-{main}"].hyperbola)}
         if published is not None:
             cap = g.published_capacity_g or scenario.aggregate.published_capacity_g or k_bar
-            methods["aggregate-published"] = (published, AverageVehicle(
-                avg.headspace_gal, cap, avg.backpurge_fraction, avg.rvp_psi, avg.ethanol_pct))
-        for method, (curve, vehicle) in methods.items():
-            values = run_aggregate(vehicle, curve, timeline, pressure_inhg=pressure,
-                                   initial_x_g=scenario.canister.initial_load_g)
-            hourly_parts.append(_hourly_rows(method, g.name, timeline, values))
+            published_vehicle = dataclasses.replace(avg, average_capacity_g=cap)
+            methods["aggregate-published"] = (aggregate_states(
+                published_vehicle, timeline, pressure_inhg=pressure,
+                initial_x_g=scenario.canister.initial_load_g), published)
+        for method, (path, curve) in methods.items():
+            hourly_parts.append(_hourly_rows(method, g.name, timeline, {
+                "tvg_g": path["tvg_g"], "tvv_g": vented(path, curve),
+                "backpurge_g": path["backpurge_g"], "load_g": path["load_g"]}))
 
         n_tr = len(tr_w)
         if n_tr:

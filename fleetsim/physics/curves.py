@@ -27,55 +27,81 @@ def vehicle_curve(tvg_g, effective_capacity_g):
     return np.maximum(0.0, np.asarray(tvg_g, dtype=float) - effective_capacity_g)
 
 
-class WeightedFleetCurve:
-    """Weighted average of vehicle curves, ``Σ w·max(0, X − c) / Σ w`` (report IV.a).
+def threshold_sums(points, thresholds, weight):
+    """For each point p: ``Σ w`` and ``Σ w·t`` over the items whose threshold ``t < p``.
 
-    The capacities are sorted once; each evaluation is then a binary search and two cumulative
-    sums, so the aggregate method can call it every hour on a fleet of millions.
+    The work behind both fleet curves: one binary search per item into the (few) sorted points
+    and two weighted bin counts, so a fleet of millions costs O(n log m) and the sums of several
+    batches of vehicles simply add up.
 
     Parameters
     ----------
+    points : array_like, shape (m,)
+        Where the curve is wanted (any order).
+    thresholds, weight : array_like, shape (n,)
+        Each item's threshold (a capacity, or a capacity fraction) and weight.
+
+    Returns
+    -------
+    w_below, wt_below : numpy.ndarray, shape (m,)
+    """
+    p = np.asarray(points, dtype=float).ravel()
+    t = np.asarray(thresholds, dtype=float).ravel()
+    w = np.broadcast_to(np.asarray(weight, dtype=float), t.shape).ravel()
+    order = np.argsort(p, kind="stable")
+    # an item with threshold t counts for every point p > t: the points after its position
+    first = np.searchsorted(p[order], t, side="right")
+    w_bins = np.bincount(first, weights=w, minlength=len(p) + 1)[: len(p)]
+    wt_bins = np.bincount(first, weights=w * t, minlength=len(p) + 1)[: len(p)]
+    w_below, wt_below = np.empty_like(p), np.empty_like(p)
+    w_below[order] = np.cumsum(w_bins)
+    wt_below[order] = np.cumsum(wt_bins)
+    return w_below, wt_below
+
+
+def weighted_curve_from_sums(tvg_g, w_below, wc_below, weight_total):
+    """``Σ w·max(0, X − c) / Σ w`` from :func:`threshold_sums` of the capacities c."""
+    x = np.asarray(tvg_g, dtype=float)
+    return np.maximum(0.0, x * w_below - wc_below) / weight_total
+
+
+def normalized_curve_from_sums(tvg_g, w_below, wf_below, weight_total, average_capacity_g):
+    """The section VI average of ``y_i = max(0, 1 − f_i/x)`` from :func:`threshold_sums` of the
+    fractions f at ``x = TVG / K̄``, converted back: ``TVV = ȳ · TVG``."""
+    tvg = np.asarray(tvg_g, dtype=float)
+    x = tvg / average_capacity_g
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y = np.where(x > 0, (w_below - wf_below / x) / weight_total, 0.0)
+    return np.maximum(y, 0.0) * tvg
+
+
+def weighted_fleet_curve(tvg_g, effective_capacity_g, weight):
+    """Weighted average of vehicle curves, ``Σ w·max(0, X − c) / Σ w`` (report IV.a).
+
+    Parameters
+    ----------
+    tvg_g : array_like, shape (m,)
+        Equivalent cumulative TVG X at which to evaluate [g].
     effective_capacity_g : array_like, shape (n,)
         Each vehicle's f·K [g] (all f = 1 gives the ideal fleet curve of Figure 12).
     weight : array_like, shape (n,)
         Vehicle weights, >= 0, not all 0.
 
+    Returns
+    -------
+    numpy.ndarray, shape (m,)
+        Fleet-average cumulative TVV [g].
+
     References
     ----------
     .. [1] DELTA report, section IV.a (Figures 9–10) and V.a (Figure 12).
     """
-
-    def __init__(self, effective_capacity_g, weight):
-        cap = np.asarray(effective_capacity_g, dtype=float).ravel()
-        w = np.broadcast_to(np.asarray(weight, dtype=float), cap.shape).ravel()
-        order = np.argsort(cap, kind="stable")
-        self.capacity_sorted_g = cap[order]
-        w_sorted = w[order]
-        self._cum_w = np.concatenate([[0.0], np.cumsum(w_sorted)])
-        self._cum_wc = np.concatenate([[0.0], np.cumsum(w_sorted * self.capacity_sorted_g)])
-
-    def __call__(self, tvg_g):
-        x = np.asarray(tvg_g, dtype=float)
-        below = np.searchsorted(self.capacity_sorted_g, x, side="left")  # vehicles with c < X
-        y = np.maximum(0.0, x * self._cum_w[below] - self._cum_wc[below]) / self._cum_w[-1]
-        return float(y) if y.ndim == 0 else y
-
-
-def weighted_fleet_curve(tvg_g, effective_capacity_g, weight):
-    """Fleet-average cumulative TVV [g] at ``tvg_g``: :class:`WeightedFleetCurve` evaluated once.
-
-    Parameters
-    ----------
-    tvg_g : array_like, shape (m,)
-        Equivalent cumulative TVG X [g].
-    effective_capacity_g, weight : array_like, shape (n,)
-        As :class:`WeightedFleetCurve`.
-
-    References
-    ----------
-    .. [1] DELTA report, section IV.a.
-    """
-    return WeightedFleetCurve(effective_capacity_g, weight)(tvg_g)
+    x = np.asarray(tvg_g, dtype=float)
+    w = np.broadcast_to(np.asarray(weight, dtype=float),
+                        np.shape(effective_capacity_g))
+    w_below, wc_below = threshold_sums(x, effective_capacity_g, w)
+    return weighted_curve_from_sums(x.ravel(), w_below, wc_below, float(np.sum(w))).reshape(
+        x.shape)
 
 
 def normalized_curve(tvg_g, capacity_fraction, average_capacity_g, weight=None):
@@ -84,9 +110,8 @@ def normalized_curve(tvg_g, capacity_fraction, average_capacity_g, weight=None):
     Per test i, ``x = TVG / K̄`` and ``y_i = max(0, 1 − f_i / x)``; y is averaged over the tests
     (weighted, if weights are given; the report weights equally) and converted back with the
     group's average capacity: ``TVV = y · TVG``. Algebraically ``mean_i max(0, X − f_i·K̄)``.
-    The average is taken through the tests sorted by f: at each x only the tests with
-    ``f_i < x`` contribute, ``ȳ(x) = (W(f < x) − Σ_{f < x} w·f / x) / W``, so a fleet of millions
-    costs O(n log n) rather than a grid × fleet matrix.
+    At each x only the tests with ``f_i < x`` contribute,
+    ``ȳ(x) = (W(f < x) − Σ_{f < x} w·f / x) / W`` (see :func:`threshold_sums`).
 
     Parameters
     ----------
@@ -112,13 +137,24 @@ def normalized_curve(tvg_g, capacity_fraction, average_capacity_g, weight=None):
     tvg = np.asarray(tvg_g, dtype=float)
     f = np.asarray(capacity_fraction, dtype=float).ravel()
     w = np.ones_like(f) if weight is None else np.broadcast_to(
-        np.asarray(weight, dtype=float), f.shape).ravel()
-    order = np.argsort(f, kind="stable")
-    f_sorted, w_sorted = f[order], w[order]
-    cum_w = np.concatenate([[0.0], np.cumsum(w_sorted)])
-    cum_wf = np.concatenate([[0.0], np.cumsum(w_sorted * f_sorted)])
-    x = tvg / average_capacity_g  # the normalised axis, TVG / theoretical capacity
-    below = np.searchsorted(f_sorted, x, side="left")  # tests with f_i < x
-    with np.errstate(divide="ignore", invalid="ignore"):
-        y = np.where(x > 0, (cum_w[below] - cum_wf[below] / x) / cum_w[-1], 0.0)
-    return np.maximum(y, 0.0) * tvg
+        np.asarray(weight, dtype=float), f.shape)
+    w_below, wf_below = threshold_sums(tvg.ravel() / average_capacity_g, f, w)
+    return normalized_curve_from_sums(tvg.ravel(), w_below, wf_below, float(np.sum(w)),
+                                      average_capacity_g).reshape(tvg.shape)
+
+
+class TabulatedCurve:
+    """A curve known exactly at a set of points (a streamed fleet curve), callable there only."""
+
+    def __init__(self, points, values):
+        p = np.asarray(points, dtype=float).ravel()
+        order = np.argsort(p, kind="stable")
+        self.points, self.values = p[order], np.asarray(values, dtype=float).ravel()[order]
+
+    def __call__(self, tvg_g):
+        x = np.asarray(tvg_g, dtype=float)
+        i = np.minimum(np.searchsorted(self.points, x), len(self.points) - 1)
+        if not np.all(self.points[i] == x):
+            raise ValueError("TabulatedCurve: evaluated where it was not tabulated")
+        y = self.values[i]
+        return float(y) if y.ndim == 0 else y
