@@ -12,7 +12,7 @@ import json
 import platform
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
@@ -21,13 +21,8 @@ import pandas as pd
 
 from fleetsim import __version__
 from fleetsim.engine import agents, vectorized
-from fleetsim.engine.results import (
-    DAILY_FIELDS,
-    HOURLY_FIELDS,
-    ChunkResult,
-    block_sums,
-    snap_chunk_size,
-)
+from fleetsim.engine.results import DAILY_FIELDS, ChunkResult, snap_chunk_size
+from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
 from fleetsim.errors import FleetsimInputError
 from fleetsim.fleet import FleetChunk, plan_fleet
@@ -39,60 +34,6 @@ STEPPERS = {"vectorized": vectorized.run_chunk, "agents": agents.run_chunk}
 _VEHICLE_COLUMNS = ("weight", "tank_gal", "fill_fraction", "headspace_gal", "canister_g",
                     "capacity_fraction", "rvp_psi", "ethanol_pct", "backpurge_fraction")
 HOURLY_ROWS_PER_GROUP = 1_000_000
-
-
-@dataclass
-class GroupTotals:
-    """What the analysis needs of a group, gathered chunk by chunk: block sums and the trace
-    sample, nothing that grows with the fleet beyond one number per 4096 vehicles."""
-
-    name: str
-    n_steps: int
-    hourly_blocks: dict[str, list] = field(default_factory=dict)
-    weight_blocks: list = field(default_factory=list)
-    sum_blocks: dict[str, list] = field(default_factory=dict)  # block sums of w·attribute
-    known_blocks: dict[str, list] = field(default_factory=dict)  # of w where it is known
-    max_effective_capacity_g: float = 0.0
-    traces: dict[str, list] = field(default_factory=lambda: {"tvg_g": [], "tvv_g": [],
-                                                             "load_g": [], "vehicle_id": [],
-                                                             "weight": []})
-    n_vehicles: int = 0
-
-    def add(self, chunk: FleetChunk, res: ChunkResult) -> None:
-        for f in HOURLY_FIELDS:
-            self.hourly_blocks.setdefault(f, []).append(res.hourly[f])
-        self.weight_blocks.append(res.weight)
-        w = chunk.weight
-        for col in _VEHICLE_COLUMNS[1:]:
-            values = getattr(chunk, col)
-            known = np.isfinite(values)
-            self.sum_blocks.setdefault(col, []).append(block_sums(np.where(known, w * values, 0)))
-            self.known_blocks.setdefault(col, []).append(block_sums(np.where(known, w, 0.0)))
-        self.max_effective_capacity_g = max(self.max_effective_capacity_g,
-                                            float(chunk.effective_capacity_g.max()))
-        n_trace = res.traces["load_g"].shape[0]
-        for f in ("tvg_g", "tvv_g", "load_g"):
-            self.traces[f].append(res.traces[f])
-        self.traces["vehicle_id"].append(chunk.vehicle_id[:n_trace])
-        self.traces["weight"].append(w[:n_trace])
-        self.n_vehicles += len(chunk)
-
-    @property
-    def weight_sum(self) -> float:
-        return float(np.concatenate(self.weight_blocks).sum())
-
-    @property
-    def hourly(self) -> dict[str, np.ndarray]:
-        """Σ weight·value per park step, added block by block in vehicle order."""
-        return {f: np.concatenate(b, axis=1).sum(axis=1) for f, b in self.hourly_blocks.items()}
-
-    def mean(self, col: str) -> float:
-        """Weighted mean of a vehicle attribute over the vehicles where it is known."""
-        sw = float(np.concatenate(self.known_blocks[col]).sum())
-        return float(np.concatenate(self.sum_blocks[col]).sum()) / sw if sw > 0 else float("nan")
-
-    def trace(self, name: str) -> np.ndarray:
-        return np.concatenate(self.traces[name])
 
 
 class HourlyVehicleSink:
@@ -135,7 +76,9 @@ class RunResult:
     _tmp: tempfile.TemporaryDirectory | None = None
 
     def table(self, name: str) -> pd.DataFrame:
-        return pd.read_parquet(self.path / f"{name}.parquet")
+        """A result table; the dask engine writes the vehicle tables as folders of parts."""
+        path = self.path / f"{name}.parquet"
+        return pd.read_parquet(path if path.exists() else self.path / name)
 
     vehicles = property(lambda self: self.table("vehicles"))
     vehicle_daily = property(lambda self: self.table("vehicle_daily"))
@@ -228,15 +171,18 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
     timeline = build_timeline(scenario)
     writer = RunWriter(out_dir, force=force, scenario_sha256=scenario.sha256)
     try:
-        totals = [GroupTotals(g.name, timeline.n_steps) for g in scenario.groups]
+        totals = [GroupTotals(g.name) for g in scenario.groups]
         bar = Progress(plan.n_vehicles * timeline.n_steps, f"{scenario.name}", enabled=progress)
         if engine == "dask":
             from fleetsim.engine.dask_engine import run_chunks_on_dask
 
-            for gi, chunk, res in run_chunks_on_dask(plan, timeline, chunk_size, writer,
-                                                     workers=workers, scheduler=scheduler):
-                totals[gi].add(chunk, res)
-                bar.advance(len(chunk) * timeline.n_steps)
+            if hourly_vehicles:
+                raise FleetsimInputError("--hourly-vehicles: not available with --engine dask; "
+                                         "use the vectorized or agents engine")
+            for summary in run_chunks_on_dask(plan, timeline, chunk_size, writer.tmp,
+                                              workers=workers, scheduler=scheduler):
+                totals[summary.group_index].add(summary)
+                bar.advance(summary.n_vehicles * timeline.n_steps)
         else:
             for gi, start, stop in plan.chunks(chunk_size):
                 chunk = plan.build(gi, start, stop)
@@ -247,7 +193,7 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
                 vehicles, daily = chunk_tables(chunk, res, timeline.n_days)
                 writer.append("vehicles", vehicles)
                 writer.append("vehicle_daily", daily)
-                totals[gi].add(chunk, res)
+                totals[gi].add(summarize(chunk, res))
                 bar.advance(len(chunk) * timeline.n_steps)
                 del chunk, res, vehicles, daily
         bar.close()

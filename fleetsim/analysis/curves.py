@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
@@ -57,6 +58,30 @@ def simulated_curve(trace_tvg_g, trace_tvv_g, trace_weight, grid_g):
     return tvv, covered / max(float(np.sum(trace_weight)), 1e-300)
 
 
+def group_batches(vehicle_files, group: str, columns: list[str], rows: int = BATCH_ROWS):
+    """The group's rows in batches of exactly ``rows`` vehicles counted from the group's first
+    (the last may be short), however the files were cut: sums over them are then the same
+    bytes for any chunking or engine."""
+    pending, buffered = [], 0
+    for path in vehicle_files:
+        for batch in pq.ParquetFile(path).iter_batches(batch_size=rows,
+                                                       columns=["group", *columns]):
+            batch = batch.filter(pc.equal(batch.column("group"), group))
+            if batch.num_rows == 0:
+                continue
+            pending.append(batch)
+            buffered += batch.num_rows
+            while buffered >= rows:
+                whole = pa.Table.from_batches(pending).combine_chunks()
+                head = whole.slice(0, rows)
+                yield {c: head.column(c).to_numpy() for c in columns}
+                rest = whole.slice(rows)
+                pending, buffered = rest.to_batches(), rest.num_rows
+    if buffered:
+        whole = pa.Table.from_batches(pending).combine_chunks()
+        yield {c: whole.column(c).to_numpy() for c in columns}
+
+
 def group_curves(vehicle_files, group: str, points_g, average_capacity_g: float):
     """The ``weighted`` (IV.a) and ``normalized`` (VI) curves of a group at ``points_g`` [g].
 
@@ -66,17 +91,12 @@ def group_curves(vehicle_files, group: str, points_g, average_capacity_g: float)
     points = np.asarray(points_g, dtype=float)
     sums = np.zeros((4, len(points)))
     total = 0.0
-    for path in vehicle_files:
-        columns = ["group", "weight", "effective_capacity_g", "capacity_fraction"]
-        for batch in pq.ParquetFile(path).iter_batches(batch_size=BATCH_ROWS, columns=columns):
-            batch = batch.filter(pc.equal(batch.column("group"), group))
-            if batch.num_rows == 0:
-                continue
-            w = batch.column("weight").to_numpy()
-            sums[0:2] += threshold_sums(points, batch.column("effective_capacity_g").to_numpy(), w)
-            sums[2:4] += threshold_sums(points / average_capacity_g,
-                                        batch.column("capacity_fraction").to_numpy(), w)
-            total += float(w.sum())
+    columns = ["weight", "effective_capacity_g", "capacity_fraction"]
+    for batch in group_batches(vehicle_files, group, columns):
+        w = batch["weight"]
+        sums[0:2] += threshold_sums(points, batch["effective_capacity_g"], w)
+        sums[2:4] += threshold_sums(points / average_capacity_g, batch["capacity_fraction"], w)
+        total += float(w.sum())
     return {"weighted": weighted_curve_from_sums(points, sums[0], sums[1], total),
             "normalized": normalized_curve_from_sums(points, sums[2], sums[3], total,
                                                      average_capacity_g)}

@@ -16,6 +16,7 @@ from fleetsim.analysis.curves import curve_grid, group_curves, simulated_curve
 from fleetsim.analysis.fit import FitResult, fit_hyperbola, score
 from fleetsim.engine.timeline import Timeline
 from fleetsim.io import moves_export
+from fleetsim.io.writer import table_files
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
 from fleetsim.physics.curves import TabulatedCurve
 from fleetsim.scenario import Scenario
@@ -43,7 +44,7 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
     """Write fleet_hourly, curves, fits, comparison, traces and cumtvvcoeffs; return a summary."""
     hourly_parts, curve_parts, fit_rows, trace_parts, export_rows, summary = [], [], [], [], [], []
     pressure = scenario.environment.pressure_inhg
-    vehicle_files = [writer.path("vehicles.parquet")]
+    vehicle_files = table_files(writer.tmp, "vehicles")
     for g, tot in zip(scenario.groups, totals):
         weight_sum = tot.weight_sum
         per_vehicle = {f: v / weight_sum for f, v in tot.hourly.items()}

@@ -9,6 +9,7 @@ import hashlib
 import json
 import os
 import shutil
+import uuid
 from pathlib import Path
 
 import pyarrow as pa
@@ -114,6 +115,29 @@ class RunWriter:
         self.streams.clear()
         self.pending.clear()
         shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+def write_part(folder: Path, table: str, name: str, data, scenario_sha256: str) -> Path:
+    """Write one part of a partitioned table atomically: a retried task replaces its own part.
+
+    Parts live in ``folder/<table>/<name>.parquet`` and use the same fixed row groups as the
+    streamed files.
+    """
+    target = Path(folder) / table / f"{name}.parquet"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f".{target.name}.{os.getpid()}-{uuid.uuid4().hex}")
+    pq.write_table(sch.to_arrow(table, data, scenario_sha256), tmp,
+                   row_group_size=ROW_GROUP_ROWS)
+    os.replace(tmp, target)
+    return target
+
+
+def table_files(folder: Path, table: str) -> list[Path]:
+    """The file of a table, or its parts in order (the dask engine writes parts)."""
+    single = Path(folder) / f"{table}.parquet"
+    if single.is_file():
+        return [single]
+    return sorted((Path(folder) / table).glob("*.parquet"))
 
 
 def _sha256(path: Path) -> str:

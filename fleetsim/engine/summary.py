@@ -1,0 +1,92 @@
+"""A chunk's contribution to its group's totals, and the totals themselves.
+
+Only block sums (one number per 4096 vehicles) and the trace sample travel from a chunk to the
+analysis, so a chunk can be simulated anywhere (a Dask worker included) and the group's sums,
+added block by block in vehicle order, come out the same bytes whatever the chunking.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fleetsim.engine.results import HOURLY_FIELDS, TRACE_FIELDS, ChunkResult, block_sums
+from fleetsim.fleet import FleetChunk
+
+#: Vehicle attributes whose weighted means the aggregate method and the MOVES export need.
+MEAN_COLUMNS = ("tank_gal", "fill_fraction", "headspace_gal", "canister_g", "rvp_psi",
+                "ethanol_pct", "backpurge_fraction")
+
+
+@dataclass
+class ChunkSummary:
+    group_index: int
+    start: int
+    n_vehicles: int
+    hourly: dict[str, np.ndarray]  # (n_steps, n_blocks) block sums of w·value
+    weight: np.ndarray  # (n_blocks,)
+    sums: dict[str, np.ndarray]  # block sums of w·attribute where known
+    known: dict[str, np.ndarray]  # block sums of w where the attribute is known
+    max_effective_capacity_g: float
+    traces: dict[str, np.ndarray]
+
+
+def summarize(chunk: FleetChunk, res: ChunkResult) -> ChunkSummary:
+    w = chunk.weight
+    sums, known = {}, {}
+    for col in MEAN_COLUMNS:
+        values = getattr(chunk, col)
+        ok = np.isfinite(values)
+        sums[col] = block_sums(np.where(ok, w * values, 0.0))
+        known[col] = block_sums(np.where(ok, w, 0.0))
+    n_trace = res.traces["load_g"].shape[0]
+    traces = {**res.traces, "vehicle_id": chunk.vehicle_id[:n_trace], "weight": w[:n_trace]}
+    return ChunkSummary(chunk.group_index, chunk.start, len(chunk), res.hourly, res.weight, sums,
+                        known, float(chunk.effective_capacity_g.max()), traces)
+
+
+@dataclass
+class GroupTotals:
+    """A group's totals from its chunk summaries (which may arrive in any order)."""
+
+    name: str
+    parts: list[ChunkSummary] = field(default_factory=list)
+
+    def add(self, summary: ChunkSummary) -> None:
+        self.parts.append(summary)
+
+    def _ordered(self) -> list[ChunkSummary]:
+        return sorted(self.parts, key=lambda p: p.start)
+
+    def _blocks(self, get) -> np.ndarray:
+        return np.concatenate([get(p) for p in self._ordered()], axis=-1)
+
+    @property
+    def n_vehicles(self) -> int:
+        return sum(p.n_vehicles for p in self.parts)
+
+    @property
+    def weight_sum(self) -> float:
+        return float(self._blocks(lambda p: p.weight).sum())
+
+    @property
+    def hourly(self) -> dict[str, np.ndarray]:
+        """Σ weight·value per park step, added block by block in vehicle order."""
+        return {f: self._blocks(lambda p, f=f: p.hourly[f]).sum(axis=1) for f in HOURLY_FIELDS}
+
+    def mean(self, col: str) -> float:
+        """Weighted mean of a vehicle attribute over the vehicles where it is known."""
+        w = float(self._blocks(lambda p: p.known[col]).sum())
+        return float(self._blocks(lambda p: p.sums[col]).sum()) / w if w > 0 else float("nan")
+
+    @property
+    def max_effective_capacity_g(self) -> float:
+        return max(p.max_effective_capacity_g for p in self.parts)
+
+    def trace(self, name: str) -> np.ndarray:
+        axis = 0
+        return np.concatenate([p.traces[name] for p in self._ordered()], axis=axis)
+
+
+__all__ = ["ChunkSummary", "GroupTotals", "MEAN_COLUMNS", "TRACE_FIELDS", "summarize"]
