@@ -32,7 +32,6 @@ def _summary_text(result) -> str:
                               "vented_share": "vented %", "aggregate_tvv_g": "aggregate TVV",
                               "aggregate_fit_tvv_g": "agg-fit TVV"})
     table["vented %"] = table["vented %"] * 100
-    table = table.drop(columns=["per_vehicle_tvv_g"])
     comparison = result.comparison
     lines = [f"fleetsim run {result.scenario.name}: {int(s['vehicles'].sum()):,} vehicles, "
              f"{result.manifest['park_hours']} park hours, engine "

@@ -421,10 +421,18 @@ def _group(t: _Table, index: int, base_dir: Path) -> Group:
 
 def parse_scenario(text: str, base_dir: Path = Path(".")) -> Scenario:
     """Parse and validate scenario TOML text (paths resolve against ``base_dir``)."""
+    return scenario_from_data(read_toml(text, "scenario"), text, base_dir)
+
+
+def read_toml(text: str, what: str) -> dict:
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise FleetsimInputError(f"scenario: not valid TOML: {exc}") from None
+        raise FleetsimInputError(f"{what}: not valid TOML: {exc}") from None
+
+
+def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path(".")) -> Scenario:
+    """Validate a scenario given as parsed TOML data; ``source_text`` is what gets hashed."""
     top = _Table(data, "")
     s = _Table(top.raw("scenario", {}), "scenario")
     name = s.string("name", None)
@@ -486,7 +494,7 @@ def parse_scenario(text: str, base_dir: Path = Path(".")) -> Scenario:
     return Scenario(name=name, description=description, seed=seed, engine=engine,
                     environment=environment, fuel=fuel, canister=canister, events=events,
                     groups=groups, aggregate=aggregate, output=output, analysis=analysis,
-                    source_text=text, base_dir=base_dir)
+                    source_text=source_text, base_dir=base_dir)
 
 
 def load_scenario(path) -> Scenario:

@@ -142,7 +142,7 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
     moves_export.write_csv(writer.path(moves_export.FILE_NAME), export_rows)
     summary = pd.DataFrame(summary)
     totals_by_group = comparison.groupby("group", sort=False)[
-        ["per_vehicle_tvv_g", "aggregate_tvv_g", "aggregate_fit_tvv_g"]].sum()
+        ["aggregate_tvv_g", "aggregate_fit_tvv_g"]].sum()
     summary = summary.merge(totals_by_group.reset_index(), on="group", how="left")
     if figures:
         from fleetsim import plot

@@ -1,0 +1,208 @@
+"""Scenario sweeps: one base scenario, a grid or a list of overrides, one run per point.
+
+A sweep file (documented in scenarios/README.md)::
+
+    [sweep]
+    name = "rvp-temperature"
+    base = "../moves-ld-2010-5day.toml"   # relative to the sweep file
+    mode = "grid"                          # every combination of [grid]; or "list": [[points]]
+
+    [set]                                  # overrides applied to every point
+    "groups[0].vehicles" = 2000
+
+    [grid]
+    "fuel.rvp_psi" = [7.0, 9.0, 11.5]
+    "environment.diurnal.max_f" = [86.0, 96.0, 106.0]
+
+Override keys are the scenario's key paths (``table.key``, ``groups[i].key``). Every point is
+validated as a scenario of its own, so a bad override gets the scenario's one-line error. The
+sweep folder holds each point's run (``runs/point-NNN/``), ``daily/`` — one Parquet dataset of
+the points' per-group daily comparison rows, partitioned by ``point=NNN`` and carrying the
+override values as columns — and ``summary.parquet``.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import re
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from fleetsim.errors import FleetsimInputError
+from fleetsim.io.writer import RunWriter, check_target
+from fleetsim.scenario import NAME_PATTERN, _Table, read_toml, scenario_from_data
+
+_STEP = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    path: Path
+    summary: pd.DataFrame
+
+    def describe(self) -> str:
+        cols = [c for c in self.summary.columns if c not in ("aggregate_fit_tvv_g",)]
+        table = self.summary[cols].to_string(index=False, float_format=lambda v: f"{v:,.3f}")
+        return f"{table}\n\nWrote {self.path}"
+
+
+def column_name(path: str) -> str:
+    """An override path as a column name: ``fuel.rvp_psi`` -> ``fuel__rvp_psi``."""
+    return re.sub(r"[^A-Za-z0-9_]+", "__", path).strip("_")
+
+
+def apply_override(data: dict, path: str, value, where: str) -> None:
+    """Set ``path`` (``a.b``, ``groups[0].c``) in parsed scenario data."""
+    steps = path.split(".")
+    node = data
+    for depth, step in enumerate(steps):
+        m = _STEP.match(step)
+        if not m:
+            raise FleetsimInputError(f"{where}: {path!r} is not a key path like "
+                                     "'fuel.rvp_psi' or 'groups[0].canister_g'")
+        key, index = m.group(1), m.group(2)
+        last = depth == len(steps) - 1
+        if index is None:
+            if last:
+                node[key] = value
+                return
+            node = node.setdefault(key, {})
+        else:
+            items = node.get(key)
+            if not isinstance(items, list) or int(index) >= len(items):
+                n = len(items) if isinstance(items, list) else 0
+                raise FleetsimInputError(f"{where}: {path!r}: the base has {n} {key}")
+            if last:
+                items[int(index)] = value
+                return
+            node = items[int(index)]
+        if not isinstance(node, dict):
+            raise FleetsimInputError(f"{where}: {path!r}: {step} is not a table")
+
+
+def load_sweep(path) -> tuple[str, Path, list[dict], dict, str, str]:
+    """Read a sweep file: (name, base path, points, fixed overrides, base text, sweep text)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FleetsimInputError(f"sweep: cannot read {path}: {exc}") from None
+    top = _Table(read_toml(text, "sweep"), "")
+    s = _Table(top.raw("sweep", {}), "sweep")
+    name = s.string("name", None)
+    if name is None or not NAME_PATTERN.match(name):
+        raise FleetsimInputError(f"sweep.name: required, letters, digits, '-' and '_', "
+                                 f"got {name!r}")
+    base = s.string("base", None)
+    if base is None:
+        raise FleetsimInputError("sweep.base: required, the base scenario file")
+    base_path = (path.parent / base).resolve()
+    if not base_path.is_file():
+        raise FleetsimInputError(f"sweep.base: file not found: {base}")
+    mode = s.string("mode", "grid", choices=("grid", "list"))
+    s.string("description", "")
+    s.finish()
+    fixed = top.raw("set", {})
+    if not isinstance(fixed, dict):
+        raise FleetsimInputError("set: must be a table of key path = value")
+    if mode == "grid":
+        grid = top.raw("grid", None)
+        if not isinstance(grid, dict) or not grid:
+            raise FleetsimInputError("grid: required in grid mode, a table of key path = "
+                                     "[values]")
+        for key, values in grid.items():
+            if not isinstance(values, list) or not values:
+                raise FleetsimInputError(f"grid.{key!r}: must be a non-empty list of values")
+        keys = list(grid)
+        points = [dict(zip(keys, combo)) for combo in itertools.product(*grid.values())]
+    else:
+        raw = top.raw("points", None)
+        if not isinstance(raw, list) or not raw or not all(isinstance(p, dict) for p in raw):
+            raise FleetsimInputError("points: required in list mode, an array of [[points]] "
+                                     "tables")
+        points = raw
+    top.finish()
+    return name, base_path, points, fixed, base_path.read_text(encoding="utf-8"), text
+
+
+def point_scenarios(sweep_path):
+    """Each point's validated scenario and its overrides."""
+    name, base_path, points, fixed, base_text, _ = load_sweep(sweep_path)
+    base = read_toml(base_text, "sweep.base")
+    out = []
+    for i, overrides in enumerate(points):
+        data = copy.deepcopy(base)
+        for key, value in fixed.items():
+            apply_override(data, key, value, f"set.{key!r}")
+        for key, value in overrides.items():
+            apply_override(data, key, value, f"point {i}: {key!r}")
+        data.setdefault("scenario", {})["name"] = f"{name}-p{i:03d}"
+        source = (base_text + "\n# fleetsim sweep point\n# "
+                  + json.dumps({"set": fixed, "point": overrides}, sort_keys=True) + "\n")
+        try:
+            scenario = scenario_from_data(data, source, base_path.parent)
+        except FleetsimInputError as exc:
+            raise FleetsimInputError(f"sweep point {i} {json.dumps(overrides)}: {exc}") from None
+        out.append((scenario, overrides))
+    return name, out
+
+
+@contextmanager
+def _shared_cluster(engine, workers, scheduler):
+    """One local cluster for the whole sweep, instead of one per point."""
+    if engine != "dask" or scheduler:
+        yield scheduler
+        return
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as cluster:
+        yield cluster.scheduler_address
+
+
+def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | None = None,
+                   workers: int | None = None, scheduler: str | None = None,
+                   figures: bool = False) -> SweepResult:
+    """Run every point of a sweep and collect the results (see the module docstring)."""
+    from fleetsim.runner import run
+
+    name, points = point_scenarios(sweep_path)
+    out = Path(out) if out else Path("outputs") / name
+    check_target(out, force)
+    writer = RunWriter(out, force=force, scenario_sha256="")
+    rows = []
+    try:
+        context = _shared_cluster(engine, workers, scheduler) if engine == "dask" else nullcontext()
+        with context as address:
+            for i, (scenario, overrides) in enumerate(points):
+                result = run(scenario, writer.tmp / "runs" / f"point-{i:03d}", engine=engine,
+                             figures=figures, workers=workers,
+                             scheduler=address if engine == "dask" else None)
+                values = {column_name(k): v for k, v in overrides.items()}
+                daily = result.comparison.assign(point=i, **values)
+                folder = writer.tmp / "daily" / f"point={i:03d}"
+                folder.mkdir(parents=True)
+                pq.write_table(pa.Table.from_pandas(daily.drop(columns="point"),
+                                                    preserve_index=False),
+                               folder / "part-0.parquet")
+                summary = result.summary.assign(point=i, **values)
+                rows.append(summary)
+        summary = pd.concat(rows, ignore_index=True)
+        lead = ["point", *[c for c in rows[0].columns if c not in result.summary.columns
+                           and c != "point"]]
+        summary = summary[lead + [c for c in summary.columns if c not in lead]]
+        pq.write_table(pa.Table.from_pandas(summary, preserve_index=False),
+                       writer.tmp / "summary.parquet")
+        path = writer.commit({"sweep": str(sweep_path), "points": len(points),
+                              "engine": engine or "scenario's"})
+    except BaseException:
+        writer.abort()
+        raise
+    return SweepResult(path, summary)

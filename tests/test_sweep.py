@@ -1,0 +1,74 @@
+"""Tier 3–4: sweeps locally and on Dask, their partitioned dataset, and bad sweep files."""
+
+import textwrap
+
+import pandas as pd
+import pytest
+
+from fleetsim.cli import main
+from fleetsim.sweep import run_sweep_file
+
+from .conftest import SCENARIOS
+
+SWEEP = SCENARIOS / "sweeps" / "rvp-temperature.toml"
+
+
+def small_sweep(tmp_path, grid='"fuel.rvp_psi" = [7.0, 11.5]', extra=""):
+    path = tmp_path / "s.toml"
+    path.write_text(textwrap.dedent(f"""
+        [sweep]
+        name = "small"
+        base = "{SCENARIOS / 'moves-ld-2010-5day.toml'}"
+        [set]
+        "groups[0].vehicles" = 300
+        [grid]
+        {grid}
+        """) + extra)
+    return path
+
+
+def test_bundled_sweep_dataset_and_summary(tmp_path):
+    r = run_sweep_file(SWEEP, out=tmp_path / "sw")
+    daily = pd.read_parquet(tmp_path / "sw" / "daily")
+    assert sorted(daily["point"].astype(int).unique()) == list(range(9))
+    assert {"fuel__rvp_psi", "environment__diurnal__max_f", "per_vehicle_tvv_g"} <= set(
+        daily.columns)
+    s = r.summary
+    assert len(s) == 9 and (s.vehicles == 2000).all()
+    # TVV rises with RVP at every temperature, and with temperature at every RVP (Wade–Reddy
+    # is monotone in both, and so is a canister's breakthrough).
+    table = s.pivot(index="fuel__rvp_psi", columns="environment__diurnal__max_f", values="tvv_g")
+    assert (table.diff(axis=0).iloc[1:] > 0).all().all()
+    assert (table.diff(axis=1).iloc[:, 1:] > 0).all().all()
+    assert (tmp_path / "sw" / "runs" / "point-008" / "vehicle_daily.parquet").is_file()
+
+
+def test_sweep_on_dask_matches_local(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    path = small_sweep(tmp_path)
+    local = run_sweep_file(path, out=tmp_path / "l")
+    with distributed.LocalCluster(n_workers=1, processes=False,
+                                  dashboard_address=":0") as cluster:
+        remote = run_sweep_file(path, out=tmp_path / "d", engine="dask",
+                                scheduler=cluster.scheduler_address)
+    pd.testing.assert_frame_equal(local.summary, remote.summary, check_exact=True)
+
+
+@pytest.mark.parametrize("grid, message", [
+    ('"fuel.rvpp_psi" = [7.0]', "fuel.rvpp_psi: unknown key (did you mean 'rvp_psi'?)"),
+    ('"fuel.rvp_psi" = [30.0]', "fuel.rvp_psi: must be a finite number in [4, 16], got 30"),
+    ('"groups[3].vehicles" = [5]', "'groups[3].vehicles': the base has 1 groups"),
+    ('"fuel.rvp_psi" = []', "must be a non-empty list"),
+])
+def test_bad_sweep_gets_one_line(tmp_path, capsys, grid, message):
+    path = small_sweep(tmp_path, grid)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_sweep_prints_summary(tmp_path, capsys):
+    assert main(["sweep", str(small_sweep(tmp_path)), "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "fuel__rvp_psi" in out and "Wrote" in out
