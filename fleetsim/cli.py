@@ -44,7 +44,19 @@ def _summary_text(result) -> str:
                           "per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
                           "aggregate_fit_tvv_g": "aggregate-fit", "rel_diff": "agg vs pv %"})
     cmp["agg vs pv %"] = cmp["agg vs pv %"] * 100
-    lines += [_fmt_table(cmp), "", f"Wrote {result.path}"]
+    lines += [_fmt_table(cmp), ""]
+    points = result.scenario.analysis.fit_curve
+    fits = result.fits
+    fits = fits[fits.points == points][["group", "kind", "curve_name", "A", "B", "C", "D", "E",
+                                        "F", "slope", "rmse_g", "rmse_below_200g",
+                                        "max_abs_err_g"]]
+    lines += [f"Rotated-hyperbola fits to each group's {points} curve, beside the published set "
+              f"on the same points [g]:",
+              _fmt_table(fits.rename(columns={"curve_name": "curve", "rmse_g": "rmse",
+                                              "rmse_below_200g": "rmse<200g",
+                                              "max_abs_err_g": "max err"}),
+                         floats="{:.4g}"),
+              "", f"Wrote {result.path}"]
     return "\n".join(lines)
 
 

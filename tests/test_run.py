@@ -151,3 +151,9 @@ def test_summary_is_printed(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "fleetsim run e77-ideal: 50 vehicles" in out
     assert "TVG g/veh" in out and "per-vehicle" in out and "aggregate" in out
+
+
+def test_docs_outputs_is_generated_from_the_schema():
+    from fleetsim.io.schema import markdown
+
+    assert (SCENARIOS.parent / "docs" / "outputs.md").read_text() == markdown()

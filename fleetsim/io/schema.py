@@ -134,15 +134,40 @@ def to_arrow(table: str, data, scenario_sha256: str = "") -> pa.Table:
     return pa.Table.from_arrays(arrays, schema=sch)
 
 
+_INTRO = """# Output files
+
+Generated from `fleetsim/io/schema.py` and `fleetsim/io/moves_export.py` by
+`python -m fleetsim.io.schema > docs/outputs.md` (a test checks it is current). Every Parquet
+column carries `unit` and `description` in its Arrow field metadata; each file's schema metadata
+carries `fleetsim_version`, `scenario_sha256` and `table`.
+
+A run folder (`outputs/<scenario name>/` or `--out`) holds `manifest.json` (resolved scenario,
+its TOML and sha256, fleetsim, Python and dependency versions, seed, engine, chunk size, row
+counts, timings and the sha256 of every file), the Parquet tables below, `cumtvvcoeffs.csv` and
+`figures/*.png`. `vehicle_hourly.parquet` is written only with `--hourly-vehicles`. With
+`--engine dask`, `vehicles` and `vehicle_daily` are folders of parts (`part-gGGG-vNNN.parquet`,
+read as one dataset by pandas, pyarrow, DuckDB or Spark); everything else is the same.
+Rows per vehicle are in vehicle order; row groups hold 2^20 rows, whatever the chunk size.
+`fleetsim reconstruct` writes `shed_points.parquet` and a manifest.
+
+"""
+
+
 def markdown() -> str:
-    """The column reference of docs/outputs.md."""
-    out = []
+    """The whole of docs/outputs.md."""
+    from fleetsim.io.moves_export import COLUMNS
+
+    out = [_INTRO]
     for table, cols in TABLES.items():
         out.append(f"### `{table}`\n\n| column | type | unit | meaning |\n|---|---|---|---|")
         out += [f"| `{n}` | {t} | {u} | {d} |" for n, t, u, d in cols]
         out.append("")
-    return "\n".join(out)
+    out.append("### `cumtvvcoeffs.csv`\n\nOne row per group, in MOVES cumTVVCoeffs terms "
+               "(the fit of the curve named by `[analysis] fit_curve`).\n\n"
+               "| column | unit | meaning |\n|---|---|---|")
+    out += [f"| `{n}` | {u} | {d} |" for n, u, d in COLUMNS]
+    return "\n".join(out) + "\n"
 
 
 if __name__ == "__main__":
-    print(markdown())
+    print(markdown(), end="")
