@@ -157,3 +157,62 @@ def test_docs_outputs_is_generated_from_the_schema():
     from fleetsim.io.schema import markdown
 
     assert (SCENARIOS.parent / "docs" / "outputs.md").read_text() == markdown()
+
+
+def test_chunk_size_changes_no_byte_with_per_vehicle_fuel_and_backpurge(tmp_path):
+    group = """
+[[groups]]
+name = "mixed-fuel"
+vehicles = 9000
+tank_gal = { dist = "normal", mean = 18.0, sd = 4.0, min = 6.0 }
+canister_g = { dist = "lognormal", mean = 120.0, sd = 30.0 }
+capacity_fraction = { dist = "uniform", low = 0.3, high = 1.2 }
+rvp_psi = { dist = "uniform", low = 7.0, high = 11.0 }
+ethanol_pct = { dist = "empirical", values = [0.0, 10.0, 15.0] }
+backpurge_fraction = { dist = "uniform", low = 0.1, high = 0.5 }
+tank_canister_correlation = 0.5
+
+[[groups]]
+name = "second"
+weight = 0.5
+vehicles = 5000
+tank_gal = 15.0
+canister_g = 100.0
+"""
+    (tmp_path / "s.toml").write_text(scenario_text(group, days=2))
+    scenario = fleetsim.load_scenario(tmp_path / "s.toml")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the E15 share warns, as it should
+        fleetsim.run(scenario, tmp_path / "a", figures=False)
+        fleetsim.run(scenario, tmp_path / "b", figures=False, chunk_size=4096)
+    for name in PARQUET:
+        assert (tmp_path / "a" / f"{name}.parquet").read_bytes() == (
+            tmp_path / "b" / f"{name}.parquet").read_bytes(), name
+
+
+def test_plot_command_redraws_figures(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["run", str(SCENARIOS / "mixed-cars-pickups.toml"), "--out", str(out),
+                 "--no-figures"]) == 0
+    assert not (out / "figures").exists()
+    assert main(["plot", str(out)]) == 0
+    assert (out / "figures" / "tvg_tvv_curves.png").stat().st_size > 10_000
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "is it a fleetsim run folder?" in capsys.readouterr().err
+
+
+def test_progress_bar_appears_on_long_runs():
+    import io
+
+    from fleetsim.progress import Progress
+
+    stream = io.StringIO()
+    bar = Progress(10, "run", enabled=True, delay_s=0.0, stream=stream)
+    bar.advance(5)
+    bar.close()
+    assert " 50.0%" in stream.getvalue() and stream.getvalue().endswith("\n")
+    quiet = io.StringIO()
+    Progress(10, "run", enabled=True, delay_s=60.0, stream=quiet).advance(10)
+    assert quiet.getvalue() == ""
