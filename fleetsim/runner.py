@@ -211,7 +211,8 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
 
 def _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline, t_sim, t_total):
     deps = {}
-    for dist in ("simpy", "numpy", "pandas", "scipy", "pyarrow", "matplotlib"):
+    for dist in ("simpy", "numpy", "pandas", "scipy", "pyarrow", "matplotlib", "numba",
+                 "dask", "distributed"):
         try:
             deps[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:

@@ -40,6 +40,23 @@ def scenario_text(groups: str = "", *, name: str = "t", days: int = 3, extra: st
         """) + events + groups + extra
 
 
+def park_drive_park(first_h: int, purge_fraction: float, second_h: int,
+                    drive_h: int = 0) -> str:
+    """[[events]] TOML: a park, a drive, a park."""
+    return textwrap.dedent(f"""
+        [[events]]
+        type = "park"
+        hours = {first_h}
+        [[events]]
+        type = "drive"
+        purge_fraction = {purge_fraction}
+        hours = {drive_h}
+        [[events]]
+        type = "park"
+        hours = {second_h}
+        """)
+
+
 @pytest.fixture
 def write_scenario(tmp_path):
     def _write(text: str, file_name: str = "s.toml") -> Path:

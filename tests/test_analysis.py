@@ -1,7 +1,5 @@
 """Tiers 1 and 3: curves, fits against Tables 6–8, the aggregate comparison, the MOVES export."""
 
-import textwrap
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -14,7 +12,7 @@ from fleetsim.params.hyperbola_sets import DELTA_TIER2, MOVES_T1, PUBLISHED_CURV
 from fleetsim.physics.hyperbola import Hyperbola
 from fleetsim.scenario import parse_scenario
 
-from .conftest import SCENARIOS, scenario_text
+from .conftest import SCENARIOS, park_drive_park, scenario_text
 
 
 @pytest.fixture(scope="module")
@@ -92,17 +90,7 @@ def _one_vehicle(events: str = "", vehicles: int = 1):
 
 @pytest.mark.parametrize("vehicles", [1, 9])
 def test_one_vehicle_per_vehicle_and_aggregate_agree_hourly(vehicles):
-    events = textwrap.dedent("""
-        [[events]]
-        type = "park"
-        hours = 60
-        [[events]]
-        type = "drive"
-        purge_fraction = 0.5
-        [[events]]
-        type = "park"
-        hours = 60
-        """)
+    events = park_drive_park(60, 0.5, 60)
     r = _one_vehicle(events, vehicles)
     h = r.fleet_hourly
     pv = h[h.method == "per-vehicle"].tvv_g.to_numpy()

@@ -13,7 +13,7 @@ from fleetsim.fleet import build_fleet
 from fleetsim.physics.vapor import tank_vapor_generated
 from fleetsim.scenario import parse_scenario
 
-from .conftest import scenario_text
+from .conftest import park_drive_park, scenario_text
 
 
 def _run(scenario, stepper):
@@ -138,18 +138,7 @@ def test_n_identical_vehicles_give_n_times_one():
 
 
 def test_drive_purges_and_clock_runs_on():
-    events = textwrap.dedent("""
-        [[events]]
-        type = "park"
-        hours = 24
-        [[events]]
-        type = "drive"
-        purge_fraction = 1.0
-        hours = 24
-        [[events]]
-        type = "park"
-        hours = 24
-        """)
+    events = park_drive_park(24, 1.0, 24, drive_h=24)
     s = parse_scenario(scenario_text(events=events))
     _, tl, r = _run(s, vectorized.run_chunk)
     g = tank_vapor_generated(10.0, 65.0, 105.0, headspace_gal=10.5)

@@ -144,3 +144,26 @@ def test_sampled_values_outside_physics_are_caught(write_scenario, tmp_path, cap
     path = write_scenario(scenario_text(group.replace("vehicles = 3", "vehicles = 500")))
     assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 2
     assert "groups[0].tank_gal: sampled values fall outside" in capsys.readouterr().err
+
+
+def test_parquet_vehicle_table_runs_like_csv(tmp_path, write_scenario):
+    import pandas as pd
+
+    import fleetsim
+
+    table = pd.DataFrame({"vehicle_id": [10, 11, 12], "weight": [1.0, 2.0, 1.0],
+                          "tank_gal": [12.0, 19.1, 30.0], "fill_fraction": [0.4, 0.4, 0.2],
+                          "canister_g": [60.0, 137.5, 200.0],
+                          "capacity_fraction": [0.5, 1.0, 1.2]})
+    table.to_parquet(tmp_path / "fleet.parquet")
+    table.to_csv(tmp_path / "fleet.csv", index=False)
+    results = []
+    for name in ("fleet.parquet", "fleet.csv"):
+        group = f'[[groups]]\nname = "g"\ntable = "{name}"\n'
+        results.append(fleetsim.run(load_scenario(write_scenario(scenario_text(group),
+                                                                 f"{name}.toml")),
+                                    tmp_path / name.replace(".", "-"), figures=False))
+    a, b = (r.vehicle_daily for r in results)
+    pd.testing.assert_frame_equal(a, b)
+    assert results[0].vehicles.weight.tolist() == [0.25, 0.5, 0.25]
+    assert results[0].vehicles.headspace_gal.tolist() == pytest.approx([7.2, 11.46, 24.0])
