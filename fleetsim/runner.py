@@ -159,6 +159,9 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
                                  f"got {engine!r}")
     if hourly_vehicles is None:
         hourly_vehicles = scenario.output.hourly_vehicles
+    if hourly_vehicles and engine == "dask":
+        raise FleetsimInputError("--hourly-vehicles: not available with --engine dask; "
+                                 "use the vectorized or agents engine")
     chunk_size = snap_chunk_size(chunk_size or scenario.output.chunk_size)
     tmp = None
     if out_dir is None:
@@ -176,9 +179,6 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
         if engine == "dask":
             from fleetsim.engine.dask_engine import run_chunks_on_dask
 
-            if hourly_vehicles:
-                raise FleetsimInputError("--hourly-vehicles: not available with --engine dask; "
-                                         "use the vectorized or agents engine")
             for summary in run_chunks_on_dask(plan, timeline, chunk_size, writer.tmp,
                                               workers=workers, scheduler=scheduler):
                 totals[summary.group_index].add(summary)
