@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from fleetsim.errors import FleetsimInputError  # noqa: E402
+from fleetsim.io.writer import table_files  # noqa: E402
 
 STYLE = {
     "weighted": dict(color="tab:blue", lw=2, label="weighted vehicle curves (IV.a)"),
@@ -50,6 +51,36 @@ def plot_curves(curves: pd.DataFrame, path: Path) -> None:
         ax.set_visible(False)
     axes.flat[0].legend(fontsize=7, loc="upper left")
     fig.suptitle("TVG–TVV curves by group")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_normalized(curves: pd.DataFrame, vehicles: pd.DataFrame, capacity: dict, path: Path,
+                    per_group: int = 30) -> None:
+    """TVV/TVG against TVG/K̄, each vehicle's ``1 − f/x`` and the group average (Figures 19–23)."""
+    groups = list(dict.fromkeys(curves["group"]))
+    rows, cols = _grid(len(groups))
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.0 * rows), squeeze=False)
+    for ax, group in zip(axes.flat, groups):
+        k_bar = capacity[group]
+        mean = curves[(curves["group"] == group) & (curves["source"] == "normalized")]
+        x = mean["tvg_g"].to_numpy() / k_bar
+        fractions = vehicles.loc[vehicles["group"] == group, "capacity_fraction"].head(per_group)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for f in fractions:
+                ax.plot(x[1:], np.maximum(0.0, 1.0 - f / x[1:]), color="0.7", lw=0.7)
+            y = np.where(x > 0, mean["tvv_g"].to_numpy() / mean["tvg_g"].to_numpy(), 0.0)
+        ax.plot(x, y, color="tab:green", lw=2.2, label="average (VI)")
+        ax.set_title(f"{group} (K̄ = {k_bar:.1f} g)")
+        ax.set_xlabel("TVG / theoretical capacity")
+        ax.set_ylabel("TVV / TVG")
+        ax.set_ylim(0, 1.02)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(groups):]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=7, loc="lower right")
+    fig.suptitle("Normalised non-ideal curves: each vehicle (grey) and the group average")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -110,22 +141,28 @@ def plot_run(run_dir) -> list[Path]:
     run_dir = Path(run_dir)
     needed = ("curves", "fleet_hourly", "traces", "vehicles")
     for name in needed:
-        if not (run_dir / f"{name}.parquet").is_file():
+        if not table_files(run_dir, name):
             raise FleetsimInputError(f"RUN_DIR: {run_dir} has no {name}.parquet; "
                                      "is it a fleetsim run folder?")
     out = run_dir / "figures"
     out.mkdir(exist_ok=True)
-    files = [out / "tvg_tvv_curves.png", out / "daily_tvv_by_method.png",
-             out / "load_traces.png"]
-    plot_curves(pd.read_parquet(run_dir / "curves.parquet"), files[0])
-    plot_daily(pd.read_parquet(run_dir / "fleet_hourly.parquet"), files[1])
+    files = [out / "tvg_tvv_curves.png", out / "normalized_curves.png",
+             out / "daily_tvv_by_method.png", out / "load_traces.png"]
+    curves = pd.read_parquet(run_dir / "curves.parquet")
+    plot_curves(curves, files[0])
+    coeffs = pd.read_csv(run_dir / "cumtvvcoeffs.csv")
+    first = pd.concat([pd.read_parquet(p, columns=["group", "capacity_fraction"]).groupby(
+        "group", sort=False).head(30) for p in table_files(run_dir, "vehicles")])
+    plot_normalized(curves, first, dict(zip(coeffs["group"], coeffs["averageCanisterCapacity"])),
+                    files[1])
+    plot_daily(pd.read_parquet(run_dir / "fleet_hourly.parquet"), files[2])
     traces = pd.read_parquet(run_dir / "traces.parquet")
     if len(traces):
         ids = [int(v) for v in traces["vehicle_id"].unique()]
-        vehicles = pd.read_parquet(run_dir / "vehicles.parquet",
-                                   columns=["vehicle_id", "effective_capacity_g"],
-                                   filters=[("vehicle_id", "in", ids)])
-        plot_traces(traces, vehicles, files[2])
+        vehicles = pd.concat([pd.read_parquet(p, columns=["vehicle_id", "effective_capacity_g"],
+                                              filters=[("vehicle_id", "in", ids)])
+                              for p in table_files(run_dir, "vehicles")])
+        plot_traces(traces, vehicles, files[3])
     else:
         files.pop()
     return files

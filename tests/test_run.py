@@ -34,7 +34,8 @@ def test_bundled_runs_write_every_file(bundled_runs):
             df = pd.read_parquet(target / f"{name}.parquet")
             assert list(df.columns) == [c[0] for c in TABLES[name]]
         assert (target / "cumtvvcoeffs.csv").is_file()
-        for png in ("tvg_tvv_curves.png", "daily_tvv_by_method.png", "load_traces.png"):
+        for png in ("tvg_tvv_curves.png", "normalized_curves.png", "daily_tvv_by_method.png",
+                    "load_traces.png"):
             assert (target / "figures" / png).stat().st_size > 10_000
         manifest = json.loads((target / "manifest.json").read_text())
         assert manifest["row_counts"]["vehicles"] == manifest["vehicles"]
