@@ -26,16 +26,27 @@ METHOD_COLORS = {"per-vehicle": "tab:blue", "aggregate": "tab:orange",
                  "aggregate-fit": "tab:red", "aggregate-published": "0.3"}
 
 
-def _grid(n):
-    cols = min(n, 3)
-    return (n + cols - 1) // cols, cols
+def _panels(groups, height: float):
+    """One panel per group, three to a row."""
+    cols = min(len(groups), 3)
+    rows = (len(groups) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, height * rows), squeeze=False)
+    for ax in list(axes.flat)[len(groups):]:
+        ax.set_visible(False)
+    return fig, list(zip(axes.flat, groups))
+
+
+def _save(fig, path: Path, title: str | None = None) -> None:
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def plot_curves(curves: pd.DataFrame, path: Path) -> None:
-    groups = list(dict.fromkeys(curves["group"]))
-    rows, cols = _grid(len(groups))
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.2 * rows), squeeze=False)
-    for ax, group in zip(axes.flat, groups):
+    fig, panels = _panels(list(dict.fromkeys(curves["group"])), 4.2)
+    for ax, group in panels:
         sub = curves[curves["group"] == group]
         for source, style in STYLE.items():
             part = sub[sub["source"] == source]
@@ -47,22 +58,15 @@ def plot_curves(curves: pd.DataFrame, path: Path) -> None:
         ax.set_xlabel("cumulative TVG [g]")
         ax.set_ylabel("cumulative TVV [g]")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(groups):]:
-        ax.set_visible(False)
-    axes.flat[0].legend(fontsize=7, loc="upper left")
-    fig.suptitle("TVG–TVV curves by group")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    panels[0][0].legend(fontsize=7, loc="upper left")
+    _save(fig, path, "TVG–TVV curves by group")
 
 
 def plot_normalized(curves: pd.DataFrame, vehicles: pd.DataFrame, capacity: dict, path: Path,
                     per_group: int = 30) -> None:
     """TVV/TVG against TVG/K̄, each vehicle's ``1 − f/x`` and the group average (Figures 19–23)."""
-    groups = list(dict.fromkeys(curves["group"]))
-    rows, cols = _grid(len(groups))
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.0 * rows), squeeze=False)
-    for ax, group in zip(axes.flat, groups):
+    fig, panels = _panels(list(dict.fromkeys(curves["group"])), 4.0)
+    for ax, group in panels:
         k_bar = capacity[group]
         mean = curves[(curves["group"] == group) & (curves["source"] == "normalized")]
         x = mean["tvg_g"].to_numpy() / k_bar
@@ -77,21 +81,14 @@ def plot_normalized(curves: pd.DataFrame, vehicles: pd.DataFrame, capacity: dict
         ax.set_ylabel("TVV / TVG")
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(groups):]:
-        ax.set_visible(False)
-    axes.flat[0].legend(fontsize=7, loc="lower right")
-    fig.suptitle("Normalised non-ideal curves: each vehicle (grey) and the group average")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    panels[0][0].legend(fontsize=7, loc="lower right")
+    _save(fig, path, "Normalised non-ideal curves: each vehicle (grey) and the group average")
 
 
 def plot_daily(comparison_hourly: pd.DataFrame, path: Path) -> None:
     daily = comparison_hourly.groupby(["group", "day", "method"], sort=False)["tvv_g"].sum()
-    groups = list(dict.fromkeys(comparison_hourly["group"]))
-    rows, cols = _grid(len(groups))
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
-    for ax, group in zip(axes.flat, groups):
+    fig, panels = _panels(list(dict.fromkeys(comparison_hourly["group"])), 3.8)
+    for ax, group in panels:
         table = daily[group].unstack("method")
         methods = [m for m in METHOD_COLORS if m in table]
         width = 0.8 / len(methods)
@@ -103,22 +100,15 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path) -> None:
         ax.set_ylabel("TVV per vehicle [g/day]")
         ax.set_xticks(table.index)
         ax.grid(alpha=0.3, axis="y")
-    for ax in list(axes.flat)[len(groups):]:
-        ax.set_visible(False)
-    axes.flat[0].legend(fontsize=7)
-    fig.suptitle("Daily vented mass: every vehicle simulated vs the aggregate method")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    panels[0][0].legend(fontsize=7)
+    _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method")
 
 
 def plot_traces(traces: pd.DataFrame, vehicles: pd.DataFrame, path: Path,
                 per_group: int = 12) -> None:
-    groups = list(dict.fromkeys(traces["group"]))
-    rows, cols = _grid(len(groups))
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
+    fig, panels = _panels(list(dict.fromkeys(traces["group"])), 3.8)
     capacity = vehicles.set_index("vehicle_id")["effective_capacity_g"]
-    for ax, group in zip(axes.flat, groups):
+    for ax, group in panels:
         sub = traces[traces["group"] == group]
         for i, (vid, part) in enumerate(sub.groupby("vehicle_id", sort=False)):
             if i >= per_group:
@@ -129,11 +119,7 @@ def plot_traces(traces: pd.DataFrame, vehicles: pd.DataFrame, path: Path,
         ax.set_xlabel("hour of the run")
         ax.set_ylabel("load [g]")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(groups):]:
-        ax.set_visible(False)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_run(run_dir) -> list[Path]:
