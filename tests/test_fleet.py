@@ -1,0 +1,108 @@
+"""Tier 2: sampling the fleet — distributions, bounds, correlation, chunk independence."""
+
+import textwrap
+
+import numpy as np
+import pytest
+
+from fleetsim.fleet import SAMPLING_BLOCK, build_fleet, plan_fleet
+from fleetsim.scenario import parse_scenario
+
+from .conftest import scenario_text
+
+
+def fleet(attrs: str, n: int = 40_000, seed: int = 11):
+    group = textwrap.dedent(f"""
+        [[groups]]
+        name = "g"
+        vehicles = {n}
+        """) + textwrap.dedent(attrs)
+    return build_fleet(parse_scenario(scenario_text(group).replace("seed = 7", f"seed = {seed}")))
+
+
+def test_distributions_have_their_moments():
+    f = fleet("""
+        tank_gal = { dist = "normal", mean = 19.1, sd = 3.0 }
+        canister_g = { dist = "lognormal", mean = 140.0, sd = 35.0 }
+        capacity_fraction = { dist = "uniform", low = 0.4, high = 1.1 }
+        rvp_psi = { dist = "empirical", values = [7.0, 9.0], weights = [1, 3] }
+        """)
+    n = len(f)
+    assert f.tank_gal.mean() == pytest.approx(19.1, abs=4 * 3.0 / np.sqrt(n))
+    assert f.tank_gal.std() == pytest.approx(3.0, rel=0.03)
+    # lognormal: mean and sd are of the variable itself (docs), and it stays positive
+    assert f.canister_g.mean() == pytest.approx(140.0, rel=0.01)
+    assert f.canister_g.std() == pytest.approx(35.0, rel=0.04)
+    assert f.canister_g.min() > 0
+    assert f.capacity_fraction.min() >= 0.4 and f.capacity_fraction.max() <= 1.1
+    assert f.capacity_fraction.mean() == pytest.approx(0.75, abs=0.01)
+    assert np.mean(f.rvp_psi == 9.0) == pytest.approx(0.75, abs=0.01)
+    assert set(np.unique(f.rvp_psi)) == {7.0, 9.0}
+    np.testing.assert_allclose(f.headspace_gal, f.tank_gal * 0.6)  # default fill 0.4
+    assert f.weight.sum() == pytest.approx(1.0)
+
+
+def test_min_max_clip():
+    f = fleet('tank_gal = { dist = "normal", mean = 19.1, sd = 6.0, min = 12.0, max = 25.0 }\n'
+              "canister_g = 100.0\n")
+    assert f.tank_gal.min() == 12.0 and f.tank_gal.max() == 25.0
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.5, 0.9])
+def test_tank_canister_correlation(rho):
+    f = fleet(f"""
+        tank_gal = {{ dist = "normal", mean = 19.1, sd = 3.0 }}
+        canister_g = {{ dist = "normal", mean = 140.0, sd = 25.0 }}
+        tank_canister_correlation = {rho}
+        """)
+    r = np.corrcoef(f.tank_gal, f.canister_g)[0, 1]
+    assert r == pytest.approx(rho, abs=0.02)
+
+
+def test_vehicles_do_not_depend_on_chunking():
+    s = parse_scenario(scenario_text(textwrap.dedent(f"""
+        [[groups]]
+        name = "g"
+        vehicles = {2 * SAMPLING_BLOCK + 123}
+        tank_gal = {{ dist = "normal", mean = 19.1, sd = 3.0 }}
+        canister_g = {{ dist = "uniform", low = 60.0, high = 200.0 }}
+        """)))
+    plan = plan_fleet(s)
+    whole = plan.build(0, 0, plan.sizes[0])
+    for start, stop in ((0, 7), (SAMPLING_BLOCK - 3, SAMPLING_BLOCK + 5),
+                        (2 * SAMPLING_BLOCK, plan.sizes[0])):
+        part = plan.build(0, start, stop)
+        np.testing.assert_array_equal(part.tank_gal, whole.tank_gal[start:stop])
+        np.testing.assert_array_equal(part.canister_g, whole.canister_g[start:stop])
+        np.testing.assert_array_equal(part.vehicle_id, np.arange(start, stop))
+
+
+def test_different_seeds_differ_same_seed_repeats():
+    a = fleet('tank_gal = { dist = "normal", mean = 19.1, sd = 3.0 }\ncanister_g = 100.0\n',
+              n=100, seed=1)
+    b = fleet('tank_gal = { dist = "normal", mean = 19.1, sd = 3.0 }\ncanister_g = 100.0\n',
+              n=100, seed=1)
+    c = fleet('tank_gal = { dist = "normal", mean = 19.1, sd = 3.0 }\ncanister_g = 100.0\n',
+              n=100, seed=2)
+    np.testing.assert_array_equal(a.tank_gal, b.tank_gal)
+    assert not np.array_equal(a.tank_gal, c.tank_gal)
+
+
+def test_group_weights_normalise_over_groups():
+    groups = textwrap.dedent("""
+        [[groups]]
+        name = "a"
+        weight = 3.0
+        vehicles = 10
+        tank_gal = 19.1
+        canister_g = 100.0
+        [[groups]]
+        name = "b"
+        weight = 1.0
+        vehicles = 40
+        tank_gal = 12.0
+        canister_g = 60.0
+        """)
+    f = build_fleet(parse_scenario(scenario_text(groups)))
+    assert f.weight[:10].sum() == pytest.approx(0.75) and f.weight[10:].sum() == pytest.approx(0.25)
+    assert list(f.vehicle_id) == list(range(50))
