@@ -56,6 +56,16 @@ def test_cool_hour_matches_numpy(seed, n, n_bp):
     np.testing.assert_allclose(b_load, block_sums(w * expect_load), rtol=1e-12)
 
 
+@given(st.integers(0, 2**32 - 1), st.integers(1, 5000), st.floats(0.0, 1.0))
+def test_uniform_cooling_matches_numpy(seed, n, retained):
+    load0 = np.random.default_rng(seed).uniform(0, 200, n)
+    expect_load, expect_bp = canister.cool(load0, retained)
+    load, daily = load0.copy(), np.full(n, 2.0)
+    kernels.cool_hour_uniform(load, retained, daily)
+    np.testing.assert_array_equal(load, expect_load)
+    np.testing.assert_array_equal(daily, 2.0 + expect_bp)
+
+
 def test_block_sums_do_not_depend_on_the_rest_of_the_array():
     # Chunk independence: a block's sum is the same whether it is computed alone or in a row.
     load0, headspace, cap, w = _arrays(3, 3 * REDUCTION_BLOCK)

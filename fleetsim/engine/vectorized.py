@@ -73,6 +73,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     bp_values, bp_index = distinct_rows(chunk.backpurge_fraction)
     bp_values = bp_values[:, 0]
     bp_index = kernels.small_index(bp_index, len(bp_values))
+    one_bp = len(bp_values) == 1
     t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
     day, day_end = timeline.step_day, timeline.day_last_step
 
@@ -82,6 +83,9 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     written = np.zeros(timeline.n_days, dtype=bool)
     daily, hourly, traces = res.daily, res.hourly, res.traces
     block = REDUCTION_BLOCK
+    # Block sums of w·L as of now: each hour's come from the kernel, or, for a cooling hour with
+    # one backpurge fraction, from the previous hour's (Σ w·L' = r·Σ w·L, block by block).
+    load_blocks = weighted_block_sums(w, load, out=np.zeros(len(res.weight)))
 
     def record(k: int, tvg, tvv, purged) -> None:
         if n_trace:
@@ -99,6 +103,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
             kernels.warm_hour(load, headspace, per_gal_by_step[k], fuel_index, capacity, w,
                               daily["tvv_g"][d], block, hourly["tvg_g"][k], hourly["tvv_g"][k],
                               hourly["load_g"][k])
+            load_blocks[:] = hourly["load_g"][k]
             if before is not None:  # per-vehicle hours only when someone asked for them
                 tvg = headspace * per_gal_by_step[k][fuel_index]
                 record(k, tvg, before + tvg - load, zeros)
@@ -107,12 +112,19 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
                 before[:] = load
             retained = canister.backpurge_factor(bp_values, t_prev[k] - t_now[k],
                                                  timeline.reference_drop_f)
-            kernels.cool_hour(load, retained, bp_index, w, daily["backpurge_g"][d], block,
-                              hourly["backpurge_g"][k], hourly["load_g"][k])
+            if one_bp:
+                kernels.cool_hour_uniform(load, retained[0], daily["backpurge_g"][d])
+                np.multiply(load_blocks, 1.0 - retained[0], out=hourly["backpurge_g"][k])
+                np.subtract(load_blocks, hourly["backpurge_g"][k], out=load_blocks)
+                hourly["load_g"][k] = load_blocks
+            else:
+                kernels.cool_hour(load, retained, bp_index, w, daily["backpurge_g"][d], block,
+                                  hourly["backpurge_g"][k], hourly["load_g"][k])
+                load_blocks[:] = hourly["load_g"][k]
             if before is not None:
                 record(k, zeros, zeros, before - load)
         else:
-            weighted_block_sums(w, load, out=hourly["load_g"][k])
+            hourly["load_g"][k] = load_blocks
             if before is not None:
                 record(k, zeros, zeros, zeros)
         if day_end[k]:
@@ -123,6 +135,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
 
     def drive(event: Drive) -> None:
         canister.drive_purge(load, event.purge_fraction, out_load=load, out_purged=flow)
+        weighted_block_sums(w, load, out=load_blocks)
         daily["drive_purge_g"][event.day] += flow
         daily["load_end_g"][event.day] = load
         written[event.day] = True

@@ -75,6 +75,22 @@ def cool_hour(load, retained, bp_index, weight, daily_backpurge, block, block_ba
         block_load[b] = s_load
 
 
+@_jit
+def cool_hour_uniform(load, retained, daily_backpurge):
+    """A cooling hour for vehicles that share one backpurge fraction, in place:
+    ``purged = L·(1 − r)``; ``L = L − purged``; ``daily_backpurge += purged``.
+
+    No weights and no sums: with one retained share r, the fleet's sums follow from the last
+    hour's, ``Σ w·purged = (1 − r)·Σ w·L`` (the stepper does that per block), which halves the
+    memory this hour streams.
+    """
+    keep = 1.0 - retained
+    for i in range(load.shape[0]):
+        purged = load[i] * keep
+        load[i] = load[i] - purged
+        daily_backpurge[i] += purged
+
+
 def small_index(index: np.ndarray, n_values: int) -> np.ndarray:
     """The narrowest unsigned integer copy of an index array (less memory to stream)."""
     dtype = np.uint8 if n_values <= 256 else np.uint16 if n_values <= 65536 else np.uint32
