@@ -153,9 +153,6 @@ class Scenario:
     def sha256(self) -> str:
         return hashlib.sha256(self.source_text.encode()).hexdigest()
 
-    @property
-    def n_vehicles(self) -> int:
-        return sum(g.vehicles for g in self.groups)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -370,7 +367,7 @@ def _attribute(key: str, value, name: str) -> Attribute:
     return Distribution(dist, tuple(params), lo, hi)
 
 
-def _group(t: _Table, index: int, base_dir: Path) -> Group:
+def _group(t: _Table, base_dir: Path) -> Group:
     name = t.string("name", None)
     if name is None or not NAME_PATTERN.match(name):
         raise FleetsimInputError(f"{t.key('name')}: required, letters, digits, '-' and '_', "
@@ -463,7 +460,7 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
     raw_groups = top.raw("groups")
     if not isinstance(raw_groups, list) or not raw_groups:
         raise FleetsimInputError("groups: the fleet is empty; give at least one [[groups]] table")
-    groups = tuple(_group(_Table(g, f"groups[{i}]"), i, base_dir)
+    groups = tuple(_group(_Table(g, f"groups[{i}]"), base_dir)
                    for i, g in enumerate(raw_groups))
     seen = set()
     for i, g in enumerate(groups):

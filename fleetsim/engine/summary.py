@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fleetsim.engine.results import HOURLY_FIELDS, TRACE_FIELDS, ChunkResult, block_sums
+from fleetsim.engine.results import HOURLY_FIELDS, ChunkResult, block_sums
 from fleetsim.fleet import FleetChunk
 
 #: Vehicle attributes whose weighted means the aggregate method and the MOVES export need.
@@ -85,8 +85,5 @@ class GroupTotals:
         return max(p.max_effective_capacity_g for p in self.parts)
 
     def trace(self, name: str) -> np.ndarray:
-        axis = 0
-        return np.concatenate([p.traces[name] for p in self._ordered()], axis=axis)
-
-
-__all__ = ["ChunkSummary", "GroupTotals", "MEAN_COLUMNS", "TRACE_FIELDS", "summarize"]
+        """The traced vehicles' rows (vehicle by vehicle), in vehicle order."""
+        return np.concatenate([p.traces[name] for p in self._ordered()])
