@@ -78,8 +78,11 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     day, day_end = timeline.step_day, timeline.day_last_step
 
     load = np.full(n, initial_load_g)
-    before = np.zeros(n) if (on_hour is not None or n_trace) else None
-    zeros = np.zeros(n)
+    # Per-vehicle hours are rebuilt only for the vehicles someone asked for: all of them for
+    # on_hour, else just the traced ones at the head of the chunk (a slice, not the fleet).
+    span = n if on_hour is not None else n_trace
+    before = np.zeros(span) if span else None
+    zeros = np.zeros(span)
     written = np.zeros(timeline.n_days, dtype=bool)
     daily, hourly, traces = res.daily, res.hourly, res.traces
     block = REDUCTION_BLOCK
@@ -95,21 +98,23 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
         if on_hour is not None:
             on_hour(k, tvg, tvv, purged, load)
 
+    def remember() -> None:
+        if before is not None:
+            before[:] = load[:span]
+
     def step(k: int) -> None:
         d = day[k]
         if t_now[k] > t_prev[k]:
-            if before is not None:
-                before[:] = load
+            remember()
             kernels.warm_hour(load, headspace, per_gal_by_step[k], fuel_index, capacity, w,
                               daily["tvv_g"][d], block, hourly["tvg_g"][k], hourly["tvv_g"][k],
                               hourly["load_g"][k])
             load_blocks[:] = hourly["load_g"][k]
-            if before is not None:  # per-vehicle hours only when someone asked for them
-                tvg = headspace * per_gal_by_step[k][fuel_index]
-                record(k, tvg, before + tvg - load, zeros)
-        elif t_now[k] < t_prev[k]:
             if before is not None:
-                before[:] = load
+                tvg = headspace[:span] * per_gal_by_step[k][fuel_index[:span]]
+                record(k, tvg, before + tvg - load[:span], zeros)
+        elif t_now[k] < t_prev[k]:
+            remember()
             retained = canister.backpurge_factor(bp_values, t_prev[k] - t_now[k],
                                                  timeline.reference_drop_f)
             if one_bp:
@@ -122,7 +127,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
                                   hourly["backpurge_g"][k], hourly["load_g"][k])
                 load_blocks[:] = hourly["load_g"][k]
             if before is not None:
-                record(k, zeros, zeros, before - load)
+                record(k, zeros, zeros, before - load[:span])
         else:
             hourly["load_g"][k] = load_blocks
             if before is not None:
