@@ -30,11 +30,7 @@ def check_range(
         Naming ``name``, the allowed range and the first offending value.
     """
     arr = np.asarray(value, dtype=float)
-    bad = ~np.isfinite(arr)
-    if low is not None:
-        bad |= (arr <= low) if low_open else (arr < low)
-    if high is not None:
-        bad |= (arr >= high) if high_open else (arr > high)
+    bad = out_of_range(arr, low, high, low_open, high_open)
     if np.any(bad):
         first = arr[bad].flat[0] if arr.ndim else float(arr)
         raise FleetsimInputError(f"{name}: must be {describe_range(low, high, low_open, high_open)}"
@@ -42,7 +38,18 @@ def check_range(
     return arr
 
 
-def describe_range(low, high, low_open=False, high_open=False) -> str:
+def out_of_range(values, low=None, high=None, low_open=False, high_open=False) -> np.ndarray:
+    """Mask of the values that are not finite or fall outside the range (the one range test)."""
+    arr = np.asarray(values, dtype=float)
+    bad = ~np.isfinite(arr)
+    if low is not None:
+        bad |= (arr <= low) if low_open else (arr < low)
+    if high is not None:
+        bad |= (arr >= high) if high_open else (arr > high)
+    return bad
+
+
+def describe_range(low=None, high=None, low_open=False, high_open=False) -> str:
     """Human wording of a numeric range, e.g. ``a finite number in [4, 16]``."""
     if low is not None and high is not None:
         return (f"a finite number in {'(' if low_open else '['}{low:g}, {high:g}"

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from scipy.special import ndtr
 
-from fleetsim.errors import FleetsimInputError, describe_range
+from fleetsim.errors import FleetsimInputError, describe_range, out_of_range
 from fleetsim.scenario import (
     VEHICLE_ATTRIBUTES,
     Distribution,
@@ -149,21 +149,13 @@ def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
         df["vehicle_id"] = np.arange(len(df))
     for col in ("weight", *[c for c in _ATTR_ORDER if c in df]):
         values = pd.to_numeric(df[col], errors="coerce").to_numpy(dtype=float)
-        if col == "weight":
-            low, high, low_open, high_open = 0.0, None, False, False
-        else:
-            b = attribute_bounds(col)
-            low, high, low_open, high_open = b["low"], b["high"], b["low_open"], b["high_open"]
-        bad = ~np.isfinite(values)
-        if low is not None:
-            bad |= values <= low if low_open else values < low
-        if high is not None:
-            bad |= values >= high if high_open else values > high
+        bounds = dict(low=0.0) if col == "weight" else attribute_bounds(col)
+        bad = out_of_range(values, **bounds)
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise FleetsimInputError(
                 f"{key}: {path.name}: row {row + 2} column {col}: must be "
-                f"{describe_range(low, high, low_open, high_open)}, got {df[col].iloc[row]!r}")
+                f"{describe_range(**bounds)}, got {str(df[col].iloc[row])!r}")
         df[col] = values
     if df["weight"].sum() <= 0:
         raise FleetsimInputError(f"{key}: {path.name}: weights must not all be 0")
@@ -222,15 +214,11 @@ def _transform(spec, z: np.ndarray, n: int) -> np.ndarray:
 
 
 def _check_sampled(values: np.ndarray, name: str, gi: int) -> None:
-    b = attribute_bounds(name)
-    low, high = b["low"], b["high"]
-    bad = (values <= low if b["low_open"] else values < low) if low is not None else False
-    if high is not None:
-        bad = bad | (values >= high if b["high_open"] else values > high)
-    if np.any(bad):
+    bounds = attribute_bounds(name)
+    if np.any(out_of_range(values, **bounds)):
         raise FleetsimInputError(
             f"groups[{gi}].{name}: sampled values fall outside "
-            f"{describe_range(low, high, b['low_open'], b['high_open'])}; add min/max bounds")
+            f"{describe_range(**bounds)}; add min/max bounds")
 
 
 def _assemble(scenario: Scenario, group: Group, gi: int, start: int, stop: int,

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from fleetsim.errors import FleetsimInputError, describe_range
+from fleetsim.errors import FleetsimInputError, describe_range, out_of_range
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
 from fleetsim.params.wade_reddy import ALTITUDE_PRESSURE_INHG, LOW_ALTITUDE_PRESSURE_INHG
 from fleetsim.physics.vapor import PRESSURE_RANGE_INHG, RVP_RANGE_PSI, TEMP_RANGE_F
@@ -237,9 +237,7 @@ def check_number(key, value, low=None, high=None, low_open=False, high_open=Fals
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise FleetsimInputError(f"{key}: must be {wanted}, got {value!r}")
     value = float(value)
-    if (not math.isfinite(value)
-            or (low is not None and (value <= low if low_open else value < low))
-            or (high is not None and (value >= high if high_open else value > high))):
+    if out_of_range(value, low, high, low_open, high_open):
         raise FleetsimInputError(f"{key}: must be {wanted}, got {value:g}")
     return value
 

@@ -105,6 +105,8 @@ def test_missing_table_file(write_scenario):
 @pytest.mark.parametrize("csv, message", [
     ("vehicle_id,canister_g,headspace_gal\n1,-4,10\n", "row 2 column canister_g: must be"),
     ("vehicle_id,canister_g,headspace_gal\n1,abc,10\n", "row 2 column canister_g: must be"),
+    ("vehicle_id,weight,canister_g,headspace_gal\n1,-1,100,10\n",
+     "row 2 column weight: must be a finite number >= 0, got '-1'"),
     ("vehicle_id,canister_g,colour\n1,100,red\n", "unknown column 'colour'"),
     ("vehicle_id,headspace_gal\n1,10\n", "needs a canister_g column"),
     ("vehicle_id,canister_g,headspace_gal\n", "has no vehicles"),
