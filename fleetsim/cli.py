@@ -6,12 +6,33 @@ Bad input of any kind is one line on stderr naming the key, exit status 2, no tr
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
+import warnings
 from pathlib import Path
 
-from fleetsim.errors import FleetsimInputError
+from fleetsim.errors import FleetsimInputError, FleetsimWarning
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 1
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so a run unwinds as it does for Ctrl-C."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated(signum)
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    text = str(message).splitlines()[0] if str(message) else category.__name__
+    print(f"fleetsim: warning: {text}", file=sys.stderr)
 
 
 def _fmt_table(df, floats: str = "{:,.2f}") -> str:
@@ -62,9 +83,10 @@ def _summary_text(result) -> str:
 
 def cmd_run(args) -> int:
     from fleetsim import load_scenario
-    from fleetsim.runner import default_out_dir, run
+    from fleetsim.runner import check_run_options, default_out_dir, run
 
     scenario = load_scenario(args.scenario)
+    check_run_options(scenario, args.engine, args.chunk_size, args.workers, args.scheduler)
     out = Path(args.out) if args.out else default_out_dir(scenario)
     result = run(scenario, out, force=args.force, engine=args.engine,
                  hourly_vehicles=True if args.hourly_vehicles else None,
@@ -76,13 +98,32 @@ def cmd_run(args) -> int:
 
 def cmd_validate(args) -> int:
     from fleetsim import load_scenario
-    from fleetsim.fleet import plan_fleet
+    from fleetsim.runner import preflight
 
+    if _is_sweep_file(args.scenario):
+        from fleetsim.sweep import point_scenarios
+
+        name, points = point_scenarios(args.scenario)
+        for scenario, _ in points:
+            preflight(scenario, sample=True)
+        print(f"{args.scenario}: ok — a sweep file: sweep {name!r}, {len(points)} points, "
+              "each a valid scenario (run it with `fleetsim sweep`)")
+        return 0
     scenario = load_scenario(args.scenario)
-    plan = plan_fleet(scenario)  # reads and checks the vehicle tables too
-    print(f"{args.scenario}: ok — scenario {scenario.name!r}, {len(scenario.groups)} groups, "
+    plan, timeline = preflight(scenario, sample=True)  # tables, every draw, the timeline
+    n = len(scenario.groups)
+    print(f"{args.scenario}: ok — scenario {scenario.name!r}, {n} group{'s' * (n != 1)}, "
           f"{plan.n_vehicles:,} vehicles, {scenario.total_hours} clock hours")
     return 0
+
+
+def _is_sweep_file(path) -> bool:
+    import tomllib
+
+    try:
+        return "sweep" in tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return False  # load_scenario reports it
 
 
 def cmd_plot(args) -> int:
@@ -169,13 +210,35 @@ def main(argv=None) -> int:
         print("fleetsim: error: --chunk-size: must be a whole number >= 1", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        return args.func(args)
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (main() called from a thread): leave it alone
+        previous = None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("once", FleetsimWarning)
+            warnings.showwarning = _one_line_warning
+            return args.func(args)
     except FleetsimInputError as exc:
         print(f"fleetsim: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("fleetsim: interrupted; no output was written", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
+        print(f"fleetsim: {what}; the partial output was removed and any earlier run folder "
+              "is untouched", file=sys.stderr)
+        return 128 + (exc.signum if isinstance(exc, Terminated) else signal.SIGINT)
+    except OSError as exc:  # the file system said no: name the path it refused
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"fleetsim: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:  # noqa: BLE001 - a bug, but still no traceback for the user
+        if os.environ.get("FLEETSIM_DEBUG"):
+            raise
+        print(f"fleetsim: internal error: {type(exc).__name__}: {exc} (a bug: please report "
+              "it; FLEETSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 
@@ -11,6 +13,36 @@ class FleetsimInputError(ValueError):
     The message is one line that names the key (or argument) and what is allowed; the CLI prints it
     and exits with status 2, without a traceback.
     """
+
+
+class FleetsimWarning(UserWarning):
+    """A valid but doubtful input; the CLI prints it as one line, once."""
+
+
+def warn(message: str) -> None:
+    """Issue a :class:`FleetsimWarning` (one line naming the key, shown once per message)."""
+    warnings.warn(message, FleetsimWarning, stacklevel=3)
+
+
+def as_numbers(name: str, value) -> np.ndarray:
+    """``value`` as a float array, refusing text ("9" is not silently 9.0) and non-numbers."""
+    arr = np.asarray(value)
+    if arr.dtype.kind in "biuf":
+        if arr.dtype.kind == "b" or (arr.ndim == 0 and isinstance(value, bool)):
+            raise FleetsimInputError(f"{name}: must be a number, got {value!r}")
+        return arr.astype(float, copy=False)
+    if arr.dtype.kind == "O":
+        items = arr.ravel().tolist()
+        bad = [v for v in items
+               if isinstance(v, bool) or not isinstance(v, int | float | np.number)]
+        if not bad:
+            return arr.astype(float)
+        first = bad[0]
+    else:
+        first = arr.ravel()[0] if arr.size else value
+        if isinstance(first, np.generic):
+            first = first.item()
+    raise FleetsimInputError(f"{name}: must be a number, got {first!r}")
 
 
 def check_range(
@@ -29,7 +61,7 @@ def check_range(
     FleetsimInputError
         Naming ``name``, the allowed range and the first offending value.
     """
-    arr = np.asarray(value, dtype=float)
+    arr = as_numbers(name, value)
     bad = out_of_range(arr, low, high, low_open, high_open)
     if np.any(bad):
         first = arr[bad].flat[0] if arr.ndim else float(arr)

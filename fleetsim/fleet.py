@@ -7,7 +7,9 @@ depend only on the seed, its group and its index, never on how the run is chunke
 
 from __future__ import annotations
 
+import csv
 import math
+import re
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -22,6 +24,7 @@ from fleetsim.scenario import (
     Group,
     Scenario,
     attribute_bounds,
+    check_plausible,
 )
 
 SAMPLING_BLOCK = 65_536
@@ -38,7 +41,7 @@ class FleetChunk:
     group: str
     group_index: int
     start: int  # index of the first vehicle within its group
-    vehicle_id: np.ndarray  # int64, unique across the fleet
+    vehicle_id: np.ndarray  # int64 (or text, see FleetPlan.text_ids); unique in the group
     weight: np.ndarray  # share of the whole fleet; sums to 1 over all vehicles
     tank_gal: np.ndarray
     fill_fraction: np.ndarray
@@ -71,6 +74,9 @@ class FleetPlan:
     group_shares: tuple[float, ...]  # normalised group weights
     tables: tuple[pd.DataFrame | None, ...]
     id_offsets: tuple[int, ...]
+    #: True when some table's vehicle_id values are text: then every vehicle_id of the run is
+    #: text (sampled vehicles' numbers written out), so the column has one type.
+    text_ids: bool = False
 
     @property
     def n_vehicles(self) -> int:
@@ -92,8 +98,14 @@ class FleetPlan:
             part = table.iloc[start:stop]
             values = {c: part[c].to_numpy(dtype=float) for c in _ATTR_ORDER if c in part}
             within = part["weight"].to_numpy(dtype=float) / table["weight"].sum()
+        ids = (table["vehicle_id"].iloc[start:stop].to_numpy()
+               if table is not None and "vehicle_id" in table
+               else np.arange(self.id_offsets[gi] + start, self.id_offsets[gi] + stop,
+                              dtype=np.int64))
+        if self.text_ids:
+            ids = ids.astype(str).astype(object)
         return _assemble(self.scenario, group, gi, start, stop, values,
-                         within * self.group_shares[gi], self.id_offsets[gi])
+                         within * self.group_shares[gi], ids)
 
 
 def plan_fleet(scenario: Scenario) -> FleetPlan:
@@ -103,8 +115,10 @@ def plan_fleet(scenario: Scenario) -> FleetPlan:
     sizes = tuple(len(t) if t is not None else g.vehicles for g, t in zip(scenario.groups, tables))
     total_weight = sum(g.weight for g in scenario.groups)
     offsets = tuple(int(x) for x in np.concatenate([[0], np.cumsum(sizes)[:-1]]))
+    text_ids = any(t is not None and "vehicle_id" in t and t["vehicle_id"].dtype == object
+                   for t in tables)
     return FleetPlan(scenario, sizes, tuple(g.weight / total_weight for g in scenario.groups),
-                     tables, offsets)
+                     tables, offsets, text_ids)
 
 
 def build_fleet(scenario: Scenario) -> FleetChunk:
@@ -129,7 +143,15 @@ def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
     key = f"groups[{gi}].table"
     path: Path = group.table
     try:
-        df = pd.read_parquet(path) if path.suffix.lower() == ".parquet" else pd.read_csv(path)
+        if path.suffix.lower() == ".parquet":
+            df = pd.read_parquet(path)
+        else:
+            check_csv_rows(path, key)
+            # index_col=False: pandas would otherwise make a ragged row's first field the index.
+            df = pd.read_csv(path, index_col=False, dtype={"vehicle_id": str},
+                             skipinitialspace=True, keep_default_na=False, na_values=[""])
+    except FleetsimInputError:
+        raise
     except Exception as exc:  # noqa: BLE001 - any reader failure is the user's malformed file
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise FleetsimInputError(f"{key}: {path.name}: cannot read it: {first}") from None
@@ -145,17 +167,21 @@ def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
                                      f"column of {path.name}; keep one")
     if "weight" not in df:
         df["weight"] = 1.0
-    if "vehicle_id" not in df:
-        df["vehicle_id"] = np.arange(len(df))
+    if "vehicle_id" in df:
+        df["vehicle_id"] = table_ids(df["vehicle_id"], key, path.name)
     for col in ("weight", *[c for c in _ATTR_ORDER if c in df]):
         values = pd.to_numeric(df[col], errors="coerce").to_numpy(dtype=float)
         bounds = dict(low=0.0) if col == "weight" else attribute_bounds(col)
         bad = out_of_range(values, **bounds)
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
+            cell = df[col].iloc[row]
+            got = "an empty cell" if pd.isna(cell) else repr(str(cell))
             raise FleetsimInputError(
                 f"{key}: {path.name}: row {row + 2} column {col}: must be "
-                f"{describe_range(**bounds)}, got {str(df[col].iloc[row])!r}")
+                f"{describe_range(**bounds)}, got {got}")
+        if col != "weight":
+            check_plausible(f"{key}: {path.name}: column {col}", values, col)
         df[col] = values
     if df["weight"].sum() <= 0:
         raise FleetsimInputError(f"{key}: {path.name}: weights must not all be 0")
@@ -167,6 +193,45 @@ def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
         raise FleetsimInputError(f"{key}: {path.name}: needs tank_gal (with fill_fraction) or "
                                  f"headspace_gal")
     return df.reset_index(drop=True)
+
+
+_WHOLE_NUMBER = re.compile(r"^[+-]?\d{1,18}$")
+
+
+def check_csv_rows(path: Path, key: str) -> None:
+    """Every row of a CSV table has as many fields as its header (else one error naming it)."""
+    with path.open(newline="", encoding="utf-8-sig") as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if not header:
+            raise FleetsimInputError(f"{key}: {path.name}: is empty (no header row)")
+        for row in reader:
+            if row and len(row) != len(header):
+                raise FleetsimInputError(
+                    f"{key}: {path.name}: row {reader.line_num} has {len(row)} fields, the "
+                    f"header has {len(header)} ({', '.join(header)})")
+
+
+def table_ids(ids: pd.Series, key: str, file_name: str) -> pd.Series:
+    """A table's own vehicle ids: whole numbers as int64, anything else as text; no repeats."""
+    text = ids.map(lambda v: "" if v is None or (isinstance(v, float) and math.isnan(v))
+                   else str(v).strip())
+    blank = np.flatnonzero((text == "").to_numpy())
+    if len(blank):
+        raise FleetsimInputError(f"{key}: {file_name}: row {blank[0] + 2} column vehicle_id: "
+                                 "is empty; every vehicle needs an id")
+    repeats = text.duplicated(keep=False).to_numpy()
+    if repeats.any():
+        rows = np.flatnonzero(repeats)
+        first = rows[text.to_numpy()[rows] == text.to_numpy()[rows[0]]]
+        raise FleetsimInputError(f"{key}: {file_name}: column vehicle_id: {text.iloc[rows[0]]!r} "
+                                 f"repeats (rows {first[0] + 2} and {first[1] + 2}); ids must be "
+                                 "unique in a table")
+    # Whole numbers written canonically stay numbers; "007" or "E77-7558" stay text as written.
+    if ids.dtype.kind in "iu" or all(_WHOLE_NUMBER.match(v) and str(int(v)) == v.lstrip("+")
+                                     for v in text):
+        return text.astype(np.int64)
+    return text.astype(object)
 
 
 def _sample(group: Group, gi: int, start: int, stop: int, seed: int) -> dict[str, np.ndarray]:
@@ -219,10 +284,12 @@ def _check_sampled(values: np.ndarray, name: str, gi: int) -> None:
         raise FleetsimInputError(
             f"groups[{gi}].{name}: sampled values fall outside "
             f"{describe_range(**bounds)}; add min/max bounds")
+    check_plausible(f"groups[{gi}].{name}: sampled values", values, name)
 
 
 def _assemble(scenario: Scenario, group: Group, gi: int, start: int, stop: int,
-              values: dict[str, np.ndarray], weight: np.ndarray, id_offset: int) -> FleetChunk:
+              values: dict[str, np.ndarray], weight: np.ndarray,
+              vehicle_id: np.ndarray) -> FleetChunk:
     n = stop - start
 
     def get(name, default):
@@ -246,7 +313,7 @@ def _assemble(scenario: Scenario, group: Group, gi: int, start: int, stop: int,
         headspace = tank * (1.0 - fill)
     return FleetChunk(
         group=group.name, group_index=gi, start=start,
-        vehicle_id=np.arange(id_offset + start, id_offset + stop, dtype=np.int64),
+        vehicle_id=vehicle_id,
         weight=weight, tank_gal=tank, fill_fraction=fill, headspace_gal=headspace,
         canister_g=get("canister_g", nan),
         capacity_fraction=get("capacity_fraction", DEFAULT_CAPACITY_FRACTION),

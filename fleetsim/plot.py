@@ -12,7 +12,6 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from fleetsim.errors import FleetsimInputError  # noqa: E402
-from fleetsim.io.writer import table_files  # noqa: E402
 
 STYLE = {
     "weighted": dict(color="tab:blue", lw=2, label="weighted vehicle curves (IV.a)"),
@@ -62,7 +61,7 @@ def plot_curves(curves: pd.DataFrame, path: Path) -> None:
     _save(fig, path, "TVG–TVV curves by group")
 
 
-def plot_normalized(curves: pd.DataFrame, vehicles: pd.DataFrame, capacity: dict, path: Path,
+def plot_normalized(curves: pd.DataFrame, fractions: pd.DataFrame, capacity: dict, path: Path,
                     per_group: int = 30) -> None:
     """TVV/TVG against TVG/K̄, each vehicle's ``1 − f/x`` and the group average (Figures 19–23)."""
     fig, panels = _panels(list(dict.fromkeys(curves["group"])), 4.0)
@@ -70,9 +69,9 @@ def plot_normalized(curves: pd.DataFrame, vehicles: pd.DataFrame, capacity: dict
         k_bar = capacity[group]
         mean = curves[(curves["group"] == group) & (curves["source"] == "normalized")]
         x = mean["tvg_g"].to_numpy() / k_bar
-        fractions = vehicles.loc[vehicles["group"] == group, "capacity_fraction"].head(per_group)
+        mine = fractions.loc[fractions["group"] == group, "capacity_fraction"].head(per_group)
         with np.errstate(divide="ignore", invalid="ignore"):
-            for f in fractions:
+            for f in mine:
                 ax.plot(x[1:], np.maximum(0.0, 1.0 - f / x[1:]), color="0.7", lw=0.7)
             y = np.where(x > 0, mean["tvv_g"].to_numpy() / mean["tvg_g"].to_numpy(), 0.0)
         ax.plot(x, y, color="tab:green", lw=2.2, label="average (VI)")
@@ -104,17 +103,16 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path) -> None:
     _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method")
 
 
-def plot_traces(traces: pd.DataFrame, vehicles: pd.DataFrame, path: Path,
-                per_group: int = 12) -> None:
+def plot_traces(traces: pd.DataFrame, path: Path, per_group: int = 12) -> None:
     fig, panels = _panels(list(dict.fromkeys(traces["group"])), 3.8)
-    capacity = vehicles.set_index("vehicle_id")["effective_capacity_g"]
     for ax, group in panels:
         sub = traces[traces["group"] == group]
-        for i, (vid, part) in enumerate(sub.groupby("vehicle_id", sort=False)):
+        for i, (_, part) in enumerate(sub.groupby("vehicle_id", sort=False)):
             if i >= per_group:
                 break
             line, = ax.plot(part["hour"], part["load_g"], lw=1)
-            ax.axhline(capacity.get(vid, np.nan), color=line.get_color(), lw=0.5, ls=":")
+            ax.axhline(part["effective_capacity_g"].iloc[0], color=line.get_color(), lw=0.5,
+                       ls=":")
         ax.set_title(f"{group}: canister load (dotted: f·K)")
         ax.set_xlabel("hour of the run")
         ax.set_ylabel("load [g]")
@@ -122,33 +120,44 @@ def plot_traces(traces: pd.DataFrame, vehicles: pd.DataFrame, path: Path,
     _save(fig, path)
 
 
+def _read(run_dir: Path, name: str, reader=pd.read_parquet, **options) -> pd.DataFrame:
+    """A small table of the run folder, or a one-line error naming the file."""
+    path = run_dir / name
+    if not path.is_file():
+        raise FleetsimInputError(f"RUN_DIR: {run_dir} has no {name}; is it a fleetsim run "
+                                 "folder?")
+    try:
+        return reader(path, **options)
+    except Exception as exc:  # noqa: BLE001 - a truncated or foreign file is the user's input
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise FleetsimInputError(f"RUN_DIR: {path}: cannot read it ({first}); rerun the "
+                                 "scenario to rewrite the folder") from None
+
+
 def plot_run(run_dir) -> list[Path]:
-    """Draw every figure of a run folder into ``run_dir/figures``; return the files."""
+    """Draw every figure of a run folder into ``run_dir/figures``; return the files.
+
+    Reads only the small tables (curves, fleet_hourly, traces, cumtvvcoeffs), never the
+    per-vehicle files, so its memory does not grow with the fleet.
+    """
     run_dir = Path(run_dir)
-    needed = ("curves", "fleet_hourly", "traces", "vehicles")
-    for name in needed:
-        if not table_files(run_dir, name):
-            raise FleetsimInputError(f"RUN_DIR: {run_dir} has no {name}.parquet; "
-                                     "is it a fleetsim run folder?")
+    if not run_dir.is_dir():
+        raise FleetsimInputError(f"RUN_DIR: {run_dir} is not a folder")
+    curves = _read(run_dir, "curves.parquet")
+    coeffs = _read(run_dir, "cumtvvcoeffs.csv", pd.read_csv)
+    hourly = _read(run_dir, "fleet_hourly.parquet")
+    traces = _read(run_dir, "traces.parquet")
     out = run_dir / "figures"
     out.mkdir(exist_ok=True)
     files = [out / "tvg_tvv_curves.png", out / "normalized_curves.png",
              out / "daily_tvv_by_method.png", out / "load_traces.png"]
-    curves = pd.read_parquet(run_dir / "curves.parquet")
     plot_curves(curves, files[0])
-    coeffs = pd.read_csv(run_dir / "cumtvvcoeffs.csv")
-    first = pd.concat([pd.read_parquet(p, columns=["group", "capacity_fraction"]).groupby(
-        "group", sort=False).head(30) for p in table_files(run_dir, "vehicles")])
+    first = traces.drop_duplicates(["group", "vehicle_id"])[["group", "capacity_fraction"]]
     plot_normalized(curves, first, dict(zip(coeffs["group"], coeffs["averageCanisterCapacity"])),
                     files[1])
-    plot_daily(pd.read_parquet(run_dir / "fleet_hourly.parquet"), files[2])
-    traces = pd.read_parquet(run_dir / "traces.parquet")
+    plot_daily(hourly, files[2])
     if len(traces):
-        ids = [int(v) for v in traces["vehicle_id"].unique()]
-        vehicles = pd.concat([pd.read_parquet(p, columns=["vehicle_id", "effective_capacity_g"],
-                                              filters=[("vehicle_id", "in", ids)])
-                              for p in table_files(run_dir, "vehicles")])
-        plot_traces(traces, vehicles, files[3])
+        plot_traces(traces, files[3])
     else:
         files.pop()
     return files

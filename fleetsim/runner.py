@@ -24,8 +24,8 @@ from fleetsim.engine import agents, vectorized
 from fleetsim.engine.results import DAILY_FIELDS, ChunkResult, snap_chunk_size
 from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
-from fleetsim.errors import FleetsimInputError
-from fleetsim.fleet import FleetChunk, plan_fleet
+from fleetsim.errors import FleetsimInputError, warn
+from fleetsim.fleet import FleetChunk, FleetPlan, plan_fleet
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.progress import Progress
 from fleetsim.scenario import Scenario
@@ -34,6 +34,7 @@ STEPPERS = {"vectorized": vectorized.run_chunk, "agents": agents.run_chunk}
 _VEHICLE_COLUMNS = ("weight", "tank_gal", "fill_fraction", "headspace_gal", "canister_g",
                     "capacity_fraction", "rvp_psi", "ethanol_pct", "backpurge_fraction")
 HOURLY_ROWS_PER_GROUP = 1_000_000
+SAMPLING_CHECK_CHUNK = 1 << 20
 
 
 class HourlyVehicleSink:
@@ -92,6 +93,10 @@ class RunResult:
     def manifest(self) -> dict:
         return json.loads((self.path / "manifest.json").read_text())
 
+    def __repr__(self) -> str:
+        return (f"RunResult(path={str(self.path)!r}, scenario={self.scenario.name!r}, "
+                f"groups={len(self.summary)}, vehicles={int(self.summary['vehicles'].sum()):,})")
+
 
 def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine: str,
                on_hour=None) -> ChunkResult:
@@ -118,6 +123,58 @@ def chunk_tables(chunk: FleetChunk, res: ChunkResult, n_days: int) -> tuple[dict
 
 def default_out_dir(scenario: Scenario) -> Path:
     return Path("outputs") / scenario.name
+
+
+def protected_paths(scenario: Scenario) -> list[Path]:
+    """The user's own files a run reads: never inside a folder it may replace."""
+    return [p for p in (scenario.path, *(g.table for g in scenario.groups)) if p is not None]
+
+
+def check_run_options(scenario: Scenario, engine, chunk_size, workers, scheduler):
+    """The run's engine and chunk size, after refusing options that would do nothing."""
+    engine = engine or scenario.engine
+    if engine not in (*STEPPERS, "dask"):
+        raise FleetsimInputError(f"engine (--engine): must be one of vectorized, agents, dask, "
+                                 f"got {engine!r}")
+    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(
+            chunk_size, int | np.integer) or chunk_size < 1):
+        raise FleetsimInputError(f"chunk_size (--chunk-size): must be a whole number >= 1, "
+                                 f"got {chunk_size!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(
+            workers, int | np.integer) or workers < 1):
+        raise FleetsimInputError(f"workers (--workers): must be a whole number >= 1, "
+                                 f"got {workers!r}")
+    for name, value in (("workers", workers), ("scheduler", scheduler)):
+        if value is not None and engine != "dask":
+            raise FleetsimInputError(f"{name} (--{name}): only used with --engine dask "
+                                     f"(this run's engine is {engine!r})")
+    if workers is not None and scheduler is not None:
+        raise FleetsimInputError("workers (--workers): give --workers (a local cluster) or "
+                                 "--scheduler (an existing one), not both")
+    return engine, snap_chunk_size(chunk_size or scenario.output.chunk_size)
+
+
+def preflight(scenario: Scenario, *, sample: bool = False) -> tuple[FleetPlan, Timeline]:
+    """What a run checks before it steps: the tables and the timeline. With ``sample``
+    (``fleetsim validate``) every vehicle is also built, so a distribution that draws values
+    a run would reject is caught without running."""
+    plan = plan_fleet(scenario)
+    timeline = build_timeline(scenario)
+    if sample:
+        largest = 0.0
+        for gi, start, stop in plan.chunks(SAMPLING_CHECK_CHUNK):
+            chunk = plan.build(gi, start, stop)
+            largest = max(largest, float(chunk.effective_capacity_g.max()))
+        check_initial_load(scenario, largest)
+    return plan, timeline
+
+
+def check_initial_load(scenario: Scenario, largest_capacity_g: float) -> None:
+    initial = scenario.canister.initial_load_g
+    if initial > largest_capacity_g:
+        warn(f"canister.initial_load_g: {initial:g} g is more than any vehicle's effective "
+             f"capacity (largest f·K {largest_capacity_g:.4g} g); the excess vents in the "
+             "first warming hour")
 
 
 def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | None = None,
@@ -153,26 +210,22 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
     """
     from fleetsim.analysis.report import analyse  # heavy (scipy, matplotlib): after validation
 
-    engine = engine or scenario.engine
-    if engine not in (*STEPPERS, "dask"):
-        raise FleetsimInputError(f"--engine: must be one of vectorized, agents, dask, "
-                                 f"got {engine!r}")
+    engine, chunk_size = check_run_options(scenario, engine, chunk_size, workers, scheduler)
     if hourly_vehicles is None:
         hourly_vehicles = scenario.output.hourly_vehicles
     if hourly_vehicles and engine == "dask":
         raise FleetsimInputError("--hourly-vehicles: not available with --engine dask; "
                                  "use the vectorized or agents engine")
-    chunk_size = snap_chunk_size(chunk_size or scenario.output.chunk_size)
     tmp = None
     if out_dir is None:
         tmp = tempfile.TemporaryDirectory(prefix=f"fleetsim-{scenario.name}-")
         out_dir = Path(tmp.name) / scenario.name
     out_dir = Path(out_dir)
-    check_target(out_dir, force)
+    protect = protected_paths(scenario)
+    check_target(out_dir, force, protect)
     t0 = time.perf_counter()
-    plan = plan_fleet(scenario)
-    timeline = build_timeline(scenario)
-    writer = RunWriter(out_dir, force=force, scenario_sha256=scenario.sha256)
+    plan, timeline = preflight(scenario)
+    writer = RunWriter(out_dir, force=force, scenario_sha256=scenario.sha256, protect=protect)
     try:
         totals = [GroupTotals(g.name) for g in scenario.groups]
         bar = Progress(plan.n_vehicles * timeline.n_steps, f"{scenario.name}", enabled=progress)
@@ -197,6 +250,7 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
                 bar.advance(len(chunk) * timeline.n_steps)
                 del chunk, res, vehicles, daily
         bar.close()
+        check_initial_load(scenario, max(t.max_effective_capacity_g for t in totals))
         writer.close_streams()  # the analysis and the figures read the vehicle files back
         t_sim = time.perf_counter() - t0
         summary = analyse(scenario, timeline, totals, writer, figures=figures)

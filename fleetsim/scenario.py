@@ -7,6 +7,7 @@ Unknown keys are errors with a "did you mean" hint. ``scenarios/README.md`` docu
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import hashlib
 import math
@@ -15,6 +16,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from fleetsim.errors import FleetsimInputError, describe_range, out_of_range
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
@@ -33,6 +36,11 @@ DISTRIBUTIONS = {
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+$")
 
 #: Vehicle attributes a group may give as a number or a distribution: (low, high, low_open).
+#: Upper bounds are far past any vehicle (the largest truck tanks hold ~300 gal, canisters
+#: ~300 g) and keep the arithmetic finite: a 1e308 g canister is a typo, not a vehicle.
+MAX_TANK_GAL = 1000.0
+MAX_CANISTER_G = 10_000.0
+MAX_VEHICLES = 10**9  # ~80 GB of vehicle_daily for a 5-day run: beyond one run's reach
 VEHICLE_ATTRIBUTES: dict[str, tuple[float | None, float | None, bool]] = {
     "tank_gal": (0.0, None, True),
     "fill_fraction": (0.0, 1.0, False),  # upper bound checked as open below
@@ -44,6 +52,9 @@ VEHICLE_ATTRIBUTES: dict[str, tuple[float | None, float | None, bool]] = {
     "backpurge_fraction": (0.0, 1.0, False),
 }
 HIGH_OPEN = {"fill_fraction"}
+#: Largest plausible value of the open-ended attributes, checked after the range above.
+SANITY_MAX = {"tank_gal": MAX_TANK_GAL, "headspace_gal": MAX_TANK_GAL,
+              "canister_g": MAX_CANISTER_G}
 TABLE_SUFFIXES = (".csv", ".parquet")
 
 
@@ -144,6 +155,7 @@ class Scenario:
     analysis: Analysis = field(default_factory=Analysis)
     source_text: str = ""
     base_dir: Path = Path(".")
+    path: Path | None = None  # the scenario file, when read from one
 
     @property
     def total_hours(self) -> int:
@@ -242,6 +254,17 @@ def check_number(key, value, low=None, high=None, low_open=False, high_open=Fals
     return value
 
 
+def check_plausible(key: str, values, name: str) -> None:
+    """Refuse values past :data:`SANITY_MAX` (a typo like 1e308 g, not a vehicle)."""
+    limit = SANITY_MAX.get(name)
+    if limit is None:
+        return
+    arr = np.asarray(values, dtype=float)
+    if np.any(arr > limit):
+        raise FleetsimInputError(f"{key}: must be <= {limit:g} (no vehicle comes near it), "
+                                 f"got {float(arr.max()):g}")
+
+
 def attribute_bounds(name: str) -> dict:
     low, high, low_open = VEHICLE_ATTRIBUTES[name]
     return dict(low=low, high=high, low_open=low_open, high_open=name in HIGH_OPEN)
@@ -325,7 +348,9 @@ def _events(raw, days: int) -> tuple[Event, ...]:
 def _attribute(key: str, value, name: str) -> Attribute:
     bounds = attribute_bounds(name)
     if not isinstance(value, dict):
-        return check_number(key, value, **bounds)
+        number = check_number(key, value, **bounds)
+        check_plausible(key, number, name)
+        return number
     t = _Table(value, key)
     dist = t.string("dist", None, choices=tuple(DISTRIBUTIONS))
     if dist is None:
@@ -370,7 +395,10 @@ def _group(t: _Table, base_dir: Path) -> Group:
     if name is None or not NAME_PATTERN.match(name):
         raise FleetsimInputError(f"{t.key('name')}: required, letters, digits, '-' and '_', "
                                  f"got {name!r}")
-    weight = t.number("weight", 1.0, low=0.0)
+    if t.has("weight") and t.raw("weight") == 0 and not isinstance(t.raw("weight"), bool):
+        raise FleetsimInputError(f"{t.key('weight')}: must be > 0; a group of weight 0 would "
+                                 "contribute nothing, so remove the group instead")
+    weight = t.number("weight", 1.0, low=0.0, low_open=True)
     correlation = t.number("tank_canister_correlation", 0.0, low=-1.0, high=1.0)
     table = None
     if t.has("table"):
@@ -390,7 +418,7 @@ def _group(t: _Table, base_dir: Path) -> Group:
         if t.has(attr):
             attributes.append((attr, _attribute(t.key(attr), t.raw(attr), attr)))
     if table is None:
-        vehicles = t.integer("vehicles", None, low=1)
+        vehicles = t.integer("vehicles", None, low=1, high=MAX_VEHICLES)
         if vehicles is None:
             raise FleetsimInputError(f"{t.key('vehicles')}: required without a table, "
                                      "a whole number >= 1")
@@ -448,7 +476,7 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
     c = _Table(top.raw("canister", {}), "canister")
     canister = Canister(
         backpurge_fraction=c.number("backpurge_fraction", 0.238, low=0.0, high=1.0),
-        initial_load_g=c.number("initial_load_g", 0.0, low=0.0),
+        initial_load_g=c.number("initial_load_g", 0.0, low=0.0, high=MAX_CANISTER_G),
         backpurge_reference_drop_f=c.number("backpurge_reference_drop_f", None, low=0.0,
                                             low_open=True),
     )
@@ -465,8 +493,9 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
         if g.name in seen:
             raise FleetsimInputError(f"groups[{i}].name: must be unique, {g.name!r} repeats")
         seen.add(g.name)
-    if sum(g.weight for g in groups) <= 0:
-        raise FleetsimInputError("groups: weights must not all be 0")
+    if sum(g.vehicles for g in groups) > MAX_VEHICLES:
+        raise FleetsimInputError(f"groups: {sum(g.vehicles for g in groups):,} vehicles in all; "
+                                 f"at most {MAX_VEHICLES:,} per run (split it into runs)")
 
     a = _Table(top.raw("aggregate", {}), "aggregate")
     aggregate = Aggregate(
@@ -480,7 +509,9 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
                     chunk_size=o.integer("chunk_size", 250_000, low=1))
     o.finish()
     an = _Table(top.raw("analysis", {}), "analysis")
-    analysis = Analysis(curve_max_tvg_g=an.number("curve_max_tvg_g", None, low=0.0, low_open=True),
+    # A grid must reach past the knee to say anything; 1 g is far below any canister.
+    analysis = Analysis(curve_max_tvg_g=an.number("curve_max_tvg_g", None, low=1.0,
+                                                  high=100 * MAX_CANISTER_G),
                         curve_points=an.integer("curve_points", 201, low=10, high=100_000),
                         fit_curve=an.string("fit_curve", "weighted",
                                             choices=("weighted", "normalized")))
@@ -501,4 +532,5 @@ def load_scenario(path) -> Scenario:
         raise FleetsimInputError(f"scenario: file not found: {path}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise FleetsimInputError(f"scenario: cannot read {path}: {exc}") from None
-    return parse_scenario(text, base_dir=path.resolve().parent)
+    scenario = parse_scenario(text, base_dir=path.resolve().parent)
+    return dataclasses.replace(scenario, path=path.resolve())

@@ -171,12 +171,15 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
                    workers: int | None = None, scheduler: str | None = None,
                    figures: bool = False) -> SweepResult:
     """Run every point of a sweep and collect the results (see the module docstring)."""
-    from fleetsim.runner import run
+    from fleetsim.runner import check_run_options, protected_paths, run
 
     name, points = point_scenarios(sweep_path)
+    for scenario, _ in points:
+        check_run_options(scenario, engine, None, workers, scheduler)
     out = Path(out) if out else Path("outputs") / name
-    check_target(out, force)
-    writer = RunWriter(out, force=force, scenario_sha256="")
+    protect = [Path(sweep_path), *protected_paths(points[0][0])]
+    check_target(out, force, protect)
+    writer = RunWriter(out, force=force, scenario_sha256="", protect=protect)
     rows = []
     try:
         context = _shared_cluster(engine, workers, scheduler) if engine == "dask" else nullcontext()

@@ -45,9 +45,11 @@ def test_bundled_runs_write_every_file(bundled_runs):
 def test_mass_balance_per_vehicle_in_every_bundled_run(bundled_runs):
     for name, target in bundled_runs.items():
         d = pd.read_parquet(target / "vehicle_daily.parquet")
-        by = d.groupby("vehicle_id")
+        # (group, vehicle_id) is the key: table groups keep their own ids, and e77-nonideal's
+        # tier1 and pre-enhanced groups are the same Table 5 tests.
+        by = d.groupby(["group", "vehicle_id"])
         lhs = by["tvg_g"].sum()
-        last = d.loc[d.groupby("vehicle_id")["day"].idxmax()].set_index("vehicle_id")
+        last = d.loc[by["day"].idxmax()].set_index(["group", "vehicle_id"])
         rhs = (by["tvv_g"].sum() + by["backpurge_g"].sum() + by["drive_purge_g"].sum()
                + last["load_end_g"])
         np.testing.assert_allclose(lhs, rhs, rtol=1e-9, err_msg=name)

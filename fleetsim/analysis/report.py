@@ -116,8 +116,9 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
                 "group": g.name,
                 "hour": np.tile(timeline.step_hour, n_tr).astype(np.int32),
                 "day": np.tile(timeline.step_day + 1, n_tr).astype(np.int32),
-                **{f: tot.trace(f).ravel() for f in ("tvg_g", "tvv_g")},
-                "load_g": tot.trace("load_g").ravel()}))
+                **{f: tot.trace(f).ravel() for f in ("tvg_g", "tvv_g", "load_g")},
+                **{f: np.repeat(tot.trace(f), timeline.n_steps)
+                   for f in ("capacity_fraction", "effective_capacity_g")}}))
         main_fit = fits[f"fit-{main}"]
         export_rows.append(moves_export.row(
             g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,

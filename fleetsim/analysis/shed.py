@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from fleetsim.errors import FleetsimInputError, check_range
+from fleetsim.fleet import check_csv_rows
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.physics.vapor import tank_vapor_generated
 
@@ -86,7 +87,14 @@ def reconstruct(time_h, temp_f, breakthrough_g, *, rvp_psi: float, headspace_gal
     b = check_range("breakthrough_g", breakthrough_g, low=0.0)
     check_range("canister_g", canister_g, low=0.0, low_open=True)
     if len(t) < 2 or np.any(np.diff(t) <= 0):
-        raise FleetsimInputError("time_h: must increase from row to row (at least 2 rows)")
+        row = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1 if len(t) >= 2 else 0
+        raise FleetsimInputError(f"time_h: must increase from row to row (at least 2 rows); "
+                                 f"record row {row + 2} does not")
+    falls = np.flatnonzero(np.diff(b) < 0)
+    if len(falls):
+        i = int(falls[0]) + 1
+        raise FleetsimInputError(f"breakthrough_g: is cumulative, so it must not decrease; "
+                                 f"record row {i + 2} has {b[i]:g} g after {b[i - 1]:g} g")
     tvg = tank_vapor_generated(rvp_psi, temp[:-1], temp[1:], headspace_gal=headspace_gal,
                                ethanol_pct=ethanol_pct, pressure_inhg=pressure_inhg)
     warming = temp[1:] > temp[:-1]
@@ -107,7 +115,10 @@ def reconstruct(time_h, temp_f, breakthrough_g, *, rvp_psi: float, headspace_gal
 
 def read_record(path: Path) -> pd.DataFrame:
     try:
-        df = pd.read_csv(path)
+        check_csv_rows(path, "RECORD")
+        df = pd.read_csv(path, index_col=False, keep_default_na=False, na_values=[""])
+    except FleetsimInputError:
+        raise
     except FileNotFoundError:
         raise FleetsimInputError(f"RECORD: file not found: {path}") from None
     except Exception as exc:  # noqa: BLE001 - any parse failure is the user's malformed file
@@ -117,7 +128,12 @@ def read_record(path: Path) -> pd.DataFrame:
         raise FleetsimInputError(f"RECORD: {path.name}: missing column {missing[0]!r}; "
                                  f"needs {', '.join(RECORD_COLUMNS)}")
     for c in RECORD_COLUMNS:
-        df[c] = pd.to_numeric(df[c], errors="coerce")
+        values = pd.to_numeric(df[c], errors="coerce")
+        bad = np.flatnonzero(values.isna().to_numpy())
+        if len(bad):
+            raise FleetsimInputError(f"RECORD: {path.name}: row {bad[0] + 2} column {c}: must be "
+                                     f"a number, got {str(df[c].iloc[bad[0]])!r}")
+        df[c] = values.astype(float)
     return df
 
 
@@ -126,9 +142,9 @@ def reconstruct_file(record, *, out=None, force: bool = False, **test) -> ShedRe
     record = Path(record)
     df = read_record(record)
     out = Path(out) if out else record.with_name(f"{record.stem}-tvg-tvv")
-    check_target(out, force)
+    check_target(out, force, [record])
     result = reconstruct(df["time_h"], df["temp_f"], df["breakthrough_g"], **test)
-    writer = RunWriter(out, force=force, scenario_sha256="")
+    writer = RunWriter(out, force=force, scenario_sha256="", protect=[record])
     try:
         writer.write("shed_points", result.points)
         path = writer.commit({"record": str(record), "test": test,

@@ -41,7 +41,9 @@ def summarize(chunk: FleetChunk, res: ChunkResult) -> ChunkSummary:
         sums[col] = block_sums(np.where(ok, w * values, 0.0))
         known[col] = block_sums(np.where(ok, w, 0.0))
     n_trace = res.traces["load_g"].shape[0]
-    traces = {**res.traces, "vehicle_id": chunk.vehicle_id[:n_trace], "weight": w[:n_trace]}
+    traces = {**res.traces, "vehicle_id": chunk.vehicle_id[:n_trace], "weight": w[:n_trace],
+              "capacity_fraction": chunk.capacity_fraction[:n_trace],
+              "effective_capacity_g": chunk.effective_capacity_g[:n_trace]}
     return ChunkSummary(chunk.group_index, chunk.start, len(chunk), res.hourly, res.weight, sums,
                         known, float(chunk.effective_capacity_g.max()), traces)
 

@@ -15,6 +15,8 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
+
 from fleetsim.physics.hyperbola import Hyperbola
 
 FILE_NAME = "cumtvvcoeffs.csv"
@@ -95,10 +97,21 @@ def row(group: str, h: Hyperbola, *, points: str, rmse_g: float,
             "backPurgeFactor": backpurge_fraction, "fit_points": points, "rmse_g": rmse_g}
 
 
-def write_csv(path: Path, rows: list[dict]) -> None:
+def csv_cell(value) -> str:
+    """One CSV cell: numbers as plain shortest round-trip decimals (``repr(float)``, never a
+    NumPy scalar's ``np.float64(…)``), NaN as an empty cell, text as it is."""
+    if isinstance(value, bool | np.bool_):
+        return str(bool(value))
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        return "" if math.isnan(value) else repr(float(value))
+    return str(value)
+
+
+def write_csv(path: Path, rows: list[dict], columns: list[str] | None = None) -> None:
     with Path(path).open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=[c[0] for c in COLUMNS])
+        w = csv.DictWriter(f, fieldnames=columns or [c[0] for c in COLUMNS])
         w.writeheader()
         for r in rows:
-            w.writerow({k: ("" if isinstance(v, float) and math.isnan(v) else
-                            (repr(v) if isinstance(v, float) else v)) for k, v in r.items()})
+            w.writerow({k: csv_cell(v) for k, v in r.items()})

@@ -15,7 +15,9 @@ I64, I32, F64, STR = pa.int64(), pa.int32(), pa.float64(), pa.string()
 
 # (name, type, unit, description)
 _VEHICLE_KEYS = [
-    ("vehicle_id", I64, "-", "vehicle index, unique in the run (groups in scenario order)"),
+    ("vehicle_id", I64, "-", "a table group's own vehicle_id, else the vehicle's index in the "
+                             "run (groups in scenario order); int64, or string when some table's "
+                             "ids are text; (group, vehicle_id) is unique"),
     ("group", STR, "-", "fleet group name"),
 ]
 _DAY = ("day", I32, "day", "day of the run, from 1; day d covers clock hours 24(d-1)+1 .. 24d")
@@ -55,6 +57,8 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("tvg_g", F64, "g", "tank vapor generated in the hour (traced sample of the group)"),
         ("tvv_g", F64, "g", "tank vapor vented in the hour"),
         ("load_g", F64, "g", "canister load after the hour"),
+        ("capacity_fraction", F64, "-", "the vehicle's f (so figures need not read vehicles)"),
+        ("effective_capacity_g", F64, "g", "the vehicle's f·K"),
     ],
     "fleet_hourly": [
         ("method", STR, "-", "per-vehicle, aggregate, aggregate-fit or aggregate-published"),
@@ -130,8 +134,19 @@ def columns(table: str) -> list[str]:
 def to_arrow(table: str, data, scenario_sha256: str = "") -> pa.Table:
     """Build an Arrow table from a mapping of column -> array (or a DataFrame) in schema order."""
     sch = schema(table, scenario_sha256)
+    if "vehicle_id" in sch.names and _is_text(data["vehicle_id"]):
+        i = sch.get_field_index("vehicle_id")
+        sch = sch.set(i, sch.field(i).with_type(STR))
     arrays = [pa.array(data[f.name], type=f.type) for f in sch]
     return pa.Table.from_arrays(arrays, schema=sch)
+
+
+def _is_text(values) -> bool:
+    """Text vehicle ids (a table's own, like ``E77-7558``) are written as a string column."""
+    dtype = getattr(values, "dtype", None)
+    if dtype is None:
+        return any(isinstance(v, str) for v in values)
+    return dtype.kind in "OUS" or str(dtype) in ("string", "str")
 
 
 _INTRO = """# Output files

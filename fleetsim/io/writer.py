@@ -1,6 +1,7 @@
 """The run folder, written atomically: beside the target, then renamed into place.
 
-A failed run leaves nothing half-written; an existing folder is replaced only with ``force``.
+A failed run leaves nothing half-written; an existing folder is replaced only with ``force``, and
+only if it is a fleetsim run folder (the rules live in :mod:`fleetsim.io.folders`).
 """
 
 from __future__ import annotations
@@ -15,16 +16,19 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from fleetsim.errors import FleetsimInputError
 from fleetsim.io import schema as sch
+from fleetsim.io.folders import (
+    MANIFEST,
+    TargetLock,
+    check_target,
+    make_parents,
+    move_into_place,
+    partial_name,
+    remove_empty,
+    sweep_leftovers,
+)
 
-
-def check_target(out_dir: Path, force: bool) -> None:
-    """Refuse to overwrite an existing run folder unless ``force``."""
-    if out_dir.exists() and not force:
-        raise FleetsimInputError(f"--out: {out_dir} exists; pass --force to replace it")
-    if out_dir.exists() and not out_dir.is_dir():
-        raise FleetsimInputError(f"--out: {out_dir} exists and is not a folder")
+__all__ = ["RunWriter", "check_target", "table_files", "write_part"]
 
 
 #: Rows per Parquet row group of a streamed table. Rows are re-cut to this size as they arrive,
@@ -35,14 +39,21 @@ ROW_GROUP_ROWS = 1 << 20
 class RunWriter:
     """Streams Parquet tables into a hidden sibling folder and renames it into place on commit."""
 
-    def __init__(self, out_dir: Path, *, force: bool, scenario_sha256: str):
+    def __init__(self, out_dir: Path, *, force: bool, scenario_sha256: str, protect=()):
         self.out_dir = Path(out_dir)
-        check_target(self.out_dir, force)
-        self.out_dir.parent.mkdir(parents=True, exist_ok=True)
-        self.tmp = self.out_dir.parent / f".{self.out_dir.name}.partial-{os.getpid()}"
-        if self.tmp.exists():
-            shutil.rmtree(self.tmp)
-        self.tmp.mkdir()
+        self.force = force
+        check_target(self.out_dir, force, protect)
+        self.created = make_parents(self.out_dir.parent)
+        self.lock = None
+        try:
+            self.lock = TargetLock(self.out_dir)
+            check_target(self.out_dir, force, protect)  # again, now that no run can change it
+            sweep_leftovers(self.out_dir.parent)
+            self.tmp = partial_name(self.out_dir)
+            self.tmp.mkdir()
+        except BaseException:
+            self._release()
+            raise
         self.sha = scenario_sha256
         self.streams: dict[str, pq.ParquetWriter] = {}
         self.pending: dict[str, list[pa.Table]] = {}
@@ -96,15 +107,17 @@ class RunWriter:
             if p.is_file():
                 files[str(p.relative_to(self.tmp))] = _sha256(p)
         manifest = {**manifest, "row_counts": self.rows, "files_sha256": files}
-        (self.tmp / "manifest.json").write_text(json.dumps(manifest, indent=2, default=str) + "\n")
-        old = None
-        if self.out_dir.exists():
-            old = self.out_dir.parent / f".{self.out_dir.name}.old-{os.getpid()}"
-            self.out_dir.rename(old)
-        self.tmp.rename(self.out_dir)
-        if old is not None:
-            shutil.rmtree(old)
+        (self.tmp / MANIFEST).write_text(json.dumps(manifest, indent=2, default=str) + "\n")
+        move_into_place(self.tmp, self.out_dir, self.force)
+        self.created = []  # they hold the run now
+        self._release()
         return self.out_dir
+
+    def _release(self) -> None:
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
+        remove_empty(self.created)
 
     def abort(self) -> None:
         for writer in self.streams.values():
@@ -115,6 +128,7 @@ class RunWriter:
         self.streams.clear()
         self.pending.clear()
         shutil.rmtree(self.tmp, ignore_errors=True)
+        self._release()
 
 
 def write_part(folder: Path, table: str, name: str, data, scenario_sha256: str) -> Path:

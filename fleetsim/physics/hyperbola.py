@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fleetsim.errors import FleetsimInputError, check_range
+
 
 @dataclass(frozen=True)
 class Hyperbola:
@@ -31,11 +33,15 @@ class Hyperbola:
     source: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
-        values = np.array(self.coefficients)
-        if not np.all(np.isfinite(values)):
-            raise ValueError(f"Hyperbola coefficients must be finite, got {self.coefficients}")
-        if self.C == 0:
-            raise ValueError("Hyperbola: C must be non-zero (it divides the root)")
+        for name in "ABCDEF":
+            value = check_range(name, getattr(self, name))
+            if value.ndim:
+                raise FleetsimInputError(f"{name}: must be one number, got {value.tolist()!r}")
+            object.__setattr__(self, name, float(value))
+        if self.C <= 0:
+            # The positive root divides by 2C; MOVES' and the report's sets all have C > 0.
+            raise FleetsimInputError(f"C: must be > 0, got {self.C:g} (C must be non-zero: it "
+                                     "divides the positive root; every published set has C > 0)")
 
     @property
     def coefficients(self) -> tuple[float, float, float, float, float, float]:

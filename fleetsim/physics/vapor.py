@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
-from fleetsim.errors import check_range
+from fleetsim.errors import check_range, warn
 from fleetsim.params.wade_reddy import (
     ETHANOL_WARN_PCT,
     HIGH_ALTITUDE_PRESSURE_INHG,
@@ -77,11 +75,8 @@ def tank_vapor_generated(
         "pressure_inhg", pressure_inhg, low=PRESSURE_RANGE_INHG[0], high=PRESSURE_RANGE_INHG[1]
     )
     if np.any(ethanol > ETHANOL_WARN_PCT):
-        warnings.warn(
-            f"ethanol_pct above {ETHANOL_WARN_PCT:g} %: MOVES' Wade–Reddy coefficients stop at E10,"
-            " so the blend is treated as E10",
-            stacklevel=2,
-        )
+        warn(f"ethanol_pct: above {ETHANOL_WARN_PCT:g} % (E{float(np.max(ethanol)):g}); MOVES' "
+             "Wade–Reddy coefficients stop at E10, so the blend is treated as E10")
     w_e10 = np.minimum(10.0, ethanol) / 10.0
     w_high = (LOW_ALTITUDE_PRESSURE_INHG - pressure) / (
         LOW_ALTITUDE_PRESSURE_INHG - HIGH_ALTITUDE_PRESSURE_INHG

@@ -1,0 +1,442 @@
+"""Nothing lost, nothing clobbered: the run folder's guarantees, tried the way users break them.
+
+Each rule of the README's "Bad input never costs you data" paragraph has a test here: --force
+replaces only run folders, concurrent runs cannot mix, SIGTERM and SIGKILL leave the file system
+clean, tables are read strictly, and every failure is one keyed line with exit status 2.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import fleetsim
+from fleetsim.cli import main
+from fleetsim.errors import FleetsimInputError
+from fleetsim.io.folders import move_into_place, not_a_run_folder
+
+from .conftest import ROOT, SCENARIOS, scenario_text
+
+ENV = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)}
+
+
+def cli(*args, cwd=None, **kw) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "fleetsim.cli", *map(str, args)], cwd=cwd,
+                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            **kw)
+
+
+def tree(folder: Path) -> dict[str, str]:
+    """Every file under ``folder`` with its sha256."""
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def assert_complete(run: Path) -> None:
+    """Every file matches the manifest's sha256 and nothing else is there."""
+    manifest = json.loads((run / "manifest.json").read_text())
+    files = tree(run)
+    files.pop("manifest.json")
+    assert files == manifest["files_sha256"]
+
+
+def small(tmp_path, name="s", vehicles=3, extra="") -> Path:
+    groups = textwrap.dedent(f"""
+        [[groups]]
+        name = "g"
+        vehicles = {vehicles}
+        headspace_gal = 10.5
+        canister_g = {{ dist = "uniform", low = 40.0, high = 90.0 }}
+        """)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(scenario_text(groups, name=name, days=2, extra=extra))
+    return path
+
+
+def slow(tmp_path) -> Path:
+    """A run of a few seconds: long enough to be interrupted."""
+    return small(tmp_path, "slow", vehicles=1_500_000, extra="[output]\ntrace_vehicles = 0\n")
+
+
+def one_error_line(err: str, key: str) -> None:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("fleetsim: error: ") and key in lines[0], err
+    assert "Traceback" not in err
+
+
+def leftovers(parent: Path) -> list[str]:
+    return [p.name for p in parent.iterdir() if ".partial-" in p.name or ".old-" in p.name]
+
+
+# ------------------------------------------------------------------------------------------------
+# 1. --force replaces only a fleetsim run folder
+
+
+def test_force_refuses_a_user_folder_and_touches_nothing(tmp_path, capsys):
+    proj = tmp_path / "proj"
+    (proj / "data").mkdir(parents=True)
+    (proj / "notes.txt").write_text("mine")
+    (proj / "data" / "raw.csv").write_text("a,b\n1,2\n")
+    scenario = small(proj)
+    before = tree(proj)
+    assert main(["run", str(scenario), "--out", str(proj), "--force"]) == 2
+    one_error_line(capsys.readouterr().err, "--out")
+    assert tree(proj) == before
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "keep.txt").write_text("keep")
+    assert main(["run", str(scenario), "--out", str(other), "--force"]) == 2
+    assert "not a fleetsim run folder" in capsys.readouterr().err
+    assert tree(other) == {"keep.txt": hashlib.sha256(b"keep").hexdigest()}
+
+
+def test_force_refuses_a_run_folder_holding_unlisted_files(tmp_path, capsys):
+    scenario = small(tmp_path)
+    out = tmp_path / "run"
+    assert main(["run", str(scenario), "--out", str(out), "--no-figures"]) == 0
+    (out / "my-analysis.ipynb").write_text("{}")
+    before = tree(out)
+    assert main(["run", str(scenario), "--out", str(out), "--force"]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "--out")
+    assert "my-analysis.ipynb" in err
+    assert tree(out) == before
+
+
+def test_out_dot_and_parents_of_the_scenario_are_refused(tmp_path, capsys, monkeypatch):
+    scenario = small(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    before = tree(tmp_path)
+    for out in (".", str(tmp_path), str(tmp_path.parent)):
+        assert main(["run", str(scenario), "--out", out, "--force"]) == 2
+        one_error_line(capsys.readouterr().err, "--out")
+    assert tree(tmp_path) == before
+
+
+def test_force_replaces_a_run_folder_completely(tmp_path):
+    scenario = small(tmp_path)
+    out = tmp_path / "run"
+    assert main(["run", str(scenario), "--out", str(out), "--no-figures"]) == 0
+    assert not_a_run_folder(out) is None
+    assert main(["run", str(scenario), "--out", str(out), "--force"]) == 0
+    assert_complete(out)
+    assert (out / "figures").is_dir()
+    assert leftovers(tmp_path) == []
+
+
+# ------------------------------------------------------------------------------------------------
+# 2. Concurrent runs
+
+
+def test_two_runs_into_one_missing_folder_one_wins(tmp_path):
+    scenario = small(tmp_path, vehicles=200_000)
+    out = tmp_path / "race"
+    procs = [cli("run", scenario, "--out", out, "--no-figures") for _ in range(2)]
+    results = [(p.wait(timeout=300), *p.communicate()) for p in procs]
+    codes = sorted(r[0] for r in results)
+    assert codes == [0, 2], results
+    loser = next(r for r in results if r[0] == 2)
+    assert "--out" in loser[2] and ("exists" in loser[2] or "another run" in loser[2])
+    assert_complete(out)
+    assert leftovers(tmp_path) == []
+
+
+def test_two_forced_runs_leave_one_complete_folder(tmp_path):
+    scenario = small(tmp_path, vehicles=200_000)
+    out = tmp_path / "race"
+    assert main(["run", str(scenario), "--out", str(out), "--no-figures"]) == 0
+    procs = [cli("run", scenario, "--out", out, "--force", "--no-figures") for _ in range(2)]
+    codes = [p.wait(timeout=300) for p in procs]
+    assert 0 in codes and set(codes) <= {0, 2}
+    assert_complete(out)
+    assert leftovers(tmp_path) == []
+
+
+def test_final_rename_never_replaces_a_folder_that_appeared(tmp_path):
+    tmp, out = tmp_path / ".new.partial", tmp_path / "new"
+    tmp.mkdir()
+    (tmp / "a.txt").write_text("new")
+    out.mkdir()
+    (out / "b.txt").write_text("someone else's")
+    with pytest.raises(FleetsimInputError, match="--out: .* exists"):
+        move_into_place(tmp, out, force=False)
+    assert tree(out) == {"b.txt": hashlib.sha256(b"someone else's").hexdigest()}
+    with pytest.raises(FleetsimInputError, match="not a fleetsim run folder"):
+        move_into_place(tmp, out, force=True)
+    assert (out / "b.txt").read_text() == "someone else's"
+
+
+# ------------------------------------------------------------------------------------------------
+# 3. Signals
+
+
+def _wait_for_partial(parent: Path, proc, timeout=120.0) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if any(".partial-" in p.name for p in parent.iterdir()):
+            time.sleep(0.5)  # well inside the run
+            return
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    raise AssertionError("the run never started writing")
+
+
+def test_sigterm_removes_the_partial_folder_and_keeps_the_old_run(tmp_path):
+    scenario = slow(tmp_path)
+    out = tmp_path / "run"
+    assert main(["run", str(small(tmp_path)), "--out", str(out), "--no-figures"]) == 0
+    before = tree(out)
+    proc = cli("run", scenario, "--out", out, "--force", "--no-figures")
+    _wait_for_partial(tmp_path, proc)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    code = proc.wait(timeout=30)
+    _, err = proc.communicate()
+    assert time.monotonic() - sent < 10
+    assert code != 0
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "SIGTERM" in lines[0], err
+    assert leftovers(tmp_path) == []
+    assert tree(out) == before
+
+
+def test_after_sigkill_the_next_run_removes_the_dead_partial(tmp_path):
+    scenario = slow(tmp_path)
+    out = tmp_path / "run"
+    assert main(["run", str(small(tmp_path)), "--out", str(out), "--no-figures"]) == 0
+    before = tree(out)
+    proc = cli("run", scenario, "--out", out, "--force", "--no-figures")
+    _wait_for_partial(tmp_path, proc)
+    proc.kill()
+    proc.wait(timeout=30)
+    assert leftovers(tmp_path), "SIGKILL cannot be caught: the partial folder stays"
+    assert tree(out) == before
+    assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / "next"),
+                 "--no-figures"]) == 0
+    assert leftovers(tmp_path) == []
+    assert tree(out) == before
+
+
+# ------------------------------------------------------------------------------------------------
+# 4. Tables are read strictly; their ids are kept
+
+
+def _table_scenario(tmp_path, csv_text: str, name="t") -> Path:
+    (tmp_path / "v.csv").write_text(csv_text)
+    groups = '[[groups]]\nname = "m"\ntable = "v.csv"\n'
+    path = tmp_path / f"{name}.toml"
+    path.write_text(scenario_text(groups, name=name, days=2))
+    return path
+
+
+@pytest.mark.parametrize("csv_text, row", [
+    ("vehicle_id,canister_g,headspace_gal\n1,100,10\n15,120,0.9,\n", 3),
+    ("vehicle_id,canister_g,headspace_gal\n1,100\n2,100,10\n", 2),
+    ("canister_g,headspace_gal,capacity_fraction\n100,10,0.9\n15,120,0.9,7\n", 3),
+])
+def test_ragged_csv_rows_are_errors_naming_file_and_row(tmp_path, capsys, csv_text, row):
+    scenario = _table_scenario(tmp_path, csv_text)
+    assert main(["run", str(scenario), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "groups[0].table")
+    assert "v.csv" in err and f"row {row}" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_duplicate_vehicle_ids_are_an_error(tmp_path, capsys):
+    scenario = _table_scenario(
+        tmp_path, "vehicle_id,canister_g,headspace_gal\nA-1,100,10\nB-2,90,10\nA-1,80,10\n")
+    assert main(["validate", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "vehicle_id")
+    assert "'A-1'" in err and "rows 2 and 4" in err
+
+
+def test_table_ids_join_back_to_the_users_data(tmp_path):
+    scenario = _table_scenario(
+        tmp_path, "vehicle_id,canister_g,headspace_gal\nE77-7558,100,10\nE77-7001,90,12\n")
+    out = tmp_path / "o"
+    assert main(["run", str(scenario), "--out", str(out), "--hourly-vehicles",
+                 "--no-figures"]) == 0
+    for table in ("vehicles", "vehicle_daily", "vehicle_hourly", "traces"):
+        ids = pd.read_parquet(out / f"{table}.parquet")["vehicle_id"]
+        assert list(dict.fromkeys(ids)) == ["E77-7558", "E77-7001"], table
+    vehicles = pd.read_parquet(out / "vehicles.parquet").set_index("vehicle_id")
+    assert vehicles.loc["E77-7001", "headspace_gal"] == 12.0
+
+
+def test_numeric_table_ids_stay_numbers_and_sampled_groups_keep_numbering(tmp_path):
+    (tmp_path / "v.csv").write_text("vehicle_id,canister_g,headspace_gal\n7558,100,10\n"
+                                    "7001,90,12\n")
+    groups = textwrap.dedent("""
+        [[groups]]
+        name = "sampled"
+        vehicles = 3
+        headspace_gal = 10.0
+        canister_g = 80.0
+        [[groups]]
+        name = "m"
+        table = "v.csv"
+        """)
+    path = tmp_path / "n.toml"
+    path.write_text(scenario_text(groups, name="n", days=1))
+    vehicles = fleetsim.run(fleetsim.load_scenario(path), tmp_path / "o", figures=False).vehicles
+    assert vehicles["vehicle_id"].tolist() == [0, 1, 2, 7558, 7001]
+    assert vehicles["vehicle_id"].dtype == np.int64
+
+
+# ------------------------------------------------------------------------------------------------
+# 5. Every failure is one keyed line with exit 2
+
+
+@pytest.mark.parametrize("change, key", [
+    (("canister_g = 80.0", "canister_g = 1e308"), "groups[0].canister_g"),
+    (("vehicles = 1", "vehicles = 1000000000000"), "groups[0].vehicles"),
+    (("vehicles = 1", "vehicles = 1\nweight = 0"), "groups[0].weight"),
+    (("[canister]", "[analysis]\ncurve_max_tvg_g = 1e-9\n[canister]"),
+     "analysis.curve_max_tvg_g"),
+    (("vehicles = 1\nheadspace_gal = 10.5\ncanister_g = 80.0", "vehicles = 200\n"
+      'headspace_gal = 10.5\ncanister_g = { dist = "normal", mean = 5.0, sd = 50.0 }'),
+     "groups[0].canister_g"),
+])
+def test_absurd_values_are_one_keyed_line_in_validate_and_run(tmp_path, capsys, change, key):
+    text = scenario_text(name="absurd")
+    assert change[0] in text
+    text = text.replace(*change)
+    path = tmp_path / "a.toml"
+    path.write_text(text)
+    for args in (["validate", str(path)], ["run", str(path), "--out", str(tmp_path / "o")]):
+        assert main(args) == 2
+        one_error_line(capsys.readouterr().err, key)
+    assert not (tmp_path / "o").exists()
+    assert leftovers(tmp_path) == []
+
+
+def test_initial_load_above_every_capacity_warns(tmp_path, capsys):
+    path = tmp_path / "w.toml"
+    path.write_text(scenario_text(name="w", canister="backpurge_fraction = 0.35\n"
+                                  "initial_load_g = 500.0"))
+    assert main(["validate", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("fleetsim: warning: canister.initial_load_g") == 1, err
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--workers", "2"], "--workers"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
+    (["--engine", "dask", "--workers", "0"], "--workers"),
+    (["--chunk-size", "0"], "--chunk-size"),
+])
+def test_options_that_would_do_nothing_are_errors(tmp_path, capsys, args, key):
+    scenario = small(tmp_path)
+    assert main(["run", str(scenario), "--out", str(tmp_path / "o"), *args]) == 2
+    one_error_line(capsys.readouterr().err, key)
+    assert not (tmp_path / "o").exists()
+
+
+def test_out_below_a_file_and_an_unwritable_parent(tmp_path, capsys, monkeypatch):
+    scenario = small(tmp_path)
+    (tmp_path / "afile").write_text("x")
+    assert main(["run", str(scenario), "--out", str(tmp_path / "afile" / "sub")]) == 2
+    one_error_line(capsys.readouterr().err, "--out")
+
+    def refuse(self, *a, **k):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "mkdir", refuse)
+    assert main(["run", str(scenario), "--out", str(tmp_path / "locked" / "run")]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "--out")
+    assert "Permission denied" in err
+
+
+def test_plot_on_a_truncated_parquet_file(tmp_path, capsys):
+    scenario = small(tmp_path)
+    out = tmp_path / "o"
+    assert main(["run", str(scenario), "--out", str(out), "--no-figures"]) == 0
+    data = (out / "curves.parquet").read_bytes()
+    (out / "curves.parquet").write_bytes(data[: len(data) // 2])
+    assert main(["plot", str(out)]) == 2
+    one_error_line(capsys.readouterr().err, "curves.parquet")
+
+
+def test_figures_read_only_the_small_tables(tmp_path, capsys):
+    """Bounded memory: the figures never open the per-vehicle files."""
+    scenario = small(tmp_path)
+    out = tmp_path / "o"
+    assert main(["run", str(scenario), "--out", str(out), "--no-figures"]) == 0
+    (out / "vehicles.parquet").unlink()
+    (out / "vehicle_daily.parquet").unlink()
+    assert main(["plot", str(out)]) == 0
+    assert (out / "figures" / "normalized_curves.png").stat().st_size > 10_000
+    assert (out / "figures" / "load_traces.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("record, message", [
+    ("time_h,temp_f,breakthrough_g\n0,65,0\n1,75,2\n2,85,1\n", "row 4"),
+    ("time_h,temp_f,breakthrough_g\n0,65,0\n1,abc,0\n", "row 3 column temp_f"),
+    ("time_h,temp_f,breakthrough_g\n0,65,0\n1,70,0,9\n", "row 3"),
+])
+def test_reconstruct_rejects_bad_records_with_the_row(tmp_path, capsys, record, message):
+    path = tmp_path / "rec.csv"
+    path.write_text(record)
+    assert main(["reconstruct", str(path), "--rvp-psi", "9", "--headspace-gal", "10",
+                 "--canister-g", "100"]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, message)
+    assert not (tmp_path / "rec-tvg-tvv").exists()
+
+
+def test_validate_on_a_sweep_file_says_so(capsys):
+    assert main(["validate", str(SCENARIOS / "sweeps" / "rvp-temperature.toml")]) == 0
+    assert "sweep file" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------------------------------------
+# 6. The Python API speaks the same language; 7. exports read back as numbers
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda: fleetsim.tank_vapor_generated("abc", 65.0, 105.0), "rvp_psi"),
+    (lambda: fleetsim.tank_vapor_generated("9", 65.0, 105.0), "rvp_psi"),
+    (lambda: fleetsim.tank_vapor_generated(9.0, 65.0, [100.0, "x"]), "t_end_f"),
+    (lambda: fleetsim.Hyperbola("a", -1.2, 1.15, 3.12, 187, 20), "A"),
+    (lambda: fleetsim.Hyperbola(-0.071, -1.2, -1.15, 3.12, 187, 20), "C"),
+])
+def test_api_errors_name_the_argument(call, name):
+    with pytest.raises(FleetsimInputError, match=rf"^{name}: "):
+        call()
+
+
+def test_run_api_checks_options_and_has_a_short_repr(tmp_path):
+    scenario = fleetsim.load_scenario(small(tmp_path))
+    with pytest.raises(FleetsimInputError, match="chunk_size"):
+        fleetsim.run(scenario, tmp_path / "o", chunk_size=0)
+    assert not (tmp_path / "o").exists()
+    result = fleetsim.run(scenario, tmp_path / "o", figures=False)
+    again = fleetsim.run(scenario, tmp_path / "o", figures=False, force=True)
+    assert len(repr(result)) < 200 and "RunResult" in repr(again)
+
+
+def test_every_csv_column_reads_back_as_numbers(tmp_path):
+    out = tmp_path / "o"
+    assert main(["run", str(SCENARIOS / "e77-nonideal.toml"), "--out", str(out),
+                 "--no-figures"]) == 0
+    coeffs = pd.read_csv(out / "cumtvvcoeffs.csv")
+    for col in coeffs.columns:
+        if col not in ("group", "tvvEquation", "fit_points"):
+            assert pd.api.types.is_float_dtype(coeffs[col]), col
+    text = (out / "cumtvvcoeffs.csv").read_text()
+    assert "np." not in text
