@@ -61,7 +61,7 @@ def aggregate_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_in
             elif t_now < t_prev:
                 held = min(x, k_bar)
                 retained = float(backpurge_factor(vehicle.backpurge_fraction, t_prev - t_now,
-                                                  timeline.reference_drop_f))
+                                                  timeline.reference_drop_f[k]))
                 out["backpurge_g"][k] = held * (1.0 - retained)
                 x = held * retained
             out["load_g"][k] = x
@@ -69,11 +69,22 @@ def aggregate_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_in
 
 
 def vented(states: dict[str, np.ndarray], curve: Curve) -> np.ndarray:
-    """TVV of each step: the curve's increase over the warming steps, ``curve(X') − curve(X)``."""
-    warming = states["tvg_g"] > 0
+    """TVV of each step: the curve's increase over the warming steps, ``curve(X') − curve(X)``.
+
+    States from :func:`fleetsim.moves.aggregate.moves_states` say which steps are warming and
+    which take a share of the day's peak-hour TVV (MOVES' tail); fleetsim's own path warms
+    where it generates vapor and has no tail.
+    """
+    warming = states.get("warming")
+    if warming is None:
+        warming = states["tvg_g"] > 0
     tvv = np.zeros(len(warming))
     tvv[warming] = np.maximum(0.0, np.asarray(curve(states["load_g"][warming]))
                               - np.asarray(curve(states["x_start_g"][warming])))
+    tail_of = states.get("tail_of")
+    if tail_of is not None:
+        tail = tail_of >= 0
+        tvv[tail] = tvv[tail_of[tail]] * states["tail_factor"][tail]
     return tvv
 
 

@@ -30,9 +30,17 @@ def _on_sigterm(signum, frame):
     raise Terminated(signum)
 
 
-def _one_line_warning(message, category, filename, lineno, file=None, line=None):
-    text = str(message).splitlines()[0] if str(message) else category.__name__
-    print(f"fleetsim: warning: {text}", file=sys.stderr)
+class _OneLineWarnings:
+    """``warnings.showwarning`` for the command line: one line per distinct message, once."""
+
+    def __init__(self):
+        self.seen: set[str] = set()
+
+    def __call__(self, message, category, filename, lineno, file=None, line=None):
+        text = str(message).splitlines()[0] if str(message) else category.__name__
+        if text not in self.seen:
+            self.seen.add(text)
+            print(f"fleetsim: warning: {text}", file=sys.stderr)
 
 
 def _fmt_table(df, floats: str = "{:,.2f}") -> str:
@@ -47,35 +55,65 @@ def _fmt_table(df, floats: str = "{:,.2f}") -> str:
     return "\n".join(lines)
 
 
+#: Values below this print as 0.00, so a percentage of them says nothing.
+DISPLAY_PRECISION_G = 0.005
+
+
+def _percent(diff, base) -> list:
+    return ["–" if abs(b) < DISPLAY_PRECISION_G else f"{100 * d / b:,.2f}"
+            for d, b in zip(diff, base)]
+
+
 def _summary_text(result) -> str:
     s = result.summary.copy()
+    moves = result.manifest.get("aggregate_convention") == "moves"
     table = s.rename(columns={"tvg_g": "TVG g/veh", "tvv_g": "TVV g/veh",
                               "vented_share": "vented %", "aggregate_tvv_g": "aggregate TVV",
                               "aggregate_fit_tvv_g": "agg-fit TVV"})
+    table = table.drop(columns=["aggregate_fleetsim_tvv_g"], errors="ignore")
     table["vented %"] = table["vented %"] * 100
     comparison = result.comparison
-    lines = [f"fleetsim run {result.scenario.name}: {int(s['vehicles'].sum()):,} vehicles, "
-             f"{result.manifest['park_hours']} park hours, engine "
-             f"{result.manifest['engine']}, {result.manifest['seconds']['total']:.1f} s",
+    n_groups = len(s)
+    convention = " (MOVES5's convention)" if moves else ""
+    lines = [f"fleetsim run {result.scenario.name}: {int(s['vehicles'].sum()):,} vehicles in "
+             f"{n_groups} group{'s' * (n_groups != 1)}, {result.manifest['park_hours']} park "
+             f"hours, engine {result.manifest['engine']}, "
+             f"{result.manifest['seconds']['total']:.1f} s",
              "", "Per group (weighted mean per vehicle over the whole run):",
              _fmt_table(table), "",
-             "Daily TVV per vehicle [g]: every vehicle simulated vs the aggregate method:"]
+             f"Daily TVV per vehicle [g]: every vehicle simulated vs the aggregate "
+             f"method{convention}:"]
     cmp = comparison[["group", "day", "per_vehicle_tvv_g", "aggregate_tvv_g",
-                      "aggregate_fit_tvv_g", "rel_diff"]].rename(columns={
+                      "aggregate_fit_tvv_g"]].rename(columns={
                           "per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
-                          "aggregate_fit_tvv_g": "aggregate-fit", "rel_diff": "agg vs pv %"})
-    cmp["agg vs pv %"] = cmp["agg vs pv %"] * 100
+                          "aggregate_fit_tvv_g": "aggregate-fit"})
+    cmp["agg vs pv %"] = _percent(comparison["diff_g"], comparison["per_vehicle_tvv_g"])
+    if comparison["per_vehicle_tvv_p05_g"].notna().any():
+        cmp["pv 5–95 %"] = [f"{a:.2f}–{b:.2f}" for a, b in zip(
+            comparison["per_vehicle_tvv_p05_g"], comparison["per_vehicle_tvv_p95_g"])]
     lines += [_fmt_table(cmp), ""]
+    if moves:
+        by = comparison.groupby("group", sort=False)[
+            ["per_vehicle_tvv_g", "aggregate_fleetsim_tvv_g", "aggregate_tvv_g"]].sum()
+        split = by.reset_index().rename(columns={
+            "per_vehicle_tvv_g": "per-vehicle", "aggregate_fleetsim_tvv_g": "agg (fleetsim)",
+            "aggregate_tvv_g": "agg (MOVES)"})
+        split["from averaging"] = split["agg (fleetsim)"] - split["per-vehicle"]
+        split["from MOVES' conventions"] = split["agg (MOVES)"] - split["agg (fleetsim)"]
+        lines += ["Where the gap between MOVES and every vehicle comes from [g/veh over the run]: "
+                  "averaging the vehicles (fleetsim's own aggregate) and MOVES' conventions "
+                  "(TVG window, overnight cap, tail):", _fmt_table(split), ""]
     points = result.scenario.analysis.fit_curve
     fits = result.fits
     fits = fits[fits.points == points][["group", "kind", "curve_name", "A", "B", "C", "D", "E",
                                         "F", "slope", "rmse_g", "rmse_below_200g",
-                                        "max_abs_err_g"]]
+                                        "max_abs_err_g", "max_daily_err_g"]]
     lines += [f"Rotated-hyperbola fits to each group's {points} curve, beside the published set "
-              f"on the same points [g]:",
+              f"on the same points [g] (daily: worst daily TVV error along the aggregate's path):",
               _fmt_table(fits.rename(columns={"curve_name": "curve", "rmse_g": "rmse",
                                               "rmse_below_200g": "rmse<200g",
-                                              "max_abs_err_g": "max err"}),
+                                              "max_abs_err_g": "max err",
+                                              "max_daily_err_g": "daily"}),
                          floats="{:.4g}"),
               "", f"Wrote {result.path}"]
     return "\n".join(lines)
@@ -215,8 +253,8 @@ def main(argv=None) -> int:
         previous = None
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("once", FleetsimWarning)
-            warnings.showwarning = _one_line_warning
+            warnings.simplefilter("always", FleetsimWarning)
+            warnings.showwarning = _OneLineWarnings()
             return args.func(args)
     except FleetsimInputError as exc:
         print(f"fleetsim: error: {exc}", file=sys.stderr)

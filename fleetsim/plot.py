@@ -53,6 +53,10 @@ def plot_curves(curves: pd.DataFrame, path: Path) -> None:
                 part = part[part["weight_share"] >= 0.5]
             if len(part):
                 ax.plot(part["tvg_g"], part["tvv_g"], **style)
+            if "tvv_p05_g" in part and part["tvv_p05_g"].notna().any():
+                ax.fill_between(part["tvg_g"], part["tvv_p05_g"], part["tvv_p95_g"],
+                                color=style["color"], alpha=0.2, lw=0,
+                                label=f"{source}: bootstrap 5–95 %")
         ax.set_title(group)
         ax.set_xlabel("cumulative TVG [g]")
         ax.set_ylabel("cumulative TVV [g]")

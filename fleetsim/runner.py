@@ -288,6 +288,10 @@ def _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline, t_s
         "vehicles": plan.n_vehicles,
         "park_hours": timeline.n_steps,
         "days": timeline.n_days,
-        "backpurge_reference_drop_f": timeline.reference_drop_f,
+        "aggregate_convention": scenario.aggregate.convention,
+        "bootstrap": scenario.analysis.bootstrap,
+        "backpurge_rule": timeline.backpurge_rule,
+        "backpurge_reference_drop_f": scenario.canister.backpurge_reference_drop_f,
+        "backpurge_daily_drop_f": [round(float(v), 6) for v in timeline.day_drop_f],
         "seconds": {"simulation": round(t_sim, 3), "total": round(t_total, 3)},
     }

@@ -19,14 +19,20 @@ from typing import Any
 
 import numpy as np
 
-from fleetsim.errors import FleetsimInputError, describe_range, out_of_range
+from fleetsim.errors import FleetsimInputError, describe_range, out_of_range, warn
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
-from fleetsim.params.wade_reddy import ALTITUDE_PRESSURE_INHG, LOW_ALTITUDE_PRESSURE_INHG
+from fleetsim.params.wade_reddy import (
+    ALTITUDE_PRESSURE_INHG,
+    HIGH_ALTITUDE_PRESSURE_INHG,
+    LOW_ALTITUDE_PRESSURE_INHG,
+)
 from fleetsim.physics.vapor import PRESSURE_RANGE_INHG, RVP_RANGE_PSI, TEMP_RANGE_F
 
 ENGINES = ("vectorized", "agents", "dask")
 TANK_TEMPERATURE_MODELS = ("ambient", "moves-cold-soak")
 DIURNAL_SHAPES = ("sine", "triangle")
+BACKPURGE_RULES = ("nightly", "drop")
+AGGREGATE_CONVENTIONS = ("fleetsim", "moves")
 DISTRIBUTIONS = {
     "normal": ("mean", "sd"),
     "lognormal": ("mean", "sd"),
@@ -115,6 +121,7 @@ class Canister:
     backpurge_fraction: float
     initial_load_g: float = 0.0
     backpurge_reference_drop_f: float | None = None
+    backpurge_rule: str = "nightly"  # MODEL.md §3: "nightly" (D_d of each day) or "drop"
 
 
 @dataclass(frozen=True)
@@ -123,6 +130,7 @@ class Aggregate:
 
     published_curve: str | None = None
     published_capacity_g: float | None = None
+    convention: str = "fleetsim"  # or "moves": MOVES5's own multiday algorithm (moves/aggregate)
 
 
 @dataclass(frozen=True)
@@ -137,6 +145,7 @@ class Analysis:
     curve_max_tvg_g: float | None = None
     curve_points: int = 201
     fit_curve: str = "weighted"  # the curve whose fit drives aggregate-fit and the MOVES export
+    bootstrap: int = 0  # resamples of vehicles for 5–95 % bands (analysis/bootstrap.py)
 
 
 @dataclass(frozen=True)
@@ -282,6 +291,11 @@ def _environment(t: _Table) -> Environment:
                         low=PRESSURE_RANGE_INHG[0], high=PRESSURE_RANGE_INHG[1])
     if altitude is not None:
         pressure = ALTITUDE_PRESSURE_INHG[altitude]
+    elif not (HIGH_ALTITUDE_PRESSURE_INHG <= pressure <= LOW_ALTITUDE_PRESSURE_INHG):
+        warn(f"environment.pressure_inhg: {pressure:g} inHg is outside MOVES' "
+             f"{HIGH_ALTITUDE_PRESSURE_INHG:g}–{LOW_ALTITUDE_PRESSURE_INHG:g} inHg, so "
+             "Wade–Reddy is extrapolated (29.92 inHg gives about 9 % less TVG); for sea level "
+             'give altitude = "low" (29.069 inHg)')
     if t.has("ambient_f") == t.has("diurnal"):
         raise FleetsimInputError(f"{t.key('ambient_f')}: give exactly one of ambient_f "
                                  "(hourly °F, 24·n values) or diurnal = {min_f, max_f, shape}")
@@ -474,11 +488,20 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
                 f.number("ethanol_pct", 0.0, low=0.0, high=100.0))
     f.finish()
     c = _Table(top.raw("canister", {}), "canister")
+    rule = c.string("backpurge_rule", "nightly", choices=BACKPURGE_RULES)
+    reference = c.number("backpurge_reference_drop_f", None, low=0.0, low_open=True, high=180.0)
+    if rule == "drop" and reference is None:
+        raise FleetsimInputError("canister.backpurge_reference_drop_f: required with "
+                                 "backpurge_rule = 'drop', the cooling (°F) that removes "
+                                 "backpurge_fraction of the load (40 for the E77 tests' 35 %)")
+    if rule != "drop" and reference is not None:
+        raise FleetsimInputError("canister.backpurge_reference_drop_f: only used with "
+                                 "backpurge_rule = 'drop'; the 'nightly' rule takes each day's "
+                                 "own drops (MODEL.md §3)")
     canister = Canister(
         backpurge_fraction=c.number("backpurge_fraction", 0.238, low=0.0, high=1.0),
         initial_load_g=c.number("initial_load_g", 0.0, low=0.0, high=MAX_CANISTER_G),
-        backpurge_reference_drop_f=c.number("backpurge_reference_drop_f", None, low=0.0,
-                                            low_open=True),
+        backpurge_reference_drop_f=reference, backpurge_rule=rule,
     )
     c.finish()
     events = _events(top.raw("events"), days)
@@ -501,6 +524,7 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
     aggregate = Aggregate(
         published_curve=a.string("published_curve", None, choices=tuple(PUBLISHED_CURVES)),
         published_capacity_g=a.number("published_capacity_g", None, low=0.0, low_open=True),
+        convention=a.string("convention", "fleetsim", choices=AGGREGATE_CONVENTIONS),
     )
     a.finish()
     o = _Table(top.raw("output", {}), "output")
@@ -514,7 +538,11 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
                                                   high=100 * MAX_CANISTER_G),
                         curve_points=an.integer("curve_points", 201, low=10, high=100_000),
                         fit_curve=an.string("fit_curve", "weighted",
-                                            choices=("weighted", "normalized")))
+                                            choices=("weighted", "normalized")),
+                        bootstrap=an.integer("bootstrap", 0, low=0, high=10_000))
+    if analysis.bootstrap == 1:
+        raise FleetsimInputError("analysis.bootstrap: 0 (off) or at least 2 resamples "
+                                 "(200 gives steady 5–95 % bands), got 1")
     an.finish()
     top.finish()
     return Scenario(name=name, description=description, seed=seed, engine=engine,

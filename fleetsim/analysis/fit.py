@@ -32,6 +32,58 @@ _SEEDS = ((DELTA_TIER2, AVERAGE_CAPACITY_G["tier2"]),
           (MOVES_T1, 137.5))
 
 
+#: Weight of the daily-increment residuals against the curve's (see :class:`PathTarget`).
+DAILY_WEIGHT = 0.1
+#: A day's TVV is "right" within 10 % or 0.05 g, whichever is larger (issue 9's criterion).
+DAILY_TOLERANCE_SHARE, DAILY_TOLERANCE_G = 0.10, 0.05
+
+
+class PathTarget:
+    """Where MOVES will use a curve: the aggregate's own X path, and the daily TVV that the
+    curve the points come from gives along it.
+
+    A curve handed to MOVES is only as good as its daily increments along that path, so fits
+    are scored (and fitted) on them as well as on the curve's points. The path's warming steps
+    and MOVES' tail hours are laid out once, so a fit's residuals cost one curve evaluation.
+    """
+
+    def __init__(self, states: dict, step_day: np.ndarray, n_days: int, daily_target_g):
+        self.states, self.step_day, self.n_days = states, np.asarray(step_day), n_days
+        self.daily_target_g = np.asarray(daily_target_g, dtype=float)
+        warming = states.get("warming")
+        if warming is None:
+            warming = states["tvg_g"] > 0
+        steps = np.flatnonzero(warming)
+        self.x = np.concatenate([states["x_start_g"][steps], states["load_g"][steps]])
+        self.day = self.step_day[steps]
+        position = np.full(len(warming), -1)
+        position[steps] = np.arange(len(steps))
+        tail_of = states.get("tail_of", np.full(len(warming), -1))
+        tails = np.flatnonzero((tail_of >= 0) & (position[np.maximum(tail_of, 0)] >= 0))
+        # A tail hour replaces its own TVV by a share of the peak hour's (MOVES' rule).
+        self.tail_source = position[tail_of[tails]]
+        self.tail_own = position[tails]
+        self.tail_factor = states["tail_factor"][tails] if len(tails) else np.zeros(0)
+        self.tail_day = self.step_day[tails]
+
+    def daily_from(self, values_at_x: np.ndarray) -> np.ndarray:
+        """Daily TVV [g] given the curve's values at :attr:`x` (start points, then ends)."""
+        m = len(self.day)
+        tvv = np.maximum(0.0, values_at_x[m:] - values_at_x[:m])
+        out = np.bincount(self.day, weights=tvv, minlength=self.n_days)
+        if len(self.tail_day):
+            own = np.where(self.tail_own >= 0, tvv[np.maximum(self.tail_own, 0)], 0.0)
+            out += np.bincount(self.tail_day, weights=self.tail_factor * tvv[self.tail_source]
+                               - own, minlength=self.n_days)
+        return out
+
+    def daily(self, curve) -> np.ndarray:
+        return self.daily_from(np.asarray(curve(self.x), dtype=float))
+
+    def tolerance_g(self) -> np.ndarray:
+        return np.maximum(DAILY_TOLERANCE_G, DAILY_TOLERANCE_SHARE * np.abs(self.daily_target_g))
+
+
 @dataclass(frozen=True)
 class Score:
     rmse_g: float
@@ -39,6 +91,8 @@ class Score:
     max_abs_err_g: float
     n_points: int
     negative_discriminant: int  # points of the range where the root's argument is negative
+    max_daily_err_g: float = float("nan")  # worst |daily TVV − target| along the path
+    max_daily_rel_err: float = float("nan")  # the same over the target, days with >= 0.05 g
 
 
 @dataclass(frozen=True)
@@ -49,17 +103,25 @@ class FitResult:
     slope_one: bool
 
 
-def score(curve, tvg_g, tvv_g) -> Score:
-    """Error figures of a curve on points: RMSE overall and below 200 g TVG, largest error."""
+def score(curve, tvg_g, tvv_g, path: PathTarget | None = None) -> Score:
+    """Error figures of a curve on points: RMSE overall and below 200 g TVG, largest error,
+    and, given the aggregate's path, the worst error of its daily TVV along it."""
     x, y = np.asarray(tvg_g, float), np.asarray(tvv_g, float)
     err = np.asarray(curve(x)) - y
     low = x < LOW_TVG_LIMIT_G
     neg = int(np.count_nonzero(curve.negative_discriminant(x))) if hasattr(
         curve, "negative_discriminant") else 0
+    daily_abs = daily_rel = float("nan")
+    if path is not None:
+        diff = np.abs(path.daily(curve) - path.daily_target_g)
+        daily_abs = float(diff.max()) if len(diff) else float("nan")
+        big = path.daily_target_g >= DAILY_TOLERANCE_G
+        daily_rel = float((diff[big] / path.daily_target_g[big]).max()) if big.any() else np.nan
     return Score(rmse_g=float(np.sqrt(np.mean(err ** 2))),
                  rmse_below_200g=float(np.sqrt(np.mean(err[low] ** 2))) if low.any() else np.nan,
                  max_abs_err_g=float(np.max(np.abs(err))), n_points=len(x),
-                 negative_discriminant=neg)
+                 negative_discriminant=neg, max_daily_err_g=daily_abs,
+                 max_daily_rel_err=daily_rel)
 
 
 def rescale(h: Hyperbola, factor: float) -> Hyperbola:
@@ -88,6 +150,14 @@ def algebraic_conic(tvg_g, tvv_g) -> Hyperbola | None:
         return None
 
 
+def _coefficients(p, c, slope_one):
+    """(A, B, D, E, F) of a parameter vector (C is held; see the module docstring)."""
+    if slope_one:
+        b, d, e, f = p
+        return -(b + c), b, d, e, f
+    return tuple(p)
+
+
 def _unpack(p, c, slope_one):
     if slope_one:
         b, d, e, f = p
@@ -101,7 +171,8 @@ def _pack(h: Hyperbola, slope_one: bool):
 
 
 def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | None = None,
-                  name: str = "fit") -> FitResult:
+                  name: str = "fit", path: PathTarget | None = None,
+                  starts: list[Hyperbola] | None = None, max_nfev: int = 4000) -> FitResult:
     """Fit ``y = hyperbola(x)`` to TVG–TVV points.
 
     Parameters
@@ -115,6 +186,15 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
         starting guesses. Default: the TVG where venting reaches 5 % of TVG.
     name : str
         Label of the result.
+    path : PathTarget, optional
+        The aggregate's X path and the daily TVV the points' curve gives along it: each day's
+        error, in units of its tolerance (10 % or 0.05 g), joins the residuals with weight
+        :data:`DAILY_WEIGHT`, so the fit holds where MOVES walks the curve.
+    starts : list of Hyperbola, optional
+        Starting points instead of the published sets and the conic (the bootstrap refits from
+        the point fit).
+    max_nfev : int
+        Function evaluations per start.
 
     Returns
     -------
@@ -134,43 +214,60 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
     if capacity_g is None:
         venting = np.flatnonzero(y > 0.05 * np.maximum(x, 1e-9))
         capacity_g = float(x[venting[0]]) if len(venting) else float(x.max())
-    starts = [rescale(h, capacity_g / k) for h, k in _SEEDS]
-    conic = algebraic_conic(x, y)
-    if conic is not None:
-        starts.append(conic)
+    if starts is None:
+        starts = [rescale(h, capacity_g / k) for h, k in _SEEDS]
+        conic = algebraic_conic(x, y)
+        if conic is not None:
+            starts.append(conic)
     y_scale = max(float(np.abs(y).max()), 1.0)
+    tolerance = path.tolerance_g() if path is not None else None
+    n_extra = path.n_days if path is not None else 0
+    xx = np.concatenate([x, path.x]) if path is not None else x  # one evaluation per residual
 
-    best = None
-    for start in starts:
+    def solve(start: Hyperbola, with_path: bool, nfev: int):
+        """Least squares from one start: (cost, hyperbola, success), or None."""
         c = start.C
+        extra = n_extra if with_path else 0
+        points = xx if with_path else x
 
-        def residuals(p, c=c):
-            try:
-                h = _unpack(p, c, slope_one)
-            except ValueError:
-                return np.full(2 * len(x), 1e6)
-            disc = h.discriminant(x)
+        def residuals(p):
+            a, b, d, e, f = _coefficients(p, c, slope_one)
+            bxe = b * points + e
+            disc = bxe * bxe - 4.0 * c * (a * points * points + d * points + f)
+            values = np.maximum((-bxe + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * c), 0.0)
             # Penalise a negative discriminant: there the root is clamped and the fit is flat.
-            penalty = np.sqrt(np.maximum(-disc, 0.0)) / (2 * abs(c))
-            return np.concatenate([weight * (h(x) - y), penalty]) / y_scale
+            penalty = np.sqrt(np.maximum(-disc[: len(x)], 0.0)) / (2 * abs(c))
+            parts = [weight * (values[: len(x)] - y) / y_scale, penalty / y_scale]
+            if extra:
+                daily = path.daily_from(values[len(x):])
+                parts.append(DAILY_WEIGHT * (daily - path.daily_target_g) / tolerance)
+            out = np.concatenate(parts)
+            return out if np.all(np.isfinite(out)) else np.full(2 * len(x) + extra, 1e6)
 
         if slope_one:
             start = Hyperbola(-(start.B + start.C), start.B, start.C, start.D, start.E, start.F)
         try:
             sol = least_squares(residuals, _pack(start, slope_one), method="trf",
-                                x_scale="jac", max_nfev=4000)
-        except (ValueError, FloatingPointError):
-            continue
-        if not np.all(np.isfinite(sol.x)):
-            continue
-        cost = float(np.sum(sol.fun ** 2))
-        if best is None or cost < best[0]:
-            best = (cost, _unpack(sol.x, c, slope_one), sol.success)
+                                x_scale="jac", max_nfev=nfev)
+            h = _unpack(sol.x, c, slope_one)
+        except (ValueError, FloatingPointError):  # FleetsimInputError is a ValueError too
+            return None
+        return float(np.sum(sol.fun ** 2)), h, sol.success
+
+    # Every start on the points; then the best, refined on the points and the daily path.
+    best = None
+    for start in starts:
+        found = solve(start, False, max_nfev)
+        if found is not None and (best is None or found[0] < best[0]):
+            best = found
+    if best is not None and path is not None:
+        refined = solve(best[1], True, max_nfev)
+        best = refined if refined is not None else best
     if best is None:
         raise ValueError("fit_hyperbola: no starting point converged")
     _, h, success = best
     h = Hyperbola(*h.coefficients, name=name, source="fleetsim least-squares fit")
-    s = score(h, x, y)
+    s = score(h, x, y, path)
     status = "ok" if success else "not-converged"
     if s.negative_discriminant:
         bad = x[h.negative_discriminant(x)]

@@ -11,24 +11,29 @@ import numpy as np
 import pandas as pd
 
 from fleetsim.aggregate import AverageVehicle, aggregate_states, vented
+from fleetsim.analysis.bootstrap import Bands, bootstrap_group, read_group
 from fleetsim.analysis.comparison import compare
 from fleetsim.analysis.curves import curve_grid, group_curves, simulated_curve
-from fleetsim.analysis.fit import FitResult, fit_hyperbola, score
+from fleetsim.analysis.fit import FitResult, PathTarget, fit_hyperbola, score
 from fleetsim.engine.timeline import Timeline
 from fleetsim.io import moves_export
 from fleetsim.io.writer import table_files
+from fleetsim.moves.aggregate import moves_states
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
 from fleetsim.physics.curves import TabulatedCurve
 from fleetsim.scenario import Scenario
 
 FIT_POINTS = ("weighted", "normalized")
+#: The aggregate's X path under each convention (fleetsim's hour by hour, or MOVES5's own).
+PATHS = {"fleetsim": aggregate_states, "moves": moves_states}
 
 
 def _fit_row(group, points, kind, name, curve, s, status) -> dict:
     coeffs = dict(zip("ABCDEF", getattr(curve, "coefficients", (np.nan,) * 6)))
     return {"group": group, "points": points, "kind": kind, "curve_name": name, **coeffs,
             "slope": float(curve.slope), "rmse_g": s.rmse_g, "rmse_below_200g": s.rmse_below_200g,
-            "max_abs_err_g": s.max_abs_err_g, "n_points": s.n_points, "status": status}
+            "max_abs_err_g": s.max_abs_err_g, "max_daily_err_g": s.max_daily_err_g,
+            "max_daily_rel_err": s.max_daily_rel_err, "n_points": s.n_points, "status": status}
 
 
 def _hourly_rows(method, group, timeline: Timeline, values: dict) -> dict:
@@ -40,12 +45,27 @@ def _hourly_rows(method, group, timeline: Timeline, values: dict) -> dict:
             "tank_f": timeline.t_now_f, **values}
 
 
+def conventions(scenario: Scenario) -> tuple[str, ...]:
+    """The aggregate's conventions a run computes: the scenario's first; with ``moves``, also
+    fleetsim's own, so the gap to every vehicle splits into averaging and MOVES' conventions."""
+    main = scenario.aggregate.convention
+    return (main,) if main == "fleetsim" else (main, "fleetsim")
+
+
+def method_name(method: str, convention: str, scenario: Scenario) -> str:
+    """``aggregate``, or ``aggregate-fleetsim`` for the second convention of a MOVES run."""
+    return method if convention == scenario.aggregate.convention else f"{method}-{convention}"
+
+
 def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: bool = True):
     """Write fleet_hourly, curves, fits, comparison, traces and cumtvvcoeffs; return a summary."""
     hourly_parts, curve_parts, fit_rows, trace_parts, export_rows, summary = [], [], [], [], [], []
+    bands: dict[str, Bands] = {}
     pressure = scenario.environment.pressure_inhg
+    initial = scenario.canister.initial_load_g
     vehicle_files = table_files(writer.tmp, "vehicles")
-    for g, tot in zip(scenario.groups, totals):
+    main = scenario.analysis.fit_curve
+    for gi, (g, tot) in enumerate(zip(scenario.groups, totals)):
         weight_sum = tot.weight_sum
         per_vehicle = {f: v / weight_sum for f, v in tot.hourly.items()}
         hourly_parts.append(_hourly_rows("per-vehicle", g.name, timeline, per_vehicle))
@@ -55,58 +75,92 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
         avg = AverageVehicle(headspace_gal=tot.mean("headspace_gal"), average_capacity_g=k_bar,
                              backpurge_fraction=tot.mean("backpurge_fraction"),
                              rvp_psi=tot.mean("rvp_psi"), ethanol_pct=tot.mean("ethanol_pct"))
-        states = aggregate_states(avg, timeline, pressure_inhg=pressure,
-                                  initial_x_g=scenario.canister.initial_load_g)
+        paths = {c: PATHS[c](avg, timeline, pressure_inhg=pressure, initial_x_g=initial)
+                 for c in conventions(scenario)}
+        published_name = g.published_curve or scenario.aggregate.published_curve
+        published = PUBLISHED_CURVES[published_name] if published_name else None
+        published_cap = g.published_capacity_g or scenario.aggregate.published_capacity_g
+        published_paths = {}
+        if published is not None:
+            vehicle = dataclasses.replace(avg, average_capacity_g=published_cap or k_bar)
+            published_paths = {c: PATHS[c](vehicle, timeline, pressure_inhg=pressure,
+                                            initial_x_g=initial) for c in paths}
 
-        # Curves of the group (report IV.a and VI) on the grid and on the aggregate's X path.
+        # Curves of the group (report IV.a and VI) on the grid and on every aggregate X path.
         grid = curve_grid(tot.max_effective_capacity_g, scenario.analysis.curve_max_tvg_g,
                           scenario.analysis.curve_points)
-        points = np.concatenate([grid, states["x_start_g"], states["load_g"]])
+        points = np.concatenate([grid, *(p[k] for p in paths.values()
+                                         for k in ("x_start_g", "load_g"))])
         at_points = group_curves(vehicle_files, g.name, points, k_bar)
+        tabulated = {name: TabulatedCurve(points, at_points[name]) for name in FIT_POINTS}
         curves = {name: values[: len(grid)] for name, values in at_points.items()}
         tr_w = tot.trace("weight")
         if len(tr_w):
             curves["simulated"], share = simulated_curve(tot.trace("tvg_g"), tot.trace("tvv_g"),
                                                          tr_w, grid)
+
+        # Fits, fitted and scored on the curve's points and on the daily TVV along the path of
+        # the run's own aggregate convention (where MOVES will use them).
+        main_path = paths[scenario.aggregate.convention]
+        targets = {}
+        for name in FIT_POINTS:
+            daily = np.bincount(timeline.step_day, weights=vented(main_path, tabulated[name]),
+                                minlength=timeline.n_days)
+            targets[name] = PathTarget(main_path, timeline.step_day, timeline.n_days, daily)
         fits: dict[str, FitResult] = {}
         for points_name in FIT_POINTS:
             for slope_one in (False, True):
                 fit = fit_hyperbola(grid, curves[points_name], slope_one=slope_one,
-                                    capacity_g=k_bar,
+                                    capacity_g=k_bar, path=targets[points_name],
                                     name=f"fit{'-slope1' if slope_one else ''}-{points_name}")
                 fits[fit.hyperbola.name] = fit
                 fit_rows.append(_fit_row(g.name, points_name, "slope1" if slope_one else "free",
                                          fit.hyperbola.name, fit.hyperbola, fit.score, fit.status))
-        published_name = g.published_curve or scenario.aggregate.published_curve
-        published = PUBLISHED_CURVES[published_name] if published_name else None
         if published is not None:
             for points_name in FIT_POINTS:
                 fit_rows.append(_fit_row(g.name, points_name, "published", published_name,
-                                         published, score(published, grid, curves[points_name]),
-                                         "published"))
-        main = scenario.analysis.fit_curve
-        curves["fit"] = fits[f"fit-{main}"].hyperbola(grid)
+                                         published, score(published, grid, curves[points_name],
+                                                          targets[points_name]), "published"))
+        main_fit = fits[f"fit-{main}"]
+        curves["fit"] = main_fit.hyperbola(grid)
         curves["fit-slope1"] = fits[f"fit-slope1-{main}"].hyperbola(grid)
         if published is not None:
             curves["published"] = published(grid)
+
+        if scenario.analysis.bootstrap:
+            columns, daily_tvv = read_group(vehicle_files, table_files(writer.tmp,
+                                                                         "vehicle_daily"),
+                                            g.name, timeline.n_days)
+            convention = PATHS[scenario.aggregate.convention]
+            bands[g.name] = bootstrap_group(
+                seed=scenario.seed, group_index=gi, n_boot=scenario.analysis.bootstrap,
+                columns=columns, daily_tvv=daily_tvv, grid=grid,
+                average_capacity_g=g.average_capacity_g,
+                paths=lambda v, convention=convention: convention(
+                    v, timeline, pressure_inhg=pressure, initial_x_g=initial),
+                timeline=timeline, main_fit=main_fit.hyperbola, fit_points=main,
+                published=published, published_capacity_g=published_cap)
+            del columns, daily_tvv
         for source, tvv in curves.items():
+            band = bands[g.name].curves.get(source) if g.name in bands else None
             curve_parts.append(pd.DataFrame({
                 "group": g.name, "source": source, "tvg_g": grid, "tvv_g": tvv,
-                "weight_share": share if source == "simulated" else 1.0}))
+                "weight_share": share if source == "simulated" else 1.0,
+                "tvv_p05_g": band[0] if band is not None else np.nan,
+                "tvv_p95_g": band[1] if band is not None else np.nan}))
 
-        # The aggregate method on the weighted curve, on its fit, and on a published set.
-        methods = {"aggregate": (states, TabulatedCurve(points, at_points["weighted"])),
-                   "aggregate-fit": (states, fits[f"fit-{main}"].hyperbola)}
-        if published is not None:
-            cap = g.published_capacity_g or scenario.aggregate.published_capacity_g or k_bar
-            published_vehicle = dataclasses.replace(avg, average_capacity_g=cap)
-            methods["aggregate-published"] = (aggregate_states(
-                published_vehicle, timeline, pressure_inhg=pressure,
-                initial_x_g=scenario.canister.initial_load_g), published)
-        for method, (path, curve) in methods.items():
-            hourly_parts.append(_hourly_rows(method, g.name, timeline, {
-                "tvg_g": path["tvg_g"], "tvv_g": vented(path, curve),
-                "backpurge_g": path["backpurge_g"], "load_g": path["load_g"]}))
+        # The aggregate method on the weighted curve, on its fit, and on a published set, under
+        # each convention the run computes.
+        for convention, path in paths.items():
+            methods = {"aggregate": (path, tabulated["weighted"]),
+                       "aggregate-fit": (path, main_fit.hyperbola)}
+            if published is not None:
+                methods["aggregate-published"] = (published_paths[convention], published)
+            for method, (states, curve) in methods.items():
+                hourly_parts.append(_hourly_rows(
+                    method_name(method, convention, scenario), g.name, timeline, {
+                        "tvg_g": states["tvg_g"], "tvv_g": vented(states, curve),
+                        "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}))
 
         n_tr = len(tr_w)
         if n_tr:
@@ -119,7 +173,6 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
                 **{f: tot.trace(f).ravel() for f in ("tvg_g", "tvv_g", "load_g")},
                 **{f: np.repeat(tot.trace(f), timeline.n_steps)
                    for f in ("capacity_fraction", "effective_capacity_g")}}))
-        main_fit = fits[f"fit-{main}"]
         export_rows.append(moves_export.row(
             g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,
             average_canister_capacity_g=k_bar, tank_gal=tot.mean("tank_gal"),
@@ -134,7 +187,7 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
     writer.write("fleet_hourly", fleet_hourly)
     writer.write("curves", pd.concat(curve_parts, ignore_index=True))
     writer.write("fits", pd.DataFrame(fit_rows))
-    comparison = compare(fleet_hourly)
+    comparison = compare(fleet_hourly, bands)
     writer.write("comparison", comparison)
     if trace_parts:
         writer.write("traces", pd.concat(trace_parts, ignore_index=True))
@@ -142,8 +195,8 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
         writer.write_empty("traces")
     moves_export.write_csv(writer.path(moves_export.FILE_NAME), export_rows)
     summary = pd.DataFrame(summary)
-    totals_by_group = comparison.groupby("group", sort=False)[
-        ["aggregate_tvv_g", "aggregate_fit_tvv_g"]].sum()
+    sums = ["aggregate_tvv_g", "aggregate_fit_tvv_g", "aggregate_fleetsim_tvv_g"]
+    totals_by_group = comparison.groupby("group", sort=False)[sums].sum(min_count=1)
     summary = summary.merge(totals_by_group.reset_index(), on="group", how="left")
     if figures:
         from fleetsim import plot

@@ -55,7 +55,9 @@ class ShedResult:
                 f"breakthrough point (2 % rule): {self.breakthrough_point_g:.1f} g TVG = "
                 f"{100 * self.fraction_2pct:.2f} % of rated capacity {self.canister_g:g} g\n"
                 f"venting onset: {self.onset_g:.1f} g TVG, capacity_fraction = "
-                f"{self.capacity_fraction:.4f}{where}")
+                f"{self.capacity_fraction:.4f} (the onset / rated capacity: what a scenario's "
+                f"capacity_fraction means; the report's tables print the 2 % fraction "
+                f"{self.fraction_2pct:.4f}){where}")
 
 
 def reconstruct(time_h, temp_f, breakthrough_g, *, rvp_psi: float, headspace_gal: float,

@@ -55,7 +55,7 @@ class VehicleAgent:
             self.load_g, tvv = canister.warm(self.load_g, tvg, self.effective_capacity_g)
         elif t_now < t_prev:
             retained = canister.backpurge_factor(self.backpurge_fraction, t_prev - t_now,
-                                                 tl.reference_drop_f)
+                                                 tl.reference_drop_f[k])
             self.load_g, purged = canister.cool(self.load_g, retained)
         for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("backpurge_g", purged)):
             res.daily[name][d, i] += value

@@ -6,6 +6,10 @@ value of the ambient profile, which repeats every ``len(ambient_f)`` hours (24 v
 temperature from hour ``t − 1`` to hour ``t`` and belongs to day ``(t − 1) // 24`` (0-based; the
 outputs count days from 1). A drive happens at the clock's current hour, purges at once, and then
 lets ``hours`` pass with no park steps; the diurnal clock runs on.
+
+Backpurge (MODEL.md §3): a cooling step retains ``(1 − bp)^(drop / ΔT_ref)``, with ΔT_ref the
+sum of its clock day's drops D_d (rule ``nightly``, computed on the whole day's profile whether
+or not a vehicle is parked in it) or the scenario's fixed reference (rule ``drop``).
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fleetsim.physics import tank_temperature
+from fleetsim.physics import canister, tank_temperature
 from fleetsim.scenario import Scenario
 
 
@@ -31,11 +35,16 @@ class Drive:
 class Timeline:
     ambient_f: np.ndarray  # [°F] at global hours 0..n_clock_hours
     tank_f: np.ndarray  # [°F] at global hours 0..n_clock_hours
-    reference_drop_f: float  # ΔT_ref for backpurge [°F]
+    reference_drop_f: np.ndarray  # ΔT_ref of each park step's backpurge [°F]
     step_hour: np.ndarray  # global hour t at the end of each park step
     step_day: np.ndarray  # 0-based day of each park step
     segments: tuple  # ("park", k0, k1) and Drive items in timeline order
     n_days: int
+    backpurge_rule: str = "nightly"
+    day_drop_f: np.ndarray | None = None  # D_d of each clock day [°F] (nightly rule)
+    ambient_days_f: np.ndarray | None = None  # [°F] at hours 0..24·(n_days + 1), whole days
+    tank_days_f: np.ndarray | None = None  # [°F] likewise
+    tank_model: str = "ambient"
 
     @property
     def n_steps(self) -> int:
@@ -64,17 +73,19 @@ def build_timeline(scenario: Scenario) -> Timeline:
     """Lay the scenario's events on the global clock and compute tank temperatures."""
     profile = np.asarray(scenario.environment.ambient_f, dtype=float)
     n_clock = sum(e.hours for e in scenario.events)
-    ambient = profile[np.arange(n_clock + 1) % len(profile)]
+    n_days = max(1, -(-n_clock // 24))
+    # The clock is laid over whole days, so the last day's D_d sees the day's whole profile;
+    # the cold-soak model looks only backwards, so the extra hours change no earlier value.
+    # One day more than the run: MOVES' convention maps the last step (clock hour 24·n) to the
+    # next day's hourID 1.
+    ambient_days = profile[np.arange(24 * (n_days + 1) + 1) % len(profile)]
     if scenario.environment.tank_temperature == "moves-cold-soak":
-        tank = tank_temperature.moves_cold_soak(ambient)
+        tank_days = tank_temperature.moves_cold_soak(ambient_days)
     else:
-        tank = tank_temperature.ambient(ambient)
-    ref = scenario.canister.backpurge_reference_drop_f
-    if ref is None:
-        first_day = tank[:24] if len(tank) >= 24 else tank
-        ref = float(first_day.max() - first_day.min())
-        if ref <= 0:
-            ref = 1.0  # a flat profile never cools, so the reference never divides anything
+        tank_days = tank_temperature.ambient(ambient_days)
+    ambient, tank = ambient_days[: n_clock + 1], tank_days[: n_clock + 1]
+    rule = scenario.canister.backpurge_rule
+    day_drop = canister.daily_drop_sums(tank_days[: 24 * n_days + 1])
     clock, k = 0, 0
     hours, segments = [], []
     for e in scenario.events:
@@ -87,6 +98,13 @@ def build_timeline(scenario: Scenario) -> Timeline:
             segments.append(Drive(k, clock, day, e.purge_fraction, e.hours))
         clock += e.hours
     step_hour = np.asarray(hours, dtype=np.int64)
+    step_day = (step_hour - 1) // 24
+    if rule == "drop":
+        ref = np.full(len(step_hour), float(scenario.canister.backpurge_reference_drop_f))
+    else:
+        # A day that never cools has no cooling step to divide: any positive number will do.
+        ref = np.where(day_drop[step_day] > 0, day_drop[step_day], 1.0)
     return Timeline(ambient_f=ambient, tank_f=tank, reference_drop_f=ref, step_hour=step_hour,
-                    step_day=(step_hour - 1) // 24, segments=tuple(segments),
-                    n_days=max(1, -(-n_clock // 24)))
+                    step_day=step_day, segments=tuple(segments), n_days=n_days,
+                    backpurge_rule=rule, day_drop_f=day_drop, ambient_days_f=ambient_days,
+                    tank_days_f=tank_days, tank_model=scenario.environment.tank_temperature)

@@ -116,7 +116,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
         elif t_now[k] < t_prev[k]:
             remember()
             retained = canister.backpurge_factor(bp_values, t_prev[k] - t_now[k],
-                                                 timeline.reference_drop_f)
+                                                 timeline.reference_drop_f[k])
             if one_bp:
                 kernels.cool_hour_uniform(load, retained[0], daily["backpurge_g"][d])
                 np.multiply(load_blocks, 1.0 - retained[0], out=hourly["backpurge_g"][k])

@@ -61,7 +61,11 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("effective_capacity_g", F64, "g", "the vehicle's f·K"),
     ],
     "fleet_hourly": [
-        ("method", STR, "-", "per-vehicle, aggregate, aggregate-fit or aggregate-published"),
+        ("method", STR, "-", "per-vehicle, aggregate, aggregate-fit or aggregate-published; "
+                             "with [aggregate] convention = 'moves' these follow MOVES5 and "
+                             "aggregate-fleetsim, aggregate-fit-fleetsim, "
+                             "aggregate-published-fleetsim are the same under fleetsim's "
+                             "convention"),
         ("group", STR, "-", "fleet group name"),
         _HOUR, _DAY,
         ("ambient_f", F64, "°F", "ambient temperature at the end of the hour"),
@@ -80,6 +84,9 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("tvv_g", F64, "g", "cumulative tank vapor vented"),
         ("weight_share", F64, "-", "simulated: share of the group's traced weight reaching this "
                                    "TVG; 1 elsewhere"),
+        ("tvv_p05_g", F64, "g", "weighted/normalized with [analysis] bootstrap: 5th percentile "
+                                "of the resampled curves (NaN elsewhere)"),
+        ("tvv_p95_g", F64, "g", "likewise, 95th percentile"),
     ],
     "fits": [
         ("group", STR, "-", "fleet group name"),
@@ -96,6 +103,10 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("rmse_g", F64, "g", "root-mean-square error over all points"),
         ("rmse_below_200g", F64, "g", "RMSE over points with TVG < 200 g"),
         ("max_abs_err_g", F64, "g", "largest absolute error"),
+        ("max_daily_err_g", F64, "g", "worst |daily TVV − the points' curve's daily TVV| along the "
+                                      "aggregate's own X path (where MOVES uses the curve)"),
+        ("max_daily_rel_err", F64, "-", "the same relative to that daily TVV, over days of at "
+                                        "least 0.05 g (NaN if none)"),
         ("n_points", I64, "-", "points scored"),
         ("status", STR, "-", "ok, or negative-discriminant / not-converged with detail"),
     ],
@@ -111,10 +122,19 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("aggregate_fit_tvv_g", F64, "g", "aggregate method on the group's fitted hyperbola"),
         ("aggregate_published_tvv_g", F64, "g", "aggregate method on the scenario's published "
                                                 "curve (NaN if none named)"),
+        ("aggregate_fleetsim_tvv_g", F64, "g", "convention 'moves' only: the aggregate under "
+                                               "fleetsim's own convention (NaN otherwise)"),
+        ("aggregate_fit_fleetsim_tvv_g", F64, "g", "likewise for aggregate-fit"),
+        ("aggregate_published_fleetsim_tvv_g", F64, "g", "likewise for aggregate-published"),
         ("diff_g", F64, "g", "aggregate − per-vehicle"),
         ("rel_diff", F64, "-", "(aggregate − per-vehicle) / per-vehicle (NaN where 0)"),
         ("fit_diff_g", F64, "g", "aggregate-fit − per-vehicle"),
         ("fit_rel_diff", F64, "-", "(aggregate-fit − per-vehicle) / per-vehicle"),
+        *[(f"{stem}_tvv_{q}_g", F64, "g",
+           f"{'5th' if q == 'p05' else '95th'} percentile of {stem} daily TVV over the "
+           "[analysis] bootstrap resamples of vehicles (NaN without bootstrap)")
+          for stem in ("per_vehicle", "aggregate", "aggregate_fit", "aggregate_published")
+          for q in ("p05", "p95")],
     ],
 }
 

@@ -6,6 +6,12 @@ RVP 10. Tables 4 and 5 (section V.c) are the measured breakthrough points of eac
 breakthrough point [g] (TVG at which more than 2 % of the canister capacity had escaped), the rated
 canister capacity [g] and their ratio, the "% of Rated Capacity" column, kept as printed (values
 above 100 % stay: that vehicle held more than its rating).
+
+A known inconsistency of the report, kept as printed: Table 2's "canister size" equals Table 5's
+breakthrough point for 18 of its 23 tests, and Table 3's equals Table 4's for 7 of 15, so the
+"ideal" runs on Tables 1–3 already carry most of the non-ideal capacity loss (fleetsim's
+e77-ideal vents like e77-nonideal). The ideal model on the rated capacities of Tables 4–5
+(scenarios/e77-ideal-rated.toml) is the comparison the report's conclusion (V.b–c) rests on.
 """
 
 from __future__ import annotations

@@ -56,8 +56,10 @@ def warm(load_g, tvg_g, effective_capacity_g, *, out_load=None, out_tvv=None, sc
 def backpurge_factor(backpurge_fraction, drop_f, reference_drop_f):
     """Share of the load that stays after a cooling of ``drop_f`` degrees.
 
-    ``(1 − bp) ^ (drop / ΔT_ref)``: a full diurnal cooling leg (``drop = ΔT_ref``) removes exactly
-    ``bp`` of the load, as MOVES' ``(1 − bp)·min(X, K)`` does, and a small dip removes little.
+    ``(1 − bp) ^ (drop / ΔT_ref)``. Under the ``nightly`` rule ΔT_ref is the day's own sum of
+    drops D_d (:func:`daily_drop_sums`), so each day removes exactly ``bp`` of the load however its
+    cooling is split, as MOVES' ``(1 − bp)·min(X, K)`` does once a night; under the ``drop`` rule
+    it is the scenario's fixed ``backpurge_reference_drop_f`` (MODEL.md §3).
 
     Parameters
     ----------
@@ -65,8 +67,8 @@ def backpurge_factor(backpurge_fraction, drop_f, reference_drop_f):
         Backpurge fraction per full diurnal cooling leg, in [0, 1].
     drop_f : array_like
         Temperature drop of the hour [°F], >= 0.
-    reference_drop_f : float
-        The drop of a full cooling leg [°F], > 0.
+    reference_drop_f : array_like
+        ΔT_ref [°F], > 0: D_d of the hour's day, or the fixed reference.
 
     Returns
     -------
@@ -79,6 +81,29 @@ def backpurge_factor(backpurge_fraction, drop_f, reference_drop_f):
     """
     return np.power(1.0 - np.asarray(backpurge_fraction, dtype=float),
                     np.asarray(drop_f, dtype=float) / reference_drop_f)
+
+
+def daily_drop_sums(tank_f, steps_per_day: int = 24):
+    """D_d of MODEL.md §3's ``nightly`` rule: the sum of a profile's hourly drops per clock day.
+
+    Parameters
+    ----------
+    tank_f : array_like, shape (24·n_days + 1,)
+        Tank temperature [°F] at clock hours 0 .. 24·n_days; step t (t = 1 ..) goes from hour
+        t − 1 to hour t, and clock day d (from 1) holds steps 24(d − 1) + 1 .. 24d.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_days,)
+        Σ max(0, T[t − 1] − T[t]) over each day's 24 steps [°F] (0 for a day that never cools).
+
+    References
+    ----------
+    .. [1] DELTA report, section III.c; fleetsim MODEL.md §3 (backpurge per diurnal).
+    """
+    t = np.asarray(tank_f, dtype=float)
+    drops = np.maximum(0.0, t[:-1] - t[1:])
+    return drops.reshape(-1, steps_per_day).sum(axis=1)
 
 
 def cool(load_g, retained_fraction, *, out_load=None, out_backpurge=None):

@@ -58,11 +58,15 @@ class Hyperbola:
         """Boolean mask of the x values where the discriminant is negative."""
         return self.discriminant(tvg_g) < 0
 
-    def __call__(self, tvg_g):
-        """Cumulative TVV [g] at cumulative TVG ``tvg_g`` [g]; broadcasts."""
+    def root(self, tvg_g) -> np.ndarray:
+        """The positive root before the clamp at 0 [g] (MOVES blends these, then clamps)."""
         x = np.asarray(tvg_g, dtype=float)
         root = np.sqrt(np.maximum(self.discriminant(x), 0.0))
-        y = np.maximum((-(self.B * x + self.E) + root) / (2.0 * self.C), 0.0)
+        return (-(self.B * x + self.E) + root) / (2.0 * self.C)
+
+    def __call__(self, tvg_g):
+        """Cumulative TVV [g] at cumulative TVG ``tvg_g`` [g]; broadcasts."""
+        y = np.maximum(self.root(tvg_g), 0.0)
         return float(y) if y.ndim == 0 else y
 
     @property
@@ -83,7 +87,8 @@ class Hyperbola:
 class HyperbolaBlend:
     """A weighted sum of hyperbolas, as MOVES blends curves for the 1996–98 phase-in years.
 
-    Each component is evaluated (clamped at 0) and the results are weighted: ``Σ wᵢ·yᵢ(x)``.
+    MOVES mixes the components' *unclamped* positive roots and clamps the sum:
+    ``max(0, Σ wᵢ·rootᵢ(x))`` (its T3–T5 equations; shared/moves/README.md).
     """
 
     components: tuple[tuple[float, Hyperbola], ...]
@@ -91,7 +96,7 @@ class HyperbolaBlend:
     source: str = field(default="", compare=False)
 
     def __call__(self, tvg_g):
-        y = sum(w * np.asarray(h(tvg_g)) for w, h in self.components)
+        y = np.maximum(sum(w * h.root(tvg_g) for w, h in self.components), 0.0)
         return float(y) if np.ndim(y) == 0 else y
 
     @property

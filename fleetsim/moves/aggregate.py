@@ -1,0 +1,130 @@
+"""The aggregate method exactly as MOVES5 computes a multiday cold soak (polProcess 112).
+
+``[aggregate] convention = "moves"`` runs this instead of fleetsim's hour-by-hour path
+(:mod:`fleetsim.aggregate`). MOVES' rules, from ``shared/moves/README.md`` and fleetsim issue 9:
+
+* Hour mapping: profile value k is MOVES hourID k + 1; the park step ending at clock hour t is
+  soak day ``t // 24 + 1``, hourID ``t % 24 + 1`` (the run starts at day 1, hourID 1).
+* Each day's tank temperatures are its own 24 hourly values (``moves-cold-soak``: MOVES' one-day
+  recurrence, started afresh every day, as MOVES repeats one profile).
+* TVG is cumulative from hourID 1 up to the day's peak hour only: ``cum(H) = S̄·WR(T₁ → T_H)``
+  where ``T_H > T₁`` (0 otherwise); after the peak it stays at ``cum(peak)``. The hourly increments
+  are ``max(0, cum(H) − cum(H − 1))`` and TVG(1..H) is their sum (the same as ``cum(H)`` on a
+  monotone morning; fleetsim's choice where a morning dips).
+* ``X₁(H) = X₀ + TVG(1..H)``; ``Xₙ(H) = (1 − bp)·min(Xₙ₋₁(24), K̄) + TVG(1..H)``: the load
+  carried overnight is capped at K̄, then backpurged once.
+* Hourly TVV is ``V(X(H)) − V(X(H − 1))`` on warming hours only (never negative); the hour
+  before hourID 1 is the previous day's hour 24.
+* Hours peak+1 … peak+4 get the peak hour's TVV × 0.02, 0.01, 0.004, 0.0005 (within the day).
+* A fleet-wide drive purges ``min(X, K̄)`` by its fraction and restarts the day's TVG window at
+  the hour the park resumes (MOVES' soak day 1 "parked since hour I"), carrying the purged X.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fleetsim.aggregate import AverageVehicle
+from fleetsim.engine.timeline import Drive, Timeline
+from fleetsim.physics import tank_temperature
+from fleetsim.physics.vapor import tank_vapor_generated
+
+#: Share of the peak hour's TVV that MOVES gives hours peak+1 … peak+4.
+TAIL_FACTORS = (0.02, 0.01, 0.004, 0.0005)
+
+
+def day_profiles(timeline: Timeline) -> np.ndarray:
+    """Tank temperature [°F] of each soak day at hourIDs 1..24, shape (n_days + 1, 24).
+
+    ``ambient``: the clock's own hourly values. ``moves-cold-soak``: MOVES' one-day recurrence
+    run on each day's 24 ambient values (and the next day's first, for the last quarter hours),
+    from that day's hourID 1, as MOVES does with its single day.
+    """
+    n = timeline.n_days + 1  # the last step is the next day's hourID 1
+    ambient = timeline.ambient_days_f
+    if timeline.tank_model != "moves-cold-soak":
+        return timeline.tank_days_f[: 24 * n].reshape(n, 24)
+    return np.stack([tank_temperature.moves_cold_soak(ambient[24 * d: 24 * d + 25])[:24]
+                     for d in range(n)])
+
+
+def window_tvg(vehicle: AverageVehicle, temps_f: np.ndarray, start: int, peak: int, *,
+               pressure_inhg: float) -> np.ndarray:
+    """MOVES' hourly TVG increments [g] of one day, counted from hour index ``start``.
+
+    ``cum(h) = S̄·WR(T[start] → T[h])`` for ``start < h <= peak`` where ``T[h] > T[start]``,
+    ``cum(peak)`` after the peak, 0 before; increments ``max(0, cum(h) − cum(h − 1))``.
+    """
+    cum = np.zeros(24)
+    hours = np.arange(start + 1, peak + 1)
+    if len(hours):
+        cum[hours] = np.atleast_1d(tank_vapor_generated(
+            vehicle.rvp_psi, np.full(len(hours), temps_f[start]), temps_f[hours],
+            headspace_gal=vehicle.headspace_gal, ethanol_pct=vehicle.ethanol_pct,
+            pressure_inhg=pressure_inhg))
+    if peak + 1 < 24 and peak >= start:
+        cum[peak + 1:] = cum[peak]
+    return np.maximum(0.0, np.diff(cum, prepend=0.0))
+
+
+def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: float,
+                 initial_x_g: float = 0.0) -> dict[str, np.ndarray]:
+    """MOVES' X path through the run's park steps (see the module docstring).
+
+    Returns
+    -------
+    dict of numpy.ndarray, each shape (n_steps,)
+        ``tvg_g``, ``backpurge_g``, ``x_start_g`` and ``load_g`` as
+        :func:`fleetsim.aggregate.aggregate_states`, plus ``warming`` (where TVV is taken),
+        ``tail_of`` (the peak step whose TVV a tail hour takes, −1 elsewhere) and
+        ``tail_factor``.
+
+    References
+    ----------
+    .. [1] EPA MOVES5, MultidayTankVaporVentingCalculator.sql; shared/moves/README.md.
+    """
+    profiles = day_profiles(timeline)
+    peaks = profiles.argmax(axis=1)  # the first hour of the day's highest temperature
+    n = timeline.n_steps
+    out = {k: np.zeros(n) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g",
+                                    "tail_factor")}
+    out["warming"] = np.zeros(n, dtype=bool)
+    out["tail_of"] = np.full(n, -1)
+    k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
+
+    def window(day: int, start: int) -> np.ndarray:
+        return np.cumsum(window_tvg(vehicle, profiles[day], start, int(peaks[day]),
+                                    pressure_inhg=pressure_inhg))
+
+    x = base = float(initial_x_g)
+    tvg_cum, window_day, resumed = None, -1, False
+    for segment in timeline.segments:
+        if isinstance(segment, Drive):
+            x = min(x, k_bar) * (1.0 - segment.purge_fraction)
+            resumed = True
+            continue
+        for k in range(segment[1], segment[2]):
+            day, h = divmod(int(timeline.step_hour[k]), 24)
+            out["x_start_g"][k] = x
+            if resumed or tvg_cum is None:
+                # The run's start, or the park after a drive: MOVES' soak day 1 from hour I.
+                base, start = x, max(0, int(timeline.step_hour[k]) - 1 - 24 * day)
+                tvg_cum, window_day, resumed = window(day, start), day, False
+            elif day != window_day:
+                held = min(x, k_bar)  # the cap applies to the load carried overnight
+                out["backpurge_g"][k] = held * bp
+                base = held * (1.0 - bp)
+                tvg_cum, window_day = window(day, 0), day
+            out["tvg_g"][k] = tvg_cum[h] - (tvg_cum[h - 1] if h else 0.0)
+            x = base + tvg_cum[h]
+            out["load_g"][k] = x
+            before = profiles[day][h - 1] if h else profiles[day - 1][23]
+            out["warming"][k] = profiles[day][h] > before
+    step_of_hour = {int(t): k for k, t in enumerate(timeline.step_hour)}
+    for k, t in enumerate(timeline.step_hour):
+        day, h = divmod(int(t), 24)
+        j = h - int(peaks[day])
+        peak_step = step_of_hour.get(24 * day + int(peaks[day]))
+        if 1 <= j <= len(TAIL_FACTORS) and peak_step is not None:
+            out["tail_of"][k], out["tail_factor"][k] = peak_step, TAIL_FACTORS[j - 1]
+    return out
