@@ -8,6 +8,7 @@ MOVES' ``(1 − bp)·min(X, K̄)`` does per full cooling leg. A drive purges ``m
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -131,3 +132,38 @@ def moves_daily_x(tvg_day_g: float, average_capacity_g: float, backpurge_fractio
     for n in range(1, days):
         x[n] = (1.0 - backpurge_fraction) * min(x[n - 1], average_capacity_g) + tvg_day_g
     return x
+
+
+def soak_paths(path, vehicle: AverageVehicle, timeline: Timeline, shares: np.ndarray, *,
+               pressure_inhg: float, initial_x_g: float = 0.0) -> dict[int, dict]:
+    """The average vehicle's X path from every soak start the fleet's activity has.
+
+    Under per-vehicle activity the aggregate sees the fleet as MOVES does: one average vehicle
+    per soak, weighted by the share of the fleet in it. ``shares[k, k0]`` is the share of the
+    vehicles parked in step k whose soak began at step k0 (the per-vehicle run's own soak
+    starts, as MOVES' coldSoakInitialHourFraction); a soak after a trip starts from X = 0
+    (MOVES' soak day 1), the soak since the run's start from the initial load. ``path`` is the
+    convention's path function (:func:`aggregate_states` or MOVES' ``moves_states``).
+    """
+    out = {}
+    for k0 in np.flatnonzero(shares.sum(axis=0) > 0):
+        soak = dataclasses.replace(timeline, segments=(("park", int(k0), timeline.n_steps),))
+        out[int(k0)] = path(vehicle, soak, pressure_inhg=pressure_inhg,
+                            initial_x_g=initial_x_g if k0 == 0 else 0.0)
+    return out
+
+
+def mixed(paths: dict[int, dict], shares: np.ndarray, curve: Curve) -> dict[str, np.ndarray]:
+    """Fleet means per vehicle of the soak paths weighted by their shares; ``load_g`` is the
+    mean X of the parked vehicles."""
+    n = shares.shape[0]
+    out = {k: np.zeros(n) for k in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}
+    parked = np.zeros(n)
+    for k0, states in paths.items():
+        share = shares[:, k0]
+        out["tvv_g"] += share * vented(states, curve)
+        for key in ("tvg_g", "backpurge_g", "load_g"):
+            out[key] += share * states[key]
+        parked += share
+    out["load_g"] = np.divide(out["load_g"], parked, out=np.zeros(n), where=parked > 0)
+    return out

@@ -88,6 +88,8 @@ def _summary_text(result) -> str:
                           "per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
                           "aggregate_fit_tvv_g": "aggregate-fit"})
     cmp["agg vs pv %"] = _percent(comparison["diff_g"], comparison["per_vehicle_tvv_g"])
+    if comparison["drove_share"].notna().any():
+        cmp["drove %"] = (comparison["drove_share"] * 100).map("{:.1f}".format)
     if comparison["per_vehicle_tvv_p05_g"].notna().any():
         cmp["pv 5–95 %"] = [f"{a:.2f}–{b:.2f}" for a, b in zip(
             comparison["per_vehicle_tvv_p05_g"], comparison["per_vehicle_tvv_p95_g"])]

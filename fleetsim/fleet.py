@@ -77,6 +77,7 @@ class FleetPlan:
     #: True when some table's vehicle_id values are text: then every vehicle_id of the run is
     #: text (sampled vehicles' numbers written out), so the column has one type.
     text_ids: bool = False
+    trip_table: pd.DataFrame | None = None  # [activity] trips, checked against the fleet
 
     @property
     def n_vehicles(self) -> int:
@@ -117,8 +118,18 @@ def plan_fleet(scenario: Scenario) -> FleetPlan:
     offsets = tuple(int(x) for x in np.concatenate([[0], np.cumsum(sizes)[:-1]]))
     text_ids = any(t is not None and "vehicle_id" in t and t["vehicle_id"].dtype == object
                    for t in tables)
+    trip_table = None
+    activity = scenario.activity
+    if activity is not None and activity.trips is not None:
+        from fleetsim.activity import read_trip_table
+
+        ids = [(g.name, t["vehicle_id"].to_numpy() if t is not None and "vehicle_id" in t
+                else np.arange(off, off + n))
+               for g, t, off, n in zip(scenario.groups, tables, offsets, sizes)]
+        trip_table = read_trip_table(activity.trips, "activity.trips", ids,
+                                     scenario.total_hours)
     return FleetPlan(scenario, sizes, tuple(g.weight / total_weight for g in scenario.groups),
-                     tables, offsets, text_ids)
+                     tables, offsets, text_ids, trip_table)
 
 
 def build_fleet(scenario: Scenario) -> FleetChunk:

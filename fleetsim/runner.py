@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fleetsim import __version__
+from fleetsim import __version__, activity
+from fleetsim.activity import StepEvents
 from fleetsim.engine import agents, vectorized
 from fleetsim.engine.results import DAILY_FIELDS, ChunkResult, snap_chunk_size
 from fleetsim.engine.summary import GroupTotals, summarize
@@ -99,25 +100,34 @@ class RunResult:
 
 
 def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine: str,
-               on_hour=None) -> ChunkResult:
+               on_hour=None, events: StepEvents | None = None) -> ChunkResult:
     """Run one chunk of vehicles through the chosen stepper."""
+    # A chunk whose vehicles all stay parked runs the parked path: the same numbers, exactly.
     return STEPPERS[engine](chunk, timeline, pressure_inhg=scenario.environment.pressure_inhg,
                             initial_load_g=scenario.canister.initial_load_g,
-                            trace_vehicles=scenario.output.trace_vehicles, on_hour=on_hour)
+                            trace_vehicles=scenario.output.trace_vehicles, on_hour=on_hour,
+                            events=None if events is None or events.trivial else events)
 
 
-def chunk_tables(chunk: FleetChunk, res: ChunkResult, n_days: int) -> tuple[dict, dict]:
+def chunk_tables(chunk: FleetChunk, res: ChunkResult, n_days: int,
+                 events: StepEvents | None = None,
+                 activity: str = "fleet-events") -> tuple[dict, dict]:
     """The rows of vehicles.parquet and vehicle_daily.parquet for one chunk."""
     n = len(chunk)
     group = np.full(n, chunk.group, dtype=object)
     vehicles = {"vehicle_id": chunk.vehicle_id, "group": group,
                 **{c: getattr(chunk, c) for c in _VEHICLE_COLUMNS},
-                "effective_capacity_g": chunk.effective_capacity_g}
+                "effective_capacity_g": chunk.effective_capacity_g,
+                "activity": np.full(n, activity, dtype=object)}
     daily = {"vehicle_id": np.repeat(chunk.vehicle_id, n_days),
              "group": np.repeat(group, n_days),
              "day": np.tile(np.arange(1, n_days + 1, dtype=np.int32), n)}
     for f in DAILY_FIELDS:
         daily[f] = res.daily[f].T.ravel()  # vehicle-major, days within
+    daily["trips"] = (events.trips_started.T.ravel().astype(np.int32) if events is not None
+                      else np.zeros(n * n_days, dtype=np.int32))
+    daily["drive_min"] = (events.drive_min.T.ravel() if events is not None
+                          else np.zeros(n * n_days))
     return vehicles, daily
 
 
@@ -239,16 +249,18 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
         else:
             for gi, start, stop in plan.chunks(chunk_size):
                 chunk = plan.build(gi, start, stop)
+                events = activity.chunk_events(scenario, plan.trip_table, chunk, timeline)
                 sink = HourlyVehicleSink(writer, chunk, timeline) if hourly_vehicles else None
-                res = step_chunk(scenario, chunk, timeline, engine, sink)
+                res = step_chunk(scenario, chunk, timeline, engine, sink, events)
                 if sink is not None:
                     sink.flush()
-                vehicles, daily = chunk_tables(chunk, res, timeline.n_days)
+                vehicles, daily = chunk_tables(chunk, res, timeline.n_days, events,
+                                               activity.describe(scenario))
                 writer.append("vehicles", vehicles)
                 writer.append("vehicle_daily", daily)
-                totals[gi].add(summarize(chunk, res))
+                totals[gi].add(summarize(chunk, res, events))
                 bar.advance(len(chunk) * timeline.n_steps)
-                del chunk, res, vehicles, daily
+                del chunk, res, vehicles, daily, events
         bar.close()
         check_initial_load(scenario, max(t.max_effective_capacity_g for t in totals))
         writer.close_streams()  # the analysis and the figures read the vehicle files back
@@ -290,6 +302,9 @@ def _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline, t_s
         "days": timeline.n_days,
         "aggregate_convention": scenario.aggregate.convention,
         "bootstrap": scenario.analysis.bootstrap,
+        "activity": activity.describe(scenario),
+        "purge_time_constant_min": (scenario.activity.purge_time_constant_min
+                                    if scenario.activity else None),
         "backpurge_rule": timeline.backpurge_rule,
         "backpurge_reference_drop_f": scenario.canister.backpurge_reference_drop_f,
         "backpurge_daily_drop_f": [round(float(v), 6) for v in timeline.day_drop_f],

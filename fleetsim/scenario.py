@@ -134,6 +134,16 @@ class Aggregate:
 
 
 @dataclass(frozen=True)
+class Activity:
+    """``[activity]``: every vehicle's own trips (fleetsim/activity.py)."""
+
+    trips: Path | None = None  # a trip table: vehicle_id, day, start_min, duration_min
+    source: str | None = None  # "moves-sample"
+    first_day: str = "monday"
+    purge_time_constant_min: float = 20.0  # drive purge: load *= exp(-minutes / tau)
+
+
+@dataclass(frozen=True)
 class Output:
     hourly_vehicles: bool = False
     trace_vehicles: int = 200
@@ -162,6 +172,7 @@ class Scenario:
     aggregate: Aggregate = field(default_factory=Aggregate)
     output: Output = field(default_factory=Output)
     analysis: Analysis = field(default_factory=Analysis)
+    activity: Activity | None = None
     source_text: str = ""
     base_dir: Path = Path(".")
     path: Path | None = None  # the scenario file, when read from one
@@ -456,6 +467,31 @@ def _group(t: _Table, base_dir: Path) -> Group:
                  published_capacity_g=published_capacity, average_capacity_g=average_capacity)
 
 
+WEEKDAYS = ("monday", "tuesday", "wednesday", "thursday", "friday", "saturday", "sunday")
+ACTIVITY_SOURCES = ("moves-sample",)
+
+
+def _activity(t: _Table, base_dir: Path) -> Activity:
+    if t.has("trips") == t.has("source"):
+        raise FleetsimInputError("activity.trips: give exactly one of trips (a trip table) or "
+                                 "source = 'moves-sample'")
+    trips = None
+    if t.has("trips"):
+        rel = t.string("trips")
+        trips = (base_dir / rel).resolve()
+        if trips.suffix.lower() != ".csv":
+            raise FleetsimInputError(f"activity.trips: must be a .csv file, got {rel!r}")
+        if not trips.is_file():
+            raise FleetsimInputError(f"activity.trips: file not found: {rel} (paths are "
+                                     "relative to the scenario file)")
+    source = t.string("source", None, choices=ACTIVITY_SOURCES)
+    first_day = t.string("first_day", "monday", choices=WEEKDAYS)
+    tau = t.number("purge_time_constant_min", 20.0, low=0.0, low_open=True, high=100_000.0)
+    t.finish()
+    return Activity(trips=trips, source=source, first_day=first_day,
+                    purge_time_constant_min=tau)
+
+
 def parse_scenario(text: str, base_dir: Path = Path(".")) -> Scenario:
     """Parse and validate scenario TOML text (paths resolve against ``base_dir``)."""
     return scenario_from_data(read_toml(text, "scenario"), text, base_dir)
@@ -505,6 +541,12 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
     )
     c.finish()
     events = _events(top.raw("events"), days)
+    activity = None
+    if top.has("activity"):
+        if top.has("events"):
+            raise FleetsimInputError("activity: give [activity] (each vehicle its own trips) or "
+                                     "fleet-wide [[events]], not both")
+        activity = _activity(_Table(top.raw("activity"), "activity"), base_dir)
 
     raw_groups = top.raw("groups")
     if not isinstance(raw_groups, list) or not raw_groups:
@@ -548,7 +590,7 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
     return Scenario(name=name, description=description, seed=seed, engine=engine,
                     environment=environment, fuel=fuel, canister=canister, events=events,
                     groups=groups, aggregate=aggregate, output=output, analysis=analysis,
-                    source_text=source_text, base_dir=base_dir)
+                    activity=activity, source_text=source_text, base_dir=base_dir)
 
 
 def load_scenario(path) -> Scenario:

@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pandas as pd
 
-from fleetsim.aggregate import AverageVehicle, aggregate_states, vented
+from fleetsim.aggregate import AverageVehicle, aggregate_states, mixed, soak_paths, vented
 from fleetsim.analysis.bootstrap import Bands, bootstrap_group, read_group
 from fleetsim.analysis.comparison import compare
 from fleetsim.analysis.curves import curve_grid, group_curves, simulated_curve
@@ -36,13 +36,13 @@ def _fit_row(group, points, kind, name, curve, s, status) -> dict:
             "max_daily_rel_err": s.max_daily_rel_err, "n_points": s.n_points, "status": status}
 
 
-def _hourly_rows(method, group, timeline: Timeline, values: dict) -> dict:
+def _hourly_rows(method, group, timeline: Timeline, values: dict, parked_share) -> dict:
     n = timeline.n_steps
     return {"method": [method] * n, "group": [group] * n,
             "hour": timeline.step_hour.astype(np.int32),
             "day": (timeline.step_day + 1).astype(np.int32),
             "ambient_f": timeline.ambient_f[timeline.step_hour],
-            "tank_f": timeline.t_now_f, **values}
+            "tank_f": timeline.t_now_f, **values, "parked_share": parked_share}
 
 
 def conventions(scenario: Scenario) -> tuple[str, ...]:
@@ -68,7 +68,9 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
     for gi, (g, tot) in enumerate(zip(scenario.groups, totals)):
         weight_sum = tot.weight_sum
         per_vehicle = {f: v / weight_sum for f, v in tot.hourly.items()}
-        hourly_parts.append(_hourly_rows("per-vehicle", g.name, timeline, per_vehicle))
+        parked_share = tot.parked_share
+        hourly_parts.append(_hourly_rows("per-vehicle", g.name, timeline, per_vehicle,
+                                         parked_share))
 
         # The average vehicle of the aggregate method: its X path does not depend on the curve.
         k_bar = g.average_capacity_g or tot.mean("canister_g")
@@ -77,6 +79,11 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
                              rvp_psi=tot.mean("rvp_psi"), ethanol_pct=tot.mean("ethanol_pct"))
         paths = {c: PATHS[c](avg, timeline, pressure_inhg=pressure, initial_x_g=initial)
                  for c in conventions(scenario)}
+        # Per-vehicle activity: one average vehicle per soak, weighted by the fleet's shares.
+        shares = tot.soak_shares()
+        soaks = ({c: soak_paths(PATHS[c], avg, timeline, shares, pressure_inhg=pressure,
+                                initial_x_g=initial) for c in paths}
+                 if shares is not None else {})
         published_name = g.published_curve or scenario.aggregate.published_curve
         published = PUBLISHED_CURVES[published_name] if published_name else None
         published_cap = g.published_capacity_g or scenario.aggregate.published_capacity_g
@@ -85,11 +92,15 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
             vehicle = dataclasses.replace(avg, average_capacity_g=published_cap or k_bar)
             published_paths = {c: PATHS[c](vehicle, timeline, pressure_inhg=pressure,
                                             initial_x_g=initial) for c in paths}
+            published_soaks = ({c: soak_paths(PATHS[c], vehicle, timeline, shares,
+                                              pressure_inhg=pressure, initial_x_g=initial)
+                                for c in paths} if shares is not None else {})
 
         # Curves of the group (report IV.a and VI) on the grid and on every aggregate X path.
         grid = curve_grid(tot.max_effective_capacity_g, scenario.analysis.curve_max_tvg_g,
                           scenario.analysis.curve_points)
-        points = np.concatenate([grid, *(p[k] for p in paths.values()
+        every_path = [*paths.values(), *(p for c in soaks.values() for p in c.values())]
+        points = np.concatenate([grid, *(p[k] for p in every_path
                                          for k in ("x_start_g", "load_g"))])
         at_points = group_curves(vehicle_files, g.name, points, k_bar)
         tabulated = {name: TabulatedCurve(points, at_points[name]) for name in FIT_POINTS}
@@ -157,10 +168,14 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
             if published is not None:
                 methods["aggregate-published"] = (published_paths[convention], published)
             for method, (states, curve) in methods.items():
-                hourly_parts.append(_hourly_rows(
-                    method_name(method, convention, scenario), g.name, timeline, {
-                        "tvg_g": states["tvg_g"], "tvv_g": vented(states, curve),
-                        "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}))
+                if shares is not None:
+                    soak = (published_soaks if method == "aggregate-published" else soaks)
+                    values = mixed(soak[convention], shares, curve)
+                else:
+                    values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve),
+                              "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
+                hourly_parts.append(_hourly_rows(method_name(method, convention, scenario),
+                                                 g.name, timeline, values, parked_share))
 
         n_tr = len(tr_w)
         if n_tr:
@@ -188,6 +203,9 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
     writer.write("curves", pd.concat(curve_parts, ignore_index=True))
     writer.write("fits", pd.DataFrame(fit_rows))
     comparison = compare(fleet_hourly, bands)
+    drove = {g.name: tot.drove_share() for g, tot in zip(scenario.groups, totals)}
+    comparison["drove_share"] = [drove[g][d - 1] if drove[g] is not None else np.nan
+                                 for g, d in zip(comparison["group"], comparison["day"])]
     writer.write("comparison", comparison)
     if trace_parts:
         writer.write("traces", pd.concat(trace_parts, ignore_index=True))

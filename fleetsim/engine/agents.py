@@ -17,10 +17,12 @@ from fleetsim.engine.results import (
     forward_fill_days,
     trace_count,
 )
+from fleetsim.activity import StepEvents
 from fleetsim.engine.timeline import Drive, Timeline
-from fleetsim.engine.vectorized import HourCallback
+from fleetsim.engine.vectorized import HourCallback, unit_tvg_by_fuel
 from fleetsim.fleet import FleetChunk
 from fleetsim.physics import canister
+from fleetsim.physics import canister_kernels as kernels
 from fleetsim.physics.vapor import tank_vapor_generated
 
 
@@ -28,8 +30,12 @@ class VehicleAgent:
     """One parked vehicle: its tank, its canister, its state."""
 
     def __init__(self, i: int, chunk: FleetChunk, timeline: Timeline, res: ChunkResult,
-                 pressure_inhg: float, initial_load_g: float, hourly: dict):
+                 pressure_inhg: float, initial_load_g: float, hourly: dict,
+                 events: StepEvents | None = None, purges: dict | None = None):
         self.i, self.timeline, self.res, self.hourly = i, timeline, res, hourly
+        # This vehicle's own trips: the steps it drives through and its purges by step.
+        self.parked = events.parked[:, i] if events is not None else None
+        self.purges = purges or {}
         self.weight = float(chunk.weight[i])
         self.headspace_gal = float(chunk.headspace_gal[i])
         self.effective_capacity_g = float(chunk.effective_capacity_g[i])
@@ -58,7 +64,7 @@ class VehicleAgent:
                                                  tl.reference_drop_f[k])
             self.load_g, purged = canister.cool(self.load_g, retained)
         for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("backpurge_g", purged)):
-            res.daily[name][d, i] += value
+            res.daily[name][d, i] += value  # (activity runs redo tvg_g at the end)
         for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("backpurge_g", purged),
                             ("load_g", self.load_g)):
             self.hourly[name][k, i] = value
@@ -67,6 +73,24 @@ class VehicleAgent:
                 res.traces[name][i, k] = value
         if tl.day_last_step[k]:
             self.end_of_day(d)
+
+    def trip_ends(self, k: int) -> None:
+        """The drive purges of this vehicle's trips ending in step k, in order."""
+        d = self.timeline.step_day[k]
+        for retained in self.purges.get(k, ()):
+            self.load_g, purged = canister.drive_purge(self.load_g, 1.0 - retained)
+            self.res.daily["drive_purge_g"][d, self.i] += purged
+        self.hourly["load_g"][k, self.i] = self.load_g
+        if self.traced:
+            self.res.traces["load_g"][self.i, k] = self.load_g
+        if self.timeline.day_last_step[k]:
+            self.end_of_day(d)
+
+    def drive_through(self, k: int) -> None:
+        """A step the vehicle spends driving: nothing happens to its canister."""
+        self.hourly["load_g"][k, self.i] = self.load_g
+        if self.traced:
+            self.res.traces["load_g"][self.i, k] = self.load_g
 
     def drive(self, event: Drive) -> None:
         self.load_g, purged = canister.drive_purge(self.load_g, event.purge_fraction)
@@ -78,6 +102,9 @@ class VehicleAgent:
         self.written[d] = True
 
     def run(self, env: simpy.Environment):
+        if self.parked is not None:
+            yield from self.run_own_days(env)
+            return
         for segment in self.timeline.segments:
             if isinstance(segment, Drive):
                 self.drive(segment)
@@ -89,9 +116,31 @@ class VehicleAgent:
                     self.park_hour(k)
 
 
+    def run_own_days(self, env: simpy.Environment):
+        """Its own events: a timeout per park hour, one per stretch of steps it drives through,
+        and the drive purge at the step where each trip ends."""
+        n_steps, k = self.timeline.n_steps, 0
+        while k < n_steps:
+            if self.parked[k]:
+                yield env.timeout(1)
+                self.park_hour(k)
+                self.trip_ends(k)
+                k += 1
+                continue
+            stop = k
+            while stop < n_steps and not self.parked[stop]:
+                stop += 1
+            yield env.timeout(stop - k)  # driving: no TVG, no vent, no backpurge
+            for j in range(k, stop):
+                self.drive_through(j)
+                self.trip_ends(j)
+            k = stop
+
+
 def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
               initial_load_g: float, trace_vehicles: int = 0,
-              on_hour: HourCallback | None = None) -> ChunkResult:
+              on_hour: HourCallback | None = None,
+              events: StepEvents | None = None) -> ChunkResult:
     """Simulate one chunk with one SimPy process per vehicle; same contract as vectorized."""
     n, n_steps = len(chunk), timeline.n_steps
     res = ChunkResult.empty(timeline.n_days, n, n_steps,
@@ -100,17 +149,26 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     # stepper's (agents run small fleets, so an hours x vehicles array is cheap).
     hourly = {f: np.zeros((n_steps, n)) for f in HOURLY_FIELDS}
     env = simpy.Environment()
-    agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, initial_load_g, hourly)
-              for i in range(n)]
+    purges = events.purges_by_vehicle() if events is not None else [None] * n
+    agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, initial_load_g, hourly,
+                           events, purges[i]) for i in range(n)]
     for agent in agents:
         env.process(agent.run(env))
     env.run()
+    if events is not None:
+        # Daily TVG over the hours each vehicle was parked, summed as the vectorized stepper
+        # does (the same kernel, so the two agree to the bit).
+        per_gal, fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
+        kernels.parked_daily_tvg(chunk.headspace_gal, np.ascontiguousarray(per_gal.T),
+                                 fuel_index, events.parked, timeline.step_day, res.daily["tvg_g"])
     # Days on which nothing happened (inside a long drive) keep the previous day's load.
     for agent in agents:
         column = res.daily["load_end_g"][:, agent.i]
         forward_fill_days(column, agent.written, initial_load_g)
     for name in HOURLY_FIELDS:
         block_sums(chunk.weight * hourly[name], out=res.hourly[name])
+    parked = events.parked if events is not None else np.ones((n_steps, n))
+    block_sums(chunk.weight * parked, out=res.hourly["parked"])
     if on_hour is not None:
         for k in range(n_steps):
             on_hour(k, hourly["tvg_g"][k], hourly["tvv_g"][k], hourly["backpurge_g"][k],

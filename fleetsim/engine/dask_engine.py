@@ -12,6 +12,7 @@ from __future__ import annotations
 from contextlib import contextmanager
 from pathlib import Path
 
+from fleetsim import activity
 from fleetsim.engine import vectorized
 from fleetsim.engine.summary import ChunkSummary, summarize
 from fleetsim.engine.timeline import Timeline
@@ -33,14 +34,16 @@ def simulate_part(plan: FleetPlan, timeline: Timeline, gi: int, start: int, stop
 
     s = plan.scenario
     chunk = plan.build(gi, start, stop)
+    events = activity.chunk_events(s, plan.trip_table, chunk, timeline)  # its own trips
     res = vectorized.run_chunk(chunk, timeline, pressure_inhg=s.environment.pressure_inhg,
                                initial_load_g=s.canister.initial_load_g,
-                               trace_vehicles=s.output.trace_vehicles)
-    vehicles, daily = chunk_tables(chunk, res, timeline.n_days)
+                               trace_vehicles=s.output.trace_vehicles,
+                               events=None if events is None or events.trivial else events)
+    vehicles, daily = chunk_tables(chunk, res, timeline.n_days, events, activity.describe(s))
     name = part_name(gi, start)
     write_part(Path(folder), "vehicles", name, vehicles, s.sha256)
     write_part(Path(folder), "vehicle_daily", name, daily, s.sha256)
-    return summarize(chunk, res)
+    return summarize(chunk, res, events)
 
 
 @contextmanager

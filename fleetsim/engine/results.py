@@ -13,7 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 DAILY_FIELDS = ("tvg_g", "tvv_g", "backpurge_g", "drive_purge_g", "load_end_g")
+ACTIVITY_FIELDS = ("trips", "drive_min")  # from the activity, not the simulation
 HOURLY_FIELDS = ("tvg_g", "tvv_g", "backpurge_g", "load_g")
+#: Block sums a stepper reduces per park step: the hourly fields and the parked weight.
+BLOCK_FIELDS = (*HOURLY_FIELDS, "parked")
 TRACE_FIELDS = ("tvg_g", "tvv_g", "load_g")
 REDUCTION_BLOCK = 4096
 
@@ -62,7 +65,7 @@ class ChunkResult:
     """Per-vehicle daily totals, block sums of weighted hourly values, traces of a sample.
 
     daily[f] has shape (n_days, n_vehicles); hourly[f] (n_steps, n_blocks) holds the block sums
-    of weight·value; traces[f] (n_trace, n_steps) holds the first ``n_trace`` vehicles' hours;
+    of weight·value (``parked``: of the weight of the vehicles parked in the step); traces[f] (n_trace, n_steps) holds the first ``n_trace`` vehicles' hours;
     weight (n_blocks,) the block sums of the weights.
     """
 
@@ -74,7 +77,7 @@ class ChunkResult:
     @classmethod
     def empty(cls, n_days: int, n: int, n_steps: int, n_trace: int, weight: np.ndarray):
         return cls(daily={f: np.zeros((n_days, n)) for f in DAILY_FIELDS},
-                   hourly={f: np.zeros((n_steps, n_blocks(n))) for f in HOURLY_FIELDS},
+                   hourly={f: np.zeros((n_steps, n_blocks(n))) for f in BLOCK_FIELDS},
                    traces={f: np.zeros((n_trace, n_steps)) for f in TRACE_FIELDS},
                    weight=block_sums(weight))
 

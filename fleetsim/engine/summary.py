@@ -30,9 +30,12 @@ class ChunkSummary:
     known: dict[str, np.ndarray]  # block sums of w where the attribute is known
     max_effective_capacity_g: float
     traces: dict[str, np.ndarray]
+    soak_table: np.ndarray | None = None  # activity: StepEvents.soak_table (exact integers)
+    drove: np.ndarray | None = None  # activity: weight of vehicles with a trip, per day (2^-50)
+    soak_total: float = 0.0  # activity: Σ of the chunk's weights in the tables' units
 
 
-def summarize(chunk: FleetChunk, res: ChunkResult) -> ChunkSummary:
+def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
     w = chunk.weight
     sums, known = {}, {}
     for col in MEAN_COLUMNS:
@@ -45,7 +48,16 @@ def summarize(chunk: FleetChunk, res: ChunkResult) -> ChunkSummary:
               "capacity_fraction": chunk.capacity_fraction[:n_trace],
               "effective_capacity_g": chunk.effective_capacity_g[:n_trace]}
     return ChunkSummary(chunk.group_index, chunk.start, len(chunk), res.hourly, res.weight, sums,
-                        known, float(chunk.effective_capacity_g.max()), traces)
+                        known, float(chunk.effective_capacity_g.max()), traces,
+                        events.soak_table if events is not None else None,
+                        _drove(events, w) if events is not None else None,
+                        events.soak_total if events is not None else 0.0)
+
+
+def _drove(events, weight: np.ndarray) -> np.ndarray:
+    from fleetsim.activity import SOAK_WEIGHT_SCALE
+
+    return (events.trips_started > 0) @ np.round(weight * SOAK_WEIGHT_SCALE)
 
 
 @dataclass
@@ -81,6 +93,27 @@ class GroupTotals:
         """Weighted mean of a vehicle attribute over the vehicles where it is known."""
         w = float(self._blocks(lambda p: p.known[col]).sum())
         return float(self._blocks(lambda p: p.sums[col]).sum()) / w if w > 0 else float("nan")
+
+    @property
+    def parked_share(self) -> np.ndarray:
+        """Weighted share of the group's vehicles parked in each park step."""
+        return self._blocks(lambda p: p.hourly["parked"]).sum(axis=1) / self.weight_sum
+
+    def soak_shares(self) -> np.ndarray | None:
+        """share[k, k0]: the weighted share of the group's vehicles parked in step k whose soak
+        began at step k0 (activity runs; None otherwise). Integer sums: any order, same bytes."""
+        tables = [p.soak_table for p in self.parts if p.soak_table is not None]
+        if not tables:
+            return None
+        # Over the group's total in the same units, so a fleet parked throughout has share 1.
+        return np.sum(tables, axis=0) / sum(p.soak_total for p in self.parts)
+
+    def drove_share(self) -> np.ndarray | None:
+        """Weighted share of the group's vehicles with a trip on each day (activity runs)."""
+        parts = [p.drove for p in self.parts if p.drove is not None]
+        if not parts:
+            return None
+        return np.sum(parts, axis=0) / sum(p.soak_total for p in self.parts)
 
     @property
     def max_effective_capacity_g(self) -> float:

@@ -21,6 +21,7 @@ from fleetsim.engine.results import (
     trace_count,
     weighted_block_sums,
 )
+from fleetsim.activity import StepEvents
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.fleet import FleetChunk
 from fleetsim.physics import canister
@@ -58,8 +59,13 @@ def unit_tvg_by_fuel(chunk: FleetChunk, timeline: Timeline, pressure_inhg: float
 
 def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
               initial_load_g: float, trace_vehicles: int = 0,
-              on_hour: HourCallback | None = None) -> ChunkResult:
-    """Simulate one chunk of vehicles through the timeline; see :class:`ChunkResult`."""
+              on_hour: HourCallback | None = None,
+              events: StepEvents | None = None) -> ChunkResult:
+    """Simulate one chunk of vehicles through the timeline; see :class:`ChunkResult`.
+
+    With ``events`` (per-vehicle activity) a vehicle driving through a step skips it, and the
+    drive purges of the trips ending in a step follow that step (fleetsim.physics.trips).
+    """
     n, n_steps = len(chunk), timeline.n_steps
     n_trace = trace_count(chunk.start, n, trace_vehicles)
     w = chunk.weight
@@ -78,6 +84,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     day, day_end = timeline.step_day, timeline.day_last_step
 
     load = np.full(n, initial_load_g)
+    masked = events is not None
     # Per-vehicle hours are rebuilt only for the vehicles someone asked for: all of them for
     # on_hour, else just the traced ones at the head of the chunk (a slice, not the fleet).
     span = n if on_hour is not None else n_trace
@@ -103,6 +110,10 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
             before[:] = load[:span]
 
     def step(k: int) -> None:
+        if masked:
+            step_masked(k)
+            return
+        hourly["parked"][k] = res.weight
         d = day[k]
         if t_now[k] > t_prev[k]:
             remember()
@@ -136,6 +147,42 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
             daily["load_end_g"][d] = load
             written[d] = True
 
+    def step_masked(k: int) -> None:
+        """The hour for the vehicles parked in it, then the drive purges ending in it."""
+        d = day[k]
+        parked = events.parked[k]
+        remember()
+        if t_now[k] > t_prev[k]:
+            kernels.warm_hour_masked(load, headspace, per_gal_by_step[k], fuel_index, capacity,
+                                     w, parked, daily["tvv_g"][d], block, hourly["tvg_g"][k],
+                                     hourly["tvv_g"][k], hourly["load_g"][k],
+                                     hourly["parked"][k])
+        elif t_now[k] < t_prev[k]:
+            retained = canister.backpurge_factor(bp_values, t_prev[k] - t_now[k],
+                                                 timeline.reference_drop_f[k])
+            kernels.cool_hour_masked(load, retained, bp_index, w, parked,
+                                     daily["backpurge_g"][d], block, hourly["backpurge_g"][k],
+                                     hourly["load_g"][k], hourly["parked"][k])
+        else:
+            kernels.flat_hour_masked(load, w, parked, block, hourly["load_g"][k],
+                                     hourly["parked"][k])
+        if before is not None:
+            tvg = np.where(parked[:span], headspace[:span] * per_gal_by_step[k][fuel_index[:span]]
+                           if t_now[k] > t_prev[k] else 0.0, 0.0)
+            warmed = t_now[k] > t_prev[k]
+            tvv = before + tvg - load[:span] if warmed else zeros
+            purged = before - load[:span] if t_now[k] < t_prev[k] else zeros
+        lo, hi = events.purge_offsets[k], events.purge_offsets[k + 1]
+        if hi > lo:
+            kernels.drive_purges(load, events.purge_vehicle[lo:hi], events.purge_retained[lo:hi],
+                                 w, daily["drive_purge_g"][d], block, hourly["load_g"][k])
+        load_blocks[:] = hourly["load_g"][k]
+        if before is not None:
+            record(k, tvg, tvv, purged)
+        if day_end[k]:
+            daily["load_end_g"][d] = load
+            written[d] = True
+
     flow = np.zeros(n)
 
     def drive(event: Drive) -> None:
@@ -160,11 +207,15 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     env.process(fleet(env))
     env.run()
 
-    # Daily TVG from the per-gallon terms: S · Σ_day g, one multiply per day instead of per hour.
-    per_gal_day = np.zeros((per_gal.shape[0], timeline.n_days))
-    np.add.at(per_gal_day.T, day, per_gal.T)
-    for d in range(timeline.n_days):
-        np.multiply(headspace, per_gal_day[fuel_index, d] if per_gal.shape[0] > 1
-                    else per_gal_day[0, d], out=daily["tvg_g"][d])
+    if masked:
+        kernels.parked_daily_tvg(headspace, per_gal_by_step, fuel_index, events.parked, day,
+                                 daily["tvg_g"])
+    else:
+        # Daily TVG from the per-gallon terms: S · Σ_day g, one multiply per day, not per hour.
+        per_gal_day = np.zeros((per_gal.shape[0], timeline.n_days))
+        np.add.at(per_gal_day.T, day, per_gal.T)
+        for d in range(timeline.n_days):
+            np.multiply(headspace, per_gal_day[fuel_index, d] if per_gal.shape[0] > 1
+                        else per_gal_day[0, d], out=daily["tvg_g"][d])
     forward_fill_days(daily["load_end_g"], written, initial_load_g)
     return res

@@ -35,6 +35,9 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("rvp_psi", F64, "psi", "fuel Reid vapor pressure"),
         ("ethanol_pct", F64, "%", "fuel ethanol content by volume"),
         ("backpurge_fraction", F64, "-", "load share backpurged by a full diurnal cooling leg"),
+        ("activity", STR, "-", "where the vehicle's trips come from: fleet-events (the "
+                               "scenario's [[events]]), moves-sample (first day …) or "
+                               "trips:<file>"),
     ],
     "vehicle_daily": _VEHICLE_KEYS + [
         _DAY,
@@ -43,6 +46,9 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("backpurge_g", F64, "g", "vapor returned to the tank by backpurge"),
         ("drive_purge_g", F64, "g", "vapor purged by drives"),
         ("load_end_g", F64, "g", "canister load at the end of the day"),
+        ("trips", I32, "-", "[activity] trips started that day (0 with fleet-wide events)"),
+        ("drive_min", F64, "min", "minutes of the trips started that day (a trip past midnight "
+                                  "counts on its start day)"),
     ],
     "vehicle_hourly": _VEHICLE_KEYS + [
         _HOUR, _DAY,
@@ -76,6 +82,8 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
                                   "(aggregate: drop of X)"),
         ("load_g", F64, "g", "weighted mean per vehicle: canister load after the hour "
                              "(aggregate: equivalent TVG X)"),
+        ("parked_share", F64, "-", "weighted share of the group's vehicles parked in the hour "
+                                   "(1 but for [activity] trips)"),
     ],
     "curves": [
         ("group", STR, "-", "fleet group name"),
@@ -130,6 +138,8 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("rel_diff", F64, "-", "(aggregate − per-vehicle) / per-vehicle (NaN where 0)"),
         ("fit_diff_g", F64, "g", "aggregate-fit − per-vehicle"),
         ("fit_rel_diff", F64, "-", "(aggregate-fit − per-vehicle) / per-vehicle"),
+        ("drove_share", F64, "-", "[activity]: weighted share of the group's vehicles with a "
+                                  "trip that day (NaN with fleet-wide events)"),
         *[(f"{stem}_tvv_{q}_g", F64, "g",
            f"{'5th' if q == 'p05' else '95th'} percentile of {stem} daily TVV over the "
            "[analysis] bootstrap resamples of vehicles (NaN without bootstrap)")

@@ -95,3 +95,105 @@ def small_index(index: np.ndarray, n_values: int) -> np.ndarray:
     """The narrowest unsigned integer copy of an index array (less memory to stream)."""
     dtype = np.uint8 if n_values <= 256 else np.uint16 if n_values <= 65536 else np.uint32
     return index.astype(dtype)
+
+
+# Per-vehicle activity (fleetsim/activity.py): the same hours, for vehicles parked in them only.
+# A vehicle driving through a step (parked == 0) is skipped: no TVG, no vent, no backpurge.
+
+
+@_jit
+def warm_hour_masked(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, parked,
+                     daily_tvv, block, block_tvg, block_tvv, block_load, block_parked):
+    """:func:`warm_hour` for the parked vehicles; also sums the parked weight."""
+    n = load.shape[0]
+    uniform, g0 = per_gal.shape[0] == 1, per_gal[0]
+    for b in range(block_tvv.shape[0]):
+        s_tvg = 0.0
+        s_tvv = 0.0
+        s_load = 0.0
+        s_parked = 0.0
+        for i in range(b * block, min(n, (b + 1) * block)):
+            if parked[i]:
+                tvg = headspace_gal[i] * (g0 if uniform else per_gal[fuel_index[i]])
+                total = load[i] + tvg
+                new = min(total, capacity_g[i])
+                tvv = total - new
+                load[i] = new
+                daily_tvv[i] += tvv
+                s_tvg += weight[i] * tvg
+                s_tvv += weight[i] * tvv
+                s_parked += weight[i]
+            s_load += weight[i] * load[i]
+        block_tvg[b] = s_tvg
+        block_tvv[b] = s_tvv
+        block_load[b] = s_load
+        block_parked[b] = s_parked
+
+
+@_jit
+def cool_hour_masked(load, retained, bp_index, weight, parked, daily_backpurge, block,
+                     block_backpurge, block_load, block_parked):
+    """:func:`cool_hour` for the parked vehicles; also sums the parked weight."""
+    n = load.shape[0]
+    uniform, r0 = retained.shape[0] == 1, retained[0]
+    for b in range(block_load.shape[0]):
+        s_bp = 0.0
+        s_load = 0.0
+        s_parked = 0.0
+        for i in range(b * block, min(n, (b + 1) * block)):
+            if parked[i]:
+                purged = load[i] * (1.0 - (r0 if uniform else retained[bp_index[i]]))
+                load[i] = load[i] - purged
+                daily_backpurge[i] += purged
+                s_bp += weight[i] * purged
+                s_parked += weight[i]
+            s_load += weight[i] * load[i]
+        block_backpurge[b] = s_bp
+        block_load[b] = s_load
+        block_parked[b] = s_parked
+
+
+@_jit
+def flat_hour_masked(load, weight, parked, block, block_load, block_parked):
+    """A flat hour: nothing changes; the weighted load and parked sums of each block."""
+    n = load.shape[0]
+    for b in range(block_load.shape[0]):
+        s_load = 0.0
+        s_parked = 0.0
+        for i in range(b * block, min(n, (b + 1) * block)):
+            s_load += weight[i] * load[i]
+            if parked[i]:
+                s_parked += weight[i]
+        block_load[b] = s_load
+        block_parked[b] = s_parked
+
+
+@_jit
+def drive_purges(load, vehicles, retained, weight, daily_drive_purge, block, block_load):
+    """Trips ending in this step, in order: ``purged = L·(1 − r)``; ``L = L − purged`` (as
+    :func:`fleetsim.physics.canister.drive_purge`); the blocks' weighted load follows."""
+    for j in range(vehicles.shape[0]):
+        i = vehicles[j]
+        purged = load[i] * (1.0 - retained[j])
+        load[i] = load[i] - purged
+        daily_drive_purge[i] += purged
+        block_load[i // block] -= weight[i] * purged
+
+
+@_jit
+def parked_daily_tvg(headspace_gal, per_gal_by_step, fuel_index, parked, step_day, out):
+    """Daily TVG of each vehicle over the steps it is parked in: ``S · Σ g`` per day, the sum in
+    step order (so a vehicle parked all day gets the parked run's ``S · Σ_day g`` exactly)."""
+    n_steps, n = parked.shape
+    uniform = per_gal_by_step.shape[1] == 1
+    for i in range(n):
+        f = 0 if uniform else fuel_index[i]
+        k = 0
+        while k < n_steps:
+            d = step_day[k]
+            total = 0.0
+            while k < n_steps and step_day[k] == d:
+                if parked[k, i]:
+                    total += per_gal_by_step[k, f]
+                k += 1
+            out[d, i] = headspace_gal[i] * total

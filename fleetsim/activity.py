@@ -1,0 +1,397 @@
+"""Per-vehicle activity: each vehicle's own trips, from a trip table or MOVES' sample vehicle-days.
+
+This module turns ``[activity]`` into per-vehicle event arrays; it holds no simulation. The
+``agents`` stepper turns them into SimPy timeouts, the ``vectorized`` one into kernel arguments;
+both apply the rule of :func:`fleetsim.physics.trips.trip_step_effects`.
+
+* **Trip tables** (``trips = "trips.csv"``): one row per trip, ``vehicle_id``, ``day`` (from 1),
+  ``start_min`` (minutes after that day's midnight) and ``duration_min``, optionally ``group``
+  (needed only when two groups share an id). A trip may run past midnight. Overlapping trips of
+  one vehicle, an unknown vehicle, a negative duration and a trip outside the run are errors
+  naming the file, row and column.
+* **MOVES sample** (``source = "moves-sample"``): each vehicle-day is a day of MOVES' sample
+  vehicle-days (``fleetsim/moves/data``). Day 1, and a day after a driving day, the vehicle does
+  not start with probability F1 (the sample's share of vehicle-days with no trip, by weekday or
+  weekend); after k whole parked days it stays parked with the F of soak day k + 1 (0.86, 0.87,
+  0.91, 0.93; day 5 stands for 5 or more). A started day takes a started sample day of the same
+  dayID (drawn uniformly) with its key-on and key-off minutes. Draws come from
+  ``SeedSequence(seed, spawn_key=(ACTIVITY_KEY, group, block))`` in blocks of the fleet's
+  sampling block: a vehicle's days depend only on the seed, its group and its index.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numba
+import numpy as np
+import pandas as pd
+
+from fleetsim.errors import FleetsimInputError
+from fleetsim.physics.trips import trip_step_effects
+from fleetsim.scenario import WEEKDAYS
+
+ACTIVITY_KEY = 0xAC71  # spawn-key namespace of activity draws (never the fleet's own)
+SAMPLING_BLOCK = 65_536
+MOVES_WEEKDAY, MOVES_WEEKEND = 5, 2  # MOVES dayID
+TRIP_COLUMNS = ("vehicle_id", "day", "start_min", "duration_min")
+#: Default drive purge time constant [min]; docs/conventions.md gives its basis.
+DEFAULT_PURGE_TIME_CONSTANT_MIN = 20.0
+
+
+def moves_day_id(first_day: str, day_index: np.ndarray) -> np.ndarray:
+    """MOVES dayID (5 weekday, 2 weekend) of 0-based run days, day 0 being ``first_day``."""
+    weekday = (WEEKDAYS.index(first_day) + np.asarray(day_index)) % 7
+    return np.where(weekday >= 5, MOVES_WEEKEND, MOVES_WEEKDAY)
+
+
+@dataclass(frozen=True)
+class SampleDays:
+    """MOVES' started sample vehicle-days of one dayID as CSR arrays of their trips [min]."""
+
+    offsets: np.ndarray  # (n_days + 1,)
+    start_min: np.ndarray
+    duration_min: np.ndarray
+    no_start_share: float  # F1: the share of sample vehicle-days with no trip
+
+
+@functools.lru_cache(maxsize=1)
+def moves_sample() -> dict[int, SampleDays]:
+    """The bundled sample, by dayID (see ``fleetsim/moves/data/README.md``)."""
+    folder = resources.files("fleetsim.moves") / "data"
+    with resources.as_file(folder) as path:
+        days = pd.read_csv(Path(path) / "samplevehicleday.csv")
+        trips = pd.read_csv(Path(path) / "samplevehicletrip.csv")
+    trips = trips.sort_values(["dayID", "vehID", "keyontime", "tripID"])
+    out = {}
+    for day_id, sample in days.groupby("dayID"):
+        mine = trips[trips.dayID == day_id]
+        started = mine.vehID.unique()
+        counts = mine.groupby("vehID", sort=False).size().reindex(started).to_numpy()
+        out[int(day_id)] = SampleDays(
+            offsets=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+            start_min=mine.keyontime.to_numpy(dtype=float),
+            duration_min=(mine.keyOffTime - mine.keyontime).to_numpy(dtype=float),
+            no_start_share=1.0 - len(started) / len(sample))
+    return out
+
+
+@functools.lru_cache(maxsize=1)
+def soak_persistence() -> np.ndarray:
+    """F of soak days 2..5 (stay parked after 1..4+ whole parked days), from MOVES' table."""
+    folder = resources.files("fleetsim.moves") / "data"
+    with resources.as_file(folder) as path:
+        table = pd.read_csv(Path(path) / "samplevehiclesoakingday.csv")
+    weekday = table[table.dayID == MOVES_WEEKDAY].set_index("soakDayID")["F"]
+    return weekday.loc[[2, 3, 4, 5]].to_numpy(dtype=float)
+
+
+@dataclass
+class Trips:
+    """The trips of a chunk's vehicles, vehicle by vehicle (CSR), in time order [h, min]."""
+
+    offsets: np.ndarray  # (n_vehicles + 1,)
+    start_h: np.ndarray
+    end_h: np.ndarray
+    duration_min: np.ndarray
+
+    @property
+    def n_vehicles(self) -> int:
+        return len(self.offsets) - 1
+
+    @classmethod
+    def none(cls, n: int) -> Trips:
+        z = np.zeros(0)
+        return cls(np.zeros(n + 1, dtype=np.int64), z, z.copy(), z.copy())
+
+
+def moves_sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
+                       first_day: str) -> Trips:
+    """Vehicles ``start..stop`` of group ``gi`` drive MOVES sample days (module docstring)."""
+    sample = moves_sample()
+    persist = soak_persistence()
+    first, last = start // SAMPLING_BLOCK, (stop - 1) // SAMPLING_BLOCK
+    draws = []
+    for b in range(first, last + 1):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(ACTIVITY_KEY, gi,
+                                                                            b)))
+        draws.append(rng.random((SAMPLING_BLOCK, n_days, 2)))
+    u = np.concatenate(draws)[start - first * SAMPLING_BLOCK: stop - first * SAMPLING_BLOCK]
+    n = stop - start
+    day_ids = moves_day_id(first_day, np.arange(n_days))
+    parked_days = np.zeros(n, dtype=np.int64)  # whole days parked before today
+    chosen = np.full((n, n_days), -1, dtype=np.int64)  # sample day index, −1: not started
+    for d in range(n_days):
+        days = sample[int(day_ids[d])]
+        stay = np.where(parked_days == 0, days.no_start_share,
+                        persist[np.minimum(parked_days, len(persist)) - 1])
+        started = u[:, d, 0] >= stay
+        n_started = len(days.offsets) - 1
+        pick = np.minimum((u[:, d, 1] * n_started).astype(np.int64), n_started - 1)
+        chosen[started, d] = pick[started]
+        parked_days = np.where(started, 0, parked_days + 1)
+    # Every (vehicle, day) with trips, vehicle-major: its trips are a slice of the sample.
+    ids = sorted(sample)
+    base = dict(zip(ids, np.cumsum([0] + [len(sample[i].start_min) for i in ids[:-1]])))
+    all_start = np.concatenate([sample[i].start_min for i in ids])
+    all_duration = np.concatenate([sample[i].duration_min for i in ids])
+    v, d = np.nonzero(chosen >= 0)  # row-major: vehicle-major, days in order
+    day_offsets = [sample[int(x)].offsets for x in day_ids]
+    lo = np.empty(len(d), dtype=np.int64)
+    hi = np.empty(len(d), dtype=np.int64)
+    for dd in range(n_days):
+        sel = d == dd
+        lo[sel] = base[int(day_ids[dd])] + day_offsets[dd][chosen[v[sel], dd]]
+        hi[sel] = base[int(day_ids[dd])] + day_offsets[dd][chosen[v[sel], dd] + 1]
+    lengths = hi - lo
+    src = np.repeat(lo - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths) + \
+        np.arange(int(lengths.sum()))
+    per_vehicle = np.bincount(v, weights=lengths, minlength=n).astype(np.int64)
+    offsets = np.concatenate([[0], np.cumsum(per_vehicle)]).astype(np.int64)
+    start_min, duration = all_start[src], all_duration[src]
+    day_of = np.repeat(d, lengths)
+    a = 24.0 * day_of + start_min / 60.0
+    return Trips(offsets, a, a + duration / 60.0, duration)
+
+
+def read_trip_table(path: Path, key: str, groups: list[tuple[str, np.ndarray]],
+                    n_hours: int) -> pd.DataFrame:
+    """Read and check a trip table against the fleet.
+
+    Parameters
+    ----------
+    groups : list of (name, vehicle ids)
+        Each group's vehicle ids in vehicle order (a table's own, or the run's numbering).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``gi``, ``index`` (the vehicle within its group), ``start_h``, ``end_h``,
+        ``duration_min``, ``day`` (0-based), sorted by vehicle and time.
+    """
+    if not path.is_file():
+        raise FleetsimInputError(f"{key}: file not found: {path.name} (paths are relative to "
+                                 "the scenario file)")
+    with path.open(newline="", encoding="utf-8-sig") as f:
+        reader = csv.reader(f)
+        header = next(reader, None) or []
+        for row in reader:
+            if row and len(row) != len(header):
+                raise FleetsimInputError(f"{key}: {path.name}: row {reader.line_num} has "
+                                         f"{len(row)} fields, the header has {len(header)}")
+    df = pd.read_csv(path, index_col=False, dtype={"vehicle_id": str, "group": str},
+                     keep_default_na=False, na_values=[""])
+    allowed = (*TRIP_COLUMNS, "group")
+    for col in df.columns:
+        if col not in allowed:
+            raise FleetsimInputError(f"{key}: {path.name}: unknown column {col!r}; allowed: "
+                                     f"{', '.join(allowed)}")
+    for col in TRIP_COLUMNS:
+        if col not in df:
+            raise FleetsimInputError(f"{key}: {path.name}: missing column {col!r}; needs "
+                                     f"{', '.join(TRIP_COLUMNS)}")
+    n_days = n_hours // 24
+
+    def bad(i, col, what):
+        raise FleetsimInputError(f"{key}: {path.name}: row {i + 2} column {col}: {what}, got "
+                                 f"{str(df[col].iloc[i])!r}")
+
+    values = {}
+    for col in ("day", "start_min", "duration_min"):
+        v = pd.to_numeric(df[col], errors="coerce").to_numpy(dtype=float)
+        for i in np.flatnonzero(~np.isfinite(v))[:1]:
+            bad(i, col, "must be a number")
+        values[col] = v
+    for i in np.flatnonzero((values["day"] < 1) | (values["day"] > n_days)
+                            | (values["day"] != np.round(values["day"])))[:1]:
+        bad(i, "day", f"must be a whole day of the run, 1..{n_days}")
+    for i in np.flatnonzero((values["start_min"] < 0) | (values["start_min"] >= 1440))[:1]:
+        bad(i, "start_min", "must be minutes after the day's midnight, in [0, 1440)")
+    for i in np.flatnonzero(values["duration_min"] < 0)[:1]:
+        bad(i, "duration_min", "must be >= 0 (a negative duration)")
+    start_h = 24.0 * (values["day"] - 1) + values["start_min"] / 60.0
+    end_h = start_h + values["duration_min"] / 60.0
+    for i in np.flatnonzero(end_h > n_hours)[:1]:
+        bad(i, "duration_min", f"the trip ends after the run's {n_hours} hours (a trip outside "
+                               "the run)")
+    ids = df["vehicle_id"].map(lambda v: "" if pd.isna(v) else str(v).strip())
+    lookup: dict[str, list[tuple[int, int]]] = {}
+    for gi, (_, vehicle_ids) in enumerate(groups):
+        for idx, vid in enumerate(vehicle_ids):
+            lookup.setdefault(str(vid), []).append((gi, idx))
+    names = {name: gi for gi, (name, _) in enumerate(groups)}
+    gis, idxs = np.zeros(len(df), dtype=np.int64), np.zeros(len(df), dtype=np.int64)
+    for i, vid in enumerate(ids):
+        found = lookup.get(vid, [])
+        if "group" in df and not pd.isna(df["group"].iloc[i]):
+            g = str(df["group"].iloc[i])
+            if g not in names:
+                bad(i, "group", f"not a group of the scenario ({', '.join(names)})")
+            found = [f for f in found if f[0] == names[g]]
+        if not found:
+            bad(i, "vehicle_id", "not a vehicle of the fleet")
+        if len(found) > 1:
+            bad(i, "vehicle_id", "is in more than one group; add a group column")
+        gis[i], idxs[i] = found[0]
+    out = pd.DataFrame({"gi": gis, "index": idxs, "start_h": start_h, "end_h": end_h,
+                        "duration_min": values["duration_min"],
+                        "day": (values["day"] - 1).astype(np.int64), "row": np.arange(len(df))})
+    out = out.sort_values(["gi", "index", "start_h", "end_h"], kind="stable").reset_index(
+        drop=True)
+    same = (out.gi.to_numpy()[1:] == out.gi.to_numpy()[:-1]) & (
+        out["index"].to_numpy()[1:] == out["index"].to_numpy()[:-1])
+    overlap = same & (out.start_h.to_numpy()[1:] < out.end_h.to_numpy()[:-1])
+    for j in np.flatnonzero(overlap)[:1]:
+        r1, r2 = int(out.row.iloc[j]), int(out.row.iloc[j + 1])
+        bad(max(r1, r2), "start_min", f"overlaps the vehicle's trip of row {min(r1, r2) + 2}")
+    return out
+
+
+def table_trips(table: pd.DataFrame, gi: int, start: int, stop: int) -> Trips:
+    """A trip table's trips of vehicles ``start..stop`` of group ``gi``."""
+    mine = table[(table.gi == gi) & (table["index"] >= start) & (table["index"] < stop)]
+    counts = np.bincount(mine["index"].to_numpy() - start, minlength=stop - start)
+    return Trips(np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+                 mine.start_h.to_numpy(), mine.end_h.to_numpy(), mine.duration_min.to_numpy())
+
+
+#: Weights enter the soak-start table as integers in units of 2^-50 of the fleet: sums of
+#: integers below 2^53 are exact in float64, so the table is the same for any chunking.
+SOAK_WEIGHT_SCALE = 2.0 ** 50
+
+
+@dataclass
+class StepEvents:
+    """A chunk's activity laid on the park steps: what both steppers consume."""
+
+    parked: np.ndarray  # (n_steps, n) uint8: 1 where the vehicle is parked in the step
+    purge_offsets: np.ndarray  # (n_steps + 1,): purges after step k at purge_offsets[k]..[k+1]
+    purge_vehicle: np.ndarray  # vehicle of each purge, in trip order within a step
+    purge_retained: np.ndarray  # exp(−duration/τ) of each purge
+    trips_started: np.ndarray  # (n_days, n) trips started on the day
+    drive_min: np.ndarray  # (n_days, n) minutes of the trips started on the day
+    #: soak_table[k, k0]: weight (units of 2^-50 of the fleet) of the vehicles parked in step k
+    #: whose soak began at step k0, after their last trip (k0 = 0: parked since the start).
+    soak_table: np.ndarray
+    soak_total: float = 0.0  # Σ of the chunk's weights in the table's units (exact)
+
+    @property
+    def trivial(self) -> bool:
+        """Every vehicle parked throughout, no purge: the steppers run the parked path."""
+        return self.purge_offsets[-1] == 0 and bool(self.parked.all())
+
+    def purges_by_vehicle(self) -> list[dict[int, list[float]]]:
+        """Each vehicle's purges by step, in trip order (the agents' own trip events)."""
+        n = self.parked.shape[1]
+        out: list[dict[int, list[float]]] = [{} for _ in range(n)]
+        steps = np.repeat(np.arange(len(self.purge_offsets) - 1), np.diff(self.purge_offsets))
+        for k, v, r in zip(steps.tolist(), self.purge_vehicle.tolist(),
+                           self.purge_retained.tolist()):
+            out[v].setdefault(k, []).append(r)
+        return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _lay_out(offsets, first, stop, purge_step, weight_q, n_steps, parked, purges_per_step,
+             soak_table):
+    """One pass over each vehicle's trips (in time order): mark the skipped steps, count the
+    purges of each step, and add the vehicle's weight to ``soak_table[k, k0]`` for every step
+    k it is parked in, k0 being the first step of its current soak."""
+    n = offsets.shape[0] - 1
+    for v in range(n):
+        soak = 0
+        k = 0
+        for j in range(offsets[v], offsets[v + 1]):
+            f = min(first[j], n_steps)
+            st = min(stop[j], n_steps)
+            for s in range(f, st):
+                parked[s, v] = 0
+            p = purge_step[j]
+            end = min(p + 1, n_steps) if p >= 0 else 0
+            while k < end:
+                if parked[k, v]:
+                    soak_table[k, soak] += weight_q[v]
+                k += 1
+            if 0 <= p < n_steps:
+                purges_per_step[p] += 1
+            if p >= 0:
+                soak = min(p + 1, n_steps - 1) if p + 1 < n_steps else soak
+        while k < n_steps:
+            if parked[k, v]:
+                soak_table[k, soak] += weight_q[v]
+            k += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_purges(offsets, purge_step, retained, n_steps, purge_offsets, purge_vehicle,
+                 purge_retained):
+    """Purges listed step by step, vehicles in order, each vehicle's trips in time order."""
+    cursor = purge_offsets[:-1].copy()
+    n = offsets.shape[0] - 1
+    for v in range(n):
+        for j in range(offsets[v], offsets[v + 1]):
+            p = purge_step[j]
+            if 0 <= p < n_steps:
+                purge_vehicle[cursor[p]] = v
+                purge_retained[cursor[p]] = retained[j]
+                cursor[p] += 1
+
+
+def step_events(trips: Trips, n_steps: int, n_days: int, tau_min: float,
+                weight: np.ndarray | None = None) -> StepEvents:
+    """Lay a chunk's trips on the park steps (the rule: :mod:`fleetsim.physics.trips`).
+
+    A sampled day's last trip may run past the run's end: it drives to the end, and its purge
+    falls after the run.
+    """
+    n = trips.n_vehicles
+    first, stop, purge_step, retained = trip_step_effects(trips.start_h, trips.end_h,
+                                                          trips.duration_min, tau_min)
+    parked = np.ones((n_steps, n), dtype=np.uint8)
+    per_step = np.zeros(n_steps, dtype=np.int64)
+    soak_table = np.zeros((n_steps, n_steps))
+    weight_q = np.round((weight if weight is not None else np.zeros(n)) * SOAK_WEIGHT_SCALE)
+    _lay_out(trips.offsets, first, stop, purge_step, weight_q, n_steps, parked, per_step,
+             soak_table)
+    purge_offsets = np.concatenate([[0], np.cumsum(per_step)]).astype(np.int64)
+    purge_vehicle = np.zeros(purge_offsets[-1], dtype=np.int64)
+    purge_retained = np.zeros(purge_offsets[-1])
+    _fill_purges(trips.offsets, purge_step, retained, n_steps, purge_offsets, purge_vehicle,
+                 purge_retained)
+    vehicle = np.repeat(np.arange(n), np.diff(trips.offsets))
+    day = np.minimum((trips.start_h // 24.0).astype(np.int64), n_days - 1) * n + vehicle
+    started = np.bincount(day, minlength=n_days * n).reshape(n_days, n).astype(float)
+    minutes = np.bincount(day, weights=trips.duration_min,
+                          minlength=n_days * n).reshape(n_days, n)
+    return StepEvents(parked, purge_offsets, purge_vehicle, purge_retained, started, minutes,
+                      soak_table, float(weight_q.sum()))
+
+
+def chunk_events(scenario, trip_table: pd.DataFrame | None, chunk, timeline) -> StepEvents | None:
+    """The chunk's activity on the timeline's park steps, or None without ``[activity]``."""
+    activity = scenario.activity
+    if activity is None:
+        return None
+    end = chunk.start + len(chunk)
+    if activity.source == "moves-sample":
+        trips = moves_sample_trips(scenario.seed, chunk.group_index, chunk.start, end,
+                                   timeline.n_days, activity.first_day)
+    else:
+        trips = table_trips(trip_table, chunk.group_index, chunk.start, end)
+    events = step_events(trips, timeline.n_steps, timeline.n_days,
+                         activity.purge_time_constant_min, chunk.weight)
+    return events
+
+
+def describe(scenario) -> str:
+    """The activity source as ``vehicles.parquet`` records it."""
+    activity = scenario.activity
+    if activity is None:
+        return "fleet-events"
+    if activity.source:
+        return f"{activity.source} (first day {activity.first_day})"
+    return f"trips:{activity.trips.name}"
