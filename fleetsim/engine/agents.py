@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import simpy
 
+from fleetsim.activity import StepEvents
 from fleetsim.engine.results import (
     HOURLY_FIELDS,
     ChunkResult,
@@ -17,7 +18,6 @@ from fleetsim.engine.results import (
     forward_fill_days,
     trace_count,
 )
-from fleetsim.activity import StepEvents
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.engine.vectorized import HourCallback, unit_tvg_by_fuel
 from fleetsim.fleet import FleetChunk

@@ -65,8 +65,9 @@ class ChunkResult:
     """Per-vehicle daily totals, block sums of weighted hourly values, traces of a sample.
 
     daily[f] has shape (n_days, n_vehicles); hourly[f] (n_steps, n_blocks) holds the block sums
-    of weight·value (``parked``: of the weight of the vehicles parked in the step); traces[f] (n_trace, n_steps) holds the first ``n_trace`` vehicles' hours;
-    weight (n_blocks,) the block sums of the weights.
+    of weight·value (``parked``: of the weight of the vehicles parked in the step); traces[f]
+    (n_trace, n_steps) holds the first ``n_trace`` vehicles' hours; weight (n_blocks,) the block
+    sums of the weights.
     """
 
     daily: dict[str, np.ndarray]

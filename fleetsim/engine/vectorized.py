@@ -14,6 +14,7 @@ from collections.abc import Callable
 import numpy as np
 import simpy
 
+from fleetsim.activity import StepEvents
 from fleetsim.engine.results import (
     REDUCTION_BLOCK,
     ChunkResult,
@@ -21,7 +22,6 @@ from fleetsim.engine.results import (
     trace_count,
     weighted_block_sums,
 )
-from fleetsim.activity import StepEvents
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.fleet import FleetChunk
 from fleetsim.physics import canister
