@@ -8,6 +8,8 @@ Rows:
   curves, fits, aggregate, comparison; figures off), a 120-hour park, each in its own child
   process so that its peak resident memory is its own (``resource.getrusage``).
 * ``run agents N``: the same run with one SimPy process per vehicle, the obvious SimPy model.
+* ``run activity N``: the vectorized run with ``[activity] source = "moves-sample"``: every
+  vehicle drives its own MOVES sample days (goal: at most 2x the parked run's wall time).
 * ``stepper`` and ``probe``: the vectorized stepper alone on 10^6 vehicles, and the
   memory-bandwidth probe on the same arrays: the fewest NumPy passes any stepper needs per hour
   (warming: S·g, +load, min(load, f·K); cooling: load·retained), with no outputs at all.
@@ -37,11 +39,13 @@ HOURS = 120
 EXPECTED = HERE / "expected_totals.json"
 
 
-def scenario(n: int):
+def scenario(n: int, activity: bool = False):
     import fleetsim
+    from fleetsim.scenario import Activity
 
     s = fleetsim.load_scenario(HERE / "fleet.toml")
-    return dataclasses.replace(s, groups=(dataclasses.replace(s.groups[0], vehicles=n),))
+    s = dataclasses.replace(s, groups=(dataclasses.replace(s.groups[0], vehicles=n),))
+    return dataclasses.replace(s, activity=Activity(source="moves-sample")) if activity else s
 
 
 def child(n: int, engine: str) -> dict:
@@ -49,10 +53,12 @@ def child(n: int, engine: str) -> dict:
     import fleetsim
     from fleetsim.physics.vapor import tank_vapor_generated
 
-    s = scenario(n)
+    activity = engine == "activity"
+    s = scenario(n, activity)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        result = fleetsim.run(s, Path(tmp) / "run", engine=engine, figures=False)
+        result = fleetsim.run(s, Path(tmp) / "run", engine="vectorized" if activity else engine,
+                              figures=False)
         seconds = time.perf_counter() - t0
         max_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         summary = result.summary.iloc[0]
@@ -114,31 +120,27 @@ def main() -> None:
     p.add_argument("--quick", action="store_true")
     p.add_argument("--child", nargs=2, metavar=("N", "ENGINE"), help=argparse.SUPPRESS)
     p.add_argument("--pin", action="store_true", help="rewrite expected_totals.json")
+    p.add_argument("--activity", action="store_true",
+                   help="only 10^6 parked and 10^6 with moves-sample activity, side by side")
     args = p.parse_args()
     if args.child:
         print(json.dumps(child(int(args.child[0]), args.child[1])))
         return
 
+    if args.activity:
+        rows = [run_child(10**6, "vectorized"), run_child(10**6, "activity")]
+        print_rows(rows, {}, args.pin)
+        print(f"\nactivity vs parked at 10^6: {rows[1]['seconds'] / rows[0]['seconds']:.2f}x "
+              "the wall time (goal <= 2x)")
+        return
     sizes = [10**4, 10**5, 10**6] if args.quick else [10**4, 10**5, 10**6, 10**7]
     agent_sizes = [10**3] if args.quick else [10**3, 10**4]
     rows = [run_child(n, "vectorized") for n in sizes]
     rows += [run_child(n, "agents") for n in agent_sizes]
+    rows += [run_child(10**6, "activity")]
     step_s, probe_s = stepper_and_probe(10**6)
 
-    expected = json.loads(EXPECTED.read_text()) if EXPECTED.exists() else {}
-    print(f"fleetsim throughput, {HOURS}-hour park, this machine, one invocation\n")
-    print(f"{'run':<24}{'vehicles':>12}{'seconds':>10}{'veh-h/s':>14}{'peak RSS MB':>13}"
-          f"{'TVG g/veh':>11}{'TVV g/veh':>11}")
-    for r in rows:
-        rate = r["n"] * HOURS / r["seconds"]
-        print(f"{'run ' + r['engine']:<24}{r['n']:>12,}{r['seconds']:>10.2f}{rate:>14,.0f}"
-              f"{r['max_rss_mb']:>13,.0f}{r['tvg_g']:>11.4f}{r['tvv_g']:>11.4f}")
-        assert abs(r["tvg_g"] - r["expected_tvg_g"]) <= 1e-9 * r["expected_tvg_g"], r
-        key = f"{r['n']}"
-        if key in expected and not args.pin:
-            assert abs(r["tvv_g"] - expected[key]) <= 1e-9 * max(expected[key], 1e-9), (
-                f"TVV changed for {key} vehicles: {r['tvv_g']!r} vs pinned {expected[key]!r}")
-        expected.setdefault(key, r["tvv_g"])
+    expected = print_rows(rows, {}, args.pin)
     print(f"{'stepper vectorized':<24}{10**6:>12,}{step_s:>10.3f}{10**6 * HOURS / step_s:>14,.0f}")
     print(f"{'probe (bandwidth)':<24}{10**6:>12,}{probe_s:>10.3f}{10**6 * HOURS / probe_s:>14,.0f}")
     e2e = {r["n"]: r["n"] * HOURS / r["seconds"] for r in rows if r["engine"] == "vectorized"}
@@ -148,6 +150,30 @@ def main() -> None:
     print(f"vectorized stepper vs bandwidth probe: {step_s / probe_s:.2f}x slower (goal <= 3x)")
     if args.pin or not EXPECTED.exists():
         EXPECTED.write_text(json.dumps(expected, indent=2) + "\n")
+
+
+def print_rows(rows: list[dict], _unused: dict, pin: bool) -> dict:
+    """The table, with the totals checks that stop a speed-up from hiding a change."""
+    expected = json.loads(EXPECTED.read_text()) if EXPECTED.exists() else {}
+    print(f"fleetsim throughput, {HOURS}-hour park, this machine, one invocation\n")
+    print(f"{'run':<24}{'vehicles':>12}{'seconds':>10}{'veh-h/s':>14}{'peak RSS MB':>13}"
+          f"{'TVG g/veh':>11}{'TVV g/veh':>11}")
+    for r in rows:
+        rate = r["n"] * HOURS / r["seconds"]
+        print(f"{'run ' + r['engine']:<24}{r['n']:>12,}{r['seconds']:>10.2f}{rate:>14,.0f}"
+              f"{r['max_rss_mb']:>13,.0f}{r['tvg_g']:>11.4f}{r['tvv_g']:>11.4f}")
+        activity = r["engine"] == "activity"
+        if not activity:  # driving hours generate no vapor: the telescoped total is for parks
+            assert abs(r["tvg_g"] - r["expected_tvg_g"]) <= 1e-9 * r["expected_tvg_g"], r
+        key = f"{r['n']}" + ("-activity" if activity else "")
+        if key in expected and not pin:
+            assert abs(r["tvv_g"] - expected[key]) <= 1e-9 * max(expected[key], 1e-9), (
+                f"TVV changed for {key} vehicles: {r['tvv_g']!r} vs pinned {expected[key]!r}")
+        expected.setdefault(key, r["tvv_g"])
+    if pin or any(k not in json.loads(EXPECTED.read_text() if EXPECTED.exists() else "{}")
+                  for k in expected):
+        EXPECTED.write_text(json.dumps(expected, indent=2) + "\n")
+    return expected
 
 
 if __name__ == "__main__":

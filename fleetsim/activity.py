@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from fleetsim.errors import FleetsimInputError
-from fleetsim.physics.trips import trip_step_effects
+from fleetsim.physics.trips import trip_step
 from fleetsim.scenario import WEEKDAYS
 
 ACTIVITY_KEY = 0xAC71  # spawn-key namespace of activity draws (never the fleet's own)
@@ -121,41 +121,68 @@ def moves_sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
                                                                             b)))
         draws.append(rng.random((SAMPLING_BLOCK, n_days, 2)))
     u = np.concatenate(draws)[start - first * SAMPLING_BLOCK: stop - first * SAMPLING_BLOCK]
-    n = stop - start
     day_ids = moves_day_id(first_day, np.arange(n_days))
-    parked_days = np.zeros(n, dtype=np.int64)  # whole days parked before today
-    chosen = np.full((n, n_days), -1, dtype=np.int64)  # sample day index, −1: not started
-    for d in range(n_days):
-        days = sample[int(day_ids[d])]
-        stay = np.where(parked_days == 0, days.no_start_share,
-                        persist[np.minimum(parked_days, len(persist)) - 1])
-        started = u[:, d, 0] >= stay
-        n_started = len(days.offsets) - 1
-        pick = np.minimum((u[:, d, 1] * n_started).astype(np.int64), n_started - 1)
-        chosen[started, d] = pick[started]
-        parked_days = np.where(started, 0, parked_days + 1)
-    # Every (vehicle, day) with trips, vehicle-major: its trips are a slice of the sample.
     ids = sorted(sample)
-    base = dict(zip(ids, np.cumsum([0] + [len(sample[i].start_min) for i in ids[:-1]])))
+    # The sample's days of both types in one array: type t's started days are rows
+    # day_base[t] .. of all_offsets, their trips slices of all_start / all_duration.
+    day_base = np.cumsum([0] + [len(sample[i].offsets) - 1 for i in ids[:-1]])
+    trip_base = np.cumsum([0] + [len(sample[i].start_min) for i in ids[:-1]])
+    all_offsets = np.concatenate([sample[i].offsets[:-1] + tb for i, tb in zip(ids, trip_base)]
+                                 + [[sum(len(sample[i].start_min) for i in ids)]])
     all_start = np.concatenate([sample[i].start_min for i in ids])
     all_duration = np.concatenate([sample[i].duration_min for i in ids])
-    v, d = np.nonzero(chosen >= 0)  # row-major: vehicle-major, days in order
-    day_offsets = [sample[int(x)].offsets for x in day_ids]
-    lo = np.empty(len(d), dtype=np.int64)
-    hi = np.empty(len(d), dtype=np.int64)
-    for dd in range(n_days):
-        sel = d == dd
-        lo[sel] = base[int(day_ids[dd])] + day_offsets[dd][chosen[v[sel], dd]]
-        hi[sel] = base[int(day_ids[dd])] + day_offsets[dd][chosen[v[sel], dd] + 1]
-    lengths = hi - lo
-    src = np.repeat(lo - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths) + \
-        np.arange(int(lengths.sum()))
-    per_vehicle = np.bincount(v, weights=lengths, minlength=n).astype(np.int64)
-    offsets = np.concatenate([[0], np.cumsum(per_vehicle)]).astype(np.int64)
-    start_min, duration = all_start[src], all_duration[src]
-    day_of = np.repeat(d, lengths)
-    a = 24.0 * day_of + start_min / 60.0
+    kind = np.array([ids.index(int(x)) for x in day_ids], dtype=np.int64)
+    n_started = np.array([len(sample[i].offsets) - 1 for i in ids], dtype=np.int64)
+    no_start = np.array([sample[i].no_start_share for i in ids])
+    chosen = np.empty((stop - start, n_days), dtype=np.int64)
+    counts = np.zeros(stop - start + 1, dtype=np.int64)
+    _choose_days(u, kind, n_started, day_base.astype(np.int64), no_start, persist,
+                 all_offsets.astype(np.int64), chosen, counts)
+    offsets = np.cumsum(counts).astype(np.int64)
+    a, duration = np.empty(offsets[-1]), np.empty(offsets[-1])
+    _copy_trips(chosen, all_offsets.astype(np.int64), all_start, all_duration, offsets, a,
+                duration)
     return Trips(offsets, a, a + duration / 60.0, duration)
+
+
+@numba.njit(cache=True, nogil=True)
+def _choose_days(u, kind, n_started, day_base, no_start, persist, all_offsets, chosen, counts):
+    """Each vehicle's days: start or stay parked (F1, then soak persistence), and which
+    started sample day; ``counts[v + 1]`` its number of trips."""
+    n, n_days = chosen.shape
+    for v in range(n):
+        parked_days = 0
+        total = 0
+        for d in range(n_days):
+            t = kind[d]
+            stay = no_start[t] if parked_days == 0 else persist[min(parked_days,
+                                                                    persist.shape[0]) - 1]
+            if u[v, d, 0] >= stay:
+                pick = min(int(u[v, d, 1] * n_started[t]), n_started[t] - 1)
+                row = day_base[t] + pick
+                chosen[v, d] = row
+                total += all_offsets[row + 1] - all_offsets[row]
+                parked_days = 0
+            else:
+                chosen[v, d] = -1
+                parked_days += 1
+        counts[v + 1] = total
+
+
+@numba.njit(cache=True, nogil=True)
+def _copy_trips(chosen, all_offsets, all_start, all_duration, offsets, start_h, duration):
+    """The chosen days' trips, vehicle by vehicle, days in order: a = 24·d + key-on/60."""
+    n, n_days = chosen.shape
+    for v in range(n):
+        j = offsets[v]
+        for d in range(n_days):
+            row = chosen[v, d]
+            if row < 0:
+                continue
+            for s in range(all_offsets[row], all_offsets[row + 1]):
+                start_h[j] = 24.0 * d + all_start[s] / 60.0
+                duration[j] = all_duration[s]
+                j += 1
 
 
 def read_trip_table(path: Path, key: str, groups: list[tuple[str, np.ndarray]],
@@ -296,21 +323,25 @@ class StepEvents:
 
 
 @numba.njit(cache=True, nogil=True)
-def _lay_out(offsets, first, stop, purge_step, weight_q, n_steps, parked, purges_per_step,
-             soak_table):
-    """One pass over each vehicle's trips (in time order): mark the skipped steps, count the
-    purges of each step, and add the vehicle's weight to ``soak_table[k, k0]`` for every step
-    k it is parked in, k0 being the first step of its current soak."""
+def _lay_out(offsets, start_h, end_h, duration_min, tau, weight_q, n_steps, n_days, parked,
+             purges_per_step, purge_step, retained, soak_table, started, minutes):
+    """One pass over each vehicle's trips (in time order), by the rule of
+    :func:`fleetsim.physics.trips.trip_step`: mark the skipped steps, note each trip's purge
+    step and retention, count the purges of each step, count the trips and minutes started on
+    each day, and add the vehicle's weight to ``soak_table[k, k0]`` for every step k it is
+    parked in, k0 being the first step of its current soak."""
     n = offsets.shape[0] - 1
     for v in range(n):
         soak = 0
         k = 0
         for j in range(offsets[v], offsets[v + 1]):
-            f = min(first[j], n_steps)
-            st = min(stop[j], n_steps)
-            for s in range(f, st):
+            f, st, p, r = trip_step(start_h[j], end_h[j], duration_min[j], tau)
+            purge_step[j], retained[j] = p, r
+            for s in range(min(f, n_steps), min(st, n_steps)):
                 parked[s, v] = 0
-            p = purge_step[j]
+            d = min(int(start_h[j] // 24.0), n_days - 1)
+            started[d, v] += 1.0
+            minutes[d, v] += duration_min[j]
             end = min(p + 1, n_steps) if p >= 0 else 0
             while k < end:
                 if parked[k, v]:
@@ -318,8 +349,8 @@ def _lay_out(offsets, first, stop, purge_step, weight_q, n_steps, parked, purges
                 k += 1
             if 0 <= p < n_steps:
                 purges_per_step[p] += 1
-            if p >= 0:
-                soak = min(p + 1, n_steps - 1) if p + 1 < n_steps else soak
+                if p + 1 < n_steps:
+                    soak = p + 1
         while k < n_steps:
             if parked[k, v]:
                 soak_table[k, soak] += weight_q[v]
@@ -349,24 +380,23 @@ def step_events(trips: Trips, n_steps: int, n_days: int, tau_min: float,
     falls after the run.
     """
     n = trips.n_vehicles
-    first, stop, purge_step, retained = trip_step_effects(trips.start_h, trips.end_h,
-                                                          trips.duration_min, tau_min)
+    m = len(trips.start_h)
     parked = np.ones((n_steps, n), dtype=np.uint8)
     per_step = np.zeros(n_steps, dtype=np.int64)
+    purge_step, retained = np.empty(m, dtype=np.int64), np.empty(m)
     soak_table = np.zeros((n_steps, n_steps))
+    started, minutes = np.zeros((n_days, n)), np.zeros((n_days, n))
     weight_q = np.round((weight if weight is not None else np.zeros(n)) * SOAK_WEIGHT_SCALE)
-    _lay_out(trips.offsets, first, stop, purge_step, weight_q, n_steps, parked, per_step,
-             soak_table)
+    _lay_out(trips.offsets, np.ascontiguousarray(trips.start_h, dtype=float),
+             np.ascontiguousarray(trips.end_h, dtype=float),
+             np.ascontiguousarray(trips.duration_min, dtype=float), float(tau_min), weight_q,
+             n_steps, n_days, parked, per_step, purge_step, retained, soak_table,
+             started, minutes)
     purge_offsets = np.concatenate([[0], np.cumsum(per_step)]).astype(np.int64)
     purge_vehicle = np.zeros(purge_offsets[-1], dtype=np.int64)
     purge_retained = np.zeros(purge_offsets[-1])
     _fill_purges(trips.offsets, purge_step, retained, n_steps, purge_offsets, purge_vehicle,
                  purge_retained)
-    vehicle = np.repeat(np.arange(n), np.diff(trips.offsets))
-    day = np.minimum((trips.start_h // 24.0).astype(np.int64), n_days - 1) * n + vehicle
-    started = np.bincount(day, minlength=n_days * n).reshape(n_days, n).astype(float)
-    minutes = np.bincount(day, weights=trips.duration_min,
-                          minlength=n_days * n).reshape(n_days, n)
     return StepEvents(parked, purge_offsets, purge_vehicle, purge_retained, started, minutes,
                       soak_table, float(weight_q.sum()))
 

@@ -6,15 +6,45 @@ the car is driving. After the step whose interval holds b (the step itself, or t
 step), the load is multiplied by ``exp(−duration_min / τ)``; trips ending in the same step apply
 in their order. The other hours run as MODEL.md §3, with the backpurge retention of the day's
 profile (not of the hours the car was parked). Hot soak and running loss are out of scope.
+
+:func:`trip_step` is the rule for one trip, compiled so that the activity layout
+(:mod:`fleetsim.activity`) calls it inside its own compiled loop; :func:`trip_step_effects`
+applies it to arrays.
 """
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 
+@numba.njit(cache=True, nogil=True)
+def trip_step(start_h, end_h, duration_min, purge_time_constant_min):
+    """The rule for one trip: ``(skip_first, skip_stop, purge_step, retained)``.
+
+    Step index k is the step from clock hour k to k + 1. Steps ``skip_first <= k < skip_stop``
+    lie wholly inside [a, b] and are skipped; ``purge_step`` is the step holding b (−1 for a
+    trip ending at hour 0), after which the load is multiplied by ``retained`` =
+    ``exp(−duration_min / τ)`` (1 exactly for a 0-minute trip).
+    """
+    skip_first = math.ceil(start_h)  # the first step starting at or after a
+    skip_stop = max(math.floor(end_h), skip_first)  # steps ending by b
+    purge_step = math.ceil(end_h) - 1  # (t − 1, t] holds b for t = ceil(b)
+    retained = math.exp(-duration_min / purge_time_constant_min)
+    return skip_first, skip_stop, purge_step, retained
+
+
+@numba.njit(cache=True, nogil=True)
+def _apply(start_h, end_h, duration_min, tau, skip_first, skip_stop, purge_step, retained):
+    for j in range(start_h.shape[0]):
+        skip_first[j], skip_stop[j], purge_step[j], retained[j] = trip_step(
+            start_h[j], end_h[j], duration_min[j], tau)
+
+
 def trip_step_effects(start_h, end_h, duration_min, purge_time_constant_min):
-    """The park steps a trip skips and the step after which its drive purge applies.
+    """:func:`trip_step` over arrays of trips.
 
     Parameters
     ----------
@@ -27,19 +57,13 @@ def trip_step_effects(start_h, end_h, duration_min, purge_time_constant_min):
 
     Returns
     -------
-    skip_first, skip_stop : numpy.ndarray of int
-        Step indices ``skip_first <= k < skip_stop`` are skipped (step index k is the step from
-        clock hour k to k + 1; empty when the trip covers no whole step).
-    purge_step : numpy.ndarray of int
-        Index of the step holding b, after which the load is multiplied by ``retained``
-        (−1 for a trip ending at clock hour 0, before any step).
+    skip_first, skip_stop, purge_step : numpy.ndarray of int64
     retained : numpy.ndarray
-        ``exp(−duration_min / τ)``: 1 exactly for a 0-minute trip.
     """
-    a = np.asarray(start_h, dtype=float)
-    b = np.asarray(end_h, dtype=float)
-    skip_first = np.ceil(a).astype(np.int64)  # the first step starting at or after a
-    skip_stop = np.maximum(np.floor(b).astype(np.int64), skip_first)  # steps ending by b
-    purge_step = np.ceil(b).astype(np.int64) - 1  # (t − 1, t] holds b for t = ceil(b)
-    retained = np.exp(-np.asarray(duration_min, dtype=float) / purge_time_constant_min)
-    return skip_first, skip_stop, purge_step, retained
+    a = np.ascontiguousarray(start_h, dtype=float)
+    b = np.ascontiguousarray(end_h, dtype=float)
+    m = np.ascontiguousarray(duration_min, dtype=float)
+    out = (np.empty(len(a), np.int64), np.empty(len(a), np.int64), np.empty(len(a), np.int64),
+           np.empty(len(a)))
+    _apply(a, b, m, float(purge_time_constant_min), *out)
+    return out

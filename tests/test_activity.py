@@ -1,0 +1,229 @@
+"""Per-vehicle activity (issue 10): every vehicle drives its own days.
+
+The rule, as the issue states it: a trip occupies clock hours [a, b), a = 24·(day − 1) +
+start_min/60, b = a + duration_min/60; a park step (t − 1, t] wholly inside [a, b] is skipped;
+after the step whose interval holds b the load is multiplied by exp(−duration_min/τ), trips
+ending in one step in order. The reference below writes that out independently of fleetsim.
+"""
+
+from __future__ import annotations
+
+import math
+import textwrap
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import fleetsim
+from fleetsim.activity import moves_sample, moves_sample_trips, soak_persistence, step_events
+from fleetsim.cli import main
+from fleetsim.physics.vapor import tank_vapor_generated
+from fleetsim.scenario import parse_scenario
+
+from .conftest import scenario_text
+
+HOT = [65.0 + 40.0 * (1 - math.cos(2 * math.pi * h / 24)) / 2 for h in range(24)]
+TAU = 20.0
+
+
+def reference(trips, *, days=2, headspace=10.5, capacity=45.0, bp=0.35):
+    """Hour by hour, by the rule (and MODEL.md §3 with each day's own D_d)."""
+    temps = np.array([HOT[h % 24] for h in range(24 * days + 1)])
+    drops = np.maximum(0.0, temps[:-1] - temps[1:])
+    d_day = drops.reshape(days, 24).sum(axis=1)
+    load, daily_tvv, daily_purge = 0.0, np.zeros(days), np.zeros(days)
+    load_end = np.zeros(days)
+    spans = [(24 * (d - 1) + s / 60, 24 * (d - 1) + s / 60 + m / 60, m) for d, s, m in trips]
+    for k in range(24 * days):
+        t = k + 1
+        d = k // 24
+        driving = any(a <= t - 1 and t <= b for a, b, _ in spans)
+        if not driving:
+            if temps[t] > temps[t - 1]:
+                g = tank_vapor_generated(10.0, temps[t - 1], temps[t], headspace_gal=headspace)
+                total = load + g
+                load = min(total, capacity)
+                daily_tvv[d] += total - load
+            elif temps[t] < temps[t - 1]:
+                load = load - load * (1 - (1 - bp) ** (drops[k] / d_day[d]))
+        for _a, b, minutes in spans:
+            if t - 1 < b <= t or (b == 0 and t == 1):
+                purged = load * (1.0 - math.exp(-minutes / TAU))
+                load -= purged
+                daily_purge[d] += purged
+        load_end[d] = load
+    return daily_tvv, daily_purge, load_end
+
+
+def run_with_trips(tmp_path, trips, *, days=2, engine="vectorized", name="a", extra=""):
+    (tmp_path / "car.csv").write_text("vehicle_id,headspace_gal,canister_g\ncar,10.5,45.0\n")
+    rows = "".join(f"car,{d},{s},{m}\n" for d, s, m in trips)
+    (tmp_path / "trips.csv").write_text("vehicle_id,day,start_min,duration_min\n" + rows)
+    groups = '[[groups]]\nname = "g"\ntable = "car.csv"\n'
+    text = scenario_text(groups, name=name, days=days, environment=f"ambient_f = {HOT}",
+                         engine=engine)
+    text += f'\n[activity]\ntrips = "trips.csv"\npurge_time_constant_min = {TAU}\n' + extra
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return fleetsim.run(fleetsim.load_scenario(path), tmp_path / f"out-{name}", figures=False)
+
+
+@pytest.mark.parametrize("trips", [
+    [(1, 600, 120)],                      # whole hours: 10:00-12:00, steps 10→11, 11→12 skipped
+    [(1, 615, 30)],                       # within one hour: nothing skipped, purge after 10→11
+    [(1, 1410, 90)],                      # 23:30 to 01:00: across midnight
+    [(1, 605, 10), (1, 630, 20)],         # two trips ending in the same hour, in order
+    [(1, 420, 45), (1, 1020, 75), (2, 480, 200)],
+])
+@pytest.mark.parametrize("engine", ["vectorized", "agents"])
+def test_hand_computed_trips(tmp_path, trips, engine):
+    r = run_with_trips(tmp_path, trips, engine=engine)
+    tvv, purge, load_end = reference(trips)
+    d = r.vehicle_daily
+    np.testing.assert_allclose(d.tvv_g, tvv, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(d.drive_purge_g, purge, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(d.load_end_g, load_end, rtol=1e-12, atol=1e-12)
+    assert d.trips.sum() == len(trips)
+    assert d.drive_min.sum() == pytest.approx(sum(m for _, _, m in trips))
+
+
+def test_whole_hour_trip_skips_its_steps(tmp_path):
+    r = run_with_trips(tmp_path, [(1, 600, 120)])
+    share = r.fleet_hourly.query("method == 'per-vehicle'").parked_share.to_numpy()
+    assert list(np.flatnonzero(share < 1)) == [10, 11]  # steps ending at hours 11 and 12
+    traces = r.traces
+    assert (traces.tvg_g.to_numpy()[10:12] == 0).all()
+
+
+def test_no_trips_is_exactly_the_parked_run(tmp_path):
+    with_table = run_with_trips(tmp_path, [], name="empty")
+    groups = '[[groups]]\nname = "g"\ntable = "car.csv"\n'
+    path = tmp_path / "parked.toml"
+    path.write_text(scenario_text(groups, name="parked", days=2, environment=f"ambient_f = {HOT}"))
+    parked = fleetsim.run(fleetsim.load_scenario(path), tmp_path / "p", figures=False)
+    cols = ["tvg_g", "tvv_g", "backpurge_g", "drive_purge_g", "load_end_g"]
+    pd.testing.assert_frame_equal(with_table.vehicle_daily[cols], parked.vehicle_daily[cols])
+    pd.testing.assert_frame_equal(with_table.comparison.drop(columns="drove_share"),
+                                  parked.comparison.drop(columns="drove_share"))
+
+
+def test_a_zero_minute_trip_changes_nothing(tmp_path):
+    base = run_with_trips(tmp_path, [(1, 900, 30)], name="one")
+    more = run_with_trips(tmp_path, [(1, 300, 0), (1, 900, 30), (2, 61, 0)], name="zeros")
+    cols = ["tvg_g", "tvv_g", "backpurge_g", "drive_purge_g", "load_end_g"]
+    pd.testing.assert_frame_equal(base.vehicle_daily[cols], more.vehicle_daily[cols])
+
+
+def test_full_purge_trip_agrees_with_the_aggregate_of_one_vehicle(tmp_path):
+    """One ideal vehicle whose trip empties the canister: the aggregate's soak after the trip
+    starts from X = 0, so both methods vent the same every hour."""
+    (tmp_path / "car.csv").write_text("vehicle_id,headspace_gal,canister_g\ncar,10.5,45.0\n")
+    (tmp_path / "trips.csv").write_text("vehicle_id,day,start_min,duration_min\ncar,2,300,60\n")
+    groups = '[[groups]]\nname = "g"\ntable = "car.csv"\n'
+    text = scenario_text(groups, name="full", days=3, environment=f"ambient_f = {HOT}")
+    text += '\n[activity]\ntrips = "trips.csv"\npurge_time_constant_min = 1e-3\n'
+    path = tmp_path / "full.toml"
+    path.write_text(text)
+    h = fleetsim.run(fleetsim.load_scenario(path), tmp_path / "o", figures=False).fleet_hourly
+    pv = h[h.method == "per-vehicle"].tvv_g.to_numpy()
+    agg = h[h.method == "aggregate"].tvv_g.to_numpy()
+    assert pv.sum() > 5
+    np.testing.assert_allclose(agg, pv, atol=1e-9)
+
+
+# ------------------------------------------------------------------------------------------------
+
+
+def sampled(tmp_path, n=600, days=3, name="s", extra="", chunk=None, engine=None):
+    groups = textwrap.dedent(f"""
+        [[groups]]
+        name = "g"
+        vehicles = {n}
+        tank_gal = 19.1
+        canister_g = {{ dist = "uniform", low = 40.0, high = 140.0 }}
+        capacity_fraction = {{ dist = "uniform", low = 0.4, high = 1.1 }}
+        """)
+    text = scenario_text(groups, name=name, days=days,
+                         fuel="rvp_psi = 9.0\nethanol_pct = 10.0")
+    text += '\n[activity]\nsource = "moves-sample"\nfirst_day = "friday"\n' + extra
+    return fleetsim.run(parse_scenario(text), tmp_path / f"{name}-{chunk}-{engine}",
+                        figures=False, chunk_size=chunk, engine=engine)
+
+
+def test_moves_sample_is_chunk_and_engine_invariant(tmp_path):
+    whole = sampled(tmp_path, n=9000, chunk=250_000)
+    pieces = sampled(tmp_path, n=9000, chunk=4096)
+    for table in ("vehicle_daily.parquet", "fleet_hourly.parquet", "comparison.parquet"):
+        assert (whole.path / table).read_bytes() == (pieces.path / table).read_bytes(), table
+    agents = sampled(tmp_path, n=150, engine="agents", name="ag")
+    vector = sampled(tmp_path, n=150, engine="vectorized", name="ag")
+    cols = ["tvg_g", "tvv_g", "backpurge_g", "drive_purge_g", "load_end_g", "trips"]
+    pd.testing.assert_frame_equal(agents.vehicle_daily[cols], vector.vehicle_daily[cols])
+
+
+def test_mass_balance_with_activity(tmp_path):
+    d = sampled(tmp_path).vehicle_daily
+    by = d.groupby("vehicle_id")
+    last = d.loc[by["day"].idxmax()].set_index("vehicle_id")
+    rhs = by.tvv_g.sum() + by.backpurge_g.sum() + by.drive_purge_g.sum() + last.load_end_g
+    np.testing.assert_allclose(by.tvg_g.sum(), rhs, rtol=1e-10)
+    assert d.drive_purge_g.sum() > 0 and d.trips.sum() > 0
+
+
+def test_soak_persistence_statistics():
+    n, days = 60_000, 5
+    trips = moves_sample_trips(99, 0, 0, n, days, "monday")
+    started = step_events(trips, 24 * days, days, TAU).trips_started > 0
+    f1 = moves_sample()[5].no_start_share
+    assert f1 == pytest.approx(0.1267, abs=1e-4)
+    sigma = math.sqrt(f1 * (1 - f1) / n)
+    assert abs((~started[0]).mean() - f1) < 4 * sigma
+    persist = soak_persistence()
+    np.testing.assert_allclose(persist, [0.86, 0.87, 0.91, 0.93])
+    # Parked yesterday after driving the day before: stays parked with F of soak day 2.
+    one = started[0] & ~started[1]
+    stay = (~started[2][one]).mean()
+    assert abs(stay - 0.86) < 4 * math.sqrt(0.86 * 0.14 / one.sum())
+    two = ~started[0] & ~started[1]  # parked two whole days (day 1's F1, then F2)
+    stay2 = (~started[2][two]).mean()
+    assert abs(stay2 - 0.87) < 4 * math.sqrt(0.87 * 0.13 / two.sum())
+    # A started day takes a started sample day: about six trips.
+    per_started = trips.offsets[-1] / started.sum()
+    assert 5.0 < per_started < 6.5
+
+
+@pytest.mark.parametrize("rows, message", [
+    ("car,1,600,60\ncar,1,630,10\n", "row 3 column start_min: overlaps"),
+    ("bus,1,600,60\n", "row 2 column vehicle_id: not a vehicle of the fleet"),
+    ("car,1,600,-5\n", "row 2 column duration_min: must be >= 0"),
+    ("car,3,600,60\n", "row 2 column day: must be a whole day of the run"),
+    ("car,2,1400,120\n", "row 2 column duration_min: the trip ends after the run"),
+])
+def test_bad_trip_tables(tmp_path, capsys, rows, message):
+    (tmp_path / "car.csv").write_text("vehicle_id,headspace_gal,canister_g\ncar,10.5,45.0\n")
+    (tmp_path / "trips.csv").write_text("vehicle_id,day,start_min,duration_min\n" + rows)
+    groups = '[[groups]]\nname = "g"\ntable = "car.csv"\n'
+    text = scenario_text(groups, name="bad", days=2) + '\n[activity]\ntrips = "trips.csv"\n'
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("fleetsim: error: activity.trips: trips.csv: ") and message in err, err
+    assert len(err.splitlines()) == 1
+
+
+def test_activity_and_fleet_events_together_is_an_error(tmp_path):
+    from fleetsim.errors import FleetsimInputError
+
+    events = '\n[[events]]\ntype = "park"\nhours = 24\n'
+    text = scenario_text(events=events) + '\n[activity]\nsource = "moves-sample"\n'
+    with pytest.raises(FleetsimInputError, match="^activity: "):
+        parse_scenario(text)
+
+
+def test_activity_is_recorded(tmp_path):
+    r = sampled(tmp_path, n=50)
+    assert set(r.vehicles.activity) == {"moves-sample (first day friday)"}
+    assert r.manifest["purge_time_constant_min"] == 20.0
+    assert r.comparison.drove_share.between(0, 1).all()
