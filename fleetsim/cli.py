@@ -14,6 +14,19 @@ from pathlib import Path
 
 from fleetsim.errors import FleetsimInputError, FleetsimWarning
 
+DESCRIPTION = """\
+Simulate evaporative emissions of parked vehicle fleets, every vehicle its own agent (its tank,
+carbon canister and real-world capacity), and compare them with EPA's aggregate DELTA/MOVES
+method on the same fleet: TVG-TVV curves, rotated-hyperbola fits and a MOVES cumTVVCoeffs
+export. Units: °F, psi, inHg, gallons, grams, minutes."""
+EPILOG = """\
+examples:
+  fleetsim run scenarios/e77-nonideal.toml          # writes outputs/e77-nonideal/
+  fleetsim validate my-fleet.toml                   # check a scenario without running it
+  fleetsim plot outputs/e77-nonideal                # redraw a run's figures
+Exit status: 0 done, 2 bad input (one line on stderr names the key), 1 an internal error,
+128 + N interrupted by signal N. Docs: README.md, scenarios/README.md, docs/."""
+
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL = 1
 
@@ -64,6 +77,21 @@ def _percent(diff, base) -> list:
             for d, b in zip(diff, base)]
 
 
+def _model_year_table(comparison, parents) -> list[str]:
+    """Per model year and fleet, per vehicle per day: every vehicle, MOVES' own method on MOVES'
+    curves, the aggregate on fleetsim's fitted curves, and the difference."""
+    mean = comparison.groupby("group", sort=False)[
+        ["per_vehicle_tvv_g", "aggregate_published_tvv_g", "aggregate_fit_tvv_g"]].mean()
+    mean = mean.reset_index().rename(columns={
+        "group": "model year", "per_vehicle_tvv_g": "every vehicle",
+        "aggregate_published_tvv_g": "MOVES (its curves)", "aggregate_fit_tvv_g": "agg on fit"})
+    mean["MOVES vs every vehicle %"] = _percent(mean["MOVES (its curves)"] - mean["every vehicle"],
+                                               mean["every vehicle"])
+    order = [*[g for g in mean["model year"] if g not in parents], *parents]
+    mean = mean.set_index("model year").loc[order].reset_index()
+    return ["Per model year and for the fleet, TVV per vehicle per day [g]:", _fmt_table(mean), ""]
+
+
 def _summary_text(result) -> str:
     s = result.summary.copy()
     moves = result.manifest.get("aggregate_convention") == "moves"
@@ -83,6 +111,12 @@ def _summary_text(result) -> str:
              _fmt_table(table), "",
              f"Daily TVV per vehicle [g]: every vehicle simulated vs the aggregate "
              f"method{convention}:"]
+    parents = {g.parent for g in result.scenario.groups if g.parent}
+    if parents:
+        lines[-1:-1] = _model_year_table(comparison, parents)
+        comparison = comparison[comparison.group.isin(parents)]  # the fleets' daily rows
+        lines[-1] = (f"Daily TVV per vehicle [g] of each MOVES fleet (its model years weighted "
+                     f"by MOVES' age distribution): every vehicle vs the aggregate{convention}:")
     cmp = comparison[["group", "day", "per_vehicle_tvv_g", "aggregate_tvv_g",
                       "aggregate_fit_tvv_g"]].rename(columns={
                           "per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
@@ -152,8 +186,12 @@ def cmd_validate(args) -> int:
     scenario = load_scenario(args.scenario)
     plan, timeline = preflight(scenario, sample=True)  # tables, every draw, the timeline
     n = len(scenario.groups)
+    env = scenario.environment
+    where = f" ({env.moves_zone})" if env.moves_zone else ""
     print(f"{args.scenario}: ok — scenario {scenario.name!r}, {n} group{'s' * (n != 1)}, "
-          f"{plan.n_vehicles:,} vehicles, {scenario.total_hours} clock hours")
+          f"{plan.n_vehicles:,} vehicles, {scenario.total_hours} clock hours; tank temperature "
+          f"{timeline.tank_f.min():.1f}–{timeline.tank_f.max():.1f} °F, ambient profile "
+          f"{min(env.ambient_f):.1f}–{max(env.ambient_f):.1f} °F{where}")
     return 0
 
 
@@ -195,49 +233,76 @@ def cmd_sweep(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="fleetsim", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    from fleetsim import __version__
+
+    p = argparse.ArgumentParser(prog="fleetsim", description=DESCRIPTION, epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"fleetsim {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def engine_options(sp):
         sp.add_argument("--engine", choices=("vectorized", "agents", "dask"),
-                        help="override the scenario's engine")
-        sp.add_argument("--workers", type=int, help="dask: local cluster workers")
-        sp.add_argument("--scheduler", help="dask: address of an existing scheduler")
+                        help="override the scenario's engine: vectorized (fast, default), "
+                             "agents (one SimPy process per vehicle) or dask (a cluster)")
+        sp.add_argument("--workers", type=int, metavar="N",
+                        help="with --engine dask: workers of the local cluster (default 2)")
+        sp.add_argument("--scheduler", metavar="ADDRESS",
+                        help="with --engine dask: address of an existing scheduler, e.g. "
+                             "tcp://host:8786")
 
-    r = sub.add_parser("run", help="run a scenario and write its output folder")
-    r.add_argument("scenario")
-    r.add_argument("--out", help="output folder (default outputs/<scenario name>)")
-    r.add_argument("--force", action="store_true", help="replace an existing output folder")
+    def out_options(sp, default: str):
+        sp.add_argument("--out", metavar="DIR", help=f"output folder (default {default}); "
+                        "it must not exist, unless --force")
+        sp.add_argument("--force", action="store_true",
+                        help="replace the output folder if it is a fleetsim run folder (never "
+                             "any other folder)")
+
+    r = sub.add_parser("run", help="run a scenario and write its output folder",
+                       description="Run a scenario file and write its run folder: Parquet "
+                                   "tables, figures, manifest and MOVES export.")
+    r.add_argument("scenario", help="scenario file (TOML; scenarios/README.md)")
+    out_options(r, "outputs/<scenario name>")
     engine_options(r)
     r.add_argument("--hourly-vehicles", action="store_true",
-                   help="also write per-vehicle hourly rows (large)")
-    r.add_argument("--chunk-size", type=int, help="vehicles per chunk (bounded memory)")
+                   help="also write vehicle_hourly.parquet, one row per vehicle and hour "
+                        "(large: 8 columns × vehicles × hours)")
+    r.add_argument("--chunk-size", type=int, metavar="N",
+                   help="vehicles simulated at a time (memory; results do not depend on it; "
+                        "default 250,000)")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.set_defaults(func=cmd_run)
 
-    v = sub.add_parser("validate", help="check a scenario file without running it")
-    v.add_argument("scenario")
+    v = sub.add_parser("validate", help="check a scenario (or sweep) file without running it")
+    v.add_argument("scenario", help="scenario or sweep file (TOML)")
     v.set_defaults(func=cmd_validate)
 
     pl = sub.add_parser("plot", help="(re)draw the figures of a run folder")
-    pl.add_argument("run_dir")
+    pl.add_argument("run_dir", help="a run folder written by fleetsim run")
     pl.set_defaults(func=cmd_plot)
 
-    rc = sub.add_parser("reconstruct", help="SHED record -> TVG–TVV points and breakthrough")
-    rc.add_argument("record", help="CSV with columns time_h, temp_f, breakthrough_g")
-    rc.add_argument("--rvp-psi", type=float, required=True)
-    rc.add_argument("--ethanol-pct", type=float, default=0.0)
-    rc.add_argument("--pressure-inhg", type=float, default=29.069)
-    rc.add_argument("--headspace-gal", type=float, required=True)
-    rc.add_argument("--canister-g", type=float, required=True)
-    rc.add_argument("--out", help="output folder (default: beside the record, <name>-tvg-tvv)")
-    rc.add_argument("--force", action="store_true")
+    rc = sub.add_parser("reconstruct", help="SHED record -> TVG–TVV points and breakthrough",
+                        description="Turn a SHED test record into TVG–TVV points, its 2 % "
+                                    "breakthrough point and capacity fraction (report V.b–c).")
+    rc.add_argument("record", help="CSV with columns time_h [h], temp_f [°F], breakthrough_g "
+                                   "[g, cumulative]")
+    rc.add_argument("--rvp-psi", type=float, required=True, metavar="PSI",
+                    help="Reid vapor pressure of the test fuel [psi]")
+    rc.add_argument("--ethanol-pct", type=float, default=0.0, metavar="PCT",
+                    help="ethanol content of the fuel [%% by volume] (default 0)")
+    rc.add_argument("--pressure-inhg", type=float, default=29.069, metavar="INHG",
+                    help="barometric pressure [inHg] (default 29.069, MOVES' low altitude)")
+    rc.add_argument("--headspace-gal", type=float, required=True, metavar="GAL",
+                    help="tank headspace = tank size × (1 − fill) [gal]")
+    rc.add_argument("--canister-g", type=float, required=True, metavar="G",
+                    help="rated canister capacity [g]")
+    out_options(rc, "beside the record, <name>-tvg-tvv")
     rc.set_defaults(func=cmd_reconstruct)
 
-    sw = sub.add_parser("sweep", help="run a base scenario over a grid of overrides")
-    sw.add_argument("sweep")
-    sw.add_argument("--out")
-    sw.add_argument("--force", action="store_true")
+    sw = sub.add_parser("sweep", help="run a base scenario over a grid of overrides",
+                        description="Run a sweep file: one run per point of a grid or list of "
+                                    "overrides of a base scenario.")
+    sw.add_argument("sweep", help="sweep file (TOML; scenarios/README.md)")
+    out_options(sw, "outputs/<sweep name>")
     engine_options(sw)
     sw.set_defaults(func=cmd_sweep)
     return p

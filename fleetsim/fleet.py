@@ -51,6 +51,8 @@ class FleetChunk:
     rvp_psi: np.ndarray
     ethanol_pct: np.ndarray
     backpurge_fraction: np.ndarray
+    #: share of each warming hour's TVG a leaking vehicle vents directly (0: no leak)
+    leak_share: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.vehicle_id)
@@ -59,6 +61,16 @@ class FleetChunk:
     def effective_capacity_g(self) -> np.ndarray:
         """f·K [g]."""
         return self.capacity_fraction * self.canister_g
+
+    @property
+    def leaking(self) -> np.ndarray:
+        """1.0 for a leaking vehicle, else 0.0 (its weighted mean is the leaking share)."""
+        return (self.leaks > 0).astype(float)
+
+    @property
+    def leaks(self) -> np.ndarray:
+        """Per-vehicle leak share (zeros when the group has no leaks)."""
+        return self.leak_share if self.leak_share is not None else np.zeros(len(self))
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {f.name: getattr(self, f.name) for f in fields(self)
@@ -105,8 +117,14 @@ class FleetPlan:
                               dtype=np.int64))
         if self.text_ids:
             ids = ids.astype(str).astype(object)
-        return _assemble(self.scenario, group, gi, start, stop, values,
-                         within * self.group_shares[gi], ids)
+        chunk = _assemble(self.scenario, group, gi, start, stop, values,
+                          within * self.group_shares[gi], ids)
+        if group.moves is not None:
+            from fleetsim.moves.fleet import leak_draws
+
+            leaking = leak_draws(self.scenario.seed, gi, start, stop, group.moves.leak_fraction)
+            chunk.leak_share = np.where(leaking, group.moves.leak_share, 0.0)
+        return chunk
 
 
 def plan_fleet(scenario: Scenario) -> FleetPlan:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -25,8 +26,21 @@ METHOD_COLORS = {"per-vehicle": "tab:blue", "aggregate": "tab:orange",
                  "aggregate-fit": "tab:red", "aggregate-published": "0.3"}
 
 
+#: At most this many group panels per figure (a MOVES fleet has ~40 model years): an even
+#: spread of the groups, so a figure stays readable and cheap.
+MAX_PANELS = 12
+
+
+def _spread(groups: list, limit: int = MAX_PANELS) -> list:
+    if len(groups) <= limit:
+        return groups
+    picks = np.unique(np.linspace(0, len(groups) - 1, limit).round().astype(int))
+    return [groups[i] for i in picks]
+
+
 def _panels(groups, height: float):
-    """One panel per group, three to a row."""
+    """One panel per group (an even spread of at most MAX_PANELS), three to a row."""
+    groups = _spread(list(groups))
     cols = min(len(groups), 3)
     rows = (len(groups) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, height * rows), squeeze=False)
@@ -37,26 +51,54 @@ def _panels(groups, height: float):
 
 def _save(fig, path: Path, title: str | None = None) -> None:
     if title:
-        fig.suptitle(title)
+        # Wrapped to the figure's width, so a one-panel figure shows its whole title.
+        width_chars = max(30, int(fig.get_figwidth() * 11))
+        fig.suptitle(textwrap.fill(title, width_chars), fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def plot_curves(curves: pd.DataFrame, path: Path) -> None:
-    fig, panels = _panels(list(dict.fromkeys(curves["group"])), 4.2)
+#: Drawing order: the curves the figure is about last, on top.
+_ORDER = ("simulated", "published", "fit-slope1", "fit", "normalized", "weighted")
+
+
+def _draw_curves(ax, sub: pd.DataFrame, published: str | None, limit: float | None = None):
+    for source in _ORDER:
+        style = dict(STYLE[source])
+        part = sub[sub["source"] == source]
+        if limit is not None:
+            part = part[part["tvg_g"] <= limit]
+        if source == "simulated":
+            part = part[part["weight_share"] >= 0.5]
+        if source == "published" and published:
+            style["label"] = f"published set {published}"
+        if not len(part):
+            continue
+        if "tvv_p05_g" in part and part["tvv_p05_g"].notna().any():
+            ax.fill_between(part["tvg_g"], part["tvv_p05_g"], part["tvv_p95_g"],
+                            color=style["color"], alpha=0.25, lw=0, zorder=1,
+                            label=f"{source}: bootstrap 5–95 %")
+        ax.plot(part["tvg_g"], part["tvv_g"], zorder=2 + _ORDER.index(source), **style)
+
+
+def plot_curves(curves: pd.DataFrame, path: Path, published: dict | None = None,
+                capacity: dict | None = None) -> None:
+    """Each group's curves, with a zoomed panel of the knee (up to 2.5 K̄) where the
+    simulated points lie."""
+    fig, panels = _panels(list(dict.fromkeys(curves["group"])), 4.4)
     for ax, group in panels:
         sub = curves[curves["group"] == group]
-        for source, style in STYLE.items():
-            part = sub[sub["source"] == source]
-            if source == "simulated":
-                part = part[part["weight_share"] >= 0.5]
-            if len(part):
-                ax.plot(part["tvg_g"], part["tvv_g"], **style)
-            if "tvv_p05_g" in part and part["tvv_p05_g"].notna().any():
-                ax.fill_between(part["tvg_g"], part["tvv_p05_g"], part["tvv_p95_g"],
-                                color=style["color"], alpha=0.2, lw=0,
-                                label=f"{source}: bootstrap 5–95 %")
+        name = (published or {}).get(group)
+        _draw_curves(ax, sub, name)
+        k_bar = (capacity or {}).get(group)
+        if k_bar:
+            inset = ax.inset_axes([0.55, 0.08, 0.42, 0.42])
+            _draw_curves(inset, sub, name, limit=2.5 * k_bar)
+            inset.set_xlim(0, 2.5 * k_bar)
+            inset.set_title(f"knee, to 2.5 K̄ = {2.5 * k_bar:.0f} g", fontsize=7)
+            inset.tick_params(labelsize=6)
+            inset.grid(alpha=0.3)
         ax.set_title(group)
         ax.set_xlabel("cumulative TVG [g]")
         ax.set_ylabel("cumulative TVV [g]")
@@ -89,6 +131,8 @@ def plot_normalized(curves: pd.DataFrame, fractions: pd.DataFrame, capacity: dic
 
 
 def plot_daily(comparison_hourly: pd.DataFrame, path: Path) -> None:
+    """Daily TVV per vehicle by method. Where the methods differ by more than 20× (a published
+    set far from the fleet), the axis is logarithmic so every bar can still be read."""
     daily = comparison_hourly.groupby(["group", "day", "method"], sort=False)["tvv_g"].sum()
     fig, panels = _panels(list(dict.fromkeys(comparison_hourly["group"])), 3.8)
     for ax, group in panels:
@@ -98,25 +142,36 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path) -> None:
         for i, m in enumerate(methods):
             ax.bar(table.index + (i - (len(methods) - 1) / 2) * width, table[m], width,
                    color=METHOD_COLORS[m], label=m)
+        positive = table[methods].to_numpy()
+        positive = positive[positive > 0]
+        if len(positive) and positive.max() > 20 * np.median(positive):
+            ax.set_yscale("symlog", linthresh=max(float(positive.min()), 1e-3))
+            ax.set_ylabel("TVV per vehicle [g/day], log scale")
+        else:
+            ax.set_ylabel("TVV per vehicle [g/day]")
         ax.set_title(group)
         ax.set_xlabel("day")
-        ax.set_ylabel("TVV per vehicle [g/day]")
         ax.set_xticks(table.index)
         ax.grid(alpha=0.3, axis="y")
     panels[0][0].legend(fontsize=7)
     _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method")
 
 
-def plot_traces(traces: pd.DataFrame, path: Path, per_group: int = 12) -> None:
+def plot_traces(traces: pd.DataFrame, path: Path, per_group: int = 8) -> None:
+    """Canister loads of a few traced vehicles; each one's f·K is the dotted line of its own
+    colour, and the legend names the vehicle and its f·K."""
     fig, panels = _panels(list(dict.fromkeys(traces["group"])), 3.8)
+    colours = plt.get_cmap("tab10").colors
     for ax, group in panels:
         sub = traces[traces["group"] == group]
-        for i, (_, part) in enumerate(sub.groupby("vehicle_id", sort=False)):
+        for i, (vid, part) in enumerate(sub.groupby("vehicle_id", sort=False)):
             if i >= per_group:
                 break
-            line, = ax.plot(part["hour"], part["load_g"], lw=1)
-            ax.axhline(part["effective_capacity_g"].iloc[0], color=line.get_color(), lw=0.5,
-                       ls=":")
+            capacity = part["effective_capacity_g"].iloc[0]
+            line, = ax.plot(part["hour"], part["load_g"], lw=1, color=colours[i % 10],
+                            label=f"{vid}: f·K {capacity:.0f} g")
+            ax.axhline(capacity, color=line.get_color(), lw=0.8, ls=":")
+        ax.legend(fontsize=6, ncol=2, loc="lower right")
         ax.set_title(f"{group}: canister load (dotted: f·K)")
         ax.set_xlabel("hour of the run")
         ax.set_ylabel("load [g]")
@@ -138,6 +193,34 @@ def _read(run_dir: Path, name: str, reader=pd.read_parquet, **options) -> pd.Dat
                                  "scenario to rewrite the folder") from None
 
 
+def plot_model_years(comparison: pd.DataFrame, path: Path) -> bool:
+    """Per model year of each MOVES fleet: every vehicle simulated against MOVES' own method on
+    MOVES' curves and the aggregate on the fitted curves (TVV per vehicle per day)."""
+    mine = comparison[comparison.group.str.contains("/MY", regex=False)]
+    if mine.empty:
+        return False
+    mean = mine.groupby("group", sort=False)[["per_vehicle_tvv_g", "aggregate_published_tvv_g",
+                                              "aggregate_fit_tvv_g"]].mean()
+    fleets = sorted({g.split("/MY")[0] for g in mean.index})
+    fig, axes = plt.subplots(len(fleets), 1, figsize=(9.0, 3.6 * len(fleets)), squeeze=False)
+    for ax, fleet in zip(axes[:, 0], fleets):
+        part = mean[[g.startswith(f"{fleet}/MY") for g in mean.index]]
+        years = [int(g.split("/MY")[1]) for g in part.index]
+        ax.plot(years, part.per_vehicle_tvv_g, "o-", color="tab:blue", ms=3,
+                label="every vehicle simulated")
+        ax.plot(years, part.aggregate_published_tvv_g, "s--", color="0.3", ms=3,
+                label="MOVES' method on MOVES' curves")
+        ax.plot(years, part.aggregate_fit_tvv_g, "^:", color="tab:red", ms=3,
+                label="aggregate on fleetsim's fitted curves")
+        ax.set_title(f"{fleet}: TVV by model year", loc="left")
+        ax.set_xlabel("model year")
+        ax.set_ylabel("TVV per vehicle [g/day]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    _save(fig, path)
+    return True
+
+
 def plot_run(run_dir) -> list[Path]:
     """Draw every figure of a run folder into ``run_dir/figures``; return the files.
 
@@ -155,7 +238,11 @@ def plot_run(run_dir) -> list[Path]:
     out.mkdir(exist_ok=True)
     files = [out / "tvg_tvv_curves.png", out / "normalized_curves.png",
              out / "daily_tvv_by_method.png", out / "load_traces.png"]
-    plot_curves(curves, files[0])
+    fits = _read(run_dir, "fits.parquet")
+    published = dict(zip(fits.loc[fits.kind == "published", "group"],
+                         fits.loc[fits.kind == "published", "curve_name"]))
+    plot_curves(curves, files[0], published,
+                dict(zip(coeffs["group"], coeffs["averageCanisterCapacity"])))
     first = traces.drop_duplicates(["group", "vehicle_id"])[["group", "capacity_fraction"]]
     plot_normalized(curves, first, dict(zip(coeffs["group"], coeffs["averageCanisterCapacity"])),
                     files[1])
@@ -164,4 +251,7 @@ def plot_run(run_dir) -> list[Path]:
         plot_traces(traces, files[3])
     else:
         files.pop()
+    comparison = _read(run_dir, "comparison.parquet")
+    if plot_model_years(comparison, out / "model_years.png"):
+        files.append(out / "model_years.png")
     return files

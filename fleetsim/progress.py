@@ -1,35 +1,27 @@
-"""A plain progress bar on stderr, shown only on a terminal and only once a run passes 2 s."""
+"""The run's progress bar: tqdm's (``tqdm.auto``: a terminal bar, or a widget in notebooks),
+shown only where someone watches (a terminal by default) and only once a run passes 2 s."""
 
 from __future__ import annotations
 
 import sys
-import time
+
+from tqdm.auto import tqdm
 
 
 class Progress:
+    """Vehicle-hours done of a run; ``advance`` as chunks finish, ``close`` at the end."""
+
     def __init__(self, total: float, label: str, *, enabled: bool | None = None,
                  delay_s: float = 2.0, stream=None):
-        self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty() if enabled is None else enabled
-        self.total, self.label, self.delay_s = max(total, 1e-300), label, delay_s
-        self.done = 0.0
-        self.start = time.perf_counter()
-        self.shown = False
+        stream = stream or sys.stderr
+        enabled = stream.isatty() if enabled is None else enabled
+        self.bar = tqdm(total=max(total, 1e-300), desc=label, file=stream, disable=not enabled,
+                        delay=delay_s, unit="veh-h", unit_scale=True, leave=True,
+                        bar_format="{desc} [{bar:30}] {percentage:5.1f}%  {elapsed} elapsed, "
+                                   "~{remaining} left")
 
     def advance(self, amount: float) -> None:
-        self.done += amount
-        elapsed = time.perf_counter() - self.start
-        if not self.enabled or elapsed < self.delay_s:
-            return
-        frac = min(self.done / self.total, 1.0)
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
-        bar = "#" * int(30 * frac)
-        self.stream.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  "
-                          f"{elapsed:6.1f}s elapsed, ~{eta:5.1f}s left")
-        self.stream.flush()
-        self.shown = True
+        self.bar.update(amount)
 
     def close(self) -> None:
-        if self.shown:
-            self.stream.write("\n")
-            self.stream.flush()
+        self.bar.close()

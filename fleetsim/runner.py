@@ -109,16 +109,26 @@ def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine
                             events=None if events is None or events.trivial else events)
 
 
+def moves_columns(chunk: FleetChunk, moves) -> dict:
+    """model_year, age, leaking and tvv_equation of a MOVES fleet's vehicles (else empty)."""
+    n = len(chunk)
+    return {"model_year": np.full(n, moves.model_year if moves else -1, dtype=np.int32),
+            "age": np.full(n, moves.age if moves else -1, dtype=np.int32),
+            "leaking": chunk.leaks > 0,
+            "tvv_equation": np.full(n, moves.tvv_equation if moves else "", dtype=object)}
+
+
 def chunk_tables(chunk: FleetChunk, res: ChunkResult, n_days: int,
                  events: StepEvents | None = None,
-                 activity: str = "fleet-events") -> tuple[dict, dict]:
+                 activity: str = "fleet-events", moves=None) -> tuple[dict, dict]:
     """The rows of vehicles.parquet and vehicle_daily.parquet for one chunk."""
     n = len(chunk)
     group = np.full(n, chunk.group, dtype=object)
     vehicles = {"vehicle_id": chunk.vehicle_id, "group": group,
                 **{c: getattr(chunk, c) for c in _VEHICLE_COLUMNS},
                 "effective_capacity_g": chunk.effective_capacity_g,
-                "activity": np.full(n, activity, dtype=object)}
+                "activity": np.full(n, activity, dtype=object),
+                **moves_columns(chunk, moves)}
     daily = {"vehicle_id": np.repeat(chunk.vehicle_id, n_days),
              "group": np.repeat(group, n_days),
              "day": np.tile(np.arange(1, n_days + 1, dtype=np.int32), n)}
@@ -255,7 +265,8 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
                 if sink is not None:
                     sink.flush()
                 vehicles, daily = chunk_tables(chunk, res, timeline.n_days, events,
-                                               activity.describe(scenario))
+                                               activity.describe(scenario),
+                                               scenario.groups[gi].moves)
                 writer.append("vehicles", vehicles)
                 writer.append("vehicle_daily", daily)
                 totals[gi].add(summarize(chunk, res, events))

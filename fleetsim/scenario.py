@@ -91,6 +91,9 @@ class Group:
     published_curve: str | None = None  # for the aggregate-published method and comparisons
     average_capacity_g: float | None = None  # K̄; default: the weighted mean canister_g
     published_capacity_g: float | None = None
+    moves_fleet: tuple[int, int] | None = None  # (source_type, year) before expansion
+    moves: Any = None  # fleetsim.moves.fleet.MovesKey of a model-year group
+    parent: str | None = None  # the MOVES fleet group a model-year group came from
 
     def attribute(self, key: str, default=None):
         return dict(self.attributes).get(key, default)
@@ -108,6 +111,8 @@ class Environment:
     pressure_inhg: float
     ambient_f: tuple[float, ...]
     tank_temperature: str = "ambient"
+    relative_humidity_pct: tuple[float, ...] | None = None  # moves_zone only (information)
+    moves_zone: str | None = None  # the zone's label, e.g. "AZ state zone 40000, month 7"
 
 
 @dataclass(frozen=True)
@@ -307,10 +312,22 @@ def _environment(t: _Table) -> Environment:
              f"{HIGH_ALTITUDE_PRESSURE_INHG:g}–{LOW_ALTITUDE_PRESSURE_INHG:g} inHg, so "
              "Wade–Reddy is extrapolated (29.92 inHg gives about 9 % less TVG); for sea level "
              'give altitude = "low" (29.069 inHg)')
-    if t.has("ambient_f") == t.has("diurnal"):
-        raise FleetsimInputError(f"{t.key('ambient_f')}: give exactly one of ambient_f "
-                                 "(hourly °F, 24·n values) or diurnal = {min_f, max_f, shape}")
-    if t.has("ambient_f"):
+    given = [k for k in ("ambient_f", "diurnal", "moves_zone") if t.has(k)]
+    if len(given) != 1:
+        raise FleetsimInputError(f"{t.key(given[1] if len(given) > 1 else 'ambient_f')}: give "
+                                 "exactly one of ambient_f (hourly °F, 24·n values), diurnal = "
+                                 "{min_f, max_f, shape} or moves_zone = {state | county, month}")
+    humidity = zone_label = None
+    if t.has("moves_zone"):
+        from fleetsim.moves.weather import zone_weather
+
+        z = _Table(t.raw("moves_zone"), t.key("moves_zone"))
+        weather = zone_weather(state=z.raw("state"), county=z.raw("county"),
+                               month=z.raw("month"), key=z.path)
+        z.finish()
+        ambient, humidity, zone_label = (weather.temperature_f, weather.relative_humidity_pct,
+                                         weather.label)
+    elif t.has("ambient_f"):
         values = t.raw("ambient_f")
         key = t.key("ambient_f")
         if not isinstance(values, list) or not values or len(values) % 24:
@@ -328,7 +345,8 @@ def _environment(t: _Table) -> Environment:
         ambient = diurnal_profile(low, high, shape)
     model = t.string("tank_temperature", "ambient", choices=TANK_TEMPERATURE_MODELS)
     t.finish()
-    return Environment(pressure_inhg=pressure, ambient_f=ambient, tank_temperature=model)
+    return Environment(pressure_inhg=pressure, ambient_f=ambient, tank_temperature=model,
+                       relative_humidity_pct=humidity, moves_zone=zone_label)
 
 
 def diurnal_profile(min_f: float, max_f: float, shape: str) -> tuple[float, ...]:
@@ -442,7 +460,22 @@ def _group(t: _Table, base_dir: Path) -> Group:
     for attr in VEHICLE_ATTRIBUTES:
         if t.has(attr):
             attributes.append((attr, _attribute(t.key(attr), t.raw(attr), attr)))
-    if table is None:
+    moves_fleet = None
+    if t.has("moves_fleet"):
+        if table is not None:
+            raise FleetsimInputError(f"{t.key('moves_fleet')}: give moves_fleet (MOVES' default "
+                                     "fleet) or a table, not both")
+        m = _Table(t.raw("moves_fleet"), t.key("moves_fleet"))
+        moves_fleet = (m.integer("source_type", None), m.integer("year", None))
+        m.finish()
+        if None in moves_fleet:
+            raise FleetsimInputError(f"{m.key('source_type' if moves_fleet[0] is None else 'year')}"
+                                     ": required, e.g. moves_fleet = { source_type = 21, year = "
+                                     "2020 }")
+        vehicles = t.integer("vehicles", None, low=1, high=MAX_VEHICLES)
+        if vehicles is None:
+            raise FleetsimInputError(f"{t.key('vehicles')}: required, a whole number >= 1")
+    elif table is None:
         vehicles = t.integer("vehicles", None, low=1, high=MAX_VEHICLES)
         if vehicles is None:
             raise FleetsimInputError(f"{t.key('vehicles')}: required without a table, "
@@ -464,7 +497,23 @@ def _group(t: _Table, base_dir: Path) -> Group:
                                          "(its table holds the per-vehicle values)")
     return Group(name=name, weight=weight, vehicles=vehicles, attributes=tuple(attributes),
                  table=table, tank_canister_correlation=correlation, published_curve=published,
-                 published_capacity_g=published_capacity, average_capacity_g=average_capacity)
+                 published_capacity_g=published_capacity, average_capacity_g=average_capacity,
+                 moves_fleet=moves_fleet)
+
+
+def _expand_moves_fleets(groups: tuple[Group, ...], seed: int) -> tuple[Group, ...]:
+    """Each moves_fleet group becomes one group per model year (fleetsim/moves/fleet.py)."""
+    if not any(g.moves_fleet for g in groups):
+        return groups
+    from fleetsim.moves.fleet import expand
+
+    out = []
+    for i, g in enumerate(groups):
+        if g.moves_fleet:
+            out += expand(g, i, seed, *g.moves_fleet, key=f"groups[{i}].moves_fleet")
+        else:
+            out.append(g)
+    return tuple(out)
 
 
 WEEKDAYS = ("monday", "tuesday", "wednesday", "thursday", "friday", "saturday", "sunday")
@@ -553,6 +602,7 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
         raise FleetsimInputError("groups: the fleet is empty; give at least one [[groups]] table")
     groups = tuple(_group(_Table(g, f"groups[{i}]"), base_dir)
                    for i, g in enumerate(raw_groups))
+    groups = _expand_moves_fleets(groups, seed)
     seen = set()
     for i, g in enumerate(groups):
         if g.name in seen:

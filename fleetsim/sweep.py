@@ -65,8 +65,8 @@ def apply_override(data: dict, path: str, value, where: str) -> None:
     for depth, step in enumerate(steps):
         m = _STEP.match(step)
         if not m:
-            raise FleetsimInputError(f"{where}: {path!r} is not a key path like "
-                                     "'fuel.rvp_psi' or 'groups[0].canister_g'")
+            raise FleetsimInputError(f"{where}: not a key path like 'fuel.rvp_psi' or "
+                                     "'groups[0].canister_g'")
         key, index = m.group(1), m.group(2)
         last = depth == len(steps) - 1
         if index is None:
@@ -78,13 +78,13 @@ def apply_override(data: dict, path: str, value, where: str) -> None:
             items = node.get(key)
             if not isinstance(items, list) or int(index) >= len(items):
                 n = len(items) if isinstance(items, list) else 0
-                raise FleetsimInputError(f"{where}: {path!r}: the base has {n} {key}")
+                raise FleetsimInputError(f"{where}: the base has {n} {key} (indices from 0)")
             if last:
                 items[int(index)] = value
                 return
             node = items[int(index)]
         if not isinstance(node, dict):
-            raise FleetsimInputError(f"{where}: {path!r}: {step} is not a table")
+            raise FleetsimInputError(f"{where}: {step} is not a table")
 
 
 def load_sweep(path) -> tuple[str, Path, list[dict], dict, str, str]:

@@ -79,3 +79,25 @@ def test_block_sums_do_not_depend_on_the_rest_of_the_array():
                       np.zeros(REDUCTION_BLOCK), REDUCTION_BLOCK, *part)
     for a, b in zip(whole, part):
         assert a[1] == b[0]
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 2 * REDUCTION_BLOCK + 9))
+def test_warm_hour_with_leaks_matches_numpy(seed, n):
+    """A leaker sends k·TVG straight out and loads the rest (canister.leak, then warm)."""
+    load0, headspace, cap, w = _arrays(seed, n)
+    load0 = np.minimum(load0, cap)
+    rng = np.random.default_rng(seed + 3)
+    leak = np.where(rng.uniform(0, 1, n) < 0.3, 0.524, 0.0)
+    per_gal = np.array([1.7])
+    tvg = headspace * per_gal[0]
+    to_canister, direct = canister.leak(tvg, leak)
+    expect_load, expect_tvv = canister.warm(load0, to_canister, cap)
+    load, daily = load0.copy(), np.zeros(n)
+    nb = -(-n // REDUCTION_BLOCK)
+    b_tvg, b_tvv, b_load = np.zeros(nb), np.zeros(nb), np.zeros(nb)
+    kernels.warm_hour(load, headspace, per_gal, np.zeros(n, np.uint8), cap, w, daily,
+                      REDUCTION_BLOCK, b_tvg, b_tvv, b_load, leak)
+    np.testing.assert_array_equal(load, expect_load)
+    np.testing.assert_array_equal(daily, expect_tvv + direct)
+    assert np.all(daily >= direct)

@@ -42,7 +42,35 @@ def _hourly_rows(method, group, timeline: Timeline, values: dict, parked_share) 
             "hour": timeline.step_hour.astype(np.int32),
             "day": (timeline.step_day + 1).astype(np.int32),
             "ambient_f": timeline.ambient_f[timeline.step_hour],
-            "tank_f": timeline.t_now_f, **values, "parked_share": parked_share}
+            "tank_f": timeline.t_now_f, **values, "parked_share": parked_share,
+            "rel_humidity_pct": (timeline.humidity_pct[timeline.step_hour]
+                                 if timeline.humidity_pct is not None else np.full(n, np.nan))}
+
+
+def roll_up(comparison: pd.DataFrame, scenario: Scenario) -> pd.DataFrame:
+    """Add one row per day for each MOVES fleet: its model years' rows weighted by their shares
+    of the fleet (MOVES' age distribution as drawn), named for the fleet."""
+    parents = {}
+    for g in scenario.groups:
+        if g.parent is not None:
+            parents.setdefault(g.parent, []).append(g)
+    rows = []
+    for parent, parts in parents.items():
+        total = sum(p.weight for p in parts)
+        share = {p.name: p.weight / total for p in parts}
+        mine = comparison[comparison.group.isin(share)]
+        numeric = [c for c in mine.columns if c not in ("group", "day") and
+                   pd.api.types.is_float_dtype(mine[c])]
+        weighted = mine[numeric].mul(mine.group.map(share), axis=0)
+        out = weighted.groupby(mine.day).sum(min_count=1).reset_index()
+        pv = out["per_vehicle_tvv_g"]
+        out["rel_diff"] = np.where(pv > 0, out["diff_g"] / pv, np.nan)
+        out["fit_rel_diff"] = np.where(pv > 0, out["fit_diff_g"] / pv, np.nan)
+        for c in [c for c in out.columns if c.endswith(("_p05_g", "_p95_g"))]:
+            out[c] = np.nan  # percentiles do not add up across model years
+        out.insert(0, "group", parent)
+        rows.append(out[comparison.columns])
+    return pd.concat([comparison, *rows], ignore_index=True) if rows else comparison
 
 
 def conventions(scenario: Scenario) -> tuple[str, ...]:
@@ -174,6 +202,11 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
                 else:
                     values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve),
                               "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
+                if g.moves is not None:
+                    # MOVES' average vehicle of a model year leaks as MOVES blends it:
+                    # (1 − lf)·V(X) + lf·k·TVG.
+                    lf, k = g.moves.leak_fraction, g.moves.leak_share
+                    values["tvv_g"] = (1.0 - lf) * values["tvv_g"] + lf * k * values["tvg_g"]
                 hourly_parts.append(_hourly_rows(method_name(method, convention, scenario),
                                                  g.name, timeline, values, parked_share))
 
@@ -202,9 +235,9 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
     writer.write("fleet_hourly", fleet_hourly)
     writer.write("curves", pd.concat(curve_parts, ignore_index=True))
     writer.write("fits", pd.DataFrame(fit_rows))
-    comparison = compare(fleet_hourly, bands)
+    comparison = roll_up(compare(fleet_hourly, bands), scenario)
     drove = {g.name: tot.drove_share() for g, tot in zip(scenario.groups, totals)}
-    comparison["drove_share"] = [drove[g][d - 1] if drove[g] is not None else np.nan
+    comparison["drove_share"] = [drove[g][d - 1] if drove.get(g) is not None else np.nan
                                  for g, d in zip(comparison["group"], comparison["day"])]
     writer.write("comparison", comparison)
     if trace_parts:
@@ -212,6 +245,9 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
     else:
         writer.write_empty("traces")
     moves_export.write_csv(writer.path(moves_export.FILE_NAME), export_rows)
+    if any(g.moves is not None for g in scenario.groups):
+        moves_export.write_moves_csv(writer.path(moves_export.MOVES_FILE_NAME),
+                                     moves_export.moves_rows(scenario, totals, vehicle_files))
     summary = pd.DataFrame(summary)
     sums = ["aggregate_tvv_g", "aggregate_fit_tvv_g", "aggregate_fleetsim_tvv_g"]
     totals_by_group = comparison.groupby("group", sort=False)[sums].sum(min_count=1)

@@ -42,6 +42,7 @@ class VehicleAgent:
         self.rvp_psi = float(chunk.rvp_psi[i])
         self.ethanol_pct = float(chunk.ethanol_pct[i])
         self.backpurge_fraction = float(chunk.backpurge_fraction[i])
+        self.leak_share = float(chunk.leaks[i])
         self.pressure_inhg = pressure_inhg
         self.load_g = initial_load_g
         self.traced = i < res.traces["load_g"].shape[0]
@@ -58,7 +59,13 @@ class VehicleAgent:
                                        headspace_gal=self.headspace_gal,
                                        ethanol_pct=self.ethanol_pct,
                                        pressure_inhg=self.pressure_inhg)
-            self.load_g, tvv = canister.warm(self.load_g, tvg, self.effective_capacity_g)
+            if self.leak_share:
+                to_canister, direct = canister.leak(tvg, self.leak_share)
+                self.load_g, tvv = canister.warm(self.load_g, to_canister,
+                                                 self.effective_capacity_g)
+                tvv = tvv + direct
+            else:
+                self.load_g, tvv = canister.warm(self.load_g, tvg, self.effective_capacity_g)
         elif t_now < t_prev:
             retained = canister.backpurge_factor(self.backpurge_fraction, t_prev - t_now,
                                                  tl.reference_drop_f[k])

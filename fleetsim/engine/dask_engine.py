@@ -39,7 +39,8 @@ def simulate_part(plan: FleetPlan, timeline: Timeline, gi: int, start: int, stop
                                initial_load_g=s.canister.initial_load_g,
                                trace_vehicles=s.output.trace_vehicles,
                                events=None if events is None or events.trivial else events)
-    vehicles, daily = chunk_tables(chunk, res, timeline.n_days, events, activity.describe(s))
+    vehicles, daily = chunk_tables(chunk, res, timeline.n_days, events, activity.describe(s),
+                                   s.groups[gi].moves)
     name = part_name(gi, start)
     write_part(Path(folder), "vehicles", name, vehicles, s.sha256)
     write_part(Path(folder), "vehicle_daily", name, daily, s.sha256)

@@ -16,7 +16,7 @@ from fleetsim.fleet import FleetChunk
 
 #: Vehicle attributes whose weighted means the aggregate method and the MOVES export need.
 MEAN_COLUMNS = ("tank_gal", "fill_fraction", "headspace_gal", "canister_g", "rvp_psi",
-                "ethanol_pct", "backpurge_fraction")
+                "ethanol_pct", "backpurge_fraction", "leaking")
 
 
 @dataclass

@@ -45,6 +45,7 @@ class Timeline:
     ambient_days_f: np.ndarray | None = None  # [°F] at hours 0..24·(n_days + 1), whole days
     tank_days_f: np.ndarray | None = None  # [°F] likewise
     tank_model: str = "ambient"
+    humidity_pct: np.ndarray | None = None  # relative humidity [%] at hours 0..n_clock (zones)
 
     @property
     def n_steps(self) -> int:
@@ -107,4 +108,12 @@ def build_timeline(scenario: Scenario) -> Timeline:
     return Timeline(ambient_f=ambient, tank_f=tank, reference_drop_f=ref, step_hour=step_hour,
                     step_day=step_day, segments=tuple(segments), n_days=n_days,
                     backpurge_rule=rule, day_drop_f=day_drop, ambient_days_f=ambient_days,
-                    tank_days_f=tank_days, tank_model=scenario.environment.tank_temperature)
+                    tank_days_f=tank_days, tank_model=scenario.environment.tank_temperature,
+                    humidity_pct=_repeat(scenario.environment.relative_humidity_pct, n_clock))
+
+
+def _repeat(profile, n_clock: int) -> np.ndarray | None:
+    if profile is None:
+        return None
+    values = np.asarray(profile, dtype=float)
+    return values[np.arange(n_clock + 1) % len(values)]

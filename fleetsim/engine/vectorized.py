@@ -85,6 +85,8 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
 
     load = np.full(n, initial_load_g)
     masked = events is not None
+    # None when nothing leaks: the kernels are then compiled without the leak arithmetic.
+    leak = chunk.leak_share if chunk.leak_share is not None and chunk.leak_share.any() else None
     # Per-vehicle hours are rebuilt only for the vehicles someone asked for: all of them for
     # on_hour, else just the traced ones at the head of the chunk (a slice, not the fleet).
     span = n if on_hour is not None else n_trace
@@ -118,8 +120,8 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
         if t_now[k] > t_prev[k]:
             remember()
             kernels.warm_hour(load, headspace, per_gal_by_step[k], fuel_index, capacity, w,
-                              daily["tvv_g"][d], block, hourly["tvg_g"][k], hourly["tvv_g"][k],
-                              hourly["load_g"][k])
+                              daily["tvv_g"][d], block, hourly["tvg_g"][k],
+                              hourly["tvv_g"][k], hourly["load_g"][k], leak)
             load_blocks[:] = hourly["load_g"][k]
             if before is not None:
                 tvg = headspace[:span] * per_gal_by_step[k][fuel_index[:span]]
@@ -156,7 +158,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
             kernels.warm_hour_masked(load, headspace, per_gal_by_step[k], fuel_index, capacity,
                                      w, parked, daily["tvv_g"][d], block, hourly["tvg_g"][k],
                                      hourly["tvv_g"][k], hourly["load_g"][k],
-                                     hourly["parked"][k])
+                                     hourly["parked"][k], leak)
         elif t_now[k] < t_prev[k]:
             retained = canister.backpurge_factor(bp_values, t_prev[k] - t_now[k],
                                                  timeline.reference_drop_f[k])

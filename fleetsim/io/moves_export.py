@@ -38,11 +38,12 @@ COLUMNS = (
 )
 
 
-def expression(h: Hyperbola) -> str:
-    """The hyperbola as a MOVES-style expression string in ``X``."""
+def expression(h: Hyperbola, x: str = "X") -> str:
+    """The hyperbola as a MOVES expression string in ``x`` (MariaDB: ``greatest``, ``sqrt``,
+    ``power``; never ``^``, which is XOR in MySQL)."""
     a, b, c, d, e, f = (repr(float(v)) for v in h.coefficients)
-    return (f"greatest(0,(-({b}*X+{e})+sqrt(greatest(0,power({b}*X+{e},2)"
-            f"-4*{c}*({a}*power(X,2)+{d}*X+{f}))))/(2*{c}))")
+    return (f"greatest(0,(-({b}*{x}+{e})+sqrt(greatest(0,power({b}*{x}+{e},2)"
+            f"-4*{c}*({a}*power({x},2)+{d}*{x}+{f}))))/(2*{c}))")
 
 
 _NUM = r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
@@ -62,8 +63,8 @@ def parse_expression(text: str) -> Hyperbola:
     return Hyperbola(a, b, c, d, e, f)
 
 
-def evaluate_expression(text: str, x: float) -> float:
-    """Evaluate a MOVES expression string at ``X = x`` with a tiny, safe evaluator."""
+def evaluate_expression(text: str, x: float, name: str = "X") -> float:
+    """Evaluate a MOVES expression string at ``name = x`` with a tiny, safe evaluator."""
     tree = ast.parse(text.replace("power", "pow"), mode="eval")
     funcs = {"greatest": max, "pow": math.pow, "sqrt": math.sqrt}
 
@@ -72,7 +73,7 @@ def evaluate_expression(text: str, x: float) -> float:
             return ev(node.body)
         if isinstance(node, ast.Constant):
             return float(node.value)
-        if isinstance(node, ast.Name) and node.id == "X":
+        if isinstance(node, ast.Name) and node.id == name:
             return float(x)
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
             return -ev(node.operand)
@@ -115,3 +116,83 @@ def write_csv(path: Path, rows: list[dict], columns: list[str] | None = None) ->
         w.writeheader()
         for r in rows:
             w.writerow({k: csv_cell(v) for k, v in r.items()})
+
+
+# ------------------------------------------------------------------------------------------------
+# cumtvvcoeffs_moves.csv: MOVES' own cumTVVCoeffs schema, for a run with MOVES fleets.
+
+MOVES_FILE_NAME = "cumtvvcoeffs_moves.csv"
+#: MOVES5's cumTVVCoeffs columns, in order (shared/moves/cumtvvcoeffs.csv).
+MOVES_COLUMNS = (
+    "regClassID", "modelYearGroupID", "ageGroupID", "polProcessID", "tvvTermA", "tvvTermB",
+    "tvvTermC", "tvvTermACV", "tvvTermBCV", "tvvTermCCV", "tvvTermAIM", "tvvTermBIM",
+    "tvvTermCIM", "tvvTermAIMCV", "tvvTermBIMCV", "tvvTermCIMCV", "backPurgeFactor",
+    "averageCanisterCapacity", "tvvEquation", "leakEquation", "leakFraction", "tankSize",
+    "tankFillFraction", "leakFractionIM")
+#: The variables of MOVES' expressions: cumulative equivalent TVG, and the day's TVG [g].
+X_NAME, TVG_NAME = "Xn", "TVG"
+
+
+def leak_expression(share: float) -> str:
+    """MOVES' leak term, k times the day's TVG, in the style of :func:`expression`."""
+    return f"{float(share)!r}*{TVG_NAME}"
+
+
+def moves_rows(scenario, totals, vehicle_files) -> list[dict]:
+    """One row per regClassID × modelYearGroupID × ageGroupID the run's MOVES fleets cover.
+
+    The TVV equation is a hyperbola fitted to the pooled weighted curve (IV.a) of every model
+    year of the model-year group; the scalar columns are the weighted means of the run's
+    vehicles in the key (``leakFraction``: the share that leaked); the legacy tvvTerm columns
+    and ``leakFractionIM`` are MOVES' own.
+    """
+    from fleetsim.analysis.curves import curve_grid, group_curves
+    from fleetsim.analysis.fit import fit_hyperbola
+
+    by_group: dict[tuple, list] = {}
+    for g, tot in zip(scenario.groups, totals):
+        if g.moves is not None:
+            by_group.setdefault((g.moves.reg_class, g.moves.model_year_group), []).append(
+                (g, tot))
+    rows = []
+    for (reg, myg), members in by_group.items():
+        weights = np.array([tot.weight_sum for _, tot in members])
+        k_bar = float(np.dot(weights, [tot.mean("canister_g") for _, tot in members])
+                      / weights.sum())
+        grid = curve_grid(max(tot.max_effective_capacity_g for _, tot in members),
+                          scenario.analysis.curve_max_tvg_g, scenario.analysis.curve_points)
+        pooled = sum(w * group_curves(vehicle_files, g.name, grid, k_bar)["weighted"]
+                     for w, (g, _) in zip(weights, members)) / weights.sum()
+        fit = fit_hyperbola(grid, pooled, capacity_g=k_bar, name=f"moves-{reg}-{myg}")
+        keys: dict[int, list] = {}
+        for (g, tot), w in zip(members, weights):
+            keys.setdefault(g.moves.age_group, []).append((g, tot, w))
+        for age_group, parts in sorted(keys.items()):
+            w = np.array([p[2] for p in parts])
+
+            def mean(col, parts=parts, w=w):
+                return float(np.dot(w, [tot.mean(col) for _, tot, _ in parts]) / w.sum())
+
+            moves_row = dict(zip(MOVES_COLUMNS, parts[0][0].moves.row))
+            rows.append({**moves_row, "regClassID": reg, "modelYearGroupID": myg,
+                         "ageGroupID": age_group, "polProcessID": 112,
+                         "backPurgeFactor": mean("backpurge_fraction"),
+                         "averageCanisterCapacity": mean("canister_g"),
+                         "tvvEquation": expression(fit.hyperbola, X_NAME),
+                         "leakEquation": leak_expression(parts[0][0].moves.leak_share),
+                         "leakFraction": mean("leaking"), "tankSize": mean("tank_gal"),
+                         "tankFillFraction": mean("fill_fraction")})
+    return rows
+
+
+def write_moves_csv(path: Path, rows: list[dict]) -> None:
+    write_csv(path, rows, list(MOVES_COLUMNS))
+
+
+def read_moves_csv(path: Path):
+    """The export read back: a DataFrame with one callable curve per row (``curve``)."""
+    import pandas as pd
+
+    table = pd.read_csv(path)
+    table["curve"] = [parse_expression(e.replace(X_NAME, "X")) for e in table.tvvEquation]
+    return table

@@ -38,6 +38,12 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("activity", STR, "-", "where the vehicle's trips come from: fleet-events (the "
                                "scenario's [[events]]), moves-sample (first day …) or "
                                "trips:<file>"),
+        ("model_year", I32, "-", "moves_fleet: the vehicle's model year (-1 otherwise)"),
+        ("age", I32, "yr", "moves_fleet: its age in the calendar year (-1 otherwise)"),
+        ("leaking", pa.bool_(), "-", "moves_fleet: it leaks (a Bernoulli draw with its key's "
+                                     "leakFraction)"),
+        ("tvv_equation", STR, "-", "moves_fleet: its MOVES TVV equation label, T0…T5 (empty "
+                                   "otherwise)"),
     ],
     "vehicle_daily": _VEHICLE_KEYS + [
         _DAY,
@@ -84,6 +90,8 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
                              "(aggregate: equivalent TVG X)"),
         ("parked_share", F64, "-", "weighted share of the group's vehicles parked in the hour "
                                    "(1 but for [activity] trips)"),
+        ("rel_humidity_pct", F64, "%", "MOVES zone's relative humidity at the end of the hour "
+                                       "(information only; NaN without moves_zone)"),
     ],
     "curves": [
         ("group", STR, "-", "fleet group name"),
@@ -193,7 +201,18 @@ counts, timings and the sha256 of every file), the Parquet tables below, `cumtvv
 `--engine dask`, `vehicles` and `vehicle_daily` are folders of parts (`part-gGGG-vNNN.parquet`,
 read as one dataset by pandas, pyarrow, DuckDB or Spark); everything else is the same.
 Rows per vehicle are in vehicle order; row groups hold 2^20 rows, whatever the chunk size.
-`fleetsim reconstruct` writes `shed_points.parquet` and a manifest.
+`fleetsim reconstruct` writes `shed_points.parquet` and a manifest. Runs with MOVES fleets also
+write `cumtvvcoeffs_moves.csv` (MOVES' own cumTVVCoeffs schema; `docs/conventions.md`) and
+`figures/model_years.png`.
+
+A sweep folder (`fleetsim sweep`, `outputs/<sweep name>/` or `--out`) holds `manifest.json`,
+`summary.parquet` (one row per point and group: `point`, the override values as columns named
+for their key paths with `.`/`[`/`]` as `__`, e.g. `fuel__rvp_psi`, then the run summary's
+`group`, `vehicles`, `tvg_g`, `tvv_g`, `vented_share`, `aggregate_tvv_g`, `aggregate_fit_tvv_g`
+and `aggregate_fleetsim_tvv_g`), `daily/point=NNN/part-0.parquet` (one Parquet dataset,
+partitioned by point, of each point's `comparison` rows with the override columns; read it
+whole with `pandas.read_parquet("daily")`), and `runs/point-NNN/`, each point's complete run
+folder as below.
 
 """
 

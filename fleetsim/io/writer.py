@@ -16,6 +16,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from fleetsim import __version__
 from fleetsim.io import schema as sch
 from fleetsim.io.folders import (
     MANIFEST,
@@ -106,7 +107,9 @@ class RunWriter:
         for p in sorted(self.tmp.rglob("*")):
             if p.is_file():
                 files[str(p.relative_to(self.tmp))] = _sha256(p)
-        manifest = {**manifest, "row_counts": self.rows, "files_sha256": files}
+        # Every folder fleetsim writes (run, sweep, reconstruct) says so: --force may replace it.
+        manifest = {"fleetsim_version": __version__, **manifest, "row_counts": self.rows,
+                    "files_sha256": files}
         (self.tmp / MANIFEST).write_text(json.dumps(manifest, indent=2, default=str) + "\n")
         move_into_place(self.tmp, self.out_dir, self.force)
         self.created = []  # they hold the run now

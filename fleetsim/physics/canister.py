@@ -53,6 +53,23 @@ def warm(load_g, tvg_g, effective_capacity_g, *, out_load=None, out_tvv=None, sc
     return new_load, tvv
 
 
+def leak(tvg_g, leak_share):
+    """A leaking vehicle's warming hour: ``direct = k·TVG`` goes straight to the air, the rest
+    ``TVG − direct`` loads the canister as usual (MOVES' leak labels L0…L11 give k).
+
+    Returns
+    -------
+    to_canister_g, direct_g : numpy.ndarray
+        The vapor reaching the canister and the vapor vented directly [g].
+
+    References
+    ----------
+    .. [1] EPA MOVES5 cumTVVCoeffs leakEquation / leakFraction (shared/moves/README.md).
+    """
+    direct = np.multiply(leak_share, tvg_g)
+    return np.subtract(tvg_g, direct), direct
+
+
 def backpurge_factor(backpurge_fraction, drop_f, reference_drop_f):
     """Share of the load that stays after a cooling of ``drop_f`` degrees.
 

@@ -21,12 +21,14 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reasso
 
 @_jit
 def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, daily_tvv,
-              block, block_tvg, block_tvv, block_load):
+              block, block_tvg, block_tvv, block_load, leak=None):
     """One warming hour, in place: ``tvg = S·g``; ``total = L + tvg``; ``L = min(total, f·K)``;
     ``tvv = total − L``; ``daily_tvv += tvv``; block sums of w·tvg, w·tvv and w·L.
 
     ``per_gal`` holds this hour's TVG per gallon for each distinct fuel, ``fuel_index`` each
     vehicle's fuel (report III.b, III.d.i; see :func:`fleetsim.physics.canister.warm`).
+    ``leak`` holds each vehicle's leak share (:func:`fleetsim.physics.canister.leak`); without
+    it (no vehicle of the chunk leaks) Numba compiles the loop without the leak arithmetic.
     """
     n = load.shape[0]
     # A loop-invariant test: LLVM unswitches it, so one fuel gets a loop without the gather.
@@ -37,9 +39,10 @@ def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, dail
         s_load = 0.0
         for i in range(b * block, min(n, (b + 1) * block)):
             tvg = headspace_gal[i] * (g0 if uniform else per_gal[fuel_index[i]])
-            total = load[i] + tvg
+            direct = 0.0 if leak is None else leak[i] * tvg
+            total = load[i] + (tvg - direct)
             new = min(total, capacity_g[i])
-            tvv = total - new
+            tvv = (total - new) + direct
             load[i] = new
             daily_tvv[i] += tvv
             s_tvg += weight[i] * tvg
@@ -103,7 +106,8 @@ def small_index(index: np.ndarray, n_values: int) -> np.ndarray:
 
 @_jit
 def warm_hour_masked(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, parked,
-                     daily_tvv, block, block_tvg, block_tvv, block_load, block_parked):
+                     daily_tvv, block, block_tvg, block_tvv, block_load, block_parked,
+                     leak=None):
     """:func:`warm_hour` for the parked vehicles; also sums the parked weight."""
     n = load.shape[0]
     uniform, g0 = per_gal.shape[0] == 1, per_gal[0]
@@ -115,9 +119,10 @@ def warm_hour_masked(load, headspace_gal, per_gal, fuel_index, capacity_g, weigh
         for i in range(b * block, min(n, (b + 1) * block)):
             if parked[i]:
                 tvg = headspace_gal[i] * (g0 if uniform else per_gal[fuel_index[i]])
-                total = load[i] + tvg
+                direct = 0.0 if leak is None else leak[i] * tvg
+                total = load[i] + (tvg - direct)
                 new = min(total, capacity_g[i])
-                tvv = total - new
+                tvv = (total - new) + direct
                 load[i] = new
                 daily_tvv[i] += tvv
                 s_tvg += weight[i] * tvg

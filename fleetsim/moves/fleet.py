@@ -1,0 +1,165 @@
+"""MOVES default fleets: ``[[groups]] moves_fleet = { source_type = 21, year = 2020 }``.
+
+Each vehicle draws a model year from MOVES' age distribution of the source type and calendar
+year (21 passenger car, 31 passenger truck, 32 light commercial truck; modelYear = year − age),
+so the group expands into one group per model year, ``NAME/MYyyyy``, whose share of the fleet is
+its share of the draws. From cumTVVCoeffs (regClass 20 for cars, 30 for trucks; the model year's
+model-year group; the age's age group) a model year takes ``canister_g`` =
+averageCanisterCapacity, ``tank_gal`` = tankSize, ``fill_fraction`` = tankFillFraction,
+``backpurge_fraction`` = backPurgeFactor and its TVV equation label (T0…T5) as its published
+curve, with K̄ = averageCanisterCapacity. Any attribute the group gives overrides MOVES'.
+``capacity_fraction`` defaults to the E77 tests of the model year's technology: Tier 2 (T1,
+2004+) Table 4, enhanced / Tier 1 (T2–T5, 1996–2003) and pre-enhanced (T0) Table 5 (as the
+report's section VI does). A vehicle leaks with its key's leakFraction (a Bernoulli draw): a
+leaker loses the share k of its leak label of every warming hour's TVG straight to the air.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from fleetsim.errors import FleetsimInputError
+
+SOURCE_TYPES = {21: "passenger car", 31: "passenger truck", 32: "light commercial truck"}
+REG_CLASS = {21: 20, 31: 30, 32: 30}  # LDV, LDT
+POL_PROCESS = 112
+#: TVV equation labels -> fleetsim's published curves (MOVES' T0…T5; shared/moves/README.md).
+CURVES = {"T0": "moves-t0", "T1": "moves-t1", "T2": "moves-t2", "T3": "moves-1996",
+          "T4": "moves-1997", "T5": "moves-1998"}
+#: Leak labels: the share k of a day's TVG that a leaking vehicle vents directly.
+LEAK_SHARES = {"L0": 0.814, "L1": 0.79, "L2": 0.796, "L3": 0.524, "L4": 0.408, "L5": 0.388,
+               "L6": 0.376, "L7": 0.365, "L8": 0.357, "L9": 0.351, "L10": 0.952, "L11": 0.782}
+AGE_GROUPS = ((3, 0, 3), (405, 4, 5), (607, 6, 7), (809, 8, 9), (1014, 10, 14), (1519, 15, 19),
+              (2099, 20, 200))
+FLEET_KEY = 0xF1EE7  # spawn-key namespace of the model-year draws
+LEAK_KEY = 0x1EA4  # spawn-key namespace of the leak draws
+
+
+@dataclass(frozen=True)
+class MovesKey:
+    """What a model-year group of a MOVES fleet is, with its cumTVVCoeffs row."""
+
+    source_type: int
+    year: int
+    model_year: int
+    age: int
+    reg_class: int
+    model_year_group: int
+    age_group: int
+    tvv_equation: str
+    leak_equation: str
+    leak_fraction: float
+    leak_share: float
+    row: tuple  # the cumTVVCoeffs row, MOVES' 24 columns in order
+
+
+def _data(name: str) -> pd.DataFrame:
+    folder = resources.files("fleetsim.moves") / "data"
+    with resources.as_file(folder) as path:
+        return pd.read_csv(Path(path) / name)
+
+
+@functools.lru_cache(maxsize=1)
+def cum_tvv_coeffs() -> pd.DataFrame:
+    return _data("cumtvvcoeffs.csv")
+
+
+@functools.lru_cache(maxsize=1)
+def age_distribution() -> pd.DataFrame:
+    return _data("sourcetypeagedistribution.csv")
+
+
+def model_year_group_contains(group_id: int, model_year: int) -> bool:
+    """``2004`` is one year; ``19781995`` is 1978–1995."""
+    if group_id < 10000:
+        return group_id == model_year
+    return group_id // 10000 <= model_year <= group_id % 10000
+
+
+def age_group_of(age: int) -> int:
+    return next(g for g, lo, hi in AGE_GROUPS if lo <= age <= hi)
+
+
+def moves_key(source_type: int, year: int, age: int) -> MovesKey:
+    """The cumTVVCoeffs row of a source type's vehicles of one age in a calendar year."""
+    table = cum_tvv_coeffs()
+    reg, my, ag = REG_CLASS[source_type], year - age, age_group_of(age)
+    rows = table[(table.regClassID == reg) & (table.ageGroupID == ag)
+                 & (table.polProcessID == POL_PROCESS)]
+    rows = rows[[model_year_group_contains(int(g), my) for g in rows.modelYearGroupID]]
+    if rows.empty:
+        raise FleetsimInputError(f"moves_fleet: no cumTVVCoeffs row for regClass {reg}, model "
+                                 f"year {my}, age group {ag}")
+    r = rows.iloc[0]
+    return MovesKey(source_type, year, my, age, reg, int(r.modelYearGroupID), ag,
+                    str(r.tvvEquation), str(r.leakEquation), float(r.leakFraction),
+                    LEAK_SHARES[str(r.leakEquation)], tuple(r))
+
+
+def model_year_counts(source_type: int, year: int, vehicles: int, seed: int, gi: int,
+                      key: str) -> list[tuple[int, int]]:
+    """(age, vehicles) for every age drawn: a multinomial of the group's vehicles over MOVES'
+    age fractions (the same as each vehicle drawing its model year)."""
+    if source_type not in SOURCE_TYPES:
+        raise FleetsimInputError(f"{key}.source_type: one of "
+                                 f"{', '.join(f'{k} ({v})' for k, v in SOURCE_TYPES.items())}, "
+                                 f"got {source_type!r}")
+    dist = age_distribution()
+    rows = dist[(dist.sourceTypeID == source_type) & (dist.yearID == year)].sort_values("ageID")
+    if rows.empty:
+        years = sorted(dist[dist.sourceTypeID == source_type].yearID.unique())
+        raise FleetsimInputError(f"{key}.year: bundled calendar years are {years[0]}, "
+                                 f"{years[1]}–{years[-1]}, got {year!r}")
+    p = rows.ageFraction.to_numpy(dtype=float)
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(FLEET_KEY, gi)))
+    counts = rng.multinomial(vehicles, p / p.sum())
+    return [(int(a), int(c)) for a, c in zip(rows.ageID, counts) if c > 0]
+
+
+def e77_fractions(tvv_equation: str) -> tuple[float, ...]:
+    """The E77 tests' capacity fractions of a TVV equation's technology (module docstring)."""
+    from fleetsim.params.e77 import TABLE4_TIER2_BREAKTHROUGH, TABLE5_TIER1_BREAKTHROUGH
+
+    tests = TABLE4_TIER2_BREAKTHROUGH if tvv_equation == "T1" else TABLE5_TIER1_BREAKTHROUGH
+    return tuple(t.capacity_fraction for t in tests)
+
+
+def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> list:
+    """The group's model-year groups (``NAME/MYyyyy``), MOVES' values under its own."""
+    from fleetsim.scenario import Distribution
+
+    given = dict(group.attributes)
+    parts = []
+    for age, count in model_year_counts(source_type, year, group.vehicles, seed, gi, key):
+        k = moves_key(source_type, year, age)
+        moves_values = {"canister_g": float(k.row[17]), "tank_gal": float(k.row[21]),
+                        "fill_fraction": float(k.row[22]), "backpurge_fraction": float(k.row[16])}
+        attributes = {**moves_values, "capacity_fraction": Distribution(
+            "empirical", (("values", e77_fractions(k.tvv_equation)),))}
+        if "headspace_gal" in given:
+            attributes.pop("tank_gal")
+            attributes.pop("fill_fraction")
+        attributes.update(given)
+        parts.append(dataclasses.replace(
+            group, name=f"{group.name}/MY{k.model_year}", weight=group.weight * count /
+            group.vehicles, vehicles=count, attributes=tuple(attributes.items()),
+            published_curve=group.published_curve or CURVES[k.tvv_equation],
+            published_capacity_g=group.published_capacity_g or float(k.row[17]),
+            moves=k, parent=group.name))
+    return parts
+
+
+def leak_draws(seed: int, gi: int, start: int, stop: int, leak_fraction: float,
+               block: int = 65_536) -> np.ndarray:
+    """Which of vehicles ``start..stop`` of a model-year group leak (Bernoulli, by block)."""
+    first, last = start // block, (stop - 1) // block
+    u = np.concatenate([np.random.default_rng(np.random.SeedSequence(
+        seed, spawn_key=(LEAK_KEY, gi, b))).random(block) for b in range(first, last + 1)])
+    return u[start - first * block: stop - first * block] < leak_fraction
