@@ -19,20 +19,47 @@ from fleetsim.engine.results import (
     trace_count,
 )
 from fleetsim.engine.timeline import Drive, Timeline
-from fleetsim.engine.vectorized import HourCallback, unit_tvg_by_fuel
+from fleetsim.engine.vectorized import HourCallback, distinct_rows, unit_tvg_by_fuel
 from fleetsim.fleet import FleetChunk
 from fleetsim.physics import canister
 from fleetsim.physics import canister_kernels as kernels
-from fleetsim.physics.vapor import tank_vapor_generated
+
+#: Daily fields an agent adds up hour by hour (load_end_g is set, not summed).
+SUMMED_DAILY = ("tvg_g", "tvv_g", "backpurge_g", "drive_purge_g")
+
+class Hours:
+    """What every agent of a chunk shares about each park step, computed once with the same
+    physics functions the vectorized stepper calls (so both see the same numbers): the
+    per-gallon TVG of each distinct fuel, the backpurge retention of each distinct fraction,
+    the step's day, and whether it warms (1), cools (−1) or is flat (0). Python floats and
+    lists, because an agent reads them one at a time."""
+
+    def __init__(self, chunk: FleetChunk, timeline: Timeline, pressure_inhg: float):
+        per_gal, self.fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
+        self.per_gal = per_gal.T.tolist()  # [step][fuel]
+        bp_values, self.bp_index = distinct_rows(chunk.backpurge_fraction)
+        drop = np.maximum(0.0, timeline.t_prev_f - timeline.t_now_f)
+        self.retained = [canister.backpurge_factor(bp_values[:, 0], drop[k],
+                                                   timeline.reference_drop_f[k]).tolist()
+                         for k in range(timeline.n_steps)]  # [step][backpurge fraction]
+        self.kind = np.sign(timeline.t_now_f - timeline.t_prev_f).astype(int).tolist()
+        self.day = timeline.step_day.tolist()
+        self.day_end = timeline.day_last_step.tolist()
 
 
 class VehicleAgent:
     """One parked vehicle: its tank, its canister, its state."""
 
     def __init__(self, i: int, chunk: FleetChunk, timeline: Timeline, res: ChunkResult,
-                 pressure_inhg: float, initial_load_g: float, hourly: dict,
-                 events: StepEvents | None = None, purges: dict | None = None):
-        self.i, self.timeline, self.res, self.hourly = i, timeline, res, hourly
+                 pressure_inhg: float, initial_load_g: float,
+                 events: StepEvents | None = None, purges: dict | None = None,
+                 hours: Hours | None = None):
+        self.i, self.timeline, self.res = i, timeline, res
+        self.hourly = {f: [0.0] * timeline.n_steps for f in HOURLY_FIELDS}
+        self.daily = {f: [0.0] * timeline.n_days for f in SUMMED_DAILY}
+        self.hours = hours or Hours(chunk, timeline, pressure_inhg)
+        self.fuel = int(self.hours.fuel_index[i])
+        self.bp = int(self.hours.bp_index[i])
         # This vehicle's own trips: the steps it drives through and its purges by step.
         self.parked = events.parked[:, i] if events is not None else None
         self.purges = purges or {}
@@ -49,16 +76,13 @@ class VehicleAgent:
         self.written = np.zeros(timeline.n_days, dtype=bool)
 
     def park_hour(self, k: int) -> None:
-        tl, res, i = self.timeline, self.res, self.i
-        t = tl.step_hour[k]
-        t_prev, t_now = tl.tank_f[t - 1], tl.tank_f[t]
-        d = tl.step_day[k]
+        hours, res, i = self.hours, self.res, self.i
+        d = hours.day[k]
         tvg = tvv = purged = 0.0
-        if t_now > t_prev:
-            tvg = tank_vapor_generated(self.rvp_psi, t_prev, t_now,
-                                       headspace_gal=self.headspace_gal,
-                                       ethanol_pct=self.ethanol_pct,
-                                       pressure_inhg=self.pressure_inhg)
+        kind = hours.kind[k]
+        if kind > 0:
+            # Wade–Reddy (vapor.tank_vapor_generated) per gallon for this fuel, times S.
+            tvg = self.headspace_gal * hours.per_gal[k][self.fuel]
             if self.leak_share:
                 to_canister, direct = canister.leak(tvg, self.leak_share)
                 self.load_g, tvv = canister.warm(self.load_g, to_canister,
@@ -66,19 +90,20 @@ class VehicleAgent:
                 tvv = tvv + direct
             else:
                 self.load_g, tvv = canister.warm(self.load_g, tvg, self.effective_capacity_g)
-        elif t_now < t_prev:
-            retained = canister.backpurge_factor(self.backpurge_fraction, t_prev - t_now,
-                                                 tl.reference_drop_f[k])
-            self.load_g, purged = canister.cool(self.load_g, retained)
-        for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("backpurge_g", purged)):
-            res.daily[name][d, i] += value  # (activity runs redo tvg_g at the end)
-        for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("backpurge_g", purged),
-                            ("load_g", self.load_g)):
-            self.hourly[name][k, i] = value
+        elif kind < 0:
+            self.load_g, purged = canister.cool(self.load_g, hours.retained[k][self.bp])
+        # Recorded in the agent's own Python lists (cheap per hour); run_chunk gathers them.
+        daily = self.daily
+        daily["tvg_g"][d] += tvg  # (activity runs redo tvg_g at the end)
+        daily["tvv_g"][d] += tvv
+        daily["backpurge_g"][d] += purged
+        rec = self.hourly
+        rec["tvg_g"][k], rec["tvv_g"][k], rec["backpurge_g"][k] = tvg, tvv, purged
+        rec["load_g"][k] = self.load_g
         if self.traced:
             for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("load_g", self.load_g)):
                 res.traces[name][i, k] = value
-        if tl.day_last_step[k]:
+        if hours.day_end[k]:
             self.end_of_day(d)
 
     def trip_ends(self, k: int) -> None:
@@ -86,22 +111,22 @@ class VehicleAgent:
         d = self.timeline.step_day[k]
         for retained in self.purges.get(k, ()):
             self.load_g, purged = canister.drive_purge(self.load_g, 1.0 - retained)
-            self.res.daily["drive_purge_g"][d, self.i] += purged
-        self.hourly["load_g"][k, self.i] = self.load_g
+            self.daily["drive_purge_g"][d] += purged
+        self.hourly["load_g"][k] = self.load_g
         if self.traced:
             self.res.traces["load_g"][self.i, k] = self.load_g
-        if self.timeline.day_last_step[k]:
+        if self.hours.day_end[k]:
             self.end_of_day(d)
 
     def drive_through(self, k: int) -> None:
         """A step the vehicle spends driving: nothing happens to its canister."""
-        self.hourly["load_g"][k, self.i] = self.load_g
+        self.hourly["load_g"][k] = self.load_g
         if self.traced:
             self.res.traces["load_g"][self.i, k] = self.load_g
 
     def drive(self, event: Drive) -> None:
         self.load_g, purged = canister.drive_purge(self.load_g, event.purge_fraction)
-        self.res.daily["drive_purge_g"][event.day, self.i] += purged
+        self.daily["drive_purge_g"][event.day] += purged
         self.end_of_day(event.day)
 
     def end_of_day(self, d: int) -> None:
@@ -152,16 +177,20 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     n, n_steps = len(chunk), timeline.n_steps
     res = ChunkResult.empty(timeline.n_days, n, n_steps,
                             trace_count(chunk.start, n, trace_vehicles), chunk.weight)
-    # Each agent records its hours here; fleet sums are reduced from it like the vectorized
-    # stepper's (agents run small fleets, so an hours x vehicles array is cheap).
-    hourly = {f: np.zeros((n_steps, n)) for f in HOURLY_FIELDS}
     env = simpy.Environment()
     purges = events.purges_by_vehicle() if events is not None else [None] * n
-    agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, initial_load_g, hourly,
-                           events, purges[i]) for i in range(n)]
+    hours = Hours(chunk, timeline, pressure_inhg)
+    agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, initial_load_g,
+                           events, purges[i], hours) for i in range(n)]
     for agent in agents:
         env.process(agent.run(env))
     env.run()
+    # The agents' own records as arrays; fleet sums are reduced from them like the vectorized
+    # stepper's (agents run small fleets, so an hours x vehicles array is cheap).
+    hourly = {f: np.array([a.hourly[f] for a in agents]).T.reshape(n_steps, n)
+              for f in HOURLY_FIELDS}
+    for f in SUMMED_DAILY:
+        res.daily[f][:] = np.array([a.daily[f] for a in agents]).T.reshape(timeline.n_days, n)
     if events is not None:
         # Daily TVG over the hours each vehicle was parked, summed as the vectorized stepper
         # does (the same kernel, so the two agree to the bit).

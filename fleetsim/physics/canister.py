@@ -47,6 +47,11 @@ def warm(load_g, tvg_g, effective_capacity_g, *, out_load=None, out_tvv=None, sc
     ----------
     .. [1] DELTA report, sections III.b and III.d.i (Figure 2).
     """
+    if type(load_g) is float and type(tvg_g) is float and type(effective_capacity_g) is float:
+        # One vehicle's hour (the agents stepper): the same IEEE operations on Python floats.
+        total = load_g + tvg_g
+        new = min(total, effective_capacity_g)
+        return new, total - new
     total = np.add(load_g, tvg_g, out=scratch)
     new_load = np.minimum(total, effective_capacity_g, out=out_load)
     tvv = np.subtract(total, new_load, out=out_tvv)
@@ -66,6 +71,9 @@ def leak(tvg_g, leak_share):
     ----------
     .. [1] EPA MOVES5 cumTVVCoeffs leakEquation / leakFraction (shared/moves/README.md).
     """
+    if type(tvg_g) is float and type(leak_share) is float:
+        direct = leak_share * tvg_g
+        return tvg_g - direct, direct
     direct = np.multiply(leak_share, tvg_g)
     return np.subtract(tvg_g, direct), direct
 
@@ -146,6 +154,9 @@ def cool(load_g, retained_fraction, *, out_load=None, out_backpurge=None):
     ----------
     .. [1] DELTA report, sections III.c and III.d.ii (Figures 4 and 6).
     """
+    if type(load_g) is float and type(retained_fraction) is float:
+        purged = load_g * (1.0 - retained_fraction)
+        return load_g - purged, purged
     purged = np.multiply(load_g, np.subtract(1.0, retained_fraction), out=out_backpurge)
     new_load = np.subtract(load_g, purged, out=out_load)
     return new_load, purged
@@ -159,6 +170,9 @@ def drive_purge(load_g, purge_fraction, *, out_load=None, out_purged=None):
     load_g, purged_g : numpy.ndarray
         New load [g] and the mass drawn into the engine [g].
     """
+    if type(load_g) is float and type(purge_fraction) is float:
+        purged = load_g * purge_fraction
+        return load_g - purged, purged
     purged = np.multiply(load_g, purge_fraction, out=out_purged)
     new_load = np.subtract(load_g, purged, out=out_load)
     return new_load, purged
