@@ -75,6 +75,36 @@ def child(n: int, engine: str) -> dict:
             "max_rss_mb": max_rss_mb}
 
 
+def cli_child(n: int) -> dict:
+    """``fleetsim run`` on the command line, default outputs and figures, imports included."""
+    import fleetsim
+
+    with tempfile.TemporaryDirectory() as tmp:
+        s = scenario(n)
+        path = Path(tmp) / "s.toml"
+        path.write_text(s.source_text.replace("vehicles = 1000", f"vehicles = {n}"))
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "fleetsim.cli", "run", str(path), "--out",
+                               str(Path(tmp) / "run")], capture_output=True, text=True,
+                              env={**__import__("os").environ, "MPLBACKEND": "Agg"})
+        seconds = time.perf_counter() - t0
+        if proc.returncode:
+            sys.exit(f"cli run failed:\n{proc.stderr}")
+        summary = __import__("pandas").read_parquet(Path(tmp) / "run" / "comparison.parquet")
+    del fleetsim
+    return {"n": n, "engine": "cli+figures", "seconds": seconds,
+            "tvv_g": float(summary.per_vehicle_tvv_g.sum()), "max_rss_mb": float("nan")}
+
+
+def obvious_child(n: int) -> dict:
+    sys.path.insert(0, str(HERE))
+    from obvious_simpy import run
+
+    seconds, tvg, tvv = run(n, HOURS)
+    return {"n": n, "engine": "obvious SimPy", "seconds": seconds, "tvg_g": tvg, "tvv_g": tvv,
+            "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
 def run_child(n: int, engine: str) -> dict:
     proc = subprocess.run([sys.executable, __file__, "--child", str(n), engine],
                           capture_output=True, text=True, check=False)
@@ -120,11 +150,31 @@ def main() -> None:
     p.add_argument("--quick", action="store_true")
     p.add_argument("--child", nargs=2, metavar=("N", "ENGINE"), help=argparse.SUPPRESS)
     p.add_argument("--pin", action="store_true", help="rewrite expected_totals.json")
+    p.add_argument("--peer", action="store_true",
+                   help="fleetsim run on the command line (10^6, figures) beside the obvious "
+                        "SimPy model and the agents stepper (10^4)")
     p.add_argument("--activity", action="store_true",
                    help="only 10^6 parked and 10^6 with moves-sample activity, side by side")
     args = p.parse_args()
     if args.child:
-        print(json.dumps(child(int(args.child[0]), args.child[1])))
+        n, engine = int(args.child[0]), args.child[1]
+        rows = {"cli": cli_child, "obvious": obvious_child}
+        print(json.dumps(rows[engine](n) if engine in rows else child(n, engine)))
+        return
+    if args.peer:
+        rows = [run_child(10**6, "cli"), run_child(10**4, "obvious"),
+                run_child(10**4, "agents")]
+        print(f"fleetsim vs the obvious SimPy model, {HOURS}-hour park, one invocation\n")
+        print(f"{'run':<24}{'vehicles':>12}{'seconds':>10}{'veh-h/s':>14}")
+        for r in rows:
+            print(f"{r['engine']:<24}{r['n']:>12,}{r['seconds']:>10.2f}"
+                  f"{r['n'] * HOURS / r['seconds']:>14,.0f}")
+        rate = {r["engine"]: r["n"] * HOURS / r["seconds"] for r in rows}
+        print(f"\nfleetsim run (CLI, figures) vs the obvious model: "
+              f"{rate['cli+figures'] / rate['obvious SimPy']:,.1f}x per vehicle-hour "
+              f"(goal >= 100x)")
+        print(f"agents stepper vs the obvious model: "
+              f"{rate['obvious SimPy'] / rate['agents']:,.2f}x slower end to end (goal <= 2x)")
         return
 
     if args.activity:

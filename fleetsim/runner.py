@@ -27,6 +27,7 @@ from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
 from fleetsim.errors import FleetsimInputError, warn
 from fleetsim.fleet import FleetChunk, FleetPlan, plan_fleet
+from fleetsim.io.schema import constant_text
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.progress import Progress
 from fleetsim.scenario import Scenario
@@ -60,7 +61,7 @@ class HourlyVehicleSink:
         cols = [np.concatenate([v[i] for _, v in self.buffer]) for i in range(4)]
         self.writer.append("vehicle_hourly", {
             "vehicle_id": np.tile(self.chunk.vehicle_id, len(ks)),
-            "group": np.full(n * len(ks), self.chunk.group, dtype=object),
+            "group": constant_text(self.chunk.group, n * len(ks)),
             "hour": np.repeat(self.timeline.step_hour[ks], n).astype(np.int32),
             "day": np.repeat(self.timeline.step_day[ks] + 1, n).astype(np.int32),
             "tvg_g": cols[0], "tvv_g": cols[1], "backpurge_g": cols[2], "load_g": cols[3],
@@ -115,7 +116,7 @@ def moves_columns(chunk: FleetChunk, moves) -> dict:
     return {"model_year": np.full(n, moves.model_year if moves else -1, dtype=np.int32),
             "age": np.full(n, moves.age if moves else -1, dtype=np.int32),
             "leaking": chunk.leaks > 0,
-            "tvv_equation": np.full(n, moves.tvv_equation if moves else "", dtype=object)}
+            "tvv_equation": constant_text(moves.tvv_equation if moves else "", n)}
 
 
 def chunk_tables(chunk: FleetChunk, res: ChunkResult, n_days: int,
@@ -123,14 +124,13 @@ def chunk_tables(chunk: FleetChunk, res: ChunkResult, n_days: int,
                  activity: str = "fleet-events", moves=None) -> tuple[dict, dict]:
     """The rows of vehicles.parquet and vehicle_daily.parquet for one chunk."""
     n = len(chunk)
-    group = np.full(n, chunk.group, dtype=object)
-    vehicles = {"vehicle_id": chunk.vehicle_id, "group": group,
+    vehicles = {"vehicle_id": chunk.vehicle_id, "group": constant_text(chunk.group, n),
                 **{c: getattr(chunk, c) for c in _VEHICLE_COLUMNS},
                 "effective_capacity_g": chunk.effective_capacity_g,
-                "activity": np.full(n, activity, dtype=object),
+                "activity": constant_text(activity, n),
                 **moves_columns(chunk, moves)}
     daily = {"vehicle_id": np.repeat(chunk.vehicle_id, n_days),
-             "group": np.repeat(group, n_days),
+             "group": constant_text(chunk.group, n * n_days),
              "day": np.tile(np.arange(1, n_days + 1, dtype=np.int32), n)}
     for f in DAILY_FIELDS:
         daily[f] = res.daily[f].T.ravel()  # vehicle-major, days within

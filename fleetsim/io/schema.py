@@ -7,6 +7,7 @@ generated from this module's tables (``python -m fleetsim.io.schema``).
 
 from __future__ import annotations
 
+import numpy as np
 import pyarrow as pa
 
 from fleetsim import __version__
@@ -157,6 +158,24 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
 }
 
 
+#: Columns Parquet dictionary-encodes: labels and small integers. Measured values are written
+#: plainly: trying a dictionary on millions of distinct floats doubled the write time.
+DICTIONARY_COLUMNS = frozenset({"group", "day", "hour", "method", "source", "points", "kind",
+                                "curve_name", "status", "activity", "tvv_equation",
+                                "model_year", "age", "leaking"})
+
+
+def dictionary_columns(arrow_schema: pa.Schema) -> list[str]:
+    return [name for name in arrow_schema.names if name in DICTIONARY_COLUMNS]
+
+
+def constant_text(value: str, n: int) -> pa.Array:
+    """n copies of one string as an Arrow string column, without n Python objects (building
+    a 5-million-row group column from an object array took a second)."""
+    return pa.DictionaryArray.from_arrays(pa.array(np.zeros(n, dtype=np.int32)),
+                                          pa.array([value])).cast(STR)
+
+
 def schema(table: str, scenario_sha256: str = "") -> pa.Schema:
     """The Arrow schema of an output table, with units in field and version in file metadata."""
     fields = [pa.field(name, typ, metadata={"unit": unit, "description": desc})
@@ -175,7 +194,8 @@ def to_arrow(table: str, data, scenario_sha256: str = "") -> pa.Table:
     if "vehicle_id" in sch.names and _is_text(data["vehicle_id"]):
         i = sch.get_field_index("vehicle_id")
         sch = sch.set(i, sch.field(i).with_type(STR))
-    arrays = [pa.array(data[f.name], type=f.type) for f in sch]
+    arrays = [data[f.name].cast(f.type) if isinstance(data[f.name], pa.Array)
+              else pa.array(data[f.name], type=f.type) for f in sch]
     return pa.Table.from_arrays(arrays, schema=sch)
 
 

@@ -67,7 +67,9 @@ class RunWriter:
         """Append rows to a streamed table; full row groups are written as they fill."""
         arrow = sch.to_arrow(table, data, self.sha)
         if table not in self.streams:
-            self.streams[table] = pq.ParquetWriter(self.path(f"{table}.parquet"), arrow.schema)
+            self.streams[table] = pq.ParquetWriter(
+                self.path(f"{table}.parquet"), arrow.schema,
+                use_dictionary=sch.dictionary_columns(arrow.schema))
         pending = self.pending.setdefault(table, [])
         pending.append(arrow)
         self.rows[table] = self.rows.get(table, 0) + arrow.num_rows
@@ -143,8 +145,9 @@ def write_part(folder: Path, table: str, name: str, data, scenario_sha256: str) 
     target = Path(folder) / table / f"{name}.parquet"
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.name}.{os.getpid()}-{uuid.uuid4().hex}")
-    pq.write_table(sch.to_arrow(table, data, scenario_sha256), tmp,
-                   row_group_size=ROW_GROUP_ROWS)
+    arrow = sch.to_arrow(table, data, scenario_sha256)
+    pq.write_table(arrow, tmp, row_group_size=ROW_GROUP_ROWS,
+                   use_dictionary=sch.dictionary_columns(arrow.schema))
     os.replace(tmp, target)
     return target
 
