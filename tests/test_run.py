@@ -219,3 +219,30 @@ def test_progress_bar_appears_on_long_runs():
     quiet = io.StringIO()
     Progress(10, "run", enabled=True, delay_s=60.0, stream=quiet).advance(10)
     assert quiet.getvalue() == ""
+
+
+def test_every_figure_of_every_bundled_scenario(bundled_runs):
+    for name, target in bundled_runs.items():
+        pngs = {p.name for p in (target / "figures").glob("*.png")}
+        assert {"tvg_tvv_curves.png", "normalized_curves.png", "daily_tvv_by_method.png",
+                "load_traces.png"} <= pngs, name
+        if name == "az-july-2020-cars":
+            assert (target / "figures" / "model_years.png").stat().st_size > 10_000
+            assert (target / "cumtvvcoeffs_moves.csv").is_file()
+
+
+def test_command_line_conventions(capsys):
+    import pytest as _pytest
+
+    with _pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.startswith("fleetsim ")
+    with _pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    assert "evaporative emissions" in text and "thin" not in text
+    with _pytest.raises(SystemExit):
+        main(["reconstruct", "--help"])
+    text = capsys.readouterr().out
+    for unit in ("[psi]", "[gal]", "[g]", "[inHg]"):
+        assert unit in text
