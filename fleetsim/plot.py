@@ -130,9 +130,12 @@ def plot_normalized(curves: pd.DataFrame, fractions: pd.DataFrame, capacity: dic
     _save(fig, path, "Normalised non-ideal curves: each vehicle (grey) and the group average")
 
 
-def plot_daily(comparison_hourly: pd.DataFrame, path: Path) -> None:
+def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
+               comparison: pd.DataFrame | None = None) -> None:
     """Daily TVV per vehicle by method. Where the methods differ by more than 20× (a published
-    set far from the fleet), the axis is logarithmic so every bar can still be read."""
+    set far from the fleet), the axis is logarithmic so every bar can still be read. With
+    per-vehicle activity a line gives the share of the group's vehicles that drove each day:
+    the gap between the methods grows as fewer cars drive."""
     daily = comparison_hourly.groupby(["group", "day", "method"], sort=False)["tvv_g"].sum()
     fig, panels = _panels(list(dict.fromkeys(comparison_hourly["group"])), 3.8)
     for ax, group in panels:
@@ -153,6 +156,13 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path) -> None:
         ax.set_xlabel("day")
         ax.set_xticks(table.index)
         ax.grid(alpha=0.3, axis="y")
+        if comparison is not None and comparison["drove_share"].notna().any():
+            mine = comparison[comparison.group == group]
+            share = ax.twinx()
+            share.plot(mine.day, 100 * mine.drove_share, "k.-", lw=1, label="drove that day")
+            share.set_ylim(0, 100)
+            share.set_ylabel("vehicles that drove [%]")
+            share.legend(fontsize=7, loc="center left")
     panels[0][0].legend(fontsize=7)
     _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method")
 
@@ -246,12 +256,12 @@ def plot_run(run_dir) -> list[Path]:
     first = traces.drop_duplicates(["group", "vehicle_id"])[["group", "capacity_fraction"]]
     plot_normalized(curves, first, dict(zip(coeffs["group"], coeffs["averageCanisterCapacity"])),
                     files[1])
-    plot_daily(hourly, files[2])
+    comparison = _read(run_dir, "comparison.parquet")
+    plot_daily(hourly, files[2], comparison)
     if len(traces):
         plot_traces(traces, files[3])
     else:
         files.pop()
-    comparison = _read(run_dir, "comparison.parquet")
     if plot_model_years(comparison, out / "model_years.png"):
         files.append(out / "model_years.png")
     return files

@@ -65,3 +65,18 @@ def test_dask_engine_starts_its_own_local_cluster(tmp_path):
     local = fleetsim.run(SCENARIOS / "e77-ideal.toml", tmp_path / "l", figures=False)
     np.testing.assert_array_equal(r.comparison.per_vehicle_tvv_g,
                                   local.comparison.per_vehicle_tvv_g)
+
+
+def test_dask_partitions_carry_their_own_trips(tmp_path, cluster):
+    """Per-vehicle activity on Dask: each task draws its vehicles' days from the seed and
+    their indices, so the results are the local engine's exactly."""
+    text = (SCENARIOS / "moves-sample-week.toml").read_text().replace("vehicles = 20000",
+                                                                    "vehicles = 9000")
+    path = tmp_path / "week.toml"
+    path.write_text(text)
+    scenario = fleetsim.load_scenario(path)
+    local = fleetsim.run(scenario, tmp_path / "local", figures=False)
+    on_dask = fleetsim.run(scenario, tmp_path / "dask", figures=False, engine="dask",
+                           chunk_size=4096, scheduler=cluster.scheduler_address)
+    _same(local, on_dask)
+    assert on_dask.vehicle_daily.trips.sum() > 0
