@@ -155,16 +155,15 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
         parked = events.parked[k]
         remember()
         if t_now[k] > t_prev[k]:
-            kernels.warm_hour_masked(load, headspace, per_gal_by_step[k], fuel_index, capacity,
-                                     w, parked, daily["tvv_g"][d], block, hourly["tvg_g"][k],
-                                     hourly["tvv_g"][k], hourly["load_g"][k],
-                                     hourly["parked"][k], leak)
+            kernels.warm_hour(load, headspace, per_gal_by_step[k], fuel_index, capacity, w,
+                              daily["tvv_g"][d], block, hourly["tvg_g"][k], hourly["tvv_g"][k],
+                              hourly["load_g"][k], leak, parked, hourly["parked"][k])
         elif t_now[k] < t_prev[k]:
             retained = canister.backpurge_factor(bp_values, t_prev[k] - t_now[k],
                                                  timeline.reference_drop_f[k])
-            kernels.cool_hour_masked(load, retained, bp_index, w, parked,
-                                     daily["backpurge_g"][d], block, hourly["backpurge_g"][k],
-                                     hourly["load_g"][k], hourly["parked"][k])
+            kernels.cool_hour(load, retained, bp_index, w, daily["backpurge_g"][d], block,
+                              hourly["backpurge_g"][k], hourly["load_g"][k], parked,
+                              hourly["parked"][k])
         else:
             kernels.flat_hour_masked(load, w, parked, block, hourly["load_g"][k],
                                      hourly["parked"][k])

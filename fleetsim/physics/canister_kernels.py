@@ -21,14 +21,17 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reasso
 
 @_jit
 def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, daily_tvv,
-              block, block_tvg, block_tvv, block_load, leak=None):
+              block, block_tvg, block_tvv, block_load, leak=None, parked=None,
+              block_parked=None):
     """One warming hour, in place: ``tvg = S·g``; ``total = L + tvg``; ``L = min(total, f·K)``;
     ``tvv = total − L``; ``daily_tvv += tvv``; block sums of w·tvg, w·tvv and w·L.
 
     ``per_gal`` holds this hour's TVG per gallon for each distinct fuel, ``fuel_index`` each
     vehicle's fuel (report III.b, III.d.i; see :func:`fleetsim.physics.canister.warm`).
-    ``leak`` holds each vehicle's leak share (:func:`fleetsim.physics.canister.leak`); without
-    it (no vehicle of the chunk leaks) Numba compiles the loop without the leak arithmetic.
+    ``leak`` holds each vehicle's leak share (:func:`fleetsim.physics.canister.leak`).
+    ``parked`` (per-vehicle activity) marks the vehicles parked in the hour; the others skip
+    it, and ``block_parked`` gets the parked weight. Without them (nothing leaks, everyone is
+    parked) Numba compiles the loop without that arithmetic.
     """
     n = load.shape[0]
     # A loop-invariant test: LLVM unswitches it, so one fuel gets a loop without the gather.
@@ -37,7 +40,13 @@ def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, dail
         s_tvg = 0.0
         s_tvv = 0.0
         s_load = 0.0
+        s_parked = 0.0
         for i in range(b * block, min(n, (b + 1) * block)):
+            if parked is not None:
+                if not parked[i]:
+                    s_load += weight[i] * load[i]
+                    continue
+                s_parked += weight[i]
             tvg = headspace_gal[i] * (g0 if uniform else per_gal[fuel_index[i]])
             direct = 0.0 if leak is None else leak[i] * tvg
             total = load[i] + (tvg - direct)
@@ -51,23 +60,32 @@ def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, dail
         block_tvg[b] = s_tvg
         block_tvv[b] = s_tvv
         block_load[b] = s_load
+        if block_parked is not None:
+            block_parked[b] = s_parked
 
 
 @_jit
 def cool_hour(load, retained, bp_index, weight, daily_backpurge, block, block_backpurge,
-              block_load):
+              block_load, parked=None, block_parked=None):
     """One cooling hour, in place: ``purged = L·(1 − r)``; ``L = L − purged``;
     ``daily_backpurge += purged``; block sums of w·purged and w·L.
 
     ``retained`` holds the retained share for each distinct backpurge fraction, ``bp_index``
-    each vehicle's (report III.c; see :func:`fleetsim.physics.canister.cool`).
+    each vehicle's (report III.c; see :func:`fleetsim.physics.canister.cool`); ``parked`` and
+    ``block_parked`` as in :func:`warm_hour`.
     """
     n = load.shape[0]
     uniform, r0 = retained.shape[0] == 1, retained[0]
     for b in range(block_load.shape[0]):
         s_bp = 0.0
         s_load = 0.0
+        s_parked = 0.0
         for i in range(b * block, min(n, (b + 1) * block)):
+            if parked is not None:
+                if not parked[i]:
+                    s_load += weight[i] * load[i]
+                    continue
+                s_parked += weight[i]
             purged = load[i] * (1.0 - (r0 if uniform else retained[bp_index[i]]))
             new = load[i] - purged
             load[i] = new
@@ -76,6 +94,8 @@ def cool_hour(load, retained, bp_index, weight, daily_backpurge, block, block_ba
             s_load += weight[i] * new
         block_backpurge[b] = s_bp
         block_load[b] = s_load
+        if block_parked is not None:
+            block_parked[b] = s_parked
 
 
 @_jit
@@ -102,60 +122,6 @@ def small_index(index: np.ndarray, n_values: int) -> np.ndarray:
 
 # Per-vehicle activity (fleetsim/activity.py): the same hours, for vehicles parked in them only.
 # A vehicle driving through a step (parked == 0) is skipped: no TVG, no vent, no backpurge.
-
-
-@_jit
-def warm_hour_masked(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, parked,
-                     daily_tvv, block, block_tvg, block_tvv, block_load, block_parked,
-                     leak=None):
-    """:func:`warm_hour` for the parked vehicles; also sums the parked weight."""
-    n = load.shape[0]
-    uniform, g0 = per_gal.shape[0] == 1, per_gal[0]
-    for b in range(block_tvv.shape[0]):
-        s_tvg = 0.0
-        s_tvv = 0.0
-        s_load = 0.0
-        s_parked = 0.0
-        for i in range(b * block, min(n, (b + 1) * block)):
-            if parked[i]:
-                tvg = headspace_gal[i] * (g0 if uniform else per_gal[fuel_index[i]])
-                direct = 0.0 if leak is None else leak[i] * tvg
-                total = load[i] + (tvg - direct)
-                new = min(total, capacity_g[i])
-                tvv = (total - new) + direct
-                load[i] = new
-                daily_tvv[i] += tvv
-                s_tvg += weight[i] * tvg
-                s_tvv += weight[i] * tvv
-                s_parked += weight[i]
-            s_load += weight[i] * load[i]
-        block_tvg[b] = s_tvg
-        block_tvv[b] = s_tvv
-        block_load[b] = s_load
-        block_parked[b] = s_parked
-
-
-@_jit
-def cool_hour_masked(load, retained, bp_index, weight, parked, daily_backpurge, block,
-                     block_backpurge, block_load, block_parked):
-    """:func:`cool_hour` for the parked vehicles; also sums the parked weight."""
-    n = load.shape[0]
-    uniform, r0 = retained.shape[0] == 1, retained[0]
-    for b in range(block_load.shape[0]):
-        s_bp = 0.0
-        s_load = 0.0
-        s_parked = 0.0
-        for i in range(b * block, min(n, (b + 1) * block)):
-            if parked[i]:
-                purged = load[i] * (1.0 - (r0 if uniform else retained[bp_index[i]]))
-                load[i] = load[i] - purged
-                daily_backpurge[i] += purged
-                s_bp += weight[i] * purged
-                s_parked += weight[i]
-            s_load += weight[i] * load[i]
-        block_backpurge[b] = s_bp
-        block_load[b] = s_load
-        block_parked[b] = s_parked
 
 
 @_jit
