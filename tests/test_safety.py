@@ -440,3 +440,18 @@ def test_every_csv_column_reads_back_as_numbers(tmp_path):
             assert pd.api.types.is_float_dtype(coeffs[col]), col
     text = (out / "cumtvvcoeffs.csv").read_text()
     assert "np." not in text
+
+
+def test_partial_folders_of_dead_runs_are_swept_whatever_their_suffix(tmp_path):
+    """The first wave named partials ``.NAME.partial-PID``; this one adds a random suffix."""
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    old_style = tmp_path / f".x.partial-{dead.pid}"
+    new_style = tmp_path / f".y.partial-{dead.pid}-0123abcd"
+    mine = tmp_path / f".z.partial-{os.getpid()}-0123abcd"  # a live process's: kept
+    for folder in (old_style, new_style, mine):
+        (folder / "sub").mkdir(parents=True)
+        (folder / "sub" / "big.parquet").write_bytes(b"x" * 1000)
+    assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / "run"),
+                 "--no-figures"]) == 0
+    assert not old_style.exists() and not new_style.exists() and mine.exists()
