@@ -21,7 +21,6 @@ both apply the rule of :func:`fleetsim.physics.trips.trip_step_effects`.
 
 from __future__ import annotations
 
-import csv
 import functools
 from dataclasses import dataclass
 from importlib import resources
@@ -32,15 +31,13 @@ import numpy as np
 import pandas as pd
 
 from fleetsim.errors import FleetsimInputError
+from fleetsim.fleet import block_draws, check_csv_rows
 from fleetsim.physics.trips import trip_step
 from fleetsim.scenario import WEEKDAYS
 
 ACTIVITY_KEY = 0xAC71  # spawn-key namespace of activity draws (never the fleet's own)
-SAMPLING_BLOCK = 65_536
 MOVES_WEEKDAY, MOVES_WEEKEND = 5, 2  # MOVES dayID
 TRIP_COLUMNS = ("vehicle_id", "day", "start_min", "duration_min")
-#: Default drive purge time constant [min]; docs/conventions.md gives its basis.
-DEFAULT_PURGE_TIME_CONSTANT_MIN = 20.0
 
 
 def moves_day_id(first_day: str, day_index: np.ndarray) -> np.ndarray:
@@ -103,24 +100,14 @@ class Trips:
     def n_vehicles(self) -> int:
         return len(self.offsets) - 1
 
-    @classmethod
-    def none(cls, n: int) -> Trips:
-        z = np.zeros(0)
-        return cls(np.zeros(n + 1, dtype=np.int64), z, z.copy(), z.copy())
-
 
 def moves_sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
                        first_day: str) -> Trips:
     """Vehicles ``start..stop`` of group ``gi`` drive MOVES sample days (module docstring)."""
     sample = moves_sample()
     persist = soak_persistence()
-    first, last = start // SAMPLING_BLOCK, (stop - 1) // SAMPLING_BLOCK
-    draws = []
-    for b in range(first, last + 1):
-        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(ACTIVITY_KEY, gi,
-                                                                            b)))
-        draws.append(rng.random((SAMPLING_BLOCK, n_days, 2)))
-    u = np.concatenate(draws)[start - first * SAMPLING_BLOCK: stop - first * SAMPLING_BLOCK]
+    u = block_draws(seed, (ACTIVITY_KEY, gi), start, stop,
+                    lambda rng, n: rng.random((n, n_days, 2)))
     day_ids = moves_day_id(first_day, np.arange(n_days))
     ids = sorted(sample)
     # The sample's days of both types in one array: type t's started days are rows
@@ -203,13 +190,7 @@ def read_trip_table(path: Path, key: str, groups: list[tuple[str, np.ndarray]],
     if not path.is_file():
         raise FleetsimInputError(f"{key}: file not found: {path.name} (paths are relative to "
                                  "the scenario file)")
-    with path.open(newline="", encoding="utf-8-sig") as f:
-        reader = csv.reader(f)
-        header = next(reader, None) or []
-        for row in reader:
-            if row and len(row) != len(header):
-                raise FleetsimInputError(f"{key}: {path.name}: row {reader.line_num} has "
-                                         f"{len(row)} fields, the header has {len(header)}")
+    check_csv_rows(path, key)
     df = pd.read_csv(path, index_col=False, dtype={"vehicle_id": str, "group": str},
                      keep_default_na=False, na_values=[""])
     allowed = (*TRIP_COLUMNS, "group")

@@ -263,14 +263,23 @@ def table_ids(ids: pd.Series, key: str, file_name: str) -> pd.Series:
     return text.astype(object)
 
 
+def block_draws(seed: int, key: tuple, start: int, stop: int, draw) -> np.ndarray:
+    """Random draws for vehicles ``start..stop``, made block by block so that a vehicle's draws
+    depend only on the seed, ``key`` and its index, never on the chunking.
+
+    ``draw(rng, n)`` makes the draws of one block of ``n`` = :data:`SAMPLING_BLOCK` vehicles
+    (first axis: vehicles) from ``SeedSequence(seed, spawn_key=(*key, block))``.
+    """
+    first, last = start // SAMPLING_BLOCK, (stop - 1) // SAMPLING_BLOCK
+    blocks = [draw(np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(*key, b))),
+                   SAMPLING_BLOCK) for b in range(first, last + 1)]
+    return np.concatenate(blocks)[start - first * SAMPLING_BLOCK: stop - first * SAMPLING_BLOCK]
+
+
 def _sample(group: Group, gi: int, start: int, stop: int, seed: int) -> dict[str, np.ndarray]:
     """Draw attributes for vehicles ``start..stop`` of a sampled group, block by block."""
-    first, last = start // SAMPLING_BLOCK, (stop - 1) // SAMPLING_BLOCK
-    blocks = []
-    for b in range(first, last + 1):
-        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(gi, b)))
-        blocks.append(rng.standard_normal((SAMPLING_BLOCK, len(_ATTR_ORDER))))
-    z = np.concatenate(blocks)[start - first * SAMPLING_BLOCK: stop - first * SAMPLING_BLOCK]
+    z = block_draws(seed, (gi,), start, stop,
+                    lambda rng, n: rng.standard_normal((n, len(_ATTR_ORDER))))
     col = {name: z[:, i] for i, name in enumerate(_ATTR_ORDER)}
     rho = group.tank_canister_correlation
     if rho:

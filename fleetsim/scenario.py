@@ -33,6 +33,8 @@ TANK_TEMPERATURE_MODELS = ("ambient", "moves-cold-soak")
 DIURNAL_SHAPES = ("sine", "triangle")
 BACKPURGE_RULES = ("nightly", "drop")
 AGGREGATE_CONVENTIONS = ("fleetsim", "moves")
+#: Drive purge time constant τ [min] (load *= exp(−minutes/τ)); docs/conventions.md: its basis.
+DEFAULT_PURGE_TIME_CONSTANT_MIN = 20.0
 DISTRIBUTIONS = {
     "normal": ("mean", "sd"),
     "lognormal": ("mean", "sd"),
@@ -145,7 +147,7 @@ class Activity:
     trips: Path | None = None  # a trip table: vehicle_id, day, start_min, duration_min
     source: str | None = None  # "moves-sample"
     first_day: str = "monday"
-    purge_time_constant_min: float = 20.0  # drive purge: load *= exp(-minutes / tau)
+    purge_time_constant_min: float = DEFAULT_PURGE_TIME_CONSTANT_MIN
 
 
 @dataclass(frozen=True)
@@ -535,7 +537,8 @@ def _activity(t: _Table, base_dir: Path) -> Activity:
                                      "relative to the scenario file)")
     source = t.string("source", None, choices=ACTIVITY_SOURCES)
     first_day = t.string("first_day", "monday", choices=WEEKDAYS)
-    tau = t.number("purge_time_constant_min", 20.0, low=0.0, low_open=True, high=100_000.0)
+    tau = t.number("purge_time_constant_min", DEFAULT_PURGE_TIME_CONSTANT_MIN, low=0.0,
+                   low_open=True, high=100_000.0)
     t.finish()
     return Activity(trips=trips, source=source, first_day=first_day,
                     purge_time_constant_min=tau)

@@ -156,10 +156,9 @@ def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> 
     return parts
 
 
-def leak_draws(seed: int, gi: int, start: int, stop: int, leak_fraction: float,
-               block: int = 65_536) -> np.ndarray:
+def leak_draws(seed: int, gi: int, start: int, stop: int, leak_fraction: float) -> np.ndarray:
     """Which of vehicles ``start..stop`` of a model-year group leak (Bernoulli, by block)."""
-    first, last = start // block, (stop - 1) // block
-    u = np.concatenate([np.random.default_rng(np.random.SeedSequence(
-        seed, spawn_key=(LEAK_KEY, gi, b))).random(block) for b in range(first, last + 1)])
-    return u[start - first * block: stop - first * block] < leak_fraction
+    from fleetsim.fleet import block_draws
+
+    u = block_draws(seed, (LEAK_KEY, gi), start, stop, lambda rng, n: rng.random(n))
+    return u < leak_fraction
