@@ -286,6 +286,7 @@ class StepEvents:
     #: whose soak began at step k0, after their last trip (k0 = 0: parked since the start).
     soak_table: np.ndarray
     soak_total: float = 0.0  # Σ of the chunk's weights in the table's units (exact)
+    drove_weight: np.ndarray | None = None  # (n_days,) weight with a trip that day, same units
 
     @property
     def trivial(self) -> bool:
@@ -379,7 +380,7 @@ def step_events(trips: Trips, n_steps: int, n_days: int, tau_min: float,
     _fill_purges(trips.offsets, purge_step, retained, n_steps, purge_offsets, purge_vehicle,
                  purge_retained)
     return StepEvents(parked, purge_offsets, purge_vehicle, purge_retained, started, minutes,
-                      soak_table, float(weight_q.sum()))
+                      soak_table, float(weight_q.sum()), (started > 0) @ weight_q)
 
 
 def chunk_events(scenario, trip_table: pd.DataFrame | None, chunk, timeline) -> StepEvents | None:
@@ -393,9 +394,8 @@ def chunk_events(scenario, trip_table: pd.DataFrame | None, chunk, timeline) -> 
                                    timeline.n_days, activity.first_day)
     else:
         trips = table_trips(trip_table, chunk.group_index, chunk.start, end)
-    events = step_events(trips, timeline.n_steps, timeline.n_days,
-                         activity.purge_time_constant_min, chunk.weight)
-    return events
+    return step_events(trips, timeline.n_steps, timeline.n_days,
+                       activity.purge_time_constant_min, chunk.weight)
 
 
 def describe(scenario) -> str:

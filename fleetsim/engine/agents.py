@@ -36,7 +36,8 @@ class Hours:
 
     def __init__(self, chunk: FleetChunk, timeline: Timeline, pressure_inhg: float):
         per_gal, self.fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
-        self.per_gal = per_gal.T.tolist()  # [step][fuel]
+        self.per_gal_by_step = np.ascontiguousarray(per_gal.T)  # (step, fuel)
+        self.per_gal = self.per_gal_by_step.tolist()  # [step][fuel], for one agent at a time
         bp_values, self.bp_index = distinct_rows(chunk.backpurge_fraction)
         drop = np.maximum(0.0, timeline.t_prev_f - timeline.t_now_f)
         self.retained = [canister.backpurge_factor(bp_values[:, 0], drop[k],
@@ -63,14 +64,10 @@ class VehicleAgent:
         # This vehicle's own trips: the steps it drives through and its purges by step.
         self.parked = events.parked[:, i] if events is not None else None
         self.purges = purges or {}
-        self.weight = float(chunk.weight[i])
+        # Its own tank, canister and leak; its fuel and backpurge fraction are in `hours`.
         self.headspace_gal = float(chunk.headspace_gal[i])
         self.effective_capacity_g = float(chunk.effective_capacity_g[i])
-        self.rvp_psi = float(chunk.rvp_psi[i])
-        self.ethanol_pct = float(chunk.ethanol_pct[i])
-        self.backpurge_fraction = float(chunk.backpurge_fraction[i])
         self.leak_share = float(chunk.leaks[i])
-        self.pressure_inhg = pressure_inhg
         self.load_g = initial_load_g
         self.traced = i < res.traces["load_g"].shape[0]
         self.written = np.zeros(timeline.n_days, dtype=bool)
@@ -194,9 +191,8 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     if events is not None:
         # Daily TVG over the hours each vehicle was parked, summed as the vectorized stepper
         # does (the same kernel, so the two agree to the bit).
-        per_gal, fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
-        kernels.parked_daily_tvg(chunk.headspace_gal, np.ascontiguousarray(per_gal.T),
-                                 fuel_index, events.parked, timeline.step_day, res.daily["tvg_g"])
+        kernels.parked_daily_tvg(chunk.headspace_gal, hours.per_gal_by_step, hours.fuel_index,
+                                 events.parked, timeline.step_day, res.daily["tvg_g"])
     # Days on which nothing happened (inside a long drive) keep the previous day's load.
     for agent in agents:
         column = res.daily["load_end_g"][:, agent.i]

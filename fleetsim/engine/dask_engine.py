@@ -13,7 +13,6 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from fleetsim import activity
-from fleetsim.engine import vectorized
 from fleetsim.engine.summary import ChunkSummary, summarize
 from fleetsim.engine.timeline import Timeline
 from fleetsim.errors import FleetsimInputError
@@ -30,15 +29,12 @@ def part_name(gi: int, start: int) -> str:
 def simulate_part(plan: FleetPlan, timeline: Timeline, gi: int, start: int, stop: int,
                   folder: str) -> ChunkSummary:
     """One task: simulate vehicles ``start..stop`` of group ``gi`` and write their parts."""
-    from fleetsim.runner import chunk_tables
+    from fleetsim.runner import chunk_tables, step_chunk
 
     s = plan.scenario
     chunk = plan.build(gi, start, stop)
     events = activity.chunk_events(s, plan.trip_table, chunk, timeline)  # its own trips
-    res = vectorized.run_chunk(chunk, timeline, pressure_inhg=s.environment.pressure_inhg,
-                               initial_load_g=s.canister.initial_load_g,
-                               trace_vehicles=s.output.trace_vehicles,
-                               events=None if events is None or events.trivial else events)
+    res = step_chunk(s, chunk, timeline, "vectorized", events=events)
     vehicles, daily = chunk_tables(chunk, res, timeline.n_days, events, activity.describe(s),
                                    s.groups[gi].moves)
     name = part_name(gi, start)

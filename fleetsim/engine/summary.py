@@ -50,14 +50,8 @@ def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
     return ChunkSummary(chunk.group_index, chunk.start, len(chunk), res.hourly, res.weight, sums,
                         known, float(chunk.effective_capacity_g.max()), traces,
                         events.soak_table if events is not None else None,
-                        _drove(events, w) if events is not None else None,
+                        events.drove_weight if events is not None else None,
                         events.soak_total if events is not None else 0.0)
-
-
-def _drove(events, weight: np.ndarray) -> np.ndarray:
-    from fleetsim.activity import SOAK_WEIGHT_SCALE
-
-    return (events.trips_started > 0) @ np.round(weight * SOAK_WEIGHT_SCALE)
 
 
 @dataclass
