@@ -69,6 +69,19 @@ def aggregate_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_in
     return out
 
 
+def warming_steps(states: dict[str, np.ndarray]) -> np.ndarray:
+    """Where an X path takes its TVV: MOVES' path says (its warming hours); fleetsim's own
+    warms where it generates vapor."""
+    warming = states.get("warming")
+    return states["tvg_g"] > 0 if warming is None else warming
+
+
+def daily_vented(states: dict[str, np.ndarray], curve: Curve, timeline: Timeline) -> np.ndarray:
+    """TVV [g] of each day of the run along an X path on ``curve`` (:func:`vented`, summed)."""
+    return np.bincount(timeline.step_day, weights=vented(states, curve),
+                       minlength=timeline.n_days)
+
+
 def vented(states: dict[str, np.ndarray], curve: Curve) -> np.ndarray:
     """TVV of each step: the curve's increase over the warming steps, ``curve(X') − curve(X)``.
 
@@ -76,9 +89,7 @@ def vented(states: dict[str, np.ndarray], curve: Curve) -> np.ndarray:
     which take a share of the day's peak-hour TVV (MOVES' tail); fleetsim's own path warms
     where it generates vapor and has no tail.
     """
-    warming = states.get("warming")
-    if warming is None:
-        warming = states["tvg_g"] > 0
+    warming = warming_steps(states)
     tvv = np.zeros(len(warming))
     tvv[warming] = np.maximum(0.0, np.asarray(curve(states["load_g"][warming]))
                               - np.asarray(curve(states["x_start_g"][warming])))

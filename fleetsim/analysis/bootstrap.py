@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fleetsim.aggregate import AverageVehicle, vented
+from fleetsim.aggregate import AverageVehicle, daily_vented
 from fleetsim.analysis.curves import group_batches
 from fleetsim.analysis.fit import PathTarget, fit_hyperbola
 
@@ -108,8 +108,7 @@ def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
             return capacity.curve(np.asarray(x, dtype=float), wc)
 
         def daily(curve, states=states):
-            return np.bincount(timeline.step_day, weights=vented(states, curve),
-                               minlength=timeline.n_days)
+            return daily_vented(states, curve, timeline)
 
         target = daily(weighted_curve)
         daily_reps["aggregate"].append(target)

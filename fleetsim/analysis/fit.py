@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
+from fleetsim.aggregate import warming_steps
 from fleetsim.params.e77 import AVERAGE_CAPACITY_G
 from fleetsim.params.hyperbola_sets import (
     DELTA_ENHANCED_TIER1,
@@ -50,9 +51,7 @@ class PathTarget:
     def __init__(self, states: dict, step_day: np.ndarray, n_days: int, daily_target_g):
         self.states, self.step_day, self.n_days = states, np.asarray(step_day), n_days
         self.daily_target_g = np.asarray(daily_target_g, dtype=float)
-        warming = states.get("warming")
-        if warming is None:
-            warming = states["tvg_g"] > 0
+        warming = warming_steps(states)
         steps = np.flatnonzero(warming)
         self.x = np.concatenate([states["x_start_g"][steps], states["load_g"][steps]])
         self.day = self.step_day[steps]

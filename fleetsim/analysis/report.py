@@ -10,7 +10,14 @@ import dataclasses
 import numpy as np
 import pandas as pd
 
-from fleetsim.aggregate import AverageVehicle, aggregate_states, mixed, soak_paths, vented
+from fleetsim.aggregate import (
+    AverageVehicle,
+    aggregate_states,
+    daily_vented,
+    mixed,
+    soak_paths,
+    vented,
+)
 from fleetsim.analysis.bootstrap import Bands, bootstrap_group, read_group
 from fleetsim.analysis.comparison import compare
 from fleetsim.analysis.curves import curve_grid, group_curves, simulated_curve
@@ -143,9 +150,8 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
         main_path = paths[scenario.aggregate.convention]
         targets = {}
         for name in FIT_POINTS:
-            daily = np.bincount(timeline.step_day, weights=vented(main_path, tabulated[name]),
-                                minlength=timeline.n_days)
-            targets[name] = PathTarget(main_path, timeline.step_day, timeline.n_days, daily)
+            targets[name] = PathTarget(main_path, timeline.step_day, timeline.n_days,
+                                       daily_vented(main_path, tabulated[name], timeline))
         fits: dict[str, FitResult] = {}
         for points_name in FIT_POINTS:
             for slope_one in (False, True):

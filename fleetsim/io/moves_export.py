@@ -173,7 +173,7 @@ def moves_rows(scenario, totals, vehicle_files) -> list[dict]:
             def mean(col, parts=parts, w=w):
                 return float(np.dot(w, [tot.mean(col) for _, tot, _ in parts]) / w.sum())
 
-            moves_row = dict(zip(MOVES_COLUMNS, parts[0][0].moves.row))
+            moves_row = dict(parts[0][0].moves.row)
             rows.append({**moves_row, "regClassID": reg, "modelYearGroupID": myg,
                          "ageGroupID": age_group, "polProcessID": 112,
                          "backPurgeFactor": mean("backpurge_fraction"),

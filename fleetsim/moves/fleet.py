@@ -57,7 +57,11 @@ class MovesKey:
     leak_equation: str
     leak_fraction: float
     leak_share: float
-    row: tuple  # the cumTVVCoeffs row, MOVES' 24 columns in order
+    row: tuple  # the cumTVVCoeffs row: (column, value) pairs, MOVES' 24 columns in order
+
+    def value(self, column: str):
+        """One column of the cumTVVCoeffs row."""
+        return dict(self.row)[column]
 
 
 def _data(name: str) -> pd.DataFrame:
@@ -100,7 +104,7 @@ def moves_key(source_type: int, year: int, age: int) -> MovesKey:
     r = rows.iloc[0]
     return MovesKey(source_type, year, my, age, reg, int(r.modelYearGroupID), ag,
                     str(r.tvvEquation), str(r.leakEquation), float(r.leakFraction),
-                    LEAK_SHARES[str(r.leakEquation)], tuple(r))
+                    LEAK_SHARES[str(r.leakEquation)], tuple(r.items()))
 
 
 def model_year_counts(source_type: int, year: int, vehicles: int, seed: int, gi: int,
@@ -139,8 +143,9 @@ def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> 
     parts = []
     for age, count in model_year_counts(source_type, year, group.vehicles, seed, gi, key):
         k = moves_key(source_type, year, age)
-        moves_values = {"canister_g": float(k.row[17]), "tank_gal": float(k.row[21]),
-                        "fill_fraction": float(k.row[22]), "backpurge_fraction": float(k.row[16])}
+        moves_values = {name: float(k.value(column)) for name, column in (
+            ("canister_g", "averageCanisterCapacity"), ("tank_gal", "tankSize"),
+            ("fill_fraction", "tankFillFraction"), ("backpurge_fraction", "backPurgeFactor"))}
         attributes = {**moves_values, "capacity_fraction": Distribution(
             "empirical", (("values", e77_fractions(k.tvv_equation)),))}
         if "headspace_gal" in given:
@@ -151,7 +156,8 @@ def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> 
             group, name=f"{group.name}/MY{k.model_year}", weight=group.weight * count /
             group.vehicles, vehicles=count, attributes=tuple(attributes.items()),
             published_curve=group.published_curve or CURVES[k.tvv_equation],
-            published_capacity_g=group.published_capacity_g or float(k.row[17]),
+            published_capacity_g=(group.published_capacity_g
+                                  or float(k.value("averageCanisterCapacity"))),
             moves=k, parent=group.name))
     return parts
 
