@@ -193,13 +193,19 @@ def _wait_for_partial(parent: Path, proc, timeout=120.0) -> None:
     raise AssertionError("the run never started writing")
 
 
-def test_sigterm_removes_the_partial_folder_and_keeps_the_old_run(tmp_path):
-    scenario = slow(tmp_path)
+def _forced_run_in_progress(tmp_path):
+    """An earlier run folder, and a slow --force run over it caught while it writes:
+    (the folder, its files' hashes, the running process)."""
     out = tmp_path / "run"
     assert main(["run", str(small(tmp_path)), "--out", str(out), "--no-figures"]) == 0
     before = tree(out)
-    proc = cli("run", scenario, "--out", out, "--force", "--no-figures")
+    proc = cli("run", slow(tmp_path), "--out", out, "--force", "--no-figures")
     _wait_for_partial(tmp_path, proc)
+    return out, before, proc
+
+
+def test_sigterm_removes_the_partial_folder_and_keeps_the_old_run(tmp_path):
+    out, before, proc = _forced_run_in_progress(tmp_path)
     sent = time.monotonic()
     proc.send_signal(signal.SIGTERM)
     code = proc.wait(timeout=30)
@@ -213,12 +219,7 @@ def test_sigterm_removes_the_partial_folder_and_keeps_the_old_run(tmp_path):
 
 
 def test_after_sigkill_the_next_run_removes_the_dead_partial(tmp_path):
-    scenario = slow(tmp_path)
-    out = tmp_path / "run"
-    assert main(["run", str(small(tmp_path)), "--out", str(out), "--no-figures"]) == 0
-    before = tree(out)
-    proc = cli("run", scenario, "--out", out, "--force", "--no-figures")
-    _wait_for_partial(tmp_path, proc)
+    out, before, proc = _forced_run_in_progress(tmp_path)
     proc.kill()
     proc.wait(timeout=30)
     assert leftovers(tmp_path), "SIGKILL cannot be caught: the partial folder stays"
