@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import textwrap
 from pathlib import Path
 
@@ -47,6 +48,20 @@ def _panels(groups, height: float):
     for ax in list(axes.flat)[len(groups):]:
         ax.set_visible(False)
     return fig, list(zip(axes.flat, groups))
+
+
+def warm_up() -> None:
+    """Draw and encode a throwaway figure with text, so that the fonts, the text layout and the
+    PNG encoder are loaded before a run's figures are asked for (the first figure of a fresh
+    process costs about 0.2 s more than the next)."""
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.plot([0, 1], [0, 1], label="x")
+    ax.set_title("warm-up")
+    ax.set_xlabel("x [g]")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(io.BytesIO(), dpi=30)
+    plt.close(fig)
 
 
 def _save(fig, path: Path, title: str | None = None) -> None:
@@ -231,37 +246,67 @@ def plot_model_years(comparison: pd.DataFrame, path: Path) -> bool:
     return True
 
 
-def plot_run(run_dir) -> list[Path]:
-    """Draw every figure of a run folder into ``run_dir/figures``; return the files.
+def _fig_curves(t: dict, path: Path) -> bool:
+    fits = t["fits"]
+    published = dict(zip(fits.loc[fits.kind == "published", "group"],
+                         fits.loc[fits.kind == "published", "curve_name"]))
+    plot_curves(t["curves"], path, published, _capacity(t))
+    return True
 
-    Reads only the small tables (curves, fleet_hourly, traces, cumtvvcoeffs), never the
-    per-vehicle files, so its memory does not grow with the fleet.
+
+def _fig_normalized(t: dict, path: Path) -> bool:
+    first = t["traces"].drop_duplicates(["group", "vehicle_id"])[["group", "capacity_fraction"]]
+    plot_normalized(t["curves"], first, _capacity(t), path)
+    return True
+
+
+def _fig_daily(t: dict, path: Path) -> bool:
+    plot_daily(t["fleet_hourly"], path, t["comparison"])
+    return True
+
+
+def _fig_traces(t: dict, path: Path) -> bool:
+    if not len(t["traces"]):
+        return False
+    plot_traces(t["traces"], path)
+    return True
+
+
+def _capacity(t: dict) -> dict:
+    coeffs = t["cumtvvcoeffs"]
+    return dict(zip(coeffs["group"], coeffs["averageCanisterCapacity"]))
+
+
+#: Every figure of a run: its file name (``figures/NAME.png``), the small tables it reads, and
+#: the function that draws it (False: nothing to draw for this run).
+FIGURES = {
+    "tvg_tvv_curves": (("curves", "fits", "cumtvvcoeffs"), _fig_curves),
+    "normalized_curves": (("curves", "traces", "cumtvvcoeffs"), _fig_normalized),
+    "daily_tvv_by_method": (("fleet_hourly", "comparison"), _fig_daily),
+    "load_traces": (("traces",), _fig_traces),
+    "model_years": (("comparison",), lambda t, path: plot_model_years(t["comparison"], path)),
+}
+_TABLE_FILES = {"curves": "curves.parquet", "fits": "fits.parquet",
+                "cumtvvcoeffs": "cumtvvcoeffs.csv", "fleet_hourly": "fleet_hourly.parquet",
+                "comparison": "comparison.parquet", "traces": "traces.parquet"}
+
+
+def plot_run(run_dir, names=None) -> list[Path]:
+    """Draw the figures of a run folder into ``run_dir/figures``; return the files.
+
+    ``names`` picks some of :data:`FIGURES` (default: all). Reads only the small tables
+    (curves, fits, fleet_hourly, comparison, traces, cumtvvcoeffs), never the per-vehicle
+    files, so its memory does not grow with the fleet; all are read before anything is written,
+    so a folder that is not a run gets no ``figures/``.
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise FleetsimInputError(f"RUN_DIR: {run_dir} is not a folder")
-    curves = _read(run_dir, "curves.parquet")
-    coeffs = _read(run_dir, "cumtvvcoeffs.csv", pd.read_csv)
-    hourly = _read(run_dir, "fleet_hourly.parquet")
-    traces = _read(run_dir, "traces.parquet")
+    names = list(FIGURES) if names is None else list(names)
+    needed = dict.fromkeys(t for name in names for t in FIGURES[name][0])
+    tables = {t: _read(run_dir, _TABLE_FILES[t], pd.read_csv if t == "cumtvvcoeffs"
+                       else pd.read_parquet) for t in needed}
     out = run_dir / "figures"
     out.mkdir(exist_ok=True)
-    files = [out / "tvg_tvv_curves.png", out / "normalized_curves.png",
-             out / "daily_tvv_by_method.png", out / "load_traces.png"]
-    fits = _read(run_dir, "fits.parquet")
-    published = dict(zip(fits.loc[fits.kind == "published", "group"],
-                         fits.loc[fits.kind == "published", "curve_name"]))
-    plot_curves(curves, files[0], published,
-                dict(zip(coeffs["group"], coeffs["averageCanisterCapacity"])))
-    first = traces.drop_duplicates(["group", "vehicle_id"])[["group", "capacity_fraction"]]
-    plot_normalized(curves, first, dict(zip(coeffs["group"], coeffs["averageCanisterCapacity"])),
-                    files[1])
-    comparison = _read(run_dir, "comparison.parquet")
-    plot_daily(hourly, files[2], comparison)
-    if len(traces):
-        plot_traces(traces, files[3])
-    else:
-        files.pop()
-    if plot_model_years(comparison, out / "model_years.png"):
-        files.append(out / "model_years.png")
-    return files
+    return [out / f"{name}.png" for name in names
+            if FIGURES[name][1](tables, out / f"{name}.png")]

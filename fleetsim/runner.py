@@ -12,6 +12,7 @@ import json
 import platform
 import tempfile
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -29,6 +30,7 @@ from fleetsim.errors import FleetsimInputError, warn
 from fleetsim.fleet import FleetChunk, FleetPlan, plan_fleet
 from fleetsim.io.schema import constant_text
 from fleetsim.io.writer import RunWriter, check_target
+from fleetsim.plot_process import PlotProcess
 from fleetsim.progress import Progress
 from fleetsim.scenario import Scenario
 
@@ -197,6 +199,29 @@ def check_initial_load(scenario: Scenario, largest_capacity_g: float) -> None:
              "first warming hour")
 
 
+@contextmanager
+def plain_pages():
+    """Turn off NumPy's transparent-huge-page advice for the run, then restore it.
+
+    NumPy advises Linux to back every array of 4 MB and more with huge pages (``madvise``;
+    ``NUMPY_MADVISE_HUGEPAGE`` is its documented switch, read at import). Where the kernel
+    compacts memory to find a huge page on the first touch (``transparent_hugepage/defrag`` =
+    ``madvise``, as on the machine of ``benchmarks/``), filling a fresh 10 MB array took 26 ms
+    instead of 5 ms, and a run fills a fresh array for every column of every chunk's rows.
+    Only where memory comes from changes; no number does.
+    """
+    toggle = getattr(getattr(np, "_core", None), "multiarray", None)
+    toggle = getattr(toggle, "_set_madvise_hugepage", None)
+    if toggle is None:  # a NumPy without the switch: nothing to do
+        yield
+        return
+    before = toggle(False)
+    try:
+        yield
+    finally:
+        toggle(before)
+
+
 def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | None = None,
         hourly_vehicles: bool | None = None, chunk_size: int | None = None,
         figures: bool = True, progress: bool | None = None, workers: int | None = None,
@@ -228,6 +253,13 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
     -------
     RunResult
     """
+    with plain_pages():
+        return _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
+                    progress, workers, scheduler)
+
+
+def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures, progress,
+         workers, scheduler) -> RunResult:
     from fleetsim.analysis.report import analyse  # heavy (scipy, matplotlib): after validation
 
     engine, chunk_size = check_run_options(scenario, engine, chunk_size, workers, scheduler)
@@ -246,6 +278,8 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
     t0 = time.perf_counter()
     plan, timeline = preflight(scenario)
     writer = RunWriter(out_dir, force=force, scenario_sha256=scenario.sha256, protect=protect)
+    # Started now so that matplotlib loads on the other core while the fleet steps.
+    plotter = PlotProcess() if figures else None
     try:
         totals = [GroupTotals(g.name) for g in scenario.groups]
         bar = Progress(plan.n_vehicles * timeline.n_steps, f"{scenario.name}", enabled=progress)
@@ -276,11 +310,16 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
         check_initial_load(scenario, max(t.max_effective_capacity_g for t in totals))
         writer.close_streams()  # the analysis and the figures read the vehicle files back
         t_sim = time.perf_counter() - t0
-        summary = analyse(scenario, timeline, totals, writer, figures=figures)
+        summary = analyse(scenario, timeline, totals, writer)
+        if plotter is not None:
+            plotter.draw(writer.tmp)
+            plotter.wait()
         manifest = _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline,
                              t_sim, time.perf_counter() - t0)
         path = writer.commit(manifest)
     except BaseException:
+        if plotter is not None:
+            plotter.kill()
         writer.abort()
         raise
     return RunResult(path=path, scenario=scenario, summary=summary, _tmp=tmp)

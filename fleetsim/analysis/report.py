@@ -92,7 +92,7 @@ def method_name(method: str, convention: str, scenario: Scenario) -> str:
     return method if convention == scenario.aggregate.convention else f"{method}-{convention}"
 
 
-def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: bool = True):
+def analyse(scenario: Scenario, timeline: Timeline, totals, writer):
     """Write fleet_hourly, curves, fits, comparison, traces and cumtvvcoeffs; return a summary."""
     hourly_parts, curve_parts, fit_rows, trace_parts, export_rows, summary = [], [], [], [], [], []
     bands: dict[str, Bands] = {}
@@ -257,9 +257,4 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer, *, figures: 
     summary = pd.DataFrame(summary)
     sums = ["aggregate_tvv_g", "aggregate_fit_tvv_g", "aggregate_fleetsim_tvv_g"]
     totals_by_group = comparison.groupby("group", sort=False)[sums].sum(min_count=1)
-    summary = summary.merge(totals_by_group.reset_index(), on="group", how="left")
-    if figures:
-        from fleetsim import plot
-
-        plot.plot_run(writer.tmp)
-    return summary
+    return summary.merge(totals_by_group.reset_index(), on="group", how="left")

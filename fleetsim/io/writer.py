@@ -11,6 +11,7 @@ import json
 import os
 import shutil
 import uuid
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import pyarrow as pa
@@ -35,6 +36,8 @@ __all__ = ["RunWriter", "check_target", "table_files", "write_part"]
 #: Rows per Parquet row group of a streamed table. Rows are re-cut to this size as they arrive,
 #: so the files do not depend on how the run was chunked.
 ROW_GROUP_ROWS = 1 << 20
+#: Row-group writes queued on the I/O thread at most; the next waits (bounded memory).
+IN_FLIGHT = 2
 
 
 class RunWriter:
@@ -59,9 +62,33 @@ class RunWriter:
         self.streams: dict[str, pq.ParquetWriter] = {}
         self.pending: dict[str, list[pa.Table]] = {}
         self.rows: dict[str, int] = {}
+        # One I/O thread encodes and writes the row groups, then hashes each finished file for
+        # the manifest, in the order asked, while the run goes on: pyarrow's writer, file reads
+        # and hashlib release the GIL, so the other core does it. At most IN_FLIGHT writes wait,
+        # so memory stays bounded by a few chunks' rows.
+        self.io = ThreadPoolExecutor(1, thread_name_prefix="fleetsim-io")
+        self.queued: list[Future] = []
+        self.hashes: dict[Path, Future] = {}
 
     def path(self, name: str) -> Path:
         return self.tmp / name
+
+    def _submit(self, fn, *args) -> Future:
+        """Queue I/O on the writer's thread; an error raised there is raised here, next call."""
+        done = [f for f in self.queued if f.done()]
+        for f in done:
+            f.result()
+        self.queued = [f for f in self.queued if not f.done()]
+        while len(self.queued) >= IN_FLIGHT:
+            self.queued.pop(0).result()
+        future = self.io.submit(fn, *args)
+        self.queued.append(future)
+        return future
+
+    def drain(self) -> None:
+        """Wait for every queued write (and raise its error)."""
+        while self.queued:
+            self.queued.pop(0).result()
 
     def append(self, table: str, data) -> None:
         """Append rows to a streamed table; full row groups are written as they fill."""
@@ -77,16 +104,20 @@ class RunWriter:
         if buffered >= ROW_GROUP_ROWS:
             whole = pa.concat_tables(pending)
             cut = buffered // ROW_GROUP_ROWS * ROW_GROUP_ROWS
-            self.streams[table].write_table(whole.slice(0, cut), row_group_size=ROW_GROUP_ROWS)
+            self._submit(self.streams[table].write_table, whole.slice(0, cut), ROW_GROUP_ROWS)
             self.pending[table] = [whole.slice(cut)]
 
     def close(self, table: str) -> None:
-        """Write what is buffered of a streamed table and close its file."""
+        """Write what is buffered of a streamed table and close its file (queued)."""
         writer = self.streams.pop(table)
         pending = [t for t in self.pending.pop(table, []) if t.num_rows]
         if pending:
-            writer.write_table(pa.concat_tables(pending), row_group_size=ROW_GROUP_ROWS)
-        writer.close()
+            self._submit(writer.write_table, pa.concat_tables(pending), ROW_GROUP_ROWS)
+        self._submit(writer.close)
+        self._hash_soon(self.path(f"{table}.parquet"))
+
+    def _hash_soon(self, path: Path) -> None:
+        self.hashes[path] = self.io.submit(_sha256, path)
 
     def write(self, table: str, data) -> None:
         """Write a whole (small) table in one go."""
@@ -97,10 +128,13 @@ class RunWriter:
         schema = sch.schema(table, self.sha)
         pq.write_table(pa.Table.from_pylist([], schema=schema), self.path(f"{table}.parquet"))
         self.rows[table] = 0
+        self._hash_soon(self.path(f"{table}.parquet"))
 
     def close_streams(self) -> None:
+        """Close every streamed table and wait until the files are whole on disk."""
         for table in list(self.streams):
             self.close(table)
+        self.drain()
 
     def commit(self, manifest: dict) -> Path:
         """Close everything, write the manifest with file hashes, and move the folder into place."""
@@ -108,7 +142,9 @@ class RunWriter:
         files = {}
         for p in sorted(self.tmp.rglob("*")):
             if p.is_file():
-                files[str(p.relative_to(self.tmp))] = _sha256(p)
+                done = self.hashes.get(p)
+                files[str(p.relative_to(self.tmp))] = done.result() if done else _sha256(p)
+        self._stop_io()
         # Every folder fleetsim writes (run, sweep, reconstruct) says so: --force may replace it.
         manifest = {"fleetsim_version": __version__, **manifest, "row_counts": self.rows,
                     "files_sha256": files}
@@ -118,6 +154,11 @@ class RunWriter:
         self._release()
         return self.out_dir
 
+    def _stop_io(self) -> None:
+        self.io.shutdown(wait=True, cancel_futures=True)
+        self.queued.clear()
+        self.hashes.clear()
+
     def _release(self) -> None:
         if self.lock is not None:
             self.lock.release()
@@ -125,6 +166,8 @@ class RunWriter:
         remove_empty(self.created)
 
     def abort(self) -> None:
+        # First the I/O thread: no write may still be under way on a file closed or removed.
+        self._stop_io()  # also: no thread may still read a file of the folder being removed
         for writer in self.streams.values():
             try:
                 writer.close()

@@ -1,0 +1,146 @@
+"""The run's concurrent parts (issue 12's speed): the figure process, the writer's I/O thread and
+the page advice. Each must give exactly what the plain sequential path gives, and must leave
+nothing behind when the run fails or is killed."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+import fleetsim
+from fleetsim import plot
+from fleetsim.io import writer as writer_module
+from fleetsim.plot_process import PlotProcess
+from fleetsim.runner import plain_pages
+
+from .test_safety import _wait_for_partial, cli, leftovers, slow, small
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_figures_from_the_child_are_the_bytes_drawn_in_process(tmp_path):
+    run = fleetsim.run(small(tmp_path, vehicles=50), tmp_path / "run")
+    drawn = {p.name: _sha(p) for p in (run.path / "figures").iterdir()}
+    assert set(drawn) == {"tvg_tvv_curves.png", "normalized_curves.png",
+                          "daily_tvv_by_method.png", "load_traces.png"}
+    again = tmp_path / "again"
+    shutil.copytree(run.path, again)
+    shutil.rmtree(again / "figures")
+    files = plot.plot_run(again)
+    assert {p.name: _sha(p) for p in files} == drawn
+    # ...and the manifest lists the figures the child drew, with their hashes
+    assert {k: v for k, v in run.manifest["files_sha256"].items()
+            if k.startswith("figures/")} == {f"figures/{k}": v for k, v in drawn.items()}
+
+
+def test_plot_run_names_draw_only_those_and_a_non_run_gets_no_figures_folder(tmp_path):
+    run = fleetsim.run(small(tmp_path, vehicles=5), tmp_path / "run", figures=False)
+    assert [p.name for p in plot.plot_run(run.path, ["load_traces"])] == ["load_traces.png"]
+    assert [p.name for p in (run.path / "figures").iterdir()] == ["load_traces.png"]
+    stranger = tmp_path / "mine"
+    stranger.mkdir()
+    with pytest.raises(fleetsim.FleetsimInputError, match="RUN_DIR: .* has no curves.parquet"):
+        plot.plot_run(stranger)
+    assert list(stranger.iterdir()) == []
+
+
+def test_the_child_reports_its_error_and_exits(tmp_path):
+    child = PlotProcess()
+    child.draw(tmp_path / "missing")
+    with pytest.raises(RuntimeError, match="drawing the figures failed: .*is not a folder"):
+        child.wait()
+    assert child.proc.returncode == 0
+
+
+def _children(pid: int, needle: str) -> list[int]:
+    """Live (not zombie) processes whose parent is ``pid`` and whose command line has needle."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        if int(fields[1]) == pid and fields[0] != "Z" and needle in cmdline:
+            found.append(int(entry.name))
+    return found
+
+
+def _gone(pid: int, timeout: float = 20.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            return True
+        if state == "Z":
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGKILL"])
+def test_a_killed_run_leaves_no_figure_process(tmp_path, how):
+    proc = cli("run", slow(tmp_path), "--out", tmp_path / "run")
+    _wait_for_partial(tmp_path, proc)
+    children = _children(proc.pid, "fleetsim.plot_process")
+    assert len(children) == 1, "the figure process starts with the run"
+    proc.send_signal(signal.SIGTERM if how == "SIGTERM" else signal.SIGKILL)
+    proc.wait(timeout=30)
+    proc.communicate()
+    # SIGTERM: the parent kills it while unwinding; SIGKILL: its input closes and it exits.
+    assert _gone(children[0]), f"the figure process outlived its run ({how})"
+    if how == "SIGTERM":
+        assert leftovers(tmp_path) == []
+
+
+def test_a_failed_write_on_the_io_thread_fails_the_run_and_leaves_nothing(tmp_path, monkeypatch):
+    calls = []
+    real = pq.ParquetWriter.write_table
+
+    def failing(self, table, row_group_size=None):
+        calls.append(table.num_rows)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(self, table, row_group_size)
+
+    monkeypatch.setattr(pq.ParquetWriter, "write_table", failing)
+    monkeypatch.setattr(writer_module, "ROW_GROUP_ROWS", 64)
+    with pytest.raises(OSError, match="No space left"):
+        fleetsim.run(small(tmp_path, vehicles=500), tmp_path / "run", figures=False)
+    assert not (tmp_path / "run").exists()
+    assert leftovers(tmp_path) == []
+
+
+def test_streamed_files_do_not_depend_on_the_io_thread_or_its_queue(tmp_path, monkeypatch):
+    """The queue bound changes when writes happen, never what is written."""
+    path = small(tmp_path, vehicles=3000)
+    first = fleetsim.run(path, tmp_path / "a", figures=False, chunk_size=700)
+    monkeypatch.setattr(writer_module, "IN_FLIGHT", 1)
+    second = fleetsim.run(path, tmp_path / "b", figures=False, chunk_size=1024)
+    for name in ("vehicles.parquet", "vehicle_daily.parquet"):
+        assert _sha(first.path / name) == _sha(second.path / name)
+        assert first.manifest["files_sha256"][name] == _sha(first.path / name)
+
+
+def test_the_run_restores_numpys_page_advice():
+    toggle = np._core.multiarray._set_madvise_hugepage
+    before = toggle(True)
+    try:
+        with plain_pages():
+            assert toggle(False) is False  # off inside the run
+        assert toggle(True) is True  # restored after
+    finally:
+        toggle(before)
