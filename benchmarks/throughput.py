@@ -22,9 +22,11 @@ must equal the value pinned in ``expected_totals.json`` (same seed, same vehicle
 from __future__ import annotations
 
 import argparse
+import compileall
 import dataclasses
 import json
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -91,9 +93,14 @@ def cli_child(n: int) -> dict:
         if proc.returncode:
             sys.exit(f"cli run failed:\n{proc.stderr}")
         summary = __import__("pandas").read_parquet(Path(tmp) / "run" / "comparison.parquet")
+        figures = sorted(p.name for p in (Path(tmp) / "run" / "figures").iterdir())
     del fleetsim
-    return {"n": n, "engine": "cli+figures", "seconds": seconds,
-            "tvv_g": float(summary.per_vehicle_tvv_g.sum()), "max_rss_mb": float("nan")}
+    assert len(figures) == 4, figures  # the default outputs, figures included
+    tvv = float(summary.per_vehicle_tvv_g.sum())
+    pinned = json.loads(EXPECTED.read_text()).get(str(n))
+    assert pinned is None or abs(tvv - pinned) <= 1e-9 * pinned, (tvv, pinned)
+    return {"n": n, "engine": "cli+figures", "seconds": seconds, "tvv_g": tvv,
+            "max_rss_mb": float("nan")}
 
 
 def obvious_child(n: int) -> dict:
@@ -153,6 +160,7 @@ def main() -> None:
     p.add_argument("--peer", action="store_true",
                    help="fleetsim run on the command line (10^6, figures) beside the obvious "
                         "SimPy model and the agents stepper (10^4)")
+    p.add_argument("--repeat", type=int, default=3, help="--peer: interleaved runs of each")
     p.add_argument("--activity", action="store_true",
                    help="only 10^6 parked and 10^6 with moves-sample activity, side by side")
     args = p.parse_args()
@@ -162,14 +170,24 @@ def main() -> None:
         print(json.dumps(rows[engine](n) if engine in rows else child(n, engine)))
         return
     if args.peer:
-        rows = [run_child(10**6, "cli"), run_child(10**4, "obvious"),
-                run_child(10**4, "agents")]
-        print(f"fleetsim vs the obvious SimPy model, {HOURS}-hour park, one invocation\n")
-        print(f"{'run':<24}{'vehicles':>12}{'seconds':>10}{'veh-h/s':>14}")
-        for r in rows:
-            print(f"{r['engine']:<24}{r['n']:>12,}{r['seconds']:>10.2f}"
-                  f"{r['n'] * HOURS / r['seconds']:>14,.0f}")
-        rate = {r["engine"]: r["n"] * HOURS / r["seconds"] for r in rows}
+        # The bytecode a user's install has (this sandbox sets PYTHONDONTWRITEBYTECODE, so
+        # without this every run would compile fleetsim's modules again: ~0.25 s).
+        compileall.compile_dir(str(HERE.parent / "fleetsim"), quiet=1)
+        # Interleaved repeats, the median of each: the machine is shared and noisy.
+        runs = {"cli+figures": [], "obvious SimPy": [], "agents": []}
+        for _ in range(args.repeat):
+            for r in (run_child(10**6, "cli"), run_child(10**4, "obvious"),
+                      run_child(10**4, "agents")):
+                runs[r["engine"]].append(r)
+        print(f"fleetsim vs the obvious SimPy model, {HOURS}-hour park, one invocation, "
+              f"median of {args.repeat} interleaved runs\n")
+        print(f"{'run':<24}{'vehicles':>12}{'seconds':>10}{'veh-h/s':>14}  all runs [s]")
+        rate = {}
+        for engine, rs in runs.items():
+            seconds = statistics.median(r["seconds"] for r in rs)
+            rate[engine] = rs[0]["n"] * HOURS / seconds
+            print(f"{engine:<24}{rs[0]['n']:>12,}{seconds:>10.2f}{rate[engine]:>14,.0f}  "
+                  + " ".join(f"{r['seconds']:.2f}" for r in rs))
         print(f"\nfleetsim run (CLI, figures) vs the obvious model: "
               f"{rate['cli+figures'] / rate['obvious SimPy']:,.1f}x per vehicle-hour "
               f"(goal >= 100x)")

@@ -51,9 +51,10 @@ def _panels(groups, height: float):
 
 
 def warm_up() -> None:
-    """Draw and encode a throwaway figure with text, so that the fonts, the text layout and the
-    PNG encoder are loaded before a run's figures are asked for (the first figure of a fresh
-    process costs about 0.2 s more than the next)."""
+    """Draw and encode a throwaway figure with text, and load the Parquet reader, so that the
+    fonts, the text layout, the PNG encoder and the reader are loaded before a run's figures are
+    asked for (the first figure of a fresh process cost about 0.2 s more than the next). Reads
+    no file, so it starts no Arrow threads."""
     fig, ax = plt.subplots(figsize=(2, 2))
     ax.plot([0, 1], [0, 1], label="x")
     ax.set_title("warm-up")
@@ -62,6 +63,7 @@ def warm_up() -> None:
     fig.tight_layout()
     fig.savefig(io.BytesIO(), dpi=30)
     plt.close(fig)
+    pd.io.parquet.get_engine("auto")  # pandas imports pyarrow's Parquet reader on first use
 
 
 def _save(fig, path: Path, title: str | None = None) -> None:

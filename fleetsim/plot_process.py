@@ -16,10 +16,22 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import warnings
 from pathlib import Path
+
+
+def child_environment() -> dict:
+    """The figure process's environment: this one, with no BLAS threads and no jemalloc purging
+    thread (pyarrow's allocator starts one at load), so that the child stays single-threaded
+    until it draws and may fork (:func:`_can_fork`); and this same fleetsim on its path."""
+    env = dict(os.environ, MPLBACKEND="Agg", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
+               MKL_NUM_THREADS="1", JE_ARROW_MALLOC_CONF="background_thread:false")
+    root = str(Path(__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+    return env
 
 
 class PlotProcess:
@@ -28,13 +40,10 @@ class PlotProcess:
     two-core machine, more than the drawing it would share (measured, benchmarks/README.md)."""
 
     def __init__(self):
-        env = dict(os.environ, MPLBACKEND="Agg")
-        # The child imports this same fleetsim, installed or not.
-        root = str(Path(__file__).resolve().parent.parent)
-        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
         self.proc = subprocess.Popen([sys.executable, "-m", "fleetsim.plot_process"],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=subprocess.DEVNULL, env=env, text=True)
+                                     stderr=subprocess.DEVNULL, env=child_environment(),
+                                     text=True, process_group=0)
 
     def draw(self, run_dir: Path) -> None:
         """Ask the child to draw ``run_dir``'s figures; returns at once."""
@@ -61,7 +70,10 @@ class PlotProcess:
         """Stop the child at once: the run is being abandoned, and the child must not write
         into the folder the parent is about to remove."""
         if self.proc.poll() is None:
-            self.proc.kill()
+            try:  # the child and the copy it may have forked: their own process group
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
         self.proc.wait()
         for pipe in (self.proc.stdin, self.proc.stdout):
             try:
@@ -70,31 +82,76 @@ class PlotProcess:
                 pass
 
 
-def serve() -> int:
-    """The child's side: import the plotting code, then draw the folder the parent names."""
-    import signal
+#: The figures (:data:`fleetsim.plot.FIGURES`) in two sets of about equal drawing time (0.22 +
+#: 0.13 s and 0.15 + 0.18 s for the benchmark fleet): the child forks once it has the job and
+#: each process draws one set, so both cores draw.
+SPLIT = (("tvg_tvv_curves", "normalized_curves"),
+         ("daily_tvv_by_method", "load_traces", "model_years"))
+
+
+def _draw(run_dir: str, names) -> dict:
+    """Draw ``names``; the answer for the parent: files, error, warnings."""
     import traceback
 
+    from fleetsim.plot import plot_run
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            files, error = [str(p) for p in plot_run(run_dir, names)], None
+        except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
+            files = []
+            error = (traceback.format_exc() if os.environ.get("FLEETSIM_DEBUG")
+                     else f"{type(exc).__name__}: {exc}")
+    return {"files": files, "error": error, "warnings": [str(w.message) for w in caught]}
+
+
+def _can_fork() -> bool:
+    """Forking is safe only from a single-threaded process (no lock another thread might hold
+    is copied); this child makes sure it is one (no BLAS threads, pyarrow not used yet), and
+    checks. On one core a second drawer would only take turns."""
+    return (hasattr(os, "fork") and len(os.sched_getaffinity(0)) > 1
+            and len(os.listdir("/proc/self/task")) == 1)
+
+
+def _draw_split(run_dir: str) -> dict:
+    """The two sets of :data:`SPLIT`, one in a forked copy of this process, one here."""
+    if not _can_fork():
+        return _draw(run_dir, [n for names in SPLIT for n in names])
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the copy: draw, answer on the pipe, and never return into the caller
+        try:
+            os.close(read_end)
+            with os.fdopen(write_end, "w") as out:
+                out.write(json.dumps(_draw(run_dir, SPLIT[1])))
+        finally:
+            os._exit(0)
+    os.close(write_end)
+    mine = _draw(run_dir, SPLIT[0])
+    with os.fdopen(read_end) as answer:
+        theirs = answer.read()
+    os.waitpid(pid, 0)
+    theirs = json.loads(theirs) if theirs else {
+        "files": [], "error": "the second figure process died", "warnings": []}
+    return {"files": mine["files"] + theirs["files"],
+            "error": mine["error"] or theirs["error"],
+            "warnings": mine["warnings"] + theirs["warnings"]}
+
+
+def serve() -> int:
+    """The child's side: import the plotting code, then draw the folder the parent names."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     answer_to = sys.stdout
     sys.stdout = sys.stderr  # nothing printed while drawing may corrupt the answer
-    from fleetsim.plot import plot_run, warm_up
+    from fleetsim.plot import warm_up
 
     warm_up()  # while the parent still steps the fleet
     line = sys.stdin.readline()
     if not line:
         return 0  # the parent went away (or needed no figures)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            job = json.loads(line)
-            files, error = [str(p) for p in plot_run(job["run_dir"])], None
-        except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
-            files = []
-            error = (traceback.format_exc() if os.environ.get("FLEETSIM_DEBUG")
-                     else f"{type(exc).__name__}: {exc}")
-    answer_to.write(json.dumps({"files": files, "error": error,
-                                "warnings": [str(w.message) for w in caught]}) + "\n")
+    answer = _draw_split(json.loads(line)["run_dir"])
+    answer_to.write(json.dumps(answer) + "\n")
     answer_to.flush()
     return 0
 

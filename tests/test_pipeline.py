@@ -7,6 +7,8 @@ from __future__ import annotations
 import hashlib
 import shutil
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -144,3 +146,16 @@ def test_the_run_restores_numpys_page_advice():
         assert toggle(True) is True  # restored after
     finally:
         toggle(before)
+
+
+def test_the_two_figure_sets_are_every_figure_once_and_the_child_may_fork():
+    from fleetsim import plot_process
+
+    names = [n for names in plot_process.SPLIT for n in names]
+    assert sorted(names) == sorted(plot.FIGURES) and len(names) == len(set(names))
+    # The child's environment keeps it single-threaded until it draws (so it may fork).
+    code = ("import os; from fleetsim.plot import warm_up; warm_up(); "
+            "print(len(os.listdir('/proc/self/task')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=plot_process.child_environment(), check=True).stdout
+    assert out.strip() == "1"
