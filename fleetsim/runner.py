@@ -12,6 +12,7 @@ import json
 import platform
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from importlib import metadata
@@ -38,6 +39,7 @@ STEPPERS = {"vectorized": vectorized.run_chunk, "agents": agents.run_chunk}
 _VEHICLE_COLUMNS = ("weight", "tank_gal", "fill_fraction", "headspace_gal", "canister_g",
                     "capacity_fraction", "rvp_psi", "ethanol_pct", "backpurge_fraction")
 HOURLY_ROWS_PER_GROUP = 1_000_000
+BUILD_AHEAD = 1
 SAMPLING_CHECK_CHUNK = 1 << 20
 
 
@@ -100,6 +102,31 @@ class RunResult:
     def __repr__(self) -> str:
         return (f"RunResult(path={str(self.path)!r}, scenario={self.scenario.name!r}, "
                 f"groups={len(self.summary)}, vehicles={int(self.summary['vehicles'].sum()):,})")
+
+
+def prepared_chunks(scenario: Scenario, plan: FleetPlan, timeline: Timeline, chunk_size: int):
+    """(group index, chunk, its activity) for every chunk in order, the next one built on a
+    thread while the caller steps this one.
+
+    Sampling the fleet and laying the trips on the steps (compiled, GIL released) cost as much
+    as stepping with per-vehicle activity; on a second core they no longer add to it. One chunk
+    ahead at most, so memory stays bounded. The values do not depend on where they are built.
+    """
+    def prepare(gi, start, stop):
+        chunk = plan.build(gi, start, stop)
+        return gi, chunk, activity.chunk_events(scenario, plan.trip_table, chunk, timeline)
+
+    pool = ThreadPoolExecutor(BUILD_AHEAD, thread_name_prefix="fleetsim-build")
+    try:
+        ahead: list = []
+        for spec in plan.chunks(chunk_size):
+            ahead.append(pool.submit(prepare, *spec))
+            if len(ahead) > BUILD_AHEAD:
+                yield ahead.pop(0).result()
+        for future in ahead:
+            yield future.result()
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
 
 
 def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine: str,
@@ -291,9 +318,7 @@ def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
                 totals[summary.group_index].add(summary)
                 bar.advance(summary.n_vehicles * timeline.n_steps)
         else:
-            for gi, start, stop in plan.chunks(chunk_size):
-                chunk = plan.build(gi, start, stop)
-                events = activity.chunk_events(scenario, plan.trip_table, chunk, timeline)
+            for gi, chunk, events in prepared_chunks(scenario, plan, timeline, chunk_size):
                 sink = HourlyVehicleSink(writer, chunk, timeline) if hourly_vehicles else None
                 res = step_chunk(scenario, chunk, timeline, engine, sink, events)
                 if sink is not None:

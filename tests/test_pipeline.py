@@ -159,3 +159,22 @@ def test_the_two_figure_sets_are_every_figure_once_and_the_child_may_fork():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=plot_process.child_environment(), check=True).stdout
     assert out.strip() == "1"
+
+
+def test_chunks_built_ahead_on_a_thread_are_the_chunks_built_in_turn(tmp_path):
+    from fleetsim import activity
+    from fleetsim.runner import preflight, prepared_chunks
+
+    scenario = fleetsim.load_scenario(small(tmp_path, vehicles=2500, extra=(
+        '[activity]\nsource = "moves-sample"\n')))
+    plan, timeline = preflight(scenario)
+    got = list(prepared_chunks(scenario, plan, timeline, 600))
+    assert [(gi, c.start, len(c)) for gi, c, _ in got] == [
+        (gi, start, stop - start) for gi, start, stop in plan.chunks(600)]
+    for gi, chunk, events in got:
+        again = plan.build(gi, chunk.start, chunk.start + len(chunk))
+        assert np.array_equal(again.canister_g, chunk.canister_g)
+        assert np.array_equal(again.capacity_fraction, chunk.capacity_fraction)
+        mine = activity.chunk_events(scenario, plan.trip_table, again, timeline)
+        assert np.array_equal(mine.parked, events.parked)
+        assert np.array_equal(mine.purge_retained, events.purge_retained)
