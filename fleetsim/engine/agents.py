@@ -58,6 +58,10 @@ class VehicleAgent:
         self.i, self.timeline, self.res = i, timeline, res
         self.hourly = {f: [0.0] * timeline.n_steps for f in HOURLY_FIELDS}
         self.daily = {f: [0.0] * timeline.n_days for f in SUMMED_DAILY}
+        self.hour_tvg, self.hour_tvv, self.hour_backpurge, self.hour_load = (
+            self.hourly[f] for f in ("tvg_g", "tvv_g", "backpurge_g", "load_g"))
+        self.day_tvg, self.day_tvv, self.day_backpurge = (
+            self.daily[f] for f in ("tvg_g", "tvv_g", "backpurge_g"))
         self.hours = hours or Hours(chunk, timeline, pressure_inhg)
         self.fuel = int(self.hours.fuel_index[i])
         self.bp = int(self.hours.bp_index[i])
@@ -73,7 +77,7 @@ class VehicleAgent:
         self.written = np.zeros(timeline.n_days, dtype=bool)
 
     def park_hour(self, k: int) -> None:
-        hours, res, i = self.hours, self.res, self.i
+        hours = self.hours
         d = hours.day[k]
         tvg = tvv = purged = 0.0
         kind = hours.kind[k]
@@ -89,17 +93,20 @@ class VehicleAgent:
                 self.load_g, tvv = canister.warm(self.load_g, tvg, self.effective_capacity_g)
         elif kind < 0:
             self.load_g, purged = canister.cool(self.load_g, hours.retained[k][self.bp])
-        # Recorded in the agent's own Python lists (cheap per hour); run_chunk gathers them.
-        daily = self.daily
-        daily["tvg_g"][d] += tvg  # (activity runs redo tvg_g at the end)
-        daily["tvv_g"][d] += tvv
-        daily["backpurge_g"][d] += purged
-        rec = self.hourly
-        rec["tvg_g"][k], rec["tvv_g"][k], rec["backpurge_g"][k] = tvg, tvv, purged
-        rec["load_g"][k] = self.load_g
+        # Recorded in the agent's own Python lists (cheap per hour; bound once in __init__,
+        # the same lists as self.hourly and self.daily); run_chunk gathers them.
+        self.day_tvg[d] += tvg  # (activity runs redo tvg_g at the end)
+        self.day_tvv[d] += tvv
+        self.day_backpurge[d] += purged
+        self.hour_tvg[k] = tvg
+        self.hour_tvv[k] = tvv
+        self.hour_backpurge[k] = purged
+        self.hour_load[k] = self.load_g
         if self.traced:
-            for name, value in (("tvg_g", tvg), ("tvv_g", tvv), ("load_g", self.load_g)):
-                res.traces[name][i, k] = value
+            traces = self.res.traces
+            traces["tvg_g"][self.i, k] = tvg
+            traces["tvv_g"][self.i, k] = tvv
+            traces["load_g"][self.i, k] = self.load_g
         if hours.day_end[k]:
             self.end_of_day(d)
 
