@@ -130,7 +130,7 @@ def test_streamed_files_do_not_depend_on_the_io_thread_or_its_queue(tmp_path, mo
     """The queue bound changes when writes happen, never what is written."""
     path = small(tmp_path, vehicles=3000)
     first = fleetsim.run(path, tmp_path / "a", figures=False, chunk_size=700)
-    monkeypatch.setattr(writer_module, "IN_FLIGHT", 1)
+    monkeypatch.setattr(writer_module, "IN_FLIGHT", 3)
     second = fleetsim.run(path, tmp_path / "b", figures=False, chunk_size=1024)
     for name in ("vehicles.parquet", "vehicle_daily.parquet"):
         assert _sha(first.path / name) == _sha(second.path / name)

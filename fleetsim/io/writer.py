@@ -36,8 +36,9 @@ __all__ = ["RunWriter", "check_target", "table_files", "write_part"]
 #: Rows per Parquet row group of a streamed table. Rows are re-cut to this size as they arrive,
 #: so the files do not depend on how the run was chunked.
 ROW_GROUP_ROWS = 1 << 20
-#: Row-group writes queued on the I/O thread at most; the next waits (bounded memory).
-IN_FLIGHT = 2
+#: Row-group writes queued on the I/O thread at most; the next waits (bounded memory: 2 took
+#: 10^7 vehicles with figures from 1.32 to 1.45 GB peak, for no measurable gain in time).
+IN_FLIGHT = 1
 
 
 class RunWriter:
