@@ -40,20 +40,28 @@ class PlotProcess:
     two-core machine, more than the drawing it would share (measured, benchmarks/README.md)."""
 
     def __init__(self):
+        # Its own process group, so that kill() reaches the copy it forks as well.
+        group = {"process_group": 0} if os.name == "posix" else {}
         self.proc = subprocess.Popen([sys.executable, "-m", "fleetsim.plot_process"],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.DEVNULL, env=child_environment(),
-                                     text=True, process_group=0)
+                                     text=True, **group)
 
     def draw(self, run_dir: Path) -> None:
         """Ask the child to draw ``run_dir``'s figures; returns at once."""
-        self.proc.stdin.write(json.dumps({"run_dir": str(run_dir)}) + "\n")
-        self.proc.stdin.flush()
+        try:
+            self.proc.stdin.write(json.dumps({"run_dir": str(run_dir)}) + "\n")
+            self.proc.stdin.flush()
+        except BrokenPipeError:
+            pass  # the child died early: wait() says so
 
     def wait(self) -> list[Path]:
         """The files drawn; the child's warnings are re-issued here, its error raised."""
         line = self.proc.stdout.readline()
-        self.proc.stdin.close()  # the child exits once it has answered
+        try:
+            self.proc.stdin.close()  # the child exits once it has answered
+        except BrokenPipeError:
+            pass
         self.proc.wait()
         self.proc.stdout.close()
         if not line:
@@ -71,7 +79,10 @@ class PlotProcess:
         into the folder the parent is about to remove."""
         if self.proc.poll() is None:
             try:  # the child and the copy it may have forked: their own process group
-                os.killpg(self.proc.pid, signal.SIGKILL)
+                if os.name == "posix":
+                    os.killpg(self.proc.pid, signal.SIGKILL)
+                else:
+                    self.proc.kill()
             except ProcessLookupError:
                 pass
         self.proc.wait()
@@ -109,9 +120,11 @@ def _draw(run_dir: str, names) -> dict:
 def _can_fork() -> bool:
     """Forking is safe only from a single-threaded process (no lock another thread might hold
     is copied); this child makes sure it is one (no BLAS threads, pyarrow not used yet), and
-    checks. On one core a second drawer would only take turns."""
-    return (hasattr(os, "fork") and len(os.sched_getaffinity(0)) > 1
-            and len(os.listdir("/proc/self/task")) == 1)
+    checks, where Linux lets it count its threads. On one core a second drawer would only take
+    turns."""
+    tasks = Path("/proc/self/task")
+    return (hasattr(os, "fork") and hasattr(os, "sched_getaffinity") and tasks.is_dir()
+            and len(os.sched_getaffinity(0)) > 1 and len(os.listdir(tasks)) == 1)
 
 
 def _draw_split(run_dir: str) -> dict:

@@ -178,3 +178,12 @@ def test_chunks_built_ahead_on_a_thread_are_the_chunks_built_in_turn(tmp_path):
         mine = activity.chunk_events(scenario, plan.trip_table, again, timeline)
         assert np.array_equal(mine.parked, events.parked)
         assert np.array_equal(mine.purge_retained, events.purge_retained)
+
+
+def test_a_figure_process_that_died_is_an_error_naming_it(tmp_path):
+    child = PlotProcess()
+    child.proc.kill()
+    child.proc.wait()
+    child.draw(tmp_path)
+    with pytest.raises(RuntimeError, match="the figure process exited with status -9"):
+        child.wait()
