@@ -235,7 +235,8 @@ def plain_pages():
     compacts memory to find a huge page on the first touch (``transparent_hugepage/defrag`` =
     ``madvise``, as on the machine of ``benchmarks/``), filling a fresh 10 MB array took 26 ms
     instead of 5 ms, and a run fills a fresh array for every column of every chunk's rows.
-    Only where memory comes from changes; no number does.
+    Only where memory comes from changes; no number does. The switch is process-wide: runs in
+    two threads of one process may restore it out of order, which affects speed only.
     """
     toggle = getattr(getattr(np, "_core", None), "multiarray", None)
     toggle = getattr(toggle, "_set_madvise_hugepage", None)
