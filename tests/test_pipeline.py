@@ -187,3 +187,21 @@ def test_a_figure_process_that_died_is_an_error_naming_it(tmp_path):
     child.draw(tmp_path)
     with pytest.raises(RuntimeError, match="the figure process exited with status -9"):
         child.wait()
+
+
+def test_a_whole_table_written_is_on_disk_when_write_returns(tmp_path, monkeypatch):
+    """The figure process reads the small tables as soon as the analysis has written them, so
+    ``write`` may not return while the I/O thread is still closing the file."""
+    real_close = pq.ParquetWriter.close
+
+    def slow_close(self):
+        time.sleep(0.3)
+        real_close(self)
+
+    monkeypatch.setattr(pq.ParquetWriter, "close", slow_close)
+    out = writer_module.RunWriter(tmp_path / "run", force=False, scenario_sha256="")
+    try:
+        out.write("fits", {c: [] for c in writer_module.sch.columns("fits")})
+        assert pq.read_table(out.path("fits.parquet")).num_rows == 0
+    finally:
+        out.abort()

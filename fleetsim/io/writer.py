@@ -75,11 +75,8 @@ class RunWriter:
         return self.tmp / name
 
     def _submit(self, fn, *args) -> Future:
-        """Queue I/O on the writer's thread; an error raised there is raised here, next call."""
-        done = [f for f in self.queued if f.done()]
-        for f in done:
-            f.result()
-        self.queued = [f for f in self.queued if not f.done()]
+        """Queue I/O on the writer's thread, once fewer than IN_FLIGHT writes wait; an error
+        raised there is raised here, at the next call or at ``drain``."""
         while len(self.queued) >= IN_FLIGHT:
             self.queued.pop(0).result()
         future = self.io.submit(fn, *args)
@@ -121,9 +118,11 @@ class RunWriter:
         self.hashes[path] = self.io.submit(_sha256, path)
 
     def write(self, table: str, data) -> None:
-        """Write a whole (small) table in one go."""
+        """Write a whole (small) table in one go; the file is whole on disk when this returns
+        (the figure process and the MOVES export read these tables back at once)."""
         self.append(table, data)
         self.close(table)
+        self.drain()
 
     def write_empty(self, table: str) -> None:
         schema = sch.schema(table, self.sha)
