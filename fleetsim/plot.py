@@ -306,7 +306,7 @@ def plot_run(run_dir, names=None) -> list[Path]:
         raise FleetsimInputError(f"RUN_DIR: {run_dir} is not a folder")
     names = list(FIGURES) if names is None else list(names)
     needed = dict.fromkeys(t for name in names for t in FIGURES[name][0])
-    tables = {t: _read(run_dir, _TABLE_FILES[t], pd.read_csv if t == "cumtvvcoeffs"
+    tables = {t: _read(run_dir, _TABLE_FILES[t], pd.read_csv if _TABLE_FILES[t].endswith(".csv")
                        else pd.read_parquet) for t in needed}
     out = run_dir / "figures"
     out.mkdir(exist_ok=True)

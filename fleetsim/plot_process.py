@@ -2,9 +2,9 @@
 
 Matplotlib costs about half a second to import and as much again to draw four figures, all of
 it in Python holding the GIL, so a thread cannot overlap it. A child process started when the
-run starts imports matplotlib while the parent builds and steps the fleet, then draws the
-folder's figures (:func:`fleetsim.plot.plot_run`, which reads only the small tables) while the
-parent hashes the files for the manifest. The figures are the same bytes as drawn in-process.
+run starts imports matplotlib while the parent builds and steps the fleet; once the analysis has
+written the small tables it draws the folder's figures (:func:`fleetsim.plot.plot_run`), split
+between itself and a forked copy so both cores draw. They are the bytes drawn in-process.
 
 The protocol is one JSON line each way: the parent sends the run folder, the child answers with
 the files it drew, or the error and any warnings. The child ignores Ctrl-C (the terminal sends

@@ -288,7 +288,7 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
 
 def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures, progress,
          workers, scheduler) -> RunResult:
-    from fleetsim.analysis.report import analyse  # heavy (scipy, matplotlib): after validation
+    from fleetsim.analysis.report import analyse  # heavy (scipy): after validation
 
     engine, chunk_size = check_run_options(scenario, engine, chunk_size, workers, scheduler)
     if hourly_vehicles is None:
