@@ -160,7 +160,8 @@ def main() -> None:
     p.add_argument("--peer", action="store_true",
                    help="fleetsim run on the command line (10^6, figures) beside the obvious "
                         "SimPy model and the agents stepper (10^4)")
-    p.add_argument("--repeat", type=int, default=3, help="--peer: interleaved runs of each")
+    p.add_argument("--repeat", type=int, default=3,
+                   help="--peer, --activity: interleaved runs of each")
     p.add_argument("--activity", action="store_true",
                    help="only 10^6 parked and 10^6 with moves-sample activity, side by side")
     args = p.parse_args()
@@ -196,10 +197,16 @@ def main() -> None:
         return
 
     if args.activity:
-        rows = [run_child(10**6, "vectorized"), run_child(10**6, "activity")]
-        print_rows(rows, {}, args.pin)
-        print(f"\nactivity vs parked at 10^6: {rows[1]['seconds'] / rows[0]['seconds']:.2f}x "
-              "the wall time (goal <= 2x)")
+        # Interleaved pairs, the median of each (``--repeat``): the machine is shared and noisy.
+        pairs = [(run_child(10**6, "vectorized"), run_child(10**6, "activity"))
+                 for _ in range(args.repeat)]
+        medians = [statistics.median(p[i]["seconds"] for p in pairs) for i in (0, 1)]
+        assert all(p[i]["tvv_g"] == pairs[0][i]["tvv_g"] for p in pairs for i in (0, 1))
+        print_rows([{**pairs[0][i], "seconds": medians[i]} for i in (0, 1)], {}, args.pin)
+        for i, name in enumerate(("parked", "activity")):
+            print(f"{name} runs [s]: " + " ".join(f"{p[i]['seconds']:.2f}" for p in pairs))
+        print(f"\nactivity vs parked at 10^6: {medians[1] / medians[0]:.2f}x the wall time, "
+              f"median of {args.repeat} interleaved pairs (goal <= 2x)")
         return
     sizes = [10**4, 10**5, 10**6] if args.quick else [10**4, 10**5, 10**6, 10**7]
     agent_sizes = [10**3] if args.quick else [10**3, 10**4]

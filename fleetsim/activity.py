@@ -305,38 +305,61 @@ class StepEvents:
 
 
 @numba.njit(cache=True, nogil=True)
+def _day_of(hour):
+    """floor(hour / 24) exactly: Python's float ``//`` gives the same but costs an fmod, which
+    was most of the layout's time."""
+    d = int(hour / 24.0)
+    if d * 24.0 > hour:
+        d -= 1
+    elif (d + 1) * 24.0 <= hour:
+        d += 1
+    return d
+
+
+@numba.njit(cache=True, nogil=True)
 def _lay_out(offsets, start_h, end_h, duration_min, tau, weight_q, n_steps, n_days, parked,
-             purges_per_step, purge_step, retained, soak_table, started, minutes):
+             purges_per_step, purge_step, retained, soak_change, started, minutes):
     """One pass over each vehicle's trips (in time order), by the rule of
     :func:`fleetsim.physics.trips.trip_step`: mark the skipped steps, note each trip's purge
     step and retention, count the purges of each step, count the trips and minutes started on
-    each day, and add the vehicle's weight to ``soak_table[k, k0]`` for every step k it is
-    parked in, k0 being the first step of its current soak."""
+    each day, and lay the vehicle's soaks in ``soak_change``.
+
+    ``soak_change`` (n_steps + 1 rows) holds the soak table's changes along the steps: its
+    cumulative sum down the rows is ``soak_table[k, k0]``, the weight of the vehicles parked in
+    step k whose soak began at step k0. Each soak adds its weight where it starts and takes it
+    off where it ends, and a skipped step inside it is taken off and put back, so the work per
+    vehicle is per trip, not per step. The weights are integers (``SOAK_WEIGHT_SCALE``) and no
+    partial sum reaches 2^53, so every sum is exact and the table is the one a step-by-step
+    count gives.
+    """
     n = offsets.shape[0] - 1
     for v in range(n):
-        soak = 0
-        k = 0
+        w = weight_q[v]
+        soak = 0  # the first step of the vehicle's current soak
+        k = 0  # steps before k are laid in the table
         for j in range(offsets[v], offsets[v + 1]):
             f, st, p, r = trip_step(start_h[j], end_h[j], duration_min[j], tau)
             purge_step[j], retained[j] = p, r
             for s in range(min(f, n_steps), min(st, n_steps)):
-                parked[s, v] = 0
-            d = min(int(start_h[j] // 24.0), n_days - 1)
+                if parked[s, v]:
+                    parked[s, v] = 0
+                    if k <= s:  # inside the soak being laid: not parked after all
+                        soak_change[s, soak] -= w
+                        soak_change[s + 1, soak] += w
+            d = min(_day_of(start_h[j]), n_days - 1)
             started[d, v] += 1.0
             minutes[d, v] += duration_min[j]
             end = min(p + 1, n_steps) if p >= 0 else 0
-            while k < end:
-                if parked[k, v]:
-                    soak_table[k, soak] += weight_q[v]
-                k += 1
+            if k < end:  # the soak runs to the purge step, inclusive
+                soak_change[k, soak] += w
+                soak_change[end, soak] -= w
+                k = end
             if 0 <= p < n_steps:
                 purges_per_step[p] += 1
                 if p + 1 < n_steps:
                     soak = p + 1
-        while k < n_steps:
-            if parked[k, v]:
-                soak_table[k, soak] += weight_q[v]
-            k += 1
+        if k < n_steps:
+            soak_change[k, soak] += w
 
 
 @numba.njit(cache=True, nogil=True)
@@ -366,14 +389,15 @@ def step_events(trips: Trips, n_steps: int, n_days: int, tau_min: float,
     parked = np.ones((n_steps, n), dtype=np.uint8)
     per_step = np.zeros(n_steps, dtype=np.int64)
     purge_step, retained = np.empty(m, dtype=np.int64), np.empty(m)
-    soak_table = np.zeros((n_steps, n_steps))
+    soak_change = np.zeros((n_steps + 1, n_steps))
     started, minutes = np.zeros((n_days, n)), np.zeros((n_days, n))
     weight_q = np.round((weight if weight is not None else np.zeros(n)) * SOAK_WEIGHT_SCALE)
     _lay_out(trips.offsets, np.ascontiguousarray(trips.start_h, dtype=float),
              np.ascontiguousarray(trips.end_h, dtype=float),
              np.ascontiguousarray(trips.duration_min, dtype=float), float(tau_min), weight_q,
-             n_steps, n_days, parked, per_step, purge_step, retained, soak_table,
+             n_steps, n_days, parked, per_step, purge_step, retained, soak_change,
              started, minutes)
+    soak_table = np.cumsum(soak_change[:-1], axis=0)
     purge_offsets = np.concatenate([[0], np.cumsum(per_step)]).astype(np.int64)
     purge_vehicle = np.zeros(purge_offsets[-1], dtype=np.int64)
     purge_retained = np.zeros(purge_offsets[-1])

@@ -14,9 +14,18 @@ import textwrap
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import fleetsim
-from fleetsim.activity import moves_sample, moves_sample_trips, soak_persistence, step_events
+from fleetsim.activity import (
+    SOAK_WEIGHT_SCALE,
+    Trips,
+    moves_sample,
+    moves_sample_trips,
+    soak_persistence,
+    step_events,
+)
 from fleetsim.cli import main
 from fleetsim.physics.vapor import tank_vapor_generated
 from fleetsim.scenario import parse_scenario
@@ -169,6 +178,68 @@ def test_mass_balance_with_activity(tmp_path):
     rhs = by.tvv_g.sum() + by.backpurge_g.sum() + by.drive_purge_g.sum() + last.load_end_g
     np.testing.assert_allclose(by.tvg_g.sum(), rhs, rtol=1e-10)
     assert d.drive_purge_g.sum() > 0 and d.trips.sum() > 0
+
+
+#: One vehicle's trips as (start hour, minutes); starts on whole or half hours and durations of
+#: 0, 30 or whole hours hit the edges of the rule (a trip ending on a step's boundary, whole
+#: steps skipped, a trip running past the run's end).
+_vehicle_trips = st.lists(st.tuples(st.integers(0, 2 * 23), st.sampled_from([0, 15, 30, 60,
+                                                                             120, 200])),
+                          max_size=5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(_vehicle_trips, min_size=1, max_size=6),
+       st.lists(st.floats(0.0, 1.0), min_size=6, max_size=6))
+def test_layout_matches_a_step_by_step_count(vehicles, weights):
+    """step_events against the rule written out step by step: skipped steps, purge steps,
+    trips and minutes started per day, and the soak table (the weight parked in step k whose
+    soak began at k0, the step after its latest purge)."""
+    n_steps, n_days = 24, 1
+    starts, durations, offsets = [], [], [0]
+    for trips in vehicles:
+        t = 0.0
+        for half_hours, minutes in trips:  # laid one after another: no overlap
+            t += half_hours / 2
+            starts.append(t)
+            durations.append(float(minutes))
+            t += minutes / 60
+        offsets.append(len(starts))
+    a, m = np.array(starts), np.array(durations)
+    trips = Trips(np.array(offsets, dtype=np.int64), a, a + m / 60, m)
+    weight = np.array(weights[: len(vehicles)]) / max(sum(weights[: len(vehicles)]), 1.0)
+    ev = step_events(trips, n_steps, n_days, TAU, weight)
+
+    table = np.zeros((n_steps, n_steps), dtype=object)
+    purges = [[] for _ in range(n_steps)]
+    for v in range(len(vehicles)):
+        mine = range(offsets[v], offsets[v + 1])
+        skipped = {s for j in mine for s in range(n_steps)
+                   if starts[j] <= s and s + 1 <= starts[j] + durations[j] / 60}
+        purge = [math.ceil(starts[j] + durations[j] / 60) - 1 for j in mine]
+        for j, p in zip(mine, purge):
+            if 0 <= p < n_steps:
+                purges[p].append((v, math.exp(-durations[j] / TAU)))
+        w_q = int(round(weight[v] * SOAK_WEIGHT_SCALE))
+        for k in range(n_steps):
+            assert ev.parked[k, v] == (k not in skipped)
+            if k not in skipped:
+                table[k, max([p + 1 for p in purge if 0 <= p < k], default=0)] += w_q
+        assert ev.trips_started[0, v] == len(mine)
+        assert ev.drive_min[0, v] == pytest.approx(sum(durations[j] for j in mine))
+    assert (ev.soak_table == table.astype(float)).all()  # exact: integers below 2^53
+    got = [list(zip(ev.purge_vehicle[ev.purge_offsets[k]:ev.purge_offsets[k + 1]],
+                    ev.purge_retained[ev.purge_offsets[k]:ev.purge_offsets[k + 1]]))
+           for k in range(n_steps)]
+    assert got == [[(v, pytest.approx(r)) for v, r in p] for p in purges]
+
+
+@given(st.one_of(st.floats(0.0, 1e6), st.integers(0, 10_000).map(lambda d: 24.0 * d),
+                 st.integers(1, 10_000).map(lambda d: math.nextafter(24.0 * d, 0.0))))
+def test_day_of_is_floor_division(hour):
+    from fleetsim.activity import _day_of
+
+    assert _day_of(hour) == int(hour // 24.0)
 
 
 def test_soak_persistence_statistics():
