@@ -6,6 +6,7 @@ Bad input of any kind is one line on stderr naming the key, exit status 2, no tr
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import signal
 import sys
@@ -346,5 +347,21 @@ def main(argv=None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def console() -> None:
+    """The ``fleetsim`` command: :func:`main`, and its status as the exit status.
+
+    Before the interpreter exits, every object is frozen out of the garbage collector's reach
+    (:func:`gc.freeze`): the interpreter's last collections would walk all the objects numba,
+    scipy and pandas made, which measured 0.3–0.6 s at the end of even a 1,000-vehicle run, for
+    a process that is about to end. Destructors that reference counting runs still run, and
+    every file a command writes is closed before it returns; only objects in reference cycles
+    are left to the operating system. Only the command does this: :func:`main` called from
+    Python leaves the caller's collector alone.
+    """
+    status = main()
+    gc.freeze()
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

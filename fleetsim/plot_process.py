@@ -7,9 +7,9 @@ written the small tables it draws the folder's figures (:func:`fleetsim.plot.plo
 between itself and a forked copy so both cores draw. They are the bytes drawn in-process.
 
 The protocol is one JSON line each way: the parent sends the run folder, the child answers with
-the files it drew, or the error and any warnings. The child ignores Ctrl-C (the terminal sends
-it to the whole process group; the parent decides what happens), and exits when its input
-closes, so a parent that dies, even by SIGKILL, never leaves it behind.
+the files it drew, or the error and any warnings, and exits at once. The child ignores Ctrl-C
+(the terminal sends it to the whole process group; the parent decides what happens), and exits
+when its input closes, so a parent that dies, even by SIGKILL, never leaves it behind.
 """
 
 from __future__ import annotations
@@ -170,4 +170,9 @@ def serve() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(serve())
+    status = serve()
+    # Leave without the interpreter's teardown: its last garbage collections walk every object
+    # matplotlib and pandas made (a quarter of a second here), and the parent waits for this
+    # exit. Every figure file is closed by now and the answer flushed.
+    sys.stderr.flush()
+    os._exit(status)

@@ -456,3 +456,27 @@ def test_partial_folders_of_dead_runs_are_swept_whatever_their_suffix(tmp_path):
     assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / "run"),
                  "--no-figures"]) == 0
     assert not old_style.exists() and not new_style.exists() and mine.exists()
+
+
+def test_the_command_keeps_its_status_and_output_and_skips_the_last_collections(tmp_path):
+    """``fleetsim`` (cli.console) freezes the collector before the interpreter exits, and its
+    exit status and printed lines are those of main()."""
+    probe = textwrap.dedent("""
+        import atexit, gc, sys
+        from fleetsim import cli
+        atexit.register(lambda: print("frozen", gc.get_freeze_count() > 0, file=sys.stderr))
+        sys.argv = ["fleetsim", *sys.argv[1:]]
+        cli.console()
+    """)
+    good = small(tmp_path)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(good.read_text().replace("vehicles = 3", "vehicles = -3"))
+    for scenario, status in ((good, 0), (bad, 2)):
+        done = subprocess.run([sys.executable, "-c", probe, "validate", str(scenario)], env=ENV,
+                              capture_output=True, text=True)
+        assert done.returncode == status, done.stderr
+        assert done.stderr.splitlines()[-1] == "frozen True"
+        if status:
+            assert done.stderr.splitlines()[0].startswith("fleetsim: error: groups[0].vehicles")
+        else:
+            assert ": ok" in done.stdout
