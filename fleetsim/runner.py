@@ -23,6 +23,7 @@ import pandas as pd
 
 from fleetsim import __version__, activity
 from fleetsim.activity import StepEvents
+from fleetsim.analysis.curves import CurveColumns
 from fleetsim.engine import agents, vectorized
 from fleetsim.engine.results import DAILY_FIELDS, ChunkResult, snap_chunk_size
 from fleetsim.engine.summary import GroupTotals, summarize
@@ -310,6 +311,7 @@ def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
     plotter = PlotProcess() if figures else None
     try:
         totals = [GroupTotals(g.name) for g in scenario.groups]
+        kept = None if engine == "dask" else CurveColumns(plan.n_vehicles)
         bar = Progress(plan.n_vehicles * timeline.n_steps, f"{scenario.name}", enabled=progress)
         if engine == "dask":
             from fleetsim.engine.dask_engine import run_chunks_on_dask
@@ -330,13 +332,16 @@ def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
                 writer.append("vehicles", vehicles)
                 writer.append("vehicle_daily", daily)
                 totals[gi].add(summarize(chunk, res, events))
+                kept.keep(chunk)
                 bar.advance(len(chunk) * timeline.n_steps)
                 del chunk, res, vehicles, daily, events
         bar.close()
         check_initial_load(scenario, max(t.max_effective_capacity_g for t in totals))
-        writer.close_streams()  # the analysis and the figures read the vehicle files back
+        # The I/O thread finishes the vehicle files while the analysis computes from the totals
+        # and the kept curve columns; what reads the files back waits for them.
+        writer.close_streams(wait=False)
         t_sim = time.perf_counter() - t0
-        summary = analyse(scenario, timeline, totals, writer)
+        summary = analyse(scenario, timeline, totals, writer, kept)
         if plotter is not None:
             plotter.draw(writer.tmp)
             plotter.wait()

@@ -9,15 +9,19 @@ import shutil
 import signal
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import fleetsim
 from fleetsim import plot
+from fleetsim.analysis import curves as curves_module
 from fleetsim.io import writer as writer_module
 from fleetsim.plot_process import PlotProcess
 from fleetsim.runner import plain_pages
@@ -205,3 +209,43 @@ def test_a_whole_table_written_is_on_disk_when_write_returns(tmp_path, monkeypat
         assert pq.read_table(out.path("fits.parquet")).num_rows == 0
     finally:
         out.abort()
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.integers(0, 40), max_size=12), st.integers(1, 17))
+def test_rebatch_cuts_every_batch_to_the_size_and_keeps_the_order(sizes, rows):
+    values = np.arange(sum(sizes), dtype=float)
+    edges = np.cumsum([0, *sizes])
+    parts = [{"a": values[lo:hi], "b": -values[lo:hi]} for lo, hi in zip(edges[:-1], edges[1:])]
+    batches = list(curves_module.rebatch(parts, rows))
+    lengths = [len(b["a"]) for b in batches]
+    assert all(n == rows for n in lengths[:-1]) and (not lengths or 0 < lengths[-1] <= rows)
+    joined = np.concatenate([b["a"] for b in batches]) if batches else np.array([])
+    assert joined.tobytes() == values.tobytes()
+    assert all((b["b"] == -b["a"]).all() for b in batches)
+
+
+def test_curves_from_the_kept_columns_are_the_curves_read_from_the_file(tmp_path, monkeypatch):
+    """A run keeps the curve columns in memory up to KEEP_VEHICLES and reads vehicles.parquet
+    back beyond; the analysis tables (and the MOVES export, which pools curves) are the same
+    bytes either way, for a parked fleet of two groups and for a MOVES fleet."""
+    from .test_moves_fleet import fleet_text
+
+    two = small(tmp_path, vehicles=3000, extra=textwrap.dedent("""
+        [[groups]]
+        name = "h"
+        vehicles = 1000
+        headspace_gal = 8.0
+        canister_g = { dist = "uniform", low = 60.0, high = 120.0 }
+        """))
+    moves = tmp_path / "mf.toml"
+    moves.write_text(fleet_text(n=1500))
+    tables = ("curves.parquet", "fits.parquet", "comparison.parquet", "cumtvvcoeffs.csv")
+    for path, extra in ((two, ()), (moves, ("cumtvvcoeffs_moves.csv",))):
+        kept = fleetsim.run(path, tmp_path / f"kept-{path.stem}", figures=False, chunk_size=700)
+        with monkeypatch.context() as m:
+            m.setattr(curves_module, "KEEP_VEHICLES", 0)
+            read = fleetsim.run(path, tmp_path / f"read-{path.stem}", figures=False,
+                                chunk_size=1024)
+        for name in (*tables, *extra):
+            assert _sha(kept.path / name) == _sha(read.path / name), (path.stem, name)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
@@ -58,41 +57,81 @@ def simulated_curve(trace_tvg_g, trace_tvv_g, trace_weight, grid_g):
     return tvv, covered / max(float(np.sum(trace_weight)), 1e-300)
 
 
-def group_batches(vehicle_files, group: str, columns: list[str], rows: int = BATCH_ROWS):
-    """The group's rows in batches of exactly ``rows`` vehicles counted from the group's first
-    (the last may be short), however the files were cut: sums over them are then the same
-    bytes for any chunking or engine."""
+def rebatch(parts, rows: int = BATCH_ROWS):
+    """Re-cut dicts of equal-length columns into batches of exactly ``rows`` (the last may be
+    short), in order: sums over the batches are then the same bytes however the parts were
+    cut."""
     pending, buffered = [], 0
-    for path in vehicle_files:
-        for batch in pq.ParquetFile(path).iter_batches(batch_size=rows,
-                                                       columns=["group", *columns]):
-            batch = batch.filter(pc.equal(batch.column("group"), group))
-            if batch.num_rows == 0:
-                continue
-            pending.append(batch)
-            buffered += batch.num_rows
-            while buffered >= rows:
-                whole = pa.Table.from_batches(pending).combine_chunks()
-                head = whole.slice(0, rows)
-                yield {c: head.column(c).to_numpy() for c in columns}
-                rest = whole.slice(rows)
-                pending, buffered = rest.to_batches(), rest.num_rows
+    for part in parts:
+        n = len(next(iter(part.values())))
+        if n == 0:
+            continue
+        pending.append(part)
+        buffered += n
+        while buffered >= rows:
+            whole = _joined(pending)
+            yield {c: v[:rows] for c, v in whole.items()}
+            pending, buffered = [{c: v[rows:] for c, v in whole.items()}], buffered - rows
     if buffered:
-        whole = pa.Table.from_batches(pending).combine_chunks()
-        yield {c: whole.column(c).to_numpy() for c in columns}
+        yield _joined(pending)
 
 
-def group_curves(vehicle_files, group: str, points_g, average_capacity_g: float):
+def _joined(parts: list[dict]) -> dict:
+    return parts[0] if len(parts) == 1 else {c: np.concatenate([p[c] for p in parts])
+                                             for c in parts[0]}
+
+
+def group_batches(vehicle_files, group: str, columns: list[str], rows: int = BATCH_ROWS):
+    """The group's rows of a table's Parquet file(s) in batches of exactly ``rows`` vehicles
+    counted from the group's first (:func:`rebatch`), however the files were cut."""
+    def read():
+        for path in vehicle_files:
+            for batch in pq.ParquetFile(path).iter_batches(batch_size=rows,
+                                                           columns=["group", *columns]):
+                batch = batch.filter(pc.equal(batch.column("group"), group))
+                yield {c: batch.column(c).to_numpy() for c in columns}
+
+    return rebatch(read(), rows)
+
+
+#: The vehicle columns the fleet curves need.
+CURVE_COLUMNS = ["weight", "effective_capacity_g", "capacity_fraction"]
+#: Fleets of at most this many vehicles keep CURVE_COLUMNS in memory as they are stepped (24
+#: bytes a vehicle: 100 MB at most); larger ones read them back from vehicles.parquet.
+KEEP_VEHICLES = 1 << 22
+
+
+class CurveColumns:
+    """:data:`CURVE_COLUMNS` of every chunk, kept as the chunks are stepped, so that the analysis
+    need not read ``vehicles.parquet`` back (and need not wait for it to be written). Batched as
+    :func:`group_batches` batches the file, so the curves are the same bytes either way."""
+
+    def __init__(self, n_vehicles: int):
+        self.parts: dict[str, list] | None = {} if n_vehicles <= KEEP_VEHICLES else None
+
+    def keep(self, chunk) -> None:
+        if self.parts is not None:  # copies: a column may be a view that holds a whole matrix
+            self.parts.setdefault(chunk.group, []).append(
+                (chunk.start, {c: np.array(getattr(chunk, c)) for c in CURVE_COLUMNS}))
+
+    def batches(self, group: str):
+        """The group's batches, or None when this run did not keep them."""
+        if self.parts is None:
+            return None
+        return rebatch(p for _, p in sorted(self.parts.get(group, []), key=lambda x: x[0]))
+
+
+def group_curves(batches, points_g, average_capacity_g: float):
     """The ``weighted`` (IV.a) and ``normalized`` (VI) curves of a group at ``points_g`` [g].
 
-    Streams the group's rows of the run's vehicles Parquet file(s) in batches, so the memory it
-    needs does not grow with the fleet. The normalized curve converts back with K̄ [g].
+    ``batches`` are the group's :data:`CURVE_COLUMNS` (:func:`group_batches` of the run's
+    vehicles file(s), or :meth:`CurveColumns.batches`), so the memory it needs does not grow
+    with the fleet. The normalized curve converts back with K̄ [g].
     """
     points = np.asarray(points_g, dtype=float)
     sums = np.zeros((4, len(points)))
     total = 0.0
-    columns = ["weight", "effective_capacity_g", "capacity_fraction"]
-    for batch in group_batches(vehicle_files, group, columns):
+    for batch in batches:
         w = batch["weight"]
         sums[0:2] += threshold_sums(points, batch["effective_capacity_g"], w)
         sums[2:4] += threshold_sums(points / average_capacity_g, batch["capacity_fraction"], w)

@@ -20,11 +20,17 @@ from fleetsim.aggregate import (
 )
 from fleetsim.analysis.bootstrap import Bands, bootstrap_group, read_group
 from fleetsim.analysis.comparison import compare
-from fleetsim.analysis.curves import curve_grid, group_curves, simulated_curve
+from fleetsim.analysis.curves import (
+    CURVE_COLUMNS,
+    CurveColumns,
+    curve_grid,
+    group_batches,
+    group_curves,
+    simulated_curve,
+)
 from fleetsim.analysis.fit import FitResult, PathTarget, fit_hyperbola, score
 from fleetsim.engine.timeline import Timeline
 from fleetsim.io import moves_export
-from fleetsim.io.writer import table_files
 from fleetsim.moves.aggregate import moves_states
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
 from fleetsim.physics.curves import TabulatedCurve
@@ -92,13 +98,24 @@ def method_name(method: str, convention: str, scenario: Scenario) -> str:
     return method if convention == scenario.aggregate.convention else f"{method}-{convention}"
 
 
-def analyse(scenario: Scenario, timeline: Timeline, totals, writer):
-    """Write fleet_hourly, curves, fits, comparison, traces and cumtvvcoeffs; return a summary."""
+def analyse(scenario: Scenario, timeline: Timeline, totals, writer,
+            curve_columns: CurveColumns | None = None):
+    """Write fleet_hourly, curves, fits, comparison, traces and cumtvvcoeffs; return a summary.
+
+    The curves come from ``curve_columns`` where the run kept them, else from the vehicles
+    file(s), read once the writer has them whole on disk (so the vehicle tables may still be
+    being written when this starts).
+    """
     hourly_parts, curve_parts, fit_rows, trace_parts, export_rows, summary = [], [], [], [], [], []
     bands: dict[str, Bands] = {}
     pressure = scenario.environment.pressure_inhg
     initial = scenario.canister.initial_load_g
-    vehicle_files = table_files(writer.tmp, "vehicles")
+
+    def curve_batches(group: str):
+        kept = curve_columns.batches(group) if curve_columns is not None else None
+        return kept if kept is not None else group_batches(writer.finished_files("vehicles"),
+                                                           group, CURVE_COLUMNS)
+
     main = scenario.analysis.fit_curve
     for gi, (g, tot) in enumerate(zip(scenario.groups, totals)):
         weight_sum = tot.weight_sum
@@ -137,7 +154,7 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer):
         every_path = [*paths.values(), *(p for c in soaks.values() for p in c.values())]
         points = np.concatenate([grid, *(p[k] for p in every_path
                                          for k in ("x_start_g", "load_g"))])
-        at_points = group_curves(vehicle_files, g.name, points, k_bar)
+        at_points = group_curves(curve_batches(g.name), points, k_bar)
         tabulated = {name: TabulatedCurve(points, at_points[name]) for name in FIT_POINTS}
         curves = {name: values[: len(grid)] for name, values in at_points.items()}
         tr_w = tot.trace("weight")
@@ -173,8 +190,8 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer):
             curves["published"] = published(grid)
 
         if scenario.analysis.bootstrap:
-            columns, daily_tvv = read_group(vehicle_files, table_files(writer.tmp,
-                                                                         "vehicle_daily"),
+            columns, daily_tvv = read_group(writer.finished_files("vehicles"),
+                                            writer.finished_files("vehicle_daily"),
                                             g.name, timeline.n_days)
             convention = PATHS[scenario.aggregate.convention]
             bands[g.name] = bootstrap_group(
@@ -253,7 +270,7 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer):
     moves_export.write_csv(writer.path(moves_export.FILE_NAME), export_rows)
     if any(g.moves is not None for g in scenario.groups):
         moves_export.write_moves_csv(writer.path(moves_export.MOVES_FILE_NAME),
-                                     moves_export.moves_rows(scenario, totals, vehicle_files))
+                                     moves_export.moves_rows(scenario, totals, curve_batches))
     summary = pd.DataFrame(summary)
     sums = ["aggregate_tvv_g", "aggregate_fit_tvv_g", "aggregate_fleetsim_tvv_g"]
     totals_by_group = comparison.groupby("group", sort=False)[sums].sum(min_count=1)

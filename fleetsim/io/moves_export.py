@@ -138,13 +138,14 @@ def leak_expression(share: float) -> str:
     return f"{float(share)!r}*{TVG_NAME}"
 
 
-def moves_rows(scenario, totals, vehicle_files) -> list[dict]:
+def moves_rows(scenario, totals, curve_batches) -> list[dict]:
     """One row per regClassID × modelYearGroupID × ageGroupID the run's MOVES fleets cover.
 
     The TVV equation is a hyperbola fitted to the pooled weighted curve (IV.a) of every model
     year of the model-year group; the scalar columns are the weighted means of the run's
     vehicles in the key (``leakFraction``: the share that leaked); the legacy tvvTerm columns
-    and ``leakFractionIM`` are MOVES' own.
+    and ``leakFractionIM`` are MOVES' own. ``curve_batches(group)`` gives a group's curve
+    columns (:func:`fleetsim.analysis.curves.group_curves`).
     """
     from fleetsim.analysis.curves import curve_grid, group_curves
     from fleetsim.analysis.fit import fit_hyperbola
@@ -161,7 +162,7 @@ def moves_rows(scenario, totals, vehicle_files) -> list[dict]:
                       / weights.sum())
         grid = curve_grid(max(tot.max_effective_capacity_g for _, tot in members),
                           scenario.analysis.curve_max_tvg_g, scenario.analysis.curve_points)
-        pooled = sum(w * group_curves(vehicle_files, g.name, grid, k_bar)["weighted"]
+        pooled = sum(w * group_curves(curve_batches(g.name), grid, k_bar)["weighted"]
                      for w, (g, _) in zip(weights, members)) / weights.sum()
         fit = fit_hyperbola(grid, pooled, capacity_g=k_bar, name=f"moves-{reg}-{myg}")
         keys: dict[int, list] = {}

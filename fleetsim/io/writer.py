@@ -74,10 +74,10 @@ class RunWriter:
     def path(self, name: str) -> Path:
         return self.tmp / name
 
-    def _submit(self, fn, *args) -> Future:
-        """Queue I/O on the writer's thread, once fewer than IN_FLIGHT writes wait; an error
-        raised there is raised here, at the next call or at ``drain``."""
-        while len(self.queued) >= IN_FLIGHT:
+    def _submit(self, fn, *args, bounded: bool = True) -> Future:
+        """Queue I/O on the writer's thread, once fewer than IN_FLIGHT writes wait (``bounded``);
+        an error raised there is raised here, at the next call or at ``drain``."""
+        while bounded and len(self.queued) >= IN_FLIGHT:
             self.queued.pop(0).result()
         future = self.io.submit(fn, *args)
         self.queued.append(future)
@@ -106,12 +106,14 @@ class RunWriter:
             self.pending[table] = [whole.slice(cut)]
 
     def close(self, table: str) -> None:
-        """Write what is buffered of a streamed table and close its file (queued)."""
+        """Write what is buffered of a streamed table and close its file (queued, and not held
+        back by IN_FLIGHT: the rows are in memory already)."""
         writer = self.streams.pop(table)
         pending = [t for t in self.pending.pop(table, []) if t.num_rows]
         if pending:
-            self._submit(writer.write_table, pa.concat_tables(pending), ROW_GROUP_ROWS)
-        self._submit(writer.close)
+            self._submit(writer.write_table, pa.concat_tables(pending), ROW_GROUP_ROWS,
+                         bounded=False)
+        self._submit(writer.close, bounded=False)
         self._hash_soon(self.path(f"{table}.parquet"))
 
     def _hash_soon(self, path: Path) -> None:
@@ -130,11 +132,19 @@ class RunWriter:
         self.rows[table] = 0
         self._hash_soon(self.path(f"{table}.parquet"))
 
-    def close_streams(self) -> None:
-        """Close every streamed table and wait until the files are whole on disk."""
+    def close_streams(self, wait: bool = True) -> None:
+        """Close every streamed table; with ``wait``, return once the files are whole on disk
+        (else the I/O thread finishes them while the caller goes on: :meth:`finished_files`,
+        :meth:`write` and :meth:`commit` wait for them)."""
         for table in list(self.streams):
             self.close(table)
+        if wait:
+            self.drain()
+
+    def finished_files(self, table: str) -> list[Path]:
+        """:func:`table_files` of a table, once every queued write is on disk."""
         self.drain()
+        return table_files(self.tmp, table)
 
     def commit(self, manifest: dict) -> Path:
         """Close everything, write the manifest with file hashes, and move the folder into place."""
