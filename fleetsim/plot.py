@@ -12,6 +12,7 @@ matplotlib.use("Agg")  # files only; no display is needed or assumed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+import pyarrow.parquet as pq  # noqa: E402
 
 from fleetsim.errors import FleetsimInputError  # noqa: E402
 
@@ -51,10 +52,10 @@ def _panels(groups, height: float):
 
 
 def warm_up() -> None:
-    """Draw and encode a throwaway figure with text, and load the Parquet reader, so that the
-    fonts, the text layout, the PNG encoder and the reader are loaded before a run's figures are
-    asked for (the first figure of a fresh process cost about 0.2 s more than the next). Reads
-    no file, so it starts no Arrow threads."""
+    """Draw and encode a throwaway figure with text, so that the fonts, the text layout and the
+    PNG encoder are loaded before a run's figures are asked for (the first figure of a fresh
+    process cost about 0.2 s more than the next). Reads no file, so it starts no Arrow
+    threads."""
     fig, ax = plt.subplots(figsize=(2, 2))
     ax.plot([0, 1], [0, 1], label="x")
     ax.set_title("warm-up")
@@ -63,7 +64,6 @@ def warm_up() -> None:
     fig.tight_layout()
     fig.savefig(io.BytesIO(), dpi=30)
     plt.close(fig)
-    pd.io.parquet.get_engine("auto")  # pandas imports pyarrow's Parquet reader on first use
 
 
 def _save(fig, path: Path, title: str | None = None) -> None:
@@ -206,7 +206,15 @@ def plot_traces(traces: pd.DataFrame, path: Path, per_group: int = 8) -> None:
     _save(fig, path)
 
 
-def _read(run_dir: Path, name: str, reader=pd.read_parquet, **options) -> pd.DataFrame:
+def _read_parquet(path: Path) -> pd.DataFrame:
+    """A small Parquet table, read on this thread only: Arrow's thread pools, which
+    ``pandas.read_parquet`` starts, would make the figure process unsafe to fork
+    (:mod:`fleetsim.plot_process`), and gain nothing on tables this small."""
+    table = pq.ParquetFile(path, pre_buffer=False).read(use_threads=False)
+    return table.to_pandas(use_threads=False)
+
+
+def _read(run_dir: Path, name: str, reader=_read_parquet, **options) -> pd.DataFrame:
     """A small table of the run folder, or a one-line error naming the file."""
     path = run_dir / name
     if not path.is_file():
@@ -307,7 +315,7 @@ def plot_run(run_dir, names=None) -> list[Path]:
     names = list(FIGURES) if names is None else list(names)
     needed = dict.fromkeys(t for name in names for t in FIGURES[name][0])
     tables = {t: _read(run_dir, _TABLE_FILES[t], pd.read_csv if _TABLE_FILES[t].endswith(".csv")
-                       else pd.read_parquet) for t in needed}
+                       else _read_parquet) for t in needed}
     out = run_dir / "figures"
     out.mkdir(exist_ok=True)
     return [out / f"{name}.png" for name in names

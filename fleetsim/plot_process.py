@@ -2,12 +2,14 @@
 
 Matplotlib costs about half a second to import and as much again to draw four figures, all of
 it in Python holding the GIL, so a thread cannot overlap it. A child process started when the
-run starts imports matplotlib while the parent builds and steps the fleet; once the analysis has
-written the small tables it draws the folder's figures (:func:`fleetsim.plot.plot_run`), split
-between itself and a forked copy so both cores draw. They are the bytes drawn in-process.
+run starts imports matplotlib while the parent builds and steps the fleet; it draws each figure
+(:func:`fleetsim.plot.plot_run`) once the parent says the figure's tables are written: the load
+traces while the parent still analyses, the rest after, split between itself and a forked copy
+so both cores draw. They are the bytes drawn in-process.
 
-The protocol is one JSON line each way: the parent sends the run folder, the child answers with
-the files it drew, or the error and any warnings, and exits at once. The child ignores Ctrl-C
+The protocol is JSON lines: the parent sends a request (the run folder, the figures), the child
+answers each with the files it drew, or the error and any warnings. The parent closes the
+child's input once it has every answer, and the child exits at once. The child ignores Ctrl-C
 (the terminal sends it to the whole process group; the parent decides what happens), and exits
 when its input closes, so a parent that dies, even by SIGKILL, never leaves it behind.
 """
@@ -35,9 +37,10 @@ def child_environment() -> dict:
 
 
 class PlotProcess:
-    """A child process that draws a run folder's figures; start it early, ``draw`` later, then
-    ``wait``. One child, not one per figure: a second costs another second of start-up on a
-    two-core machine, more than the drawing it would share (measured, benchmarks/README.md)."""
+    """A child process that draws a run folder's figures; start it early, ``draw`` each set of
+    figures once its tables are written, then ``wait``. One child, not one per figure: a second
+    costs another second of start-up on a two-core machine, more than the drawing it would
+    share (measured, benchmarks/README.md)."""
 
     def __init__(self):
         # Its own process group, so that kill() reaches the copy it forks as well.
@@ -46,33 +49,39 @@ class PlotProcess:
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.DEVNULL, env=child_environment(),
                                      text=True, **group)
+        self.asked = 0
 
-    def draw(self, run_dir: Path) -> None:
-        """Ask the child to draw ``run_dir``'s figures; returns at once."""
+    def draw(self, run_dir: Path, names=None) -> None:
+        """Ask the child to draw ``names`` (default: every figure) of ``run_dir``, whose tables
+        must be written; returns at once."""
+        request = {"run_dir": str(run_dir), "names": None if names is None else list(names)}
+        self.asked += 1
         try:
-            self.proc.stdin.write(json.dumps({"run_dir": str(run_dir)}) + "\n")
+            self.proc.stdin.write(json.dumps(request) + "\n")
             self.proc.stdin.flush()
         except BrokenPipeError:
             pass  # the child died early: wait() says so
 
     def wait(self) -> list[Path]:
-        """The files drawn; the child's warnings are re-issued here, its error raised."""
-        line = self.proc.stdout.readline()
+        """The files drawn for every request; the child's warnings are re-issued here, its first
+        error raised."""
+        lines = [self.proc.stdout.readline() for _ in range(self.asked)]
         try:
             self.proc.stdin.close()  # the child exits once it has answered
         except BrokenPipeError:
             pass
         self.proc.wait()
         self.proc.stdout.close()
-        if not line:
+        if not all(lines):
             raise RuntimeError(f"the figure process exited with status {self.proc.returncode} "
                                "before drawing the figures")
-        answer = json.loads(line)
-        for message in answer["warnings"]:
+        answers = [json.loads(line) for line in lines]
+        for message in (m for a in answers for m in a["warnings"]):
             warnings.warn(message, stacklevel=2)
-        if answer["error"]:
-            raise RuntimeError(f"drawing the figures failed: {answer['error']}")
-        return [Path(p) for p in answer["files"]]
+        for answer in answers:
+            if answer["error"]:
+                raise RuntimeError(f"drawing the figures failed: {answer['error']}")
+        return [Path(p) for a in answers for p in a["files"]]
 
     def kill(self) -> None:
         """Stop the child at once: the run is being abandoned, and the child must not write
@@ -93,11 +102,15 @@ class PlotProcess:
                 pass
 
 
-#: The figures (:data:`fleetsim.plot.FIGURES`) in two sets of about equal drawing time (0.22 +
-#: 0.13 s and 0.15 + 0.18 s for the benchmark fleet): the child forks once it has the job and
-#: each process draws one set, so both cores draw.
-SPLIT = (("tvg_tvv_curves", "normalized_curves"),
-         ("daily_tvv_by_method", "load_traces", "model_years"))
+#: The figures (:data:`fleetsim.plot.FIGURES`) in two sets: for a request of figures from both,
+#: the child forks and each process draws one set, so both cores draw. A run asks for the load
+#: traces first (:data:`EARLY_FIGURES`), then for the rest, which the sets split about evenly:
+#: 0.27 s against 0.15 + 0.15 s for the benchmark fleet.
+SPLIT = (("tvg_tvv_curves", "load_traces"),
+         ("normalized_curves", "daily_tvv_by_method", "model_years"))
+FIGURE_NAMES = tuple(n for names in SPLIT for n in names)
+#: Drawn from the traces alone, which a run writes before its analysis.
+EARLY_FIGURES = ("load_traces",)
 
 
 def _draw(run_dir: str, names) -> dict:
@@ -127,21 +140,25 @@ def _can_fork() -> bool:
             and len(os.sched_getaffinity(0)) > 1 and len(os.listdir(tasks)) == 1)
 
 
-def _draw_split(run_dir: str) -> dict:
-    """The two sets of :data:`SPLIT`, one in a forked copy of this process, one here."""
-    if not _can_fork():
-        return _draw(run_dir, [n for names in SPLIT for n in names])
+def _draw_split(run_dir: str, names=None) -> dict:
+    """``names`` (default: all) split by :data:`SPLIT`: one set in a forked copy of this
+    process, the other here; all here when one set is empty or forking is not safe."""
+    names = list(FIGURE_NAMES if names is None else names)
+    mine, theirs = ([n for n in names if n in half] for half in SPLIT)
+    mine += [n for n in names if n not in mine and n not in theirs]  # in no set: drawn here
+    if not (mine and theirs) or not _can_fork():
+        return _draw(run_dir, names)
     read_end, write_end = os.pipe()
     pid = os.fork()
     if pid == 0:  # the copy: draw, answer on the pipe, and never return into the caller
         try:
             os.close(read_end)
             with os.fdopen(write_end, "w") as out:
-                out.write(json.dumps(_draw(run_dir, SPLIT[1])))
+                out.write(json.dumps(_draw(run_dir, theirs)))
         finally:
             os._exit(0)
     os.close(write_end)
-    mine = _draw(run_dir, SPLIT[0])
+    mine = _draw(run_dir, mine)
     with os.fdopen(read_end) as answer:
         theirs = answer.read()
     os.waitpid(pid, 0)
@@ -153,19 +170,18 @@ def _draw_split(run_dir: str) -> dict:
 
 
 def serve() -> int:
-    """The child's side: import the plotting code, then draw the folder the parent names."""
+    """The child's side: import the plotting code, then draw what the parent asks, request by
+    request, until its input closes (the parent has every answer, or went away)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     answer_to = sys.stdout
     sys.stdout = sys.stderr  # nothing printed while drawing may corrupt the answer
     from fleetsim.plot import warm_up
 
     warm_up()  # while the parent still steps the fleet
-    line = sys.stdin.readline()
-    if not line:
-        return 0  # the parent went away (or needed no figures)
-    answer = _draw_split(json.loads(line)["run_dir"])
-    answer_to.write(json.dumps(answer) + "\n")
-    answer_to.flush()
+    for line in sys.stdin:
+        request = json.loads(line)
+        answer_to.write(json.dumps(_draw_split(request["run_dir"], request["names"])) + "\n")
+        answer_to.flush()
     return 0
 
 

@@ -32,7 +32,7 @@ from fleetsim.errors import FleetsimInputError, warn
 from fleetsim.fleet import FleetChunk, FleetPlan, plan_fleet
 from fleetsim.io.schema import constant_text
 from fleetsim.io.writer import RunWriter, check_target
-from fleetsim.plot_process import PlotProcess
+from fleetsim.plot_process import EARLY_FIGURES, FIGURE_NAMES, PlotProcess
 from fleetsim.progress import Progress
 from fleetsim.scenario import Scenario
 
@@ -289,7 +289,7 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
 
 def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures, progress,
          workers, scheduler) -> RunResult:
-    from fleetsim.analysis.report import analyse  # heavy (scipy): after validation
+    from fleetsim.analysis.report import analyse, write_traces  # heavy (scipy): after validation
 
     engine, chunk_size = check_run_options(scenario, engine, chunk_size, workers, scheduler)
     if hourly_vehicles is None:
@@ -341,9 +341,14 @@ def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
         # and the kept curve columns; what reads the files back waits for them.
         writer.close_streams(wait=False)
         t_sim = time.perf_counter() - t0
+        # Each figure is drawn as soon as its tables are written: the traces' while the
+        # analysis runs, the others after it.
+        write_traces(scenario, timeline, totals, writer)
+        if plotter is not None:
+            plotter.draw(writer.tmp, EARLY_FIGURES)
         summary = analyse(scenario, timeline, totals, writer, kept)
         if plotter is not None:
-            plotter.draw(writer.tmp)
+            plotter.draw(writer.tmp, [n for n in FIGURE_NAMES if n not in EARLY_FIGURES])
             plotter.wait()
         manifest = _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline,
                              t_sim, time.perf_counter() - t0)

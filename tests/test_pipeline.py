@@ -152,17 +152,40 @@ def test_the_run_restores_numpys_page_advice():
         toggle(before)
 
 
-def test_the_two_figure_sets_are_every_figure_once_and_the_child_may_fork():
+def test_the_two_figure_sets_are_every_figure_once_and_the_child_may_fork(tmp_path):
     from fleetsim import plot_process
 
     names = [n for names in plot_process.SPLIT for n in names]
     assert sorted(names) == sorted(plot.FIGURES) and len(names) == len(set(names))
-    # The child's environment keeps it single-threaded until it draws (so it may fork).
-    code = ("import os; from fleetsim.plot import warm_up; warm_up(); "
-            "print(len(os.listdir('/proc/self/task')))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=plot_process.child_environment(), check=True).stdout
-    assert out.strip() == "1"
+    assert set(plot_process.EARLY_FIGURES) <= set(names)
+    # The child's environment keeps it single-threaded until it draws, and drawing the early
+    # figures (reading their tables) keeps it so: it may still fork for the later request.
+    run = fleetsim.run(small(tmp_path, vehicles=20), tmp_path / "run", figures=False)
+    code = ("import os, sys; from fleetsim.plot import warm_up, plot_run; warm_up(); "
+            "n = len(os.listdir('/proc/self/task')); "
+            "plot_run(sys.argv[1], ['load_traces', 'tvg_tvv_curves']); "
+            "print(n, len(os.listdir('/proc/self/task')))")
+    out = subprocess.run([sys.executable, "-c", code, str(run.path)], capture_output=True,
+                         text=True, env=plot_process.child_environment(), check=True).stdout
+    assert out.split() == ["1", "1"]
+
+
+def test_figures_asked_for_in_two_requests_are_all_answered(tmp_path):
+    """The run asks for the load traces before its analysis and for the rest after: the child
+    answers both, and wait() returns every file, the bytes plot_run draws."""
+    from fleetsim.plot_process import EARLY_FIGURES, FIGURE_NAMES
+
+    run = fleetsim.run(small(tmp_path, vehicles=30), tmp_path / "run", figures=False)
+    child = PlotProcess()
+    child.draw(run.path, EARLY_FIGURES)
+    child.draw(run.path, [n for n in FIGURE_NAMES if n not in EARLY_FIGURES])
+    files = child.wait()
+    assert sorted(p.name for p in files) == sorted(
+        ["load_traces.png", "tvg_tvv_curves.png", "normalized_curves.png",
+         "daily_tvv_by_method.png"])
+    drawn = {p.name: _sha(p) for p in files}
+    shutil.rmtree(run.path / "figures")
+    assert {p.name: _sha(p) for p in plot.plot_run(run.path)} == drawn
 
 
 def test_chunks_built_ahead_on_a_thread_are_the_chunks_built_in_turn(tmp_path):

@@ -98,15 +98,37 @@ def method_name(method: str, convention: str, scenario: Scenario) -> str:
     return method if convention == scenario.aggregate.convention else f"{method}-{convention}"
 
 
+def write_traces(scenario: Scenario, timeline: Timeline, totals, writer) -> None:
+    """Write traces: each group's traced vehicles hour by hour. It needs only the run's totals,
+    so it is written before the analysis, and the figures drawn from it while the rest runs."""
+    parts = []
+    for g, tot in zip(scenario.groups, totals):
+        n_tr = len(tot.trace("weight"))
+        if not n_tr:
+            continue
+        parts.append(pd.DataFrame({
+            "vehicle_id": np.repeat(tot.trace("vehicle_id"), timeline.n_steps),
+            "group": g.name,
+            "hour": np.tile(timeline.step_hour, n_tr).astype(np.int32),
+            "day": np.tile(timeline.step_day + 1, n_tr).astype(np.int32),
+            **{f: tot.trace(f).ravel() for f in ("tvg_g", "tvv_g", "load_g")},
+            **{f: np.repeat(tot.trace(f), timeline.n_steps)
+               for f in ("capacity_fraction", "effective_capacity_g")}}))
+    if parts:
+        writer.write("traces", pd.concat(parts, ignore_index=True))
+    else:
+        writer.write_empty("traces")
+
+
 def analyse(scenario: Scenario, timeline: Timeline, totals, writer,
             curve_columns: CurveColumns | None = None):
-    """Write fleet_hourly, curves, fits, comparison, traces and cumtvvcoeffs; return a summary.
+    """Write fleet_hourly, curves, fits, comparison and cumtvvcoeffs; return a summary.
 
     The curves come from ``curve_columns`` where the run kept them, else from the vehicles
     file(s), read once the writer has them whole on disk (so the vehicle tables may still be
     being written when this starts).
     """
-    hourly_parts, curve_parts, fit_rows, trace_parts, export_rows, summary = [], [], [], [], [], []
+    hourly_parts, curve_parts, fit_rows, export_rows, summary = [], [], [], [], []
     bands: dict[str, Bands] = {}
     pressure = scenario.environment.pressure_inhg
     initial = scenario.canister.initial_load_g
@@ -233,17 +255,6 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer,
                 hourly_parts.append(_hourly_rows(method_name(method, convention, scenario),
                                                  g.name, timeline, values, parked_share))
 
-        n_tr = len(tr_w)
-        if n_tr:
-            ids = tot.trace("vehicle_id")
-            trace_parts.append(pd.DataFrame({
-                "vehicle_id": np.repeat(ids, timeline.n_steps),
-                "group": g.name,
-                "hour": np.tile(timeline.step_hour, n_tr).astype(np.int32),
-                "day": np.tile(timeline.step_day + 1, n_tr).astype(np.int32),
-                **{f: tot.trace(f).ravel() for f in ("tvg_g", "tvv_g", "load_g")},
-                **{f: np.repeat(tot.trace(f), timeline.n_steps)
-                   for f in ("capacity_fraction", "effective_capacity_g")}}))
         export_rows.append(moves_export.row(
             g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,
             average_canister_capacity_g=k_bar, tank_gal=tot.mean("tank_gal"),
@@ -263,10 +274,6 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, writer,
     comparison["drove_share"] = [drove[g][d - 1] if drove.get(g) is not None else np.nan
                                  for g, d in zip(comparison["group"], comparison["day"])]
     writer.write("comparison", comparison)
-    if trace_parts:
-        writer.write("traces", pd.concat(trace_parts, ignore_index=True))
-    else:
-        writer.write_empty("traces")
     moves_export.write_csv(writer.path(moves_export.FILE_NAME), export_rows)
     if any(g.moves is not None for g in scenario.groups):
         moves_export.write_moves_csv(writer.path(moves_export.MOVES_FILE_NAME),

@@ -120,11 +120,13 @@ class RunWriter:
         self.hashes[path] = self.io.submit(_sha256, path)
 
     def write(self, table: str, data) -> None:
-        """Write a whole (small) table in one go; the file is whole on disk when this returns
-        (the figure process and the MOVES export read these tables back at once)."""
-        self.append(table, data)
-        self.close(table)
-        self.drain()
+        """Write a whole (small) table in one go, on this thread: the file is whole on disk when
+        this returns (the figure process reads these tables at once), without waiting for the
+        streamed tables queued on the I/O thread."""
+        arrow = sch.to_arrow(table, data, self.sha)
+        _write_whole(arrow, self.path(f"{table}.parquet"))
+        self.rows[table] = arrow.num_rows
+        self._hash_soon(self.path(f"{table}.parquet"))
 
     def write_empty(self, table: str) -> None:
         schema = sch.schema(table, self.sha)
@@ -198,11 +200,15 @@ def write_part(folder: Path, table: str, name: str, data, scenario_sha256: str) 
     target = Path(folder) / table / f"{name}.parquet"
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.name}.{os.getpid()}-{uuid.uuid4().hex}")
-    arrow = sch.to_arrow(table, data, scenario_sha256)
-    pq.write_table(arrow, tmp, row_group_size=ROW_GROUP_ROWS,
-                   use_dictionary=sch.dictionary_columns(arrow.schema))
+    _write_whole(sch.to_arrow(table, data, scenario_sha256), tmp)
     os.replace(tmp, target)
     return target
+
+
+def _write_whole(arrow: pa.Table, path: Path) -> None:
+    """A whole table in one file, with the streamed files' row groups and dictionaries."""
+    pq.write_table(arrow, path, row_group_size=ROW_GROUP_ROWS,
+                   use_dictionary=sch.dictionary_columns(arrow.schema))
 
 
 def table_files(folder: Path, table: str) -> list[Path]:
