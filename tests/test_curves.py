@@ -35,6 +35,25 @@ def test_binned_evaluation_equals_the_direct_sum(caps, x):
     np.testing.assert_allclose(weighted_fleet_curve(x, caps, w), direct, rtol=1e-9, atol=1e-9)
 
 
+@given(hnp.arrays(float, st.integers(0, 60), elements=st.sampled_from([0.0, 10.0, 20.0, 35.5])
+                  | st.floats(0, 100)),
+       hnp.arrays(float, st.integers(1, 9), elements=st.sampled_from([10.0, 20.0])
+                  | st.floats(0, 100)))
+def test_threshold_sums_are_their_definition(thresholds, points):
+    """Σ w and Σ w·t over the items with t < p, for every point (ties included: an item at
+    exactly p does not count), item by item in order, as the definition adds them."""
+    w = np.linspace(0.25, 3.0, len(thresholds))
+    got = threshold_sums(points, thresholds, w)
+    for k, p in enumerate(points):
+        below = thresholds < p
+        w_sum = wt_sum = 0.0
+        for wi, ti in zip(w[below], thresholds[below]):
+            w_sum += wi
+            wt_sum += wi * ti
+        assert got[0][k] == pytest.approx(w_sum, rel=1e-12, abs=1e-12)
+        assert got[1][k] == pytest.approx(wt_sum, rel=1e-12, abs=1e-12)
+
+
 def test_threshold_sums_add_up_over_batches():
     rng = np.random.default_rng(1)
     caps, w, pts = rng.uniform(0, 200, 1000), rng.uniform(0, 1, 1000), rng.uniform(0, 300, 17)
