@@ -4,12 +4,15 @@ import json
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import fleetsim
 from fleetsim.cli import main
-from fleetsim.io.schema import TABLES
+from fleetsim.io.schema import TABLES, constant_text
 
 from .conftest import SCENARIOS, scenario_text
 
@@ -246,3 +249,10 @@ def test_command_line_conventions(capsys):
     text = capsys.readouterr().out
     for unit in ("[psi]", "[gal]", "[g]", "[inHg]"):
         assert unit in text
+
+
+@given(st.text(max_size=12), st.integers(0, 40))
+def test_constant_text_is_n_copies_of_the_string(value, n):
+    column = constant_text(value, n)
+    column.validate(full=True)
+    assert column.equals(pa.array([value] * n, type=pa.string()))

@@ -38,11 +38,17 @@ class ChunkSummary:
 def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
     w = chunk.weight
     sums, known = {}, {}
+    all_known = None  # block sums of w, shared by the columns known for every vehicle
     for col in MEAN_COLUMNS:
         values = getattr(chunk, col)
         ok = np.isfinite(values)
-        sums[col] = block_sums(np.where(ok, w * values, 0.0))
-        known[col] = block_sums(np.where(ok, w, 0.0))
+        if ok.all():  # the usual case: the same sums without masking
+            if all_known is None:
+                all_known = block_sums(w)
+            sums[col], known[col] = block_sums(w * values), all_known
+        else:
+            sums[col] = block_sums(np.where(ok, w * values, 0.0))
+            known[col] = block_sums(np.where(ok, w, 0.0))
     n_trace = res.traces["load_g"].shape[0]
     traces = {**res.traces, "vehicle_id": chunk.vehicle_id[:n_trace], "weight": w[:n_trace],
               "capacity_fraction": chunk.capacity_fraction[:n_trace],

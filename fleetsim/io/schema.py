@@ -171,9 +171,14 @@ def dictionary_columns(arrow_schema: pa.Schema) -> list[str]:
 
 def constant_text(value: str, n: int) -> pa.Array:
     """n copies of one string as an Arrow string column, without n Python objects (building
-    a 5-million-row group column from an object array took a second)."""
-    return pa.DictionaryArray.from_arrays(pa.array(np.zeros(n, dtype=np.int32)),
-                                          pa.array([value])).cast(STR)
+    a 5-million-row group column from an object array took a second): its offsets and bytes
+    laid out directly, a third of the time of casting a one-entry dictionary."""
+    data = value.encode()
+    if len(data) * n >= 2**31:  # past a string column's 32-bit offsets: let Arrow say so
+        return pa.DictionaryArray.from_arrays(pa.array(np.zeros(n, dtype=np.int32)),
+                                              pa.array([value])).cast(STR)
+    offsets = np.arange(n + 1, dtype=np.int32) * np.int32(len(data))
+    return pa.StringArray.from_buffers(n, pa.py_buffer(offsets), pa.py_buffer(data * n))
 
 
 def schema(table: str, scenario_sha256: str = "") -> pa.Schema:
