@@ -1,7 +1,8 @@
 """One scenario, one run: build the fleet chunk by chunk, step it, analyse, write the folder.
 
 The run streams vehicle rows to Parquet as chunks finish (memory is bounded by the chunk size),
-keeps per-group weighted hourly sums and a trace sample, then computes the curves, fits, the
+keeps per-group weighted hourly sums, a trace sample and (for fleets up to
+``analysis.curves.KEEP_VEHICLES``) the curve columns, then computes the curves, fits, the
 aggregate method and the comparison from those, and renames the finished folder into place.
 """
 

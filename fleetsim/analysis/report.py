@@ -1,6 +1,8 @@
 """A run's analysis: curves, fits, the aggregate methods, the comparison, the MOVES export.
 
-Works only from the per-group totals the runner gathered, so it costs the same for any chunking.
+Works from the per-group totals the runner gathered and the group's curve columns (kept in
+memory, or read from the vehicles file), batched the same way for any chunking, so the results
+are the same bytes however the run was cut.
 """
 
 from __future__ import annotations
