@@ -54,6 +54,20 @@ def test_threshold_sums_are_their_definition(thresholds, points):
         assert got[1][k] == pytest.approx(wt_sum, rel=1e-12, abs=1e-12)
 
 
+def test_threshold_sums_compiled_and_numpy_paths_are_the_same_bytes(monkeypatch):
+    from fleetsim.physics import curves
+
+    rng = np.random.default_rng(5)
+    pts = np.concatenate([rng.uniform(0, 300, 40), [50.0, 100.0, 100.0]])
+    caps = np.concatenate([rng.normal(120, 30, 5000), np.full(50, 100.0), pts[:10]])
+    w = rng.uniform(0, 2, len(caps))
+    got = {}
+    for name, limit in (("compiled", 0), ("numpy", 10**9)):
+        monkeypatch.setattr(curves, "COMPILED_ITEMS", limit)
+        got[name] = [a.tobytes() for a in threshold_sums(pts, caps, w)]
+    assert got["compiled"] == got["numpy"]
+
+
 def test_threshold_sums_add_up_over_batches():
     rng = np.random.default_rng(1)
     caps, w, pts = rng.uniform(0, 200, 1000), rng.uniform(0, 1, 1000), rng.uniform(0, 300, 17)

@@ -28,6 +28,13 @@ def vehicle_curve(tvg_g, effective_capacity_g):
     return np.maximum(0.0, np.asarray(tvg_g, dtype=float) - effective_capacity_g)
 
 
+#: Batches of at least this many items take the compiled pass (half NumPy's time on a million
+#: vehicles); smaller ones NumPy's ``searchsorted`` and ``bincount``, which give the same sums
+#: without loading Numba's compiler into runs that compile nothing else (the agents stepper's:
+#: its first compiled call costs 0.2–0.3 s).
+COMPILED_ITEMS = 1 << 16
+
+
 def threshold_sums(points, thresholds, weight):
     """For each point p: ``Σ w`` and ``Σ w·t`` over the items whose threshold ``t < p``.
 
@@ -50,8 +57,14 @@ def threshold_sums(points, thresholds, weight):
     t = np.ascontiguousarray(thresholds, dtype=float).ravel()
     w = np.ascontiguousarray(np.broadcast_to(np.asarray(weight, dtype=float), t.shape)).ravel()
     order = np.argsort(p, kind="stable")
-    w_bins, wt_bins = np.zeros(len(p) + 1), np.zeros(len(p) + 1)
-    _bin_by_first_point_above(np.ascontiguousarray(p[order]), t, w, w_bins, wt_bins)
+    sorted_points = np.ascontiguousarray(p[order])
+    if len(t) >= COMPILED_ITEMS:
+        w_bins, wt_bins = np.zeros(len(p) + 1), np.zeros(len(p) + 1)
+        _bin_by_first_point_above(sorted_points, t, w, w_bins, wt_bins)
+    else:  # the same sums, item by item in order
+        first = np.searchsorted(sorted_points, t, side="right")
+        w_bins = np.bincount(first, weights=w, minlength=len(p) + 1)
+        wt_bins = np.bincount(first, weights=w * t, minlength=len(p) + 1)
     w_below, wt_below = np.empty_like(p), np.empty_like(p)
     w_below[order] = np.cumsum(w_bins[: len(p)])
     wt_below[order] = np.cumsum(wt_bins[: len(p)])
