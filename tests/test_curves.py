@@ -59,7 +59,7 @@ def test_threshold_sums_compiled_and_numpy_paths_are_the_same_bytes(monkeypatch)
 
     rng = np.random.default_rng(5)
     pts = np.concatenate([rng.uniform(0, 300, 40), [50.0, 100.0, 100.0]])
-    caps = np.concatenate([rng.normal(120, 30, 5000), np.full(50, 100.0), pts[:10]])
+    caps = np.concatenate([rng.normal(120, 30, 5000), np.full(50, 100.0), pts[:10], [np.nan]])
     w = rng.uniform(0, 2, len(caps))
     got = {}
     for name, limit in (("compiled", 0), ("numpy", 10**9)):

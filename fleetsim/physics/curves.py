@@ -58,7 +58,7 @@ def threshold_sums(points, thresholds, weight):
     w = np.ascontiguousarray(np.broadcast_to(np.asarray(weight, dtype=float), t.shape)).ravel()
     order = np.argsort(p, kind="stable")
     sorted_points = np.ascontiguousarray(p[order])
-    if len(t) >= COMPILED_ITEMS:
+    if len(t) >= COMPILED_ITEMS and np.isfinite(sorted_points).all():  # (NumPy sorts NaN last)
         w_bins, wt_bins = np.zeros(len(p) + 1), np.zeros(len(p) + 1)
         _bin_by_first_point_above(sorted_points, t, w, w_bins, wt_bins)
     else:  # the same sums, item by item in order
