@@ -70,7 +70,11 @@ def _save(fig, path: Path, title: str | None = None) -> None:
     if title:
         # Wrapped to the figure's width, so a one-panel figure shows its whole title.
         width_chars = max(30, int(fig.get_figwidth() * 11))
-        fig.suptitle(textwrap.fill(title, width_chars), fontsize=11)
+        # 0.05 in from the top edge whatever the figure's height: tight_layout keeps the title's
+        # own height free at the top, and the default place (2 % of the height down) sank into
+        # the panels' titles in a figure of several rows.
+        fig.suptitle(textwrap.fill(title, width_chars), fontsize=11,
+                     y=1.0 - 0.05 / fig.get_figheight(), va="top")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -102,25 +106,36 @@ def _draw_curves(ax, sub: pd.DataFrame, published: str | None, limit: float | No
 def plot_curves(curves: pd.DataFrame, path: Path, published: dict | None = None,
                 capacity: dict | None = None) -> None:
     """Each group's curves, with a zoomed panel of the knee (up to 2.5 K̄) where the
-    simulated points lie."""
-    fig, panels = _panels(list(dict.fromkeys(curves["group"])), 4.4)
+    simulated points lie.
+
+    The zoom sits in the upper left, which the curves never reach on the default grid: from
+    0.48 of the grid on every vehicle vents (the grid runs to at least 2.5 f·K), so the curve
+    there is at most 0.48 of its final height. The legend goes under the first panel, clear of
+    both."""
+    fig, panels = _panels(list(dict.fromkeys(curves["group"])), 5.2)
     for ax, group in panels:
         sub = curves[curves["group"] == group]
         name = (published or {}).get(group)
         _draw_curves(ax, sub, name)
         k_bar = (capacity or {}).get(group)
         if k_bar:
-            inset = ax.inset_axes([0.55, 0.08, 0.42, 0.42])
+            inset = ax.inset_axes([0.07, 0.55, 0.4, 0.4])
             _draw_curves(inset, sub, name, limit=2.5 * k_bar)
             inset.set_xlim(0, 2.5 * k_bar)
             inset.set_title(f"knee, to 2.5 K̄ = {2.5 * k_bar:.0f} g", fontsize=7)
             inset.tick_params(labelsize=6)
             inset.grid(alpha=0.3)
-        ax.set_title(group)
+        # One legend serves every panel, so each names its own published set.
+        ax.set_title(f"{group} (published set {name})" if name else group)
         ax.set_xlabel("cumulative TVG [g]")
         ax.set_ylabel("cumulative TVV [g]")
         ax.grid(alpha=0.3)
-    panels[0][0].legend(fontsize=7, loc="upper left")
+    handles, labels = panels[0][0].get_legend_handles_labels()
+    if len(panels) > 1:  # the legend serves every panel: each title names its published set
+        labels = ["published set (named in each title)" if label.startswith("published set")
+                  else label for label in labels]
+    panels[0][0].legend(handles, labels, fontsize=7, loc="upper center",
+                        bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False)
     _save(fig, path, "TVG–TVV curves by group")
 
 

@@ -1,6 +1,7 @@
 """Tier 3: whole runs through the CLI and the Python API; the run folder's guarantees."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -256,3 +257,41 @@ def test_constant_text_is_n_copies_of_the_string(value, n):
     column = constant_text(value, n)
     column.validate(full=True)
     assert column.equals(pa.array([value] * n, type=pa.string()))
+
+
+def test_figure_titles_zooms_and_legends_cover_nothing(bundled_runs, monkeypatch):
+    """Every figure of every bundled run, as saved: the figure's title overlaps no panel (its
+    title and ticks included); in the TVG–TVV curves every point of every curve lies outside
+    the panel's zoom (ticks and title included) and the legend on no panel's plotting area
+    (display coordinates, as drawn)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from fleetsim import plot
+
+    figures = []
+    monkeypatch.setattr(Figure, "savefig", lambda fig, path, **kw: figures.append((path, fig)))
+    for run in bundled_runs.values():
+        plot.plot_run(run)
+    assert len(figures) >= 4 * len(bundled_runs)
+    for path, fig in figures:
+        canvas = FigureCanvasAgg(fig)  # pyplot's canvas went with plt.close
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        panels = [ax for ax in fig.axes if ax.get_visible()]
+        if fig._suptitle is not None:  # (matplotlib keeps the figure's title there)
+            title = fig._suptitle.get_window_extent(renderer)
+            for ax in panels:
+                assert not title.overlaps(ax.get_tightbbox(renderer)), (path, ax.get_title())
+        if Path(path).name != "tvg_tvv_curves.png":
+            continue
+        for ax in panels:
+            zoom = ax.child_axes[0].get_tightbbox(renderer)
+            for line in ax.lines:
+                xy = ax.transData.transform(np.column_stack(line.get_data()).astype(float))
+                inside = ((xy[:, 0] > zoom.x0) & (xy[:, 0] < zoom.x1)
+                          & (xy[:, 1] > zoom.y0) & (xy[:, 1] < zoom.y1))
+                assert not inside.any(), (path, ax.get_title(), line.get_label())
+        legend = panels[0].get_legend().get_window_extent(renderer)
+        for ax in panels:  # under its panel, on no panel's plotting area
+            assert not legend.overlaps(ax.get_window_extent(renderer)), (path, ax.get_title())
