@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
+from matplotlib import transforms  # noqa: E402
 
 from fleetsim.errors import FleetsimInputError  # noqa: E402
 
@@ -64,6 +65,14 @@ def warm_up() -> None:
     fig.tight_layout()
     fig.savefig(io.BytesIO(), dpi=30)
     plt.close(fig)
+
+
+def _legend_below(ax, handles, labels, ncol: int) -> None:
+    """The legend under ``ax``, 0.55 in below its bottom edge whatever its height: clear of the
+    tick labels and the axis label (about 0.45 in at these sizes), and of every curve."""
+    below = transforms.offset_copy(ax.transAxes, fig=ax.figure, y=-0.55, units="inches")
+    ax.legend(handles, labels, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, 0.0),
+              bbox_transform=below, ncol=ncol, frameon=False)
 
 
 def _save(fig, path: Path, title: str | None = None) -> None:
@@ -134,8 +143,7 @@ def plot_curves(curves: pd.DataFrame, path: Path, published: dict | None = None,
     if len(panels) > 1:  # the legend serves every panel: each title names its published set
         labels = ["published set (named in each title)" if label.startswith("published set")
                   else label for label in labels]
-    panels[0][0].legend(handles, labels, fontsize=7, loc="upper center",
-                        bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False)
+    _legend_below(panels[0][0], handles, labels, ncol=2)
     _save(fig, path, "TVG–TVV curves by group")
 
 
@@ -167,7 +175,8 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
     """Daily TVV per vehicle by method. Where the methods differ by more than 20× (a published
     set far from the fleet), the axis is logarithmic so every bar can still be read. With
     per-vehicle activity a line gives the share of the group's vehicles that drove each day:
-    the gap between the methods grows as fewer cars drive."""
+    the gap between the methods grows as fewer cars drive. One legend, under the first panel,
+    serves every panel (inside, the share line crossed it)."""
     daily = comparison_hourly.groupby(["group", "day", "method"], sort=False)["tvv_g"].sum()
     fig, panels = _panels(list(dict.fromkeys(comparison_hourly["group"])), 3.8)
     for ax, group in panels:
@@ -194,8 +203,13 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
             share.plot(mine.day, 100 * mine.drove_share, "k.-", lw=1, label="drove that day")
             share.set_ylim(0, 100)
             share.set_ylabel("vehicles that drove [%]")
-            share.legend(fontsize=7, loc="center left")
-    panels[0][0].legend(fontsize=7)
+    first = panels[0][0]
+    handles, labels = first.get_legend_handles_labels()
+    for twin in first.get_shared_x_axes().get_siblings(first):
+        if twin is not first:
+            more = twin.get_legend_handles_labels()
+            handles, labels = handles + more[0], labels + more[1]
+    _legend_below(first, handles, labels, ncol=3)
     _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method")
 
 

@@ -261,9 +261,10 @@ def test_constant_text_is_n_copies_of_the_string(value, n):
 
 def test_figure_titles_zooms_and_legends_cover_nothing(bundled_runs, monkeypatch):
     """Every figure of every bundled run, as saved: the figure's title overlaps no panel (its
-    title and ticks included); in the TVG–TVV curves every point of every curve lies outside
-    the panel's zoom (ticks and title included) and the legend on no panel's plotting area
-    (display coordinates, as drawn)."""
+    title and ticks included); the legends of the curves and of the daily TVV lie on no panel's
+    plotting area and clear of the axis labels; in the TVG–TVV curves every point of every
+    curve lies outside the panel's zoom (ticks and title included). Display coordinates, as
+    drawn."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -283,6 +284,11 @@ def test_figure_titles_zooms_and_legends_cover_nothing(bundled_runs, monkeypatch
             title = fig._suptitle.get_window_extent(renderer)
             for ax in panels:
                 assert not title.overlaps(ax.get_tightbbox(renderer)), (path, ax.get_title())
+        if Path(path).name in ("tvg_tvv_curves.png", "daily_tvv_by_method.png"):
+            legend = panels[0].get_legend().get_window_extent(renderer)
+            for ax in panels:  # under its panel: on no plotting area, clear of the axis label
+                assert not legend.overlaps(ax.get_window_extent(renderer)), (path, ax)
+                assert not legend.overlaps(ax.xaxis.label.get_window_extent(renderer)), path
         if Path(path).name != "tvg_tvv_curves.png":
             continue
         for ax in panels:
@@ -292,6 +298,3 @@ def test_figure_titles_zooms_and_legends_cover_nothing(bundled_runs, monkeypatch
                 inside = ((xy[:, 0] > zoom.x0) & (xy[:, 0] < zoom.x1)
                           & (xy[:, 1] > zoom.y0) & (xy[:, 1] < zoom.y1))
                 assert not inside.any(), (path, ax.get_title(), line.get_label())
-        legend = panels[0].get_legend().get_window_extent(renderer)
-        for ax in panels:  # under its panel, on no panel's plotting area
-            assert not legend.overlaps(ax.get_window_extent(renderer)), (path, ax.get_title())
