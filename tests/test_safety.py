@@ -213,7 +213,7 @@ def test_sigterm_removes_the_partial_folder_and_keeps_the_old_run(tmp_path):
     assert time.monotonic() - sent < 10
     assert code != 0
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and "SIGTERM" in lines[0], err
+    assert len(lines) == 1 and "SIGTERM" in lines[0], (code, err)
     assert leftovers(tmp_path) == []
     assert tree(out) == before
 
