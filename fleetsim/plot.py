@@ -179,6 +179,7 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
     serves every panel (inside, the share line crossed it)."""
     daily = comparison_hourly.groupby(["group", "day", "method"], sort=False)["tvv_g"].sum()
     fig, panels = _panels(list(dict.fromkeys(comparison_hourly["group"])), 3.8)
+    first_share = None  # the first panel's share axis: its line joins the legend
     for ax, group in panels:
         table = daily[group].unstack("method")
         methods = [m for m in METHOD_COLORS if m in table]
@@ -203,12 +204,13 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
             share.plot(mine.day, 100 * mine.drove_share, "k.-", lw=1, label="drove that day")
             share.set_ylim(0, 100)
             share.set_ylabel("vehicles that drove [%]")
+            if first_share is None:
+                first_share = share
     first = panels[0][0]
     handles, labels = first.get_legend_handles_labels()
-    for twin in first.get_shared_x_axes().get_siblings(first):
-        if twin is not first:
-            more = twin.get_legend_handles_labels()
-            handles, labels = handles + more[0], labels + more[1]
+    if first_share is not None:
+        more = first_share.get_legend_handles_labels()
+        handles, labels = handles + more[0], labels + more[1]
     _legend_below(first, handles, labels, ncol=3)
     _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method")
 

@@ -144,8 +144,8 @@ def _draw_split(run_dir: str, names=None) -> dict:
     """``names`` (default: all) split by :data:`SPLIT`: one set in a forked copy of this
     process, the other here; all here when one set is empty or forking is not safe."""
     names = list(FIGURE_NAMES if names is None else names)
-    mine, theirs = ([n for n in names if n in half] for half in SPLIT)
-    mine += [n for n in names if n not in mine and n not in theirs]  # in no set: drawn here
+    theirs = [n for n in names if n in SPLIT[1]]
+    mine = [n for n in names if n not in theirs]  # a name in no set is drawn (and refused) here
     if not (mine and theirs) or not _can_fork():
         return _draw(run_dir, names)
     read_end, write_end = os.pipe()
