@@ -7,6 +7,8 @@ Results go straight into the chunk's preallocated arrays (no per-step objects ar
 
 from __future__ import annotations
 
+from array import array
+
 import numpy as np
 import simpy
 
@@ -56,8 +58,10 @@ class VehicleAgent:
                  events: StepEvents | None = None, purges: dict | None = None,
                  hours: Hours | None = None):
         self.i, self.timeline, self.res = i, timeline, res
-        self.hourly = {f: [0.0] * timeline.n_steps for f in HOURLY_FIELDS}
-        self.daily = {f: [0.0] * timeline.n_days for f in SUMMED_DAILY}
+        # Its own records, doubles in place (array "d", zeros to start), not lists of float
+        # objects: 10^4 agents' lists kept ~5·10^6 floats alive and ran 10-15 % slower.
+        self.hourly = {f: array("d", bytes(8 * timeline.n_steps)) for f in HOURLY_FIELDS}
+        self.daily = {f: array("d", bytes(8 * timeline.n_days)) for f in SUMMED_DAILY}
         self.hour_tvg, self.hour_tvv, self.hour_backpurge, self.hour_load = (
             self.hourly[f] for f in ("tvg_g", "tvv_g", "backpurge_g", "load_g"))
         self.day_tvg, self.day_tvv, self.day_backpurge = (
@@ -78,9 +82,9 @@ class VehicleAgent:
 
     def park_hour(self, k: int) -> None:
         hours = self.hours
-        d = hours.day[k]
-        tvg = tvv = purged = 0.0
         kind = hours.kind[k]
+        # Only what the hour changes is recorded: the agent's records start at 0.0, and a sum
+        # that starts at 0.0 is unchanged by adding 0.0, so a quiet field is left as it is.
         if kind > 0:
             # Wade–Reddy (vapor.tank_vapor_generated) per gallon for this fuel, times S.
             tvg = self.headspace_gal * hours.per_gal[k][self.fuel]
@@ -91,24 +95,26 @@ class VehicleAgent:
                 tvv = tvv + direct
             else:
                 self.load_g, tvv = canister.warm(self.load_g, tvg, self.effective_capacity_g)
+            # Recorded in the agent's own arrays (cheap per hour; bound once in __init__, the
+            # same arrays as self.hourly and self.daily); run_chunk gathers them.
+            d = hours.day[k]
+            self.day_tvg[d] += tvg  # (activity runs redo tvg_g at the end)
+            self.day_tvv[d] += tvv
+            self.hour_tvg[k] = tvg
+            self.hour_tvv[k] = tvv
+            if self.traced:
+                traces = self.res.traces
+                traces["tvg_g"][self.i, k] = tvg
+                traces["tvv_g"][self.i, k] = tvv
         elif kind < 0:
             self.load_g, purged = canister.cool(self.load_g, hours.retained[k][self.bp])
-        # Recorded in the agent's own Python lists (cheap per hour; bound once in __init__,
-        # the same lists as self.hourly and self.daily); run_chunk gathers them.
-        self.day_tvg[d] += tvg  # (activity runs redo tvg_g at the end)
-        self.day_tvv[d] += tvv
-        self.day_backpurge[d] += purged
-        self.hour_tvg[k] = tvg
-        self.hour_tvv[k] = tvv
-        self.hour_backpurge[k] = purged
+            self.day_backpurge[hours.day[k]] += purged
+            self.hour_backpurge[k] = purged
         self.hour_load[k] = self.load_g
         if self.traced:
-            traces = self.res.traces
-            traces["tvg_g"][self.i, k] = tvg
-            traces["tvv_g"][self.i, k] = tvv
-            traces["load_g"][self.i, k] = self.load_g
+            self.res.traces["load_g"][self.i, k] = self.load_g
         if hours.day_end[k]:
-            self.end_of_day(d)
+            self.end_of_day(hours.day[k])
 
     def trip_ends(self, k: int) -> None:
         """The drive purges of this vehicle's trips ending in step k, in order."""
@@ -141,15 +147,16 @@ class VehicleAgent:
         if self.parked is not None:
             yield from self.run_own_days(env)
             return
+        timeout, park_hour = env.timeout, self.park_hour  # bound once: called every hour
         for segment in self.timeline.segments:
             if isinstance(segment, Drive):
                 self.drive(segment)
                 if segment.hours:
-                    yield env.timeout(segment.hours)
+                    yield timeout(segment.hours)
             else:
                 for k in range(segment[1], segment[2]):
-                    yield env.timeout(1)
-                    self.park_hour(k)
+                    yield timeout(1)
+                    park_hour(k)
 
 
     def run_own_days(self, env: simpy.Environment):
@@ -191,10 +198,11 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     env.run()
     # The agents' own records as arrays; fleet sums are reduced from them like the vectorized
     # stepper's (agents run small fleets, so an hours x vehicles array is cheap).
-    hourly = {f: np.array([a.hourly[f] for a in agents]).T.reshape(n_steps, n)
-              for f in HOURLY_FIELDS}
+    hourly = {f: np.frombuffer(b"".join(a.hourly[f] for a in agents)).reshape(n, n_steps)
+              .T.copy() for f in HOURLY_FIELDS}
     for f in SUMMED_DAILY:
-        res.daily[f][:] = np.array([a.daily[f] for a in agents]).T.reshape(timeline.n_days, n)
+        res.daily[f][:] = np.frombuffer(b"".join(a.daily[f] for a in agents)).reshape(
+            n, timeline.n_days).T
     if events is not None:
         # Daily TVG over the hours each vehicle was parked, summed as the vectorized stepper
         # does (the same kernel, so the two agree to the bit).
