@@ -63,6 +63,7 @@ def warm_up() -> None:
     ax.set_xlabel("x [g]")
     ax.legend()
     fig.tight_layout()
+    fig.set_layout_engine(None)  # as _save does
     fig.savefig(io.BytesIO(), dpi=30)
     plt.close(fig)
 
@@ -85,6 +86,9 @@ def _save(fig, path: Path, title: str | None = None) -> None:
         fig.suptitle(textwrap.fill(title, width_chars), fontsize=11,
                      y=1.0 - 0.05 / fig.get_figheight(), va="top")
     fig.tight_layout()
+    # tight_layout leaves a placeholder layout engine behind, and savefig then lays the whole
+    # figure out once more before drawing it (15 % of each figure's time); the PNG is the same.
+    fig.set_layout_engine(None)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
