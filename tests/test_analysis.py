@@ -3,10 +3,15 @@
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import fleetsim
-from fleetsim.analysis.fit import fit_hyperbola, score
+from fleetsim.aggregate import AverageVehicle
+from fleetsim.analysis.fit import Objective, PathTarget, fit_hyperbola, rescale, score
+from fleetsim.engine.timeline import build_timeline
 from fleetsim.io.moves_export import evaluate_expression, parse_expression
+from fleetsim.moves.aggregate import moves_states
 from fleetsim.params import e77
 from fleetsim.params.hyperbola_sets import DELTA_TIER2, MOVES_T1, PUBLISHED_CURVES
 from fleetsim.physics.hyperbola import Hyperbola
@@ -81,6 +86,68 @@ def test_fitted_hyperbola_recovers_a_published_set():
     x = np.linspace(0, 500, 201)
     fit = fit_hyperbola(x, MOVES_T1(x), capacity_g=137.5)
     assert fit.score.max_abs_err_g < 0.05
+
+
+def _moves_path(days: int = 3) -> PathTarget:
+    """MOVES' X path (warming steps and tail hours) of an average vehicle, as a run builds it;
+    its daily target comes from MOVES' T1 curve."""
+    tl = build_timeline(parse_scenario(scenario_text(days=days)))
+    states = moves_states(AverageVehicle(10.5, 80.0, 0.35, 10.0, 0.0), tl, pressure_inhg=29.069)
+    path = PathTarget(states, tl.step_day, tl.n_days, np.zeros(tl.n_days))
+    return PathTarget(states, tl.step_day, tl.n_days, path.daily(MOVES_T1))
+
+
+_PATH = _moves_path()
+
+
+@settings(max_examples=60, deadline=None)
+@given(curve=st.sampled_from(sorted(n for n, c in PUBLISHED_CURVES.items()
+                                    if isinstance(c, Hyperbola))), stretch=st.floats(0.4, 2.5),
+       nudge=st.lists(st.floats(-0.05, 0.05), min_size=6, max_size=6),
+       slope_one=st.booleans(), with_path=st.booleans())
+def test_fit_jacobian_is_the_derivative_of_its_residuals(curve, stretch, nudge, slope_one,
+                                                         with_path):
+    """The analytic Jacobian the fits use against central differences of the residuals, at a
+    published set stretched and nudged (points around its knee, some below zero TVV and some
+    with a negative discriminant). Only the rows where the function is smooth at the point are
+    compared: there the differences with two steps agree; a kink (a clamp) is left out."""
+    h = rescale(PUBLISHED_CURVES[curve], stretch)
+    try:
+        h = Hyperbola(*(v * (1 + dv) for v, dv in zip(h.coefficients, nudge)))
+    except ValueError:  # the nudge made it another conic
+        assume(False)
+    x = np.linspace(0.0, 600.0, 121)
+    problem = Objective(x, MOVES_T1(x), h.C, slope_one, _PATH if with_path else None)
+    p = (np.array([h.B, h.D, h.E, h.F]) if slope_one
+         else np.array([h.A, h.B, h.D, h.E, h.F]))
+    assume(np.all(problem.residuals(p) != 1e6))  # a finite curve
+    analytic = problem.jacobian(p)
+
+    def central(step):
+        out = np.empty_like(analytic)
+        for j in range(len(p)):
+            dp = np.zeros_like(p)
+            dp[j] = step * max(abs(p[j]), 1e-3)
+            out[:, j] = (problem.residuals(p + dp) - problem.residuals(p - dp)) / (2 * dp[j])
+        return out
+
+    coarse, fine = central(1e-5), central(1e-6)
+    scale = np.abs(fine).max(axis=1, keepdims=True) + 1e-9
+    smooth = np.all(np.abs(coarse - fine) <= 1e-4 * scale, axis=1)
+    assert smooth.mean() > 0.8  # most rows are compared, so the test is not vacuous
+    np.testing.assert_allclose(analytic[smooth], fine[smooth], rtol=1e-4,
+                               atol=1e-4 * float(scale.max()))
+
+
+def test_fit_jacobian_is_zero_where_the_curve_is_clamped():
+    """Below the knee the curve is clamped at 0 TVV (the residual is flat there), and where the
+    root's argument is negative the value is clamped and only the penalty moves."""
+    x = np.array([0.0, 1.0, 2.0])
+    h = MOVES_T1
+    problem = Objective(x, np.zeros(3), h.C, False)
+    jac = problem.jacobian(np.array([h.A, h.B, h.D, h.E, h.F]))
+    assert np.all(MOVES_T1(x) == 0.0)
+    assert np.all(jac[:3] == 0.0)
 
 
 def _one_vehicle(events: str = "", vehicles: int = 1):
