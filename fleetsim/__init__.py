@@ -3,12 +3,29 @@
 Public API: :func:`tank_vapor_generated`, :class:`Hyperbola`, :func:`load_scenario`, :func:`run`.
 """
 
+import importlib
+
 __version__ = "0.1.0"
 
-from fleetsim.errors import FleetsimInputError  # noqa: E402
-from fleetsim.physics.hyperbola import Hyperbola, HyperbolaBlend  # noqa: E402
-from fleetsim.physics.vapor import tank_vapor_generated  # noqa: E402
-from fleetsim.scenario import load_scenario, parse_scenario  # noqa: E402
+#: The public names and the modules they live in, imported on first use (PEP 562): importing
+#: ``fleetsim`` (as the command line does before anything else) loads no NumPy, so the command
+#: can still set the native libraries' thread settings (:mod:`fleetsim.threads`).
+_PUBLIC = {"FleetsimInputError": "fleetsim.errors", "Hyperbola": "fleetsim.physics.hyperbola",
+           "HyperbolaBlend": "fleetsim.physics.hyperbola",
+           "tank_vapor_generated": "fleetsim.physics.vapor",
+           "load_scenario": "fleetsim.scenario", "parse_scenario": "fleetsim.scenario"}
+
+
+def __getattr__(name: str):
+    if name not in _PUBLIC:
+        raise AttributeError(f"module 'fleetsim' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_PUBLIC[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted({*globals(), *_PUBLIC})
 
 
 def run(scenario, out_dir=None, **options):
@@ -17,6 +34,7 @@ def run(scenario, out_dir=None, **options):
     whose tables (``vehicles``, ``vehicle_daily``, ``fleet_hourly``, ``curves``, ``fits``,
     ``comparison``, ``traces``) are pandas DataFrames read from the run's Parquet files."""
     from fleetsim.runner import run as _run
+    from fleetsim.scenario import load_scenario
 
     if not hasattr(scenario, "groups"):
         scenario = load_scenario(scenario)

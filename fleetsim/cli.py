@@ -13,7 +13,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from fleetsim.errors import FleetsimInputError, FleetsimWarning
+from fleetsim.threads import one_thread_by_default
 
 DESCRIPTION = """\
 Simulate evaporative emissions of parked vehicle fleets, every vehicle its own agent (its tank,
@@ -310,6 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    # Here, not at the top: importing this module loads no NumPy (see console()).
+    from fleetsim.errors import FleetsimInputError, FleetsimWarning
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "chunk_size", None) is not None and args.chunk_size < 1:
@@ -357,7 +360,12 @@ def console() -> None:
     every file a command writes is closed before it returns; only objects in reference cycles
     are left to the operating system. Only the command does this: :func:`main` called from
     Python leaves the caller's collector alone.
+
+    The command also holds BLAS and OpenMP to one thread unless the user set them
+    (:mod:`fleetsim.threads`); :func:`main` called from Python leaves those alone too.
     """
+    # Before main() imports NumPy: the native thread pools read their settings as they load.
+    one_thread_by_default()
     status = main()
     gc.freeze()
     sys.exit(status)

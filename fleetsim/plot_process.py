@@ -24,13 +24,15 @@ import sys
 import warnings
 from pathlib import Path
 
+from fleetsim.threads import ONE_THREAD
+
 
 def child_environment() -> dict:
     """The figure process's environment: this one, with no BLAS threads and no jemalloc purging
     thread (pyarrow's allocator starts one at load), so that the child stays single-threaded
     until it draws and may fork (:func:`_can_fork`); and this same fleetsim on its path."""
-    env = dict(os.environ, MPLBACKEND="Agg", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
-               MKL_NUM_THREADS="1", JE_ARROW_MALLOC_CONF="background_thread:false")
+    env = dict(os.environ, **ONE_THREAD, MPLBACKEND="Agg",
+               JE_ARROW_MALLOC_CONF="background_thread:false")
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
     return env

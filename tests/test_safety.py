@@ -25,6 +25,7 @@ import fleetsim
 from fleetsim.cli import main
 from fleetsim.errors import FleetsimInputError
 from fleetsim.io.folders import move_into_place, not_a_run_folder
+from fleetsim.threads import ONE_THREAD
 
 from .conftest import ROOT, SCENARIOS, scenario_text
 
@@ -480,3 +481,36 @@ def test_the_command_keeps_its_status_and_output_and_skips_the_last_collections(
             assert done.stderr.splitlines()[0].startswith("fleetsim: error: groups[0].vehicles")
         else:
             assert ": ok" in done.stdout
+
+
+@pytest.mark.parametrize("preset", [None, "3"])
+def test_the_command_holds_blas_to_one_thread_unless_the_user_set_it(tmp_path, preset):
+    """``fleetsim`` sets fleetsim.threads.ONE_THREAD before NumPy loads (importing the command
+    line loads none), keeps a value the user set, and main() called from Python sets nothing."""
+    probe = textwrap.dedent("""
+        import os, sys
+        from fleetsim import cli
+        print("numpy before", "numpy" in sys.modules)
+        def main(argv=None):
+            print("numpy at main", "numpy" in sys.modules)
+            print("blas", os.environ.get("OPENBLAS_NUM_THREADS"), os.environ.get("OMP_NUM_THREADS"))
+            return 0
+        if sys.argv[1] == "main":
+            cli.main(["validate", "no-such-scenario.toml"])  # status 2, one line on stderr
+            print("blas", os.environ.get("OPENBLAS_NUM_THREADS"))
+        else:
+            cli.main = main
+            cli.console()
+    """)
+    env = {k: v for k, v in ENV.items() if k not in ONE_THREAD}
+    if preset:
+        env["OPENBLAS_NUM_THREADS"] = preset
+    command = subprocess.run([sys.executable, "-c", probe, "console"], env=env,
+                             capture_output=True, text=True)
+    assert command.returncode == 0, command.stderr
+    assert command.stdout.splitlines() == [
+        "numpy before False", "numpy at main False", f"blas {preset or '1'} 1"]
+    library = subprocess.run([sys.executable, "-c", probe, "main"], env=env,
+                             capture_output=True, text=True)
+    assert library.returncode == 0, library.stderr
+    assert library.stdout.splitlines()[-1] == f"blas {preset}"
