@@ -16,6 +16,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import partial
 from importlib import metadata
 from pathlib import Path
 
@@ -154,22 +155,33 @@ def chunk_tables(chunk: FleetChunk, res: ChunkResult, n_days: int,
                  events: StepEvents | None = None,
                  activity: str = "fleet-events", moves=None) -> tuple[dict, dict]:
     """The rows of vehicles.parquet and vehicle_daily.parquet for one chunk."""
+    return vehicle_rows(chunk, activity, moves), daily_rows(chunk, res, n_days, events)
+
+
+def vehicle_rows(chunk: FleetChunk, activity: str = "fleet-events", moves=None) -> dict:
+    """The rows of vehicles.parquet for one chunk."""
     n = len(chunk)
-    vehicles = {"vehicle_id": chunk.vehicle_id, "group": constant_text(chunk.group, n),
-                **{c: getattr(chunk, c) for c in _VEHICLE_COLUMNS},
-                "effective_capacity_g": chunk.effective_capacity_g,
-                "activity": constant_text(activity, n),
-                **moves_columns(chunk, moves)}
+    return {"vehicle_id": chunk.vehicle_id, "group": constant_text(chunk.group, n),
+            **{c: getattr(chunk, c) for c in _VEHICLE_COLUMNS},
+            "effective_capacity_g": chunk.effective_capacity_g,
+            "activity": constant_text(activity, n),
+            **moves_columns(chunk, moves)}
+
+
+def daily_rows(chunk: FleetChunk, res: ChunkResult, n_days: int,
+               events: StepEvents | None = None) -> dict:
+    """The rows of vehicle_daily.parquet for one chunk: vehicle-major, days within."""
+    n = len(chunk)
     daily = {"vehicle_id": np.repeat(chunk.vehicle_id, n_days),
              "group": constant_text(chunk.group, n * n_days),
              "day": np.tile(np.arange(1, n_days + 1, dtype=np.int32), n)}
     for f in DAILY_FIELDS:
-        daily[f] = res.daily[f].T.ravel()  # vehicle-major, days within
+        daily[f] = res.daily[f].T.ravel()  # the stepper's (day, vehicle) arrays, transposed
     daily["trips"] = (events.trips_started.T.ravel().astype(np.int32) if events is not None
                       else np.zeros(n * n_days, dtype=np.int32))
     daily["drive_min"] = (events.drive_min.T.ravel() if events is not None
                           else np.zeros(n * n_days))
-    return vehicles, daily
+    return daily
 
 
 def default_out_dir(scenario: Scenario) -> Path:
@@ -327,15 +339,16 @@ def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
                 res = step_chunk(scenario, chunk, timeline, engine, sink, events)
                 if sink is not None:
                     sink.flush()
-                vehicles, daily = chunk_tables(chunk, res, timeline.n_days, events,
-                                               activity.describe(scenario),
-                                               scenario.groups[gi].moves)
-                writer.append("vehicles", vehicles)
-                writer.append("vehicle_daily", daily)
+                # Laid out on the I/O thread (the transposes are a fifth of a chunk's time on
+                # this one); nothing here changes the chunk or its results afterwards.
+                writer.append("vehicles", partial(vehicle_rows, chunk, activity.describe(
+                    scenario), scenario.groups[gi].moves))
+                writer.append("vehicle_daily", partial(daily_rows, chunk, res, timeline.n_days,
+                                                       events))
                 totals[gi].add(summarize(chunk, res, events))
                 kept.keep(chunk)
                 bar.advance(len(chunk) * timeline.n_steps)
-                del chunk, res, vehicles, daily, events
+                del chunk, res, events
         bar.close()
         check_initial_load(scenario, max(t.max_effective_capacity_g for t in totals))
         # The I/O thread finishes the vehicle files while the analysis computes from the totals

@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -126,6 +127,29 @@ def test_a_failed_write_on_the_io_thread_fails_the_run_and_leaves_nothing(tmp_pa
     monkeypatch.setattr(writer_module, "ROW_GROUP_ROWS", 64)
     with pytest.raises(OSError, match="No space left"):
         fleetsim.run(small(tmp_path, vehicles=500), tmp_path / "run", figures=False)
+    assert not (tmp_path / "run").exists()
+    assert leftovers(tmp_path) == []
+
+
+def test_rows_are_laid_out_on_the_io_thread_and_a_failure_there_fails_the_run(tmp_path,
+                                                                              monkeypatch):
+    """The per-vehicle rows are laid out on the I/O thread, not the thread that steps; an error
+    raised there fails the run like a failed write, and leaves nothing."""
+    from fleetsim import runner
+
+    where, real = [], runner.daily_rows
+
+    def recording(*args):
+        where.append(threading.current_thread().name)
+        if len(where) == 3:
+            raise MemoryError("no room for the rows")
+        return real(*args)
+
+    monkeypatch.setattr(runner, "daily_rows", recording)
+    with pytest.raises(MemoryError, match="no room"):
+        fleetsim.run(small(tmp_path, vehicles=4 * 4096), tmp_path / "run", figures=False,
+                     chunk_size=4096)  # four chunks; the third one's rows fail
+    assert len(where) == 3 and all(name.startswith("fleetsim-io") for name in where)
     assert not (tmp_path / "run").exists()
     assert leftovers(tmp_path) == []
 

@@ -36,9 +36,9 @@ __all__ = ["RunWriter", "check_target", "table_files", "write_part"]
 #: Rows per Parquet row group of a streamed table. Rows are re-cut to this size as they arrive,
 #: so the files do not depend on how the run was chunked.
 ROW_GROUP_ROWS = 1 << 20
-#: Row-group writes queued on the I/O thread at most; the next waits (bounded memory: 2 took
-#: 10^7 vehicles with figures from 1.32 to 1.45 GB peak, for no measurable gain in time).
-IN_FLIGHT = 1
+#: Appends queued on the I/O thread at most, one chunk's two tables; the next waits (bounded
+#: memory: each holds one chunk's rows or results).
+IN_FLIGHT = 2
 
 
 class RunWriter:
@@ -60,16 +60,17 @@ class RunWriter:
             self._release()
             raise
         self.sha = scenario_sha256
+        # The streamed tables belong to the I/O thread: it lays out their rows (when given a
+        # function), converts, encodes and writes the row groups, closes the files and hashes
+        # them for the manifest, in the order asked, while the run goes on. NumPy's copies,
+        # pyarrow's writer and hashlib release the GIL, so the other core does it. At most
+        # IN_FLIGHT appends wait, so memory stays bounded by a few chunks' rows.
         self.streams: dict[str, pq.ParquetWriter] = {}
         self.pending: dict[str, list[pa.Table]] = {}
         self.rows: dict[str, int] = {}
-        # One I/O thread encodes and writes the row groups, then hashes each finished file for
-        # the manifest, in the order asked, while the run goes on: pyarrow's writer, file reads
-        # and hashlib release the GIL, so the other core does it. At most IN_FLIGHT writes wait,
-        # so memory stays bounded by a few chunks' rows.
         self.io = ThreadPoolExecutor(1, thread_name_prefix="fleetsim-io")
         self.queued: list[Future] = []
-        self.hashes: dict[Path, Future] = {}
+        self.hashes: dict[Path, Future | str] = {}
 
     def path(self, name: str) -> Path:
         return self.tmp / name
@@ -89,8 +90,15 @@ class RunWriter:
             self.queued.pop(0).result()
 
     def append(self, table: str, data) -> None:
-        """Append rows to a streamed table; full row groups are written as they fill."""
-        arrow = sch.to_arrow(table, data, self.sha)
+        """Append rows to a streamed table; full row groups are written as they fill.
+
+        ``data`` is the columns, or a function of no arguments that returns them: it is then
+        called on the I/O thread, so laying the rows out costs this thread nothing (the arrays
+        it reads must not change afterwards)."""
+        self._submit(self._append_now, table, data)
+
+    def _append_now(self, table: str, data) -> None:  # on the I/O thread
+        arrow = sch.to_arrow(table, data() if callable(data) else data, self.sha)
         if table not in self.streams:
             self.streams[table] = pq.ParquetWriter(
                 self.path(f"{table}.parquet"), arrow.schema,
@@ -102,19 +110,19 @@ class RunWriter:
         if buffered >= ROW_GROUP_ROWS:
             whole = pa.concat_tables(pending)
             cut = buffered // ROW_GROUP_ROWS * ROW_GROUP_ROWS
-            self._submit(self.streams[table].write_table, whole.slice(0, cut), ROW_GROUP_ROWS)
+            self.streams[table].write_table(whole.slice(0, cut), ROW_GROUP_ROWS)
             self.pending[table] = [whole.slice(cut)]
 
-    def close(self, table: str) -> None:
-        """Write what is buffered of a streamed table and close its file (queued, and not held
-        back by IN_FLIGHT: the rows are in memory already)."""
-        writer = self.streams.pop(table)
-        pending = [t for t in self.pending.pop(table, []) if t.num_rows]
-        if pending:
-            self._submit(writer.write_table, pa.concat_tables(pending), ROW_GROUP_ROWS,
-                         bounded=False)
-        self._submit(writer.close, bounded=False)
-        self._hash_soon(self.path(f"{table}.parquet"))
+    def _close_streams_now(self) -> None:  # on the I/O thread, after every append asked
+        """Write what is buffered of each streamed table, close its file and hash it."""
+        for table in list(self.streams):
+            writer = self.streams.pop(table)
+            pending = [t for t in self.pending.pop(table, []) if t.num_rows]
+            if pending:
+                writer.write_table(pa.concat_tables(pending), ROW_GROUP_ROWS)
+            writer.close()
+            path = self.path(f"{table}.parquet")
+            self.hashes[path] = _sha256(path)
 
     def _hash_soon(self, path: Path) -> None:
         self.hashes[path] = self.io.submit(_sha256, path)
@@ -136,10 +144,10 @@ class RunWriter:
 
     def close_streams(self, wait: bool = True) -> None:
         """Close every streamed table; with ``wait``, return once the files are whole on disk
-        (else the I/O thread finishes them while the caller goes on: :meth:`finished_files`,
-        :meth:`write` and :meth:`commit` wait for them)."""
-        for table in list(self.streams):
-            self.close(table)
+        (else the I/O thread finishes them while the caller goes on: :meth:`finished_files`
+        and :meth:`commit` wait for them). Queued after every append, not held back by
+        IN_FLIGHT: the rows are in memory already."""
+        self._submit(self._close_streams_now, bounded=False)
         if wait:
             self.drain()
 
@@ -155,7 +163,9 @@ class RunWriter:
         for p in sorted(self.tmp.rglob("*")):
             if p.is_file():
                 done = self.hashes.get(p)
-                files[str(p.relative_to(self.tmp))] = done.result() if done else _sha256(p)
+                if isinstance(done, Future):
+                    done = done.result()
+                files[str(p.relative_to(self.tmp))] = done or _sha256(p)
         self._stop_io()
         # Every folder fleetsim writes (run, sweep, reconstruct) says so: --force may replace it.
         manifest = {"fleetsim_version": __version__, **manifest, "row_counts": self.rows,
