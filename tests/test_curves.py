@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -66,6 +66,32 @@ def test_threshold_sums_compiled_and_numpy_paths_are_the_same_bytes(monkeypatch)
         monkeypatch.setattr(curves, "COMPILED_ITEMS", limit)
         got[name] = [a.tobytes() for a in threshold_sums(pts, caps, w)]
     assert got["compiled"] == got["numpy"]
+
+
+@settings(max_examples=200, deadline=None)
+@given(points=hnp.arrays(float, st.integers(1, 30),
+                         elements=st.sampled_from([0.0, 1.0, 1.0 + 2**-40, 50.0, 1e6])
+                         | st.floats(-10, 1e3)),
+       items=hnp.arrays(float, st.integers(0, 80),
+                        elements=st.sampled_from([0.0, 1.0, 1.0 + 2**-40, 50.0, 1e6, -5.0,
+                                                  np.nan, np.inf, -np.inf])
+                        | st.floats(-20, 2e3)),
+       offset=st.sampled_from([0.0, 1e9]))
+def test_the_compiled_bins_are_numpys_searchsorted_and_bincount(points, items, offset):
+    """The compiled pass's lookup grid against NumPy, on what could trip it: ties with the
+    points, points closer than the grid's rounding (an offset of 10^9 leaves 2^-40 apart
+    unresolvable), repeated and single points, items outside the points, ±inf and NaN."""
+    from fleetsim.physics.curves import _bin_by_first_point_above
+
+    sorted_points = np.sort(points + offset)
+    t, w = items + offset, np.linspace(0.5, 2.0, len(items))
+    first = np.searchsorted(sorted_points, t, side="right")
+    want_w = np.bincount(first, weights=w, minlength=len(points) + 1)
+    want_wt = np.bincount(first, weights=w * t, minlength=len(points) + 1)
+    got_w, got_wt = np.zeros(len(points) + 1), np.zeros(len(points) + 1)
+    _bin_by_first_point_above(sorted_points, t, w, got_w, got_wt)
+    assert got_w.tobytes() == want_w.tobytes()
+    np.testing.assert_array_equal(got_wt, want_wt)  # NaN where an item is NaN or inf·w
 
 
 def test_threshold_sums_add_up_over_batches():

@@ -28,10 +28,10 @@ def vehicle_curve(tvg_g, effective_capacity_g):
     return np.maximum(0.0, np.asarray(tvg_g, dtype=float) - effective_capacity_g)
 
 
-#: Batches of at least this many items take the compiled pass (half NumPy's time on a million
-#: vehicles); smaller ones NumPy's ``searchsorted`` and ``bincount``, which give the same sums
-#: without loading Numba's compiler into runs that compile nothing else (the agents stepper's:
-#: its first compiled call costs 0.2–0.3 s).
+#: Batches of at least this many items take the compiled pass (a sixth of NumPy's time on a
+#: million vehicles); smaller ones NumPy's ``searchsorted`` and ``bincount``, which give the
+#: same sums without loading Numba's compiler into runs that compile nothing else (the agents
+#: stepper's: its first compiled call costs 0.2–0.3 s).
 COMPILED_ITEMS = 1 << 16
 
 
@@ -71,23 +71,56 @@ def threshold_sums(points, thresholds, weight):
     return w_below, wt_below
 
 
+#: Cells per sorted point of the lookup grid of :func:`_bin_by_first_point_above`.
+_CELLS_PER_POINT = 8
+
+
 @numba.njit(cache=True, nogil=True)
 def _bin_by_first_point_above(sorted_points, thresholds, weight, w_bins, wt_bins):
     """Add each item's w and w·t to the bin of the first sorted point above its threshold (an
-    item counts for every point after it). One pass instead of NumPy's ``searchsorted`` and two
-    ``bincount``: half the time on a million vehicles, the same sums (item by item, in order)."""
+    item counts for every point after it): NumPy's ``searchsorted(side="right")`` and two
+    ``bincount``, in one pass, the same sums (item by item, in order).
+
+    The first point above t is found from a uniform grid of cells over the points: each cell
+    knows how many points lie at or below the lower edge of the cell before it, and a short
+    scan forward from there ends at the answer. That start is never past the answer (checked:
+    where rounding could put it past, the item is bisected instead), so the index, and every
+    sum, is exactly the bisection's; a third of its time on a million vehicles
+    (11 ms against 34 ms, and NumPy's 66 ms, for 2^20 items and 700 points).
+    """
     m = sorted_points.shape[0]
+    n_cells = max(1, _CELLS_PER_POINT * m)
+    lo = sorted_points[0] if m else 0.0
+    width = (sorted_points[m - 1] - lo) / n_cells if m else 0.0
+    inv = 1.0 / width if width > 0.0 else 0.0
+    start = np.empty(n_cells, dtype=np.int64)
+    j = 0
+    for c in range(n_cells):  # points at or below the lower edge of cell c − 1
+        edge = lo + (c - 1) * width
+        while j < m and sorted_points[j] <= edge:
+            j += 1
+        start[c] = j
     for i in range(thresholds.shape[0]):
         t = thresholds[i]
-        lo, hi = 0, m
-        while lo < hi:  # bisect right
-            mid = (lo + hi) >> 1
-            if t < sorted_points[mid]:
-                hi = mid
-            else:
-                lo = mid + 1
-        w_bins[lo] += weight[i]
-        wt_bins[lo] += weight[i] * t
+        if t != t:  # NaN: above every point, as NumPy sorts it
+            j = m
+        else:
+            x = (t - lo) * inv
+            c = 0 if not x > 0.0 else (n_cells - 1 if x >= n_cells else int(x))
+            j = start[c]
+            if j > 0 and sorted_points[j - 1] > t:  # rounding put the start past t: bisect
+                lo_j, hi_j = 0, m
+                while lo_j < hi_j:
+                    mid = (lo_j + hi_j) >> 1
+                    if t < sorted_points[mid]:
+                        hi_j = mid
+                    else:
+                        lo_j = mid + 1
+                j = lo_j
+            while j < m and sorted_points[j] <= t:
+                j += 1
+        w_bins[j] += weight[i]
+        wt_bins[j] += weight[i] * t
 
 
 def weighted_curve_from_sums(tvg_g, w_below, wc_below, weight_total):
