@@ -156,10 +156,26 @@ def _summary_text(result) -> str:
     return "\n".join(lines)
 
 
+#: Set by :func:`console`: the command owns its process and its garbage collector.
+_OWNS_PROCESS = False
+
+
+def _imports_done() -> None:
+    """In the command's own process, move what the imports made (modules, classes, functions:
+    about 110,000 objects) out of the collector's reach (:func:`gc.freeze`), so that the full
+    collections a run's allocations trigger no longer walk them: one of 57 ms at 10^6 vehicles.
+    Those objects live as long as the process anyway. :func:`main` called from Python leaves
+    the caller's collector alone."""
+    if _OWNS_PROCESS:
+        gc.freeze()
+
+
 def cmd_run(args) -> int:
     from fleetsim import load_scenario
+    from fleetsim.analysis import report  # noqa: F401 - the run's heavy imports, all done here
     from fleetsim.runner import check_run_options, default_out_dir, run
 
+    _imports_done()
     scenario = load_scenario(args.scenario)
     check_run_options(scenario, args.engine, args.chunk_size, args.workers, args.scheduler)
     out = Path(args.out) if args.out else default_out_dir(scenario)
@@ -362,8 +378,11 @@ def console() -> None:
     Python leaves the caller's collector alone.
 
     The command also holds BLAS and OpenMP to one thread unless the user set them
-    (:mod:`fleetsim.threads`); :func:`main` called from Python leaves those alone too.
+    (:mod:`fleetsim.threads`), and ``run`` freezes what its imports made once they are done
+    (:func:`_imports_done`); :func:`main` called from Python leaves those alone too.
     """
+    global _OWNS_PROCESS
+    _OWNS_PROCESS = True
     # Before main() imports NumPy: the native thread pools read their settings as they load.
     one_thread_by_default()
     status = main()

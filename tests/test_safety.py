@@ -514,3 +514,27 @@ def test_the_command_holds_blas_to_one_thread_unless_the_user_set_it(tmp_path, p
                              capture_output=True, text=True)
     assert library.returncode == 0, library.stderr
     assert library.stdout.splitlines()[-1] == f"blas {preset}"
+
+
+def test_the_command_freezes_what_its_imports_made_before_it_runs(tmp_path):
+    """``fleetsim run`` (cli.console) moves the objects of its imports out of the collector's
+    reach before the run starts; main() called from Python leaves the collector alone."""
+    probe = textwrap.dedent("""
+        import gc, sys
+        from fleetsim import cli, runner
+        def run(*args, **kwargs):
+            print("frozen at run", gc.get_freeze_count() > 0)
+            raise KeyboardInterrupt
+        runner.run = run
+        argv = ["run", sys.argv[2], "--out", sys.argv[3]]
+        if sys.argv[1] == "main":
+            sys.exit(cli.main(argv))
+        else:
+            sys.argv = ["fleetsim", *argv]
+            cli.console()
+    """)
+    for how, frozen in (("console", True), ("main", False)):
+        done = subprocess.run([sys.executable, "-c", probe, how, str(small(tmp_path)),
+                               str(tmp_path / how)], env=ENV, capture_output=True, text=True)
+        assert done.stdout.splitlines() == [f"frozen at run {frozen}"], done.stderr
+        assert done.returncode == 128 + signal.SIGINT
