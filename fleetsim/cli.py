@@ -11,6 +11,7 @@ import os
 import signal
 import sys
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 from fleetsim.threads import one_thread_by_default
@@ -160,22 +161,31 @@ def _summary_text(result) -> str:
 _OWNS_PROCESS = False
 
 
-def _imports_done() -> None:
-    """In the command's own process, move what the imports made (modules, classes, functions:
-    about 110,000 objects) out of the collector's reach (:func:`gc.freeze`), so that the full
-    collections a run's allocations trigger no longer walk them: one of 57 ms at 10^6 vehicles.
-    Those objects live as long as the process anyway. :func:`main` called from Python leaves
-    the caller's collector alone."""
-    if _OWNS_PROCESS:
+@contextmanager
+def _heavy_imports():
+    """In the command's own process, import without the garbage collector (the imports make
+    about 110,000 long-lived objects and little garbage: some 400 collections, 0.1 s), then
+    move what they made out of its reach (:func:`gc.freeze`), so that the full collections a
+    run's allocations trigger no longer walk them (one of 57 ms at 10^6 vehicles). Those
+    objects live as long as the process anyway. :func:`main` called from Python leaves the
+    caller's collector alone."""
+    if not _OWNS_PROCESS:
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
         gc.freeze()
+        gc.enable()
 
 
 def cmd_run(args) -> int:
-    from fleetsim import load_scenario
-    from fleetsim.analysis import report  # noqa: F401 - the run's heavy imports, all done here
-    from fleetsim.runner import check_run_options, default_out_dir, run
+    with _heavy_imports():
+        from fleetsim import load_scenario
+        from fleetsim.analysis import report  # noqa: F401 - the run's heavy imports, all here
+        from fleetsim.runner import check_run_options, default_out_dir, run
 
-    _imports_done()
     scenario = load_scenario(args.scenario)
     check_run_options(scenario, args.engine, args.chunk_size, args.workers, args.scheduler)
     out = Path(args.out) if args.out else default_out_dir(scenario)
@@ -379,7 +389,7 @@ def console() -> None:
 
     The command also holds BLAS and OpenMP to one thread unless the user set them
     (:mod:`fleetsim.threads`), and ``run`` freezes what its imports made once they are done
-    (:func:`_imports_done`); :func:`main` called from Python leaves those alone too.
+    (:func:`_heavy_imports`); :func:`main` called from Python leaves those alone too.
     """
     global _OWNS_PROCESS
     _OWNS_PROCESS = True

@@ -16,6 +16,7 @@ when its input closes, so a parent that dies, even by SIGKILL, never leaves it b
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import signal
@@ -177,9 +178,12 @@ def serve() -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     answer_to = sys.stdout
     sys.stdout = sys.stderr  # nothing printed while drawing may corrupt the answer
+    gc.disable()  # the imports make long-lived objects and little garbage (0.07 s of collections)
     from fleetsim.plot import warm_up
 
     warm_up()  # while the parent still steps the fleet
+    gc.freeze()  # what the imports made lives as long as this process: out of the collector's way
+    gc.enable()
     for line in sys.stdin:
         request = json.loads(line)
         answer_to.write(json.dumps(_draw_split(request["run_dir"], request["names"])) + "\n")
