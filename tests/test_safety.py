@@ -517,13 +517,14 @@ def test_the_command_holds_blas_to_one_thread_unless_the_user_set_it(tmp_path, p
 
 
 def test_the_command_freezes_what_its_imports_made_before_it_runs(tmp_path):
-    """``fleetsim run`` (cli.console) moves the objects of its imports out of the collector's
-    reach before the run starts; main() called from Python leaves the collector alone."""
+    """``fleetsim run`` (cli.console) imports without the collector, then moves what the
+    imports made out of its reach and turns it back on before the run starts; main() called
+    from Python leaves the collector alone."""
     probe = textwrap.dedent("""
         import gc, sys
         from fleetsim import cli, runner
         def run(*args, **kwargs):
-            print("frozen at run", gc.get_freeze_count() > 0)
+            print("frozen at run", gc.get_freeze_count() > 0, "collector on", gc.isenabled())
             raise KeyboardInterrupt
         runner.run = run
         argv = ["run", sys.argv[2], "--out", sys.argv[3]]
@@ -536,5 +537,6 @@ def test_the_command_freezes_what_its_imports_made_before_it_runs(tmp_path):
     for how, frozen in (("console", True), ("main", False)):
         done = subprocess.run([sys.executable, "-c", probe, how, str(small(tmp_path)),
                                str(tmp_path / how)], env=ENV, capture_output=True, text=True)
-        assert done.stdout.splitlines() == [f"frozen at run {frozen}"], done.stderr
+        assert done.stdout.splitlines() == [f"frozen at run {frozen} collector on True"], \
+            done.stderr
         assert done.returncode == 128 + signal.SIGINT
