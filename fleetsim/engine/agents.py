@@ -33,8 +33,10 @@ class Hours:
     """What every agent of a chunk shares about each park step, computed once with the same
     physics functions the vectorized stepper calls (so both see the same numbers): the
     per-gallon TVG of each distinct fuel, the backpurge retention of each distinct fraction,
-    the step's day, and whether it warms (1), cools (−1) or is flat (0). Python floats and
-    lists, because an agent reads them one at a time."""
+    the step's day, and whether it warms (1), cools (−1) or is flat (0); and each vehicle's own
+    headspace, f·K and leak share, read out of the chunk once (f·K is computed each time the
+    chunk is asked for it). Python floats and lists, because an agent reads them one at a
+    time."""
 
     def __init__(self, chunk: FleetChunk, timeline: Timeline, pressure_inhg: float):
         per_gal, self.fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
@@ -48,6 +50,14 @@ class Hours:
         self.kind = np.sign(timeline.t_now_f - timeline.t_prev_f).astype(int).tolist()
         self.day = timeline.step_day.tolist()
         self.day_end = timeline.day_last_step.tolist()
+        # All of a step's terms in one tuple: an agent's hour unpacks one entry.
+        self.steps = list(zip(self.kind, self.day, self.day_end, self.per_gal, self.retained))
+        self.headspace_gal, self.effective_capacity_g, self.leak_share = (
+            np.asarray(v, dtype=float).tolist()
+            for v in (chunk.headspace_gal, chunk.effective_capacity_g, chunk.leaks))
+        # Zeros to copy (a slice of an array is a memcpy) for each agent's own records.
+        self.zero_steps = array("d", bytes(8 * timeline.n_steps))
+        self.zero_days = array("d", bytes(8 * timeline.n_days))
 
 
 class VehicleAgent:
@@ -58,36 +68,35 @@ class VehicleAgent:
                  events: StepEvents | None = None, purges: dict | None = None,
                  hours: Hours | None = None):
         self.i, self.timeline, self.res = i, timeline, res
+        self.hours = hours = hours or Hours(chunk, timeline, pressure_inhg)
         # Its own records, doubles in place (array "d", zeros to start), not lists of float
         # objects: 10^4 agents' lists kept ~5·10^6 floats alive and ran 10-15 % slower.
-        self.hourly = {f: array("d", bytes(8 * timeline.n_steps)) for f in HOURLY_FIELDS}
-        self.daily = {f: array("d", bytes(8 * timeline.n_days)) for f in SUMMED_DAILY}
+        self.hourly = {f: hours.zero_steps[:] for f in HOURLY_FIELDS}
+        self.daily = {f: hours.zero_days[:] for f in SUMMED_DAILY}
         self.hour_tvg, self.hour_tvv, self.hour_backpurge, self.hour_load = (
             self.hourly[f] for f in ("tvg_g", "tvv_g", "backpurge_g", "load_g"))
         self.day_tvg, self.day_tvv, self.day_backpurge = (
             self.daily[f] for f in ("tvg_g", "tvv_g", "backpurge_g"))
-        self.hours = hours or Hours(chunk, timeline, pressure_inhg)
         self.fuel = int(self.hours.fuel_index[i])
         self.bp = int(self.hours.bp_index[i])
         # This vehicle's own trips: the steps it drives through and its purges by step.
         self.parked = events.parked[:, i] if events is not None else None
         self.purges = purges or {}
         # Its own tank, canister and leak; its fuel and backpurge fraction are in `hours`.
-        self.headspace_gal = float(chunk.headspace_gal[i])
-        self.effective_capacity_g = float(chunk.effective_capacity_g[i])
-        self.leak_share = float(chunk.leaks[i])
+        self.headspace_gal = hours.headspace_gal[i]
+        self.effective_capacity_g = hours.effective_capacity_g[i]
+        self.leak_share = hours.leak_share[i]
         self.load_g = initial_load_g
         self.traced = i < res.traces["load_g"].shape[0]
         self.written = np.zeros(timeline.n_days, dtype=bool)
 
     def park_hour(self, k: int) -> None:
-        hours = self.hours
-        kind = hours.kind[k]
+        kind, d, day_end, per_gal, retained = self.hours.steps[k]
         # Only what the hour changes is recorded: the agent's records start at 0.0, and a sum
         # that starts at 0.0 is unchanged by adding 0.0, so a quiet field is left as it is.
         if kind > 0:
             # Wade–Reddy (vapor.tank_vapor_generated) per gallon for this fuel, times S.
-            tvg = self.headspace_gal * hours.per_gal[k][self.fuel]
+            tvg = self.headspace_gal * per_gal[self.fuel]
             if self.leak_share:
                 to_canister, direct = canister.leak(tvg, self.leak_share)
                 self.load_g, tvv = canister.warm(self.load_g, to_canister,
@@ -97,7 +106,6 @@ class VehicleAgent:
                 self.load_g, tvv = canister.warm(self.load_g, tvg, self.effective_capacity_g)
             # Recorded in the agent's own arrays (cheap per hour; bound once in __init__, the
             # same arrays as self.hourly and self.daily); run_chunk gathers them.
-            d = hours.day[k]
             self.day_tvg[d] += tvg  # (activity runs redo tvg_g at the end)
             self.day_tvv[d] += tvv
             self.hour_tvg[k] = tvg
@@ -107,14 +115,14 @@ class VehicleAgent:
                 traces["tvg_g"][self.i, k] = tvg
                 traces["tvv_g"][self.i, k] = tvv
         elif kind < 0:
-            self.load_g, purged = canister.cool(self.load_g, hours.retained[k][self.bp])
-            self.day_backpurge[hours.day[k]] += purged
+            self.load_g, purged = canister.cool(self.load_g, retained[self.bp])
+            self.day_backpurge[d] += purged
             self.hour_backpurge[k] = purged
         self.hour_load[k] = self.load_g
         if self.traced:
             self.res.traces["load_g"][self.i, k] = self.load_g
-        if hours.day_end[k]:
-            self.end_of_day(hours.day[k])
+        if day_end:
+            self.end_of_day(d)
 
     def trip_ends(self, k: int) -> None:
         """The drive purges of this vehicle's trips ending in step k, in order."""
