@@ -107,7 +107,9 @@ def mutated(draw):
         elif kind == "duplicate" and isinstance(data.get("groups"), list) and data["groups"]:
             data["groups"].append(copy.deepcopy(data["groups"][0]))
         else:
-            container[key] = draw(ODD_VALUES)
+            # A copy: a later mutation of this case must not change the shared pool (Hypothesis
+            # then sees its strategy draw differently for the same choices).
+            container[key] = copy.deepcopy(draw(ODD_VALUES))
     return data, table
 
 
