@@ -146,3 +146,26 @@ def test_drive_purges_and_clock_runs_on():
     assert r.daily["drive_purge_g"][0, 0] == pytest.approx(0.65 * g)
     assert r.daily["load_end_g"][:, 0] == pytest.approx([0.0, 0.0, 0.65 * g])
     assert r.daily["tvg_g"][:, 0] == pytest.approx([g, 0.0, g])
+
+
+def test_the_agents_loop_collects_young_objects_less_often_and_restores_the_collector(
+        monkeypatch):
+    """While the SimPy loop runs, the youngest generation's threshold is at least
+    agents.YOUNG_THRESHOLD; afterwards the process's own thresholds are back, results alike."""
+    import gc
+
+    seen, real = [], agents.VehicleAgent.park_hour
+
+    def recording(self, k):
+        seen.append(gc.get_threshold()[0])
+        return real(self, k)
+
+    before = gc.get_threshold()
+    s = parse_scenario(scenario_text().replace("vehicles = 1", "vehicles = 4"))
+    _, _, plain = _run(s, agents.run_chunk)
+    monkeypatch.setattr(agents.VehicleAgent, "park_hour", recording)
+    _, _, watched = _run(s, agents.run_chunk)
+    assert seen and min(seen) >= agents.YOUNG_THRESHOLD
+    assert gc.get_threshold() == before
+    for name in plain.daily:
+        assert watched.daily[name].tobytes() == plain.daily[name].tobytes()
