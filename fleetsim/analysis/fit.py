@@ -6,7 +6,7 @@ and the published sets rescaled to the points' capacity) and keeps the best. The
 unchanged when all six coefficients are scaled together, so C is held at its starting value.
 A fit constrained to asymptotic slope 1 sets ``A = −(B + C)`` (then ``C·1² + B·1 + A = 0``).
 The solver is given the residuals' Jacobian in closed form (:class:`Objective`), not finite
-differences: the same minima, in a quarter to a third less time.
+differences: the same minima, in 15–38 % less time.
 """
 
 from __future__ import annotations
@@ -70,13 +70,7 @@ class PathTarget:
     def daily_from(self, values_at_x: np.ndarray) -> np.ndarray:
         """Daily TVV [g] given the curve's values at :attr:`x` (start points, then ends)."""
         m = len(self.day)
-        tvv = np.maximum(0.0, values_at_x[m:] - values_at_x[:m])
-        out = np.bincount(self.day, weights=tvv, minlength=self.n_days)
-        if len(self.tail_day):
-            own = np.where(self.tail_own >= 0, tvv[np.maximum(self.tail_own, 0)], 0.0)
-            out += np.bincount(self.tail_day, weights=self.tail_factor * tvv[self.tail_source]
-                               - own, minlength=self.n_days)
-        return out
+        return self._by_day(np.maximum(0.0, values_at_x[m:] - values_at_x[:m]))
 
     def daily_jacobian(self, values_at_x: np.ndarray, d_values: np.ndarray) -> np.ndarray:
         """Derivatives of :meth:`daily_from` [g per unit]: one column per column of
@@ -85,15 +79,16 @@ class PathTarget:
         m = len(self.day)
         rising = (values_at_x[m:] - values_at_x[:m]) > 0.0
         d_tvv = (d_values[m:] - d_values[:m]) * rising[:, None]
-        out = np.empty((self.n_days, d_values.shape[1]))
-        for j in range(d_values.shape[1]):
-            column = np.bincount(self.day, weights=d_tvv[:, j], minlength=self.n_days)
-            if len(self.tail_day):
-                own = np.where(self.tail_own >= 0, d_tvv[np.maximum(self.tail_own, 0), j], 0.0)
-                column += np.bincount(self.tail_day, weights=self.tail_factor
-                                      * d_tvv[self.tail_source, j] - own,
-                                      minlength=self.n_days)
-            out[:, j] = column
+        return np.column_stack([self._by_day(d_tvv[:, j]) for j in range(d_tvv.shape[1])])
+
+    def _by_day(self, tvv: np.ndarray) -> np.ndarray:
+        """Each warming step's TVV (or its derivative: the map is linear) summed by day, a tail
+        hour taking its share of the peak hour's instead of its own."""
+        out = np.bincount(self.day, weights=tvv, minlength=self.n_days)
+        if len(self.tail_day):
+            own = np.where(self.tail_own >= 0, tvv[np.maximum(self.tail_own, 0)], 0.0)
+            out += np.bincount(self.tail_day, weights=self.tail_factor * tvv[self.tail_source]
+                               - own, minlength=self.n_days)
         return out
 
     def daily(self, curve) -> np.ndarray:
@@ -230,8 +225,9 @@ class Objective:
 
     def jacobian(self, p) -> np.ndarray:
         """d residuals / d p from the root's derivatives: one evaluation, where a finite
-        difference costs one per parameter (the fits ran 25–35 % faster). Where the root, the
-        value or a day's TVV is clamped, its derivative is 0, as the function is flat there."""
+        difference costs one per parameter (each bundled scenario's fits 15–38 % faster).
+        Where the root, the value or a day's TVV is clamped, its derivative is 0, as the
+        function is flat there."""
         n, path, c, x = len(self.x), self.path, self.c, self.points
         bxe, disc, raw, values = self._curve(p)
         positive, negative = disc > 0.0, disc[:n] < 0.0

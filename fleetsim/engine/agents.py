@@ -43,17 +43,18 @@ class Hours:
     def __init__(self, chunk: FleetChunk, timeline: Timeline, pressure_inhg: float):
         per_gal, self.fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
         self.per_gal_by_step = np.ascontiguousarray(per_gal.T)  # (step, fuel)
-        self.per_gal = self.per_gal_by_step.tolist()  # [step][fuel], for one agent at a time
+        per_gal = self.per_gal_by_step.tolist()  # [step][fuel], for one agent at a time
         bp_values, self.bp_index = distinct_rows(chunk.backpurge_fraction)
         drop = np.maximum(0.0, timeline.t_prev_f - timeline.t_now_f)
-        self.retained = [canister.backpurge_factor(bp_values[:, 0], drop[k],
-                                                   timeline.reference_drop_f[k]).tolist()
-                         for k in range(timeline.n_steps)]  # [step][backpurge fraction]
-        self.kind = np.sign(timeline.t_now_f - timeline.t_prev_f).astype(int).tolist()
-        self.day = timeline.step_day.tolist()
+        retained = [canister.backpurge_factor(bp_values[:, 0], drop[k],
+                                              timeline.reference_drop_f[k]).tolist()
+                    for k in range(timeline.n_steps)]  # [step][backpurge fraction]
+        kind = np.sign(timeline.t_now_f - timeline.t_prev_f).astype(int).tolist()
         self.day_end = timeline.day_last_step.tolist()
-        # All of a step's terms in one tuple: an agent's hour unpacks one entry.
-        self.steps = list(zip(self.kind, self.day, self.day_end, self.per_gal, self.retained))
+        # All of a step's terms in one tuple: (kind, day, last step of its day, per-gallon TVG
+        # by fuel, retained share by backpurge fraction); an agent's hour unpacks one entry.
+        self.steps = list(zip(kind, timeline.step_day.tolist(), self.day_end, per_gal,
+                              retained))
         self.headspace_gal, self.effective_capacity_g, self.leak_share = (
             np.asarray(v, dtype=float).tolist()
             for v in (chunk.headspace_gal, chunk.effective_capacity_g, chunk.leaks))
