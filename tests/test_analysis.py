@@ -3,7 +3,7 @@
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import fleetsim
@@ -105,12 +105,16 @@ _PATH = _moves_path()
                                     if isinstance(c, Hyperbola))), stretch=st.floats(0.4, 2.5),
        nudge=st.lists(st.floats(-0.05, 0.05), min_size=6, max_size=6),
        slope_one=st.booleans(), with_path=st.booleans())
+# The knee of MOVES' T1 stretched by 1.1 falls within 1e-14 g of the grid point x = 170 g:
+# a kink at the point itself, which central differences alone took for a smooth row (CI).
+@example(curve="moves-t1", stretch=1.1, nudge=[0.0] * 6, slope_one=True, with_path=False)
 def test_fit_jacobian_is_the_derivative_of_its_residuals(curve, stretch, nudge, slope_one,
                                                          with_path):
     """The analytic Jacobian the fits use against central differences of the residuals, at a
     published set stretched and nudged (points around its knee, some below zero TVV and some
     with a negative discriminant). Only the rows where the function is smooth at the point are
-    compared: there the differences with two steps agree; a kink (a clamp) is left out."""
+    compared: there the differences with two steps agree, and so do the forward and backward
+    ones; a kink (a clamp), even one exactly at a point, is left out."""
     h = rescale(PUBLISHED_CURVES[curve], stretch)
     try:
         h = Hyperbola(*(v * (1 + dv) for v, dv in zip(h.coefficients, nudge)))
@@ -123,17 +127,25 @@ def test_fit_jacobian_is_the_derivative_of_its_residuals(curve, stretch, nudge, 
     assume(np.all(problem.residuals(p) != 1e6))  # a finite curve
     analytic = problem.jacobian(p)
 
-    def central(step):
-        out = np.empty_like(analytic)
+    def one_sided(step):
+        """Forward and backward differences, each column's step relative to its parameter."""
+        ahead, behind = np.empty_like(analytic), np.empty_like(analytic)
+        at = problem.residuals(p)
         for j in range(len(p)):
             dp = np.zeros_like(p)
             dp[j] = step * max(abs(p[j]), 1e-3)
-            out[:, j] = (problem.residuals(p + dp) - problem.residuals(p - dp)) / (2 * dp[j])
-        return out
+            ahead[:, j] = (problem.residuals(p + dp) - at) / dp[j]
+            behind[:, j] = (at - problem.residuals(p - dp)) / dp[j]
+        return ahead, behind
 
-    coarse, fine = central(1e-5), central(1e-6)
+    (ahead_c, behind_c), (ahead, behind) = one_sided(1e-5), one_sided(1e-6)
+    fine, coarse = (ahead + behind) / 2, (ahead_c + behind_c) / 2
     scale = np.abs(fine).max(axis=1, keepdims=True) + 1e-9
-    smooth = np.all(np.abs(coarse - fine) <= 1e-4 * scale, axis=1)
+    # A kink exactly at the point (a clamp just reached: the knee on a grid point) gives
+    # central differences of two steps that agree on half a slope; the two one-sided
+    # differences tell it apart, so a row is smooth only where both tests say so.
+    smooth = np.all((np.abs(coarse - fine) <= 1e-4 * scale)
+                    & (np.abs(ahead - behind) <= 1e-3 * scale), axis=1)
     assert smooth.mean() > 0.8  # most rows are compared, so the test is not vacuous
     np.testing.assert_allclose(analytic[smooth], fine[smooth], rtol=1e-4,
                                atol=1e-4 * float(scale.max()))
