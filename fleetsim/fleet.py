@@ -13,9 +13,9 @@ import re
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+import numba
 import numpy as np
 import pandas as pd
-from scipy.special import ndtr
 
 from fleetsim.errors import FleetsimInputError, describe_range, out_of_range
 from fleetsim.scenario import (
@@ -32,6 +32,33 @@ DEFAULT_FILL_FRACTION = 0.4  # MOVES' light-duty tankFillFraction
 DEFAULT_CAPACITY_FRACTION = 1.0  # an ideal canister (report III)
 _ATTR_ORDER = tuple(VEHICLE_ATTRIBUTES)  # column of the standard-normal draw for each attribute
 TABLE_COLUMNS = ("vehicle_id", "weight", *_ATTR_ORDER)
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_ndtr(z, out):
+    half_sqrt2 = math.sqrt(0.5)
+    for i in range(z.size):
+        x = z[i] * half_sqrt2
+        if abs(x) < half_sqrt2:
+            out[i] = 0.5 + 0.5 * math.erf(x)
+        else:
+            tail = 0.5 * math.erfc(abs(x))
+            out[i] = 1.0 - tail if x > 0 else tail
+
+
+def standard_normal_cdf(z) -> np.ndarray:
+    """Φ(z), the standard normal CDF, element by element: the Gaussian copula's map from a
+    normal score to a uniform one (``uniform`` and ``discrete`` attributes).
+
+    The formula of Cephes' ``ndtr`` (SciPy's ``scipy.special.ndtr``): ½ + ½·erf(z/√2) near 0,
+    else ½·erfc(|z|/√2) from the nearer tail, so the small tail stays exact; with the C
+    library's erf and erfc. Compiled here, not imported from SciPy, because ``scipy.special``
+    costs 0.15–0.2 s of every run's start-up for this one function.
+    """
+    z = np.ascontiguousarray(z, dtype=float)
+    out = np.empty_like(z)
+    _fill_ndtr(z.reshape(-1), out.reshape(-1))
+    return out
 
 
 @dataclass
@@ -305,12 +332,13 @@ def _transform(spec, z: np.ndarray, n: int) -> np.ndarray:
         x = np.exp(math.log(mean) - sigma2 / 2 + math.sqrt(sigma2) * z)
     elif spec.dist == "uniform":
         low, high = spec.param("low"), spec.param("high")
-        x = low + (high - low) * ndtr(z)
+        x = low + (high - low) * standard_normal_cdf(z)
     else:
         vals = np.asarray(spec.param("values"), dtype=float)
         w = np.asarray(spec.param("weights", np.ones(len(vals))), dtype=float)
         edges = np.cumsum(w) / w.sum()
-        x = vals[np.minimum(np.searchsorted(edges, ndtr(z), side="right"), len(vals) - 1)]
+        at = np.searchsorted(edges, standard_normal_cdf(z), side="right")
+        x = vals[np.minimum(at, len(vals) - 1)]
     if spec.min is not None or spec.max is not None:
         x = np.clip(x, spec.min, spec.max)
     return x

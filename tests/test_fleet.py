@@ -1,11 +1,15 @@
 """Tier 2: sampling the fleet — distributions, bounds, correlation, chunk independence."""
 
+import math
 import textwrap
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.special import ndtr
 
-from fleetsim.fleet import SAMPLING_BLOCK, build_fleet, plan_fleet
+from fleetsim.fleet import SAMPLING_BLOCK, build_fleet, plan_fleet, standard_normal_cdf
 from fleetsim.scenario import parse_scenario
 
 from .conftest import scenario_text
@@ -106,3 +110,25 @@ def test_group_weights_normalise_over_groups():
     f = build_fleet(parse_scenario(scenario_text(groups)))
     assert f.weight[:10].sum() == pytest.approx(0.75) and f.weight[10:].sum() == pytest.approx(0.25)
     assert list(f.vehicle_id) == list(range(50))
+
+
+def test_standard_normal_cdf_at_known_quantiles():
+    """Φ at the textbook quantiles: Φ(0) = 1/2, Φ(±1.959963984540054) = 0.975 / 0.025, and
+    the tail Φ(−10) = 7.6198530241605261e-24 (the tabulated value, e.g. Abramowitz & Stegun
+    26.2.2 with Q(10))."""
+    z = np.array([0.0, 1.959963984540054, -1.959963984540054, -10.0, np.nan])
+    got = standard_normal_cdf(z)
+    np.testing.assert_allclose(got[:4], [0.5, 0.975, 0.025, 7.619853024160527e-24], rtol=1e-14)
+    assert math.isnan(got[4])
+    assert standard_normal_cdf(np.array([np.inf, -np.inf])).tolist() == [1.0, 0.0]
+
+
+@given(st.lists(st.floats(-37.0, 37.0), min_size=1, max_size=50))
+def test_standard_normal_cdf_is_scipys_ndtr(zs):
+    """The compiled Φ against SciPy's ``ndtr`` (Cephes), which it replaces for sampling: one
+    unit of double rounding absolute, 1e-13 relative down to 1e-300."""
+    z = np.array(zs)
+    got, want = standard_normal_cdf(z), ndtr(z)
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=0)
+    assert np.all(np.abs(got - want) <= np.finfo(float).eps)
+    assert np.all((got >= 0) & (got <= 1))
