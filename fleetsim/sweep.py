@@ -78,7 +78,8 @@ def apply_override(data: dict, path: str, value, where: str) -> None:
             items = node.get(key)
             if not isinstance(items, list) or int(index) >= len(items):
                 n = len(items) if isinstance(items, list) else 0
-                raise FleetsimInputError(f"{where}: the base has {n} {key} (indices from 0)")
+                noun = key[:-1] if n == 1 and key.endswith("s") else key  # "1 group"
+                raise FleetsimInputError(f"{where}: the base has {n} {noun} (indices from 0)")
             if last:
                 items[int(index)] = value
                 return

@@ -57,7 +57,7 @@ def test_sweep_on_dask_matches_local(tmp_path):
 @pytest.mark.parametrize("grid, message", [
     ('"fuel.rvpp_psi" = [7.0]', "fuel.rvpp_psi: unknown key (did you mean 'rvp_psi'?)"),
     ('"fuel.rvp_psi" = [30.0]', "fuel.rvp_psi: must be a finite number in [4, 16], got 30"),
-    ('"groups[3].vehicles" = [5]', "'groups[3].vehicles': the base has 1 groups"),
+    ('"groups[3].vehicles" = [5]', "'groups[3].vehicles': the base has 1 group (indices"),
     ('"fuel.rvp_psi" = []', "must be a non-empty list"),
 ])
 def test_bad_sweep_gets_one_line(tmp_path, capsys, grid, message):
