@@ -94,6 +94,11 @@ def _model_year_table(comparison, parents) -> list[str]:
     return ["Per model year and for the fleet, TVV per vehicle per day [g]:", _fmt_table(mean), ""]
 
 
+def _count(n: int, noun: str) -> str:
+    """``1 group``, ``2 groups``, ``1,000 vehicles``."""
+    return f"{n:,} {noun}{'s' * (n != 1)}"
+
+
 def _summary_text(result) -> str:
     s = result.summary.copy()
     moves = result.manifest.get("aggregate_convention") == "moves"
@@ -105,9 +110,9 @@ def _summary_text(result) -> str:
     comparison = result.comparison
     n_groups = len(s)
     convention = " (MOVES5's convention)" if moves else ""
-    lines = [f"fleetsim run {result.scenario.name}: {int(s['vehicles'].sum()):,} vehicles in "
-             f"{n_groups} group{'s' * (n_groups != 1)}, {result.manifest['park_hours']} park "
-             f"hours, engine {result.manifest['engine']}, "
+    vehicles = _count(int(s['vehicles'].sum()), 'vehicle')
+    lines = [f"fleetsim run {result.scenario.name}: {vehicles} in {_count(n_groups, 'group')}, "
+             f"{result.manifest['park_hours']} park hours, engine {result.manifest['engine']}, "
              f"{result.manifest['seconds']['total']:.1f} s",
              "", "Per group (weighted mean per vehicle over the whole run):",
              _fmt_table(table), "",
@@ -207,18 +212,19 @@ def cmd_validate(args) -> int:
         name, points = point_scenarios(args.scenario)
         for scenario, _ in points:
             preflight(scenario, sample=True)
-        print(f"{args.scenario}: ok — a sweep file: sweep {name!r}, {len(points)} points, "
-              "each a valid scenario (run it with `fleetsim sweep`)")
+        print(f"{args.scenario}: ok — a sweep file: sweep {name!r}, "
+              f"{_count(len(points), 'point')}, each a valid scenario "
+              "(run it with `fleetsim sweep`)")
         return 0
     scenario = load_scenario(args.scenario)
     plan, timeline = preflight(scenario, sample=True)  # tables, every draw, the timeline
     n = len(scenario.groups)
     env = scenario.environment
     where = f" ({env.moves_zone})" if env.moves_zone else ""
-    print(f"{args.scenario}: ok — scenario {scenario.name!r}, {n} group{'s' * (n != 1)}, "
-          f"{plan.n_vehicles:,} vehicles, {scenario.total_hours} clock hours; tank temperature "
-          f"{timeline.tank_f.min():.1f}–{timeline.tank_f.max():.1f} °F, ambient profile "
-          f"{min(env.ambient_f):.1f}–{max(env.ambient_f):.1f} °F{where}")
+    print(f"{args.scenario}: ok — scenario {scenario.name!r}, {_count(n, 'group')}, "
+          f"{_count(plan.n_vehicles, 'vehicle')}, {scenario.total_hours} clock hours; "
+          f"tank temperature {timeline.tank_f.min():.1f}–{timeline.tank_f.max():.1f} °F, "
+          f"ambient profile {min(env.ambient_f):.1f}–{max(env.ambient_f):.1f} °F{where}")
     return 0
 
 

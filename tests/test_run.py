@@ -160,6 +160,17 @@ def test_summary_is_printed(tmp_path, capsys):
     assert "TVG g/veh" in out and "per-vehicle" in out and "aggregate" in out
 
 
+def test_counts_read_in_the_singular_for_one(tmp_path, capsys):
+    """One vehicle in one group: "1 vehicle in 1 group", in the run's summary and in
+    validate's line (issue 12: "1 groups" should read "1 group")."""
+    path = tmp_path / "one.toml"
+    path.write_text(scenario_text(name="one", days=2))
+    assert main(["validate", str(path)]) == 0
+    assert "1 group, 1 vehicle, 48 clock hours" in capsys.readouterr().out
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-figures"]) == 0
+    assert "fleetsim run one: 1 vehicle in 1 group, 48 park hours" in capsys.readouterr().out
+
+
 def test_docs_outputs_is_generated_from_the_schema():
     from fleetsim.io.schema import markdown
 
