@@ -2,10 +2,21 @@
 
 from __future__ import annotations
 
+import os
 import textwrap
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# No Hypothesis deadlines: speed goals live in benchmarks/, never in timed tests, and a noisy
+# shared machine (or a kernel's first, compiling call) would fail them by chance. CI runs a
+# fixed set of examples (``derandomize``; .ci/run sets HYPOTHESIS_PROFILE=ci) so that a red CI
+# can be reproduced; ``make test`` draws new examples every run.
+settings.register_profile("fleetsim", deadline=None)
+settings.register_profile("ci", settings.get_profile("fleetsim"), derandomize=True,
+                          print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "fleetsim"))
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
