@@ -2,7 +2,10 @@
 
 Each :class:`VehicleAgent` owns its tank, canister and capacity fraction and walks the timeline
 hour by hour, calling the same physics functions as the vectorized stepper on its own scalars.
-Results go straight into the chunk's preallocated arrays (no per-step objects are collected).
+The hours are struck by one clock process (:func:`hour_clock`): each park step is one SimPy event
+that every parked agent waits for, as the diurnal temperature step is one for the whole fleet.
+A vehicle's own trips (per-vehicle activity) are its own timeouts. Results go straight into the
+chunk's preallocated arrays (no per-step objects are collected).
 """
 
 from __future__ import annotations
@@ -154,29 +157,29 @@ class VehicleAgent:
         self.res.daily["load_end_g"][d, self.i] = self.load_g
         self.written[d] = True
 
-    def run(self, env: simpy.Environment):
+    def run(self, env: simpy.Environment, hours: list[simpy.Event]):
+        """The vehicle's life: each park step ``k`` when the clock strikes ``hours[k]``; the
+        fleet's drives (fleet-level events) as they come, between its park steps."""
         if self.parked is not None:
-            yield from self.run_own_days(env)
+            yield from self.run_own_days(env, hours)
             return
-        timeout, park_hour = env.timeout, self.park_hour  # bound once: called every hour
+        park_hour = self.park_hour  # bound once: called every hour
         for segment in self.timeline.segments:
             if isinstance(segment, Drive):
-                self.drive(segment)
-                if segment.hours:
-                    yield timeout(segment.hours)
+                self.drive(segment)  # the clock lets the drive's hours pass before the next step
             else:
                 for k in range(segment[1], segment[2]):
-                    yield timeout(1)
+                    yield hours[k]
                     park_hour(k)
 
-
-    def run_own_days(self, env: simpy.Environment):
-        """Its own events: a timeout per park hour, one per stretch of steps it drives through,
-        and the drive purge at the step where each trip ends."""
+    def run_own_days(self, env: simpy.Environment, hours: list[simpy.Event]):
+        """Its own days: each step it is parked when the clock strikes it, a timeout of its own
+        for each stretch of steps it drives through, and the drive purge at the step where each
+        trip ends."""
         n_steps, k = self.timeline.n_steps, 0
         while k < n_steps:
             if self.parked[k]:
-                yield env.timeout(1)
+                yield hours[k]
                 self.park_hour(k)
                 self.trip_ends(k)
                 k += 1
@@ -184,11 +187,39 @@ class VehicleAgent:
             stop = k
             while stop < n_steps and not self.parked[stop]:
                 stop += 1
-            yield env.timeout(stop - k)  # driving: no TVG, no vent, no backpurge
+            # Driving: no TVG, no vent, no backpurge. The timeout ends when the clock strikes
+            # step stop - 1, and the clock's next strike (step stop) is still to come.
+            yield env.timeout(stop - k)
             for j in range(k, stop):
                 self.drive_through(j)
                 self.trip_ends(j)
             k = stop
+
+
+def hour_clock(env: simpy.Environment, timeline: Timeline) -> list[simpy.Event]:
+    """One event per park step, each triggered by a clock process at the step's end (a fleet
+    drive's hours pass between two steps), for every agent to wait on.
+
+    The agents share the hour as they share its temperatures: one event per hour for the
+    fleet, where one timeout per agent per hour made SimPy schedule, order and pop 10^4 events
+    an hour (its loop took 1.8–2.3 s against 0.5–0.6 s for 10^4 processes over 120 hours with
+    no work, measured). Each agent still computes its own hour, in the same order, so the
+    numbers are the same.
+    """
+    hours = [env.event() for _ in range(timeline.n_steps)]
+
+    def clock():
+        for segment in timeline.segments:
+            if isinstance(segment, Drive):
+                if segment.hours:
+                    yield env.timeout(segment.hours)
+            else:
+                for k in range(segment[1], segment[2]):
+                    yield env.timeout(1)
+                    hours[k].succeed(k)
+
+    env.process(clock())
+    return hours
 
 
 #: Allocations between the collector's youngest-generation passes while the agents run.
@@ -224,8 +255,9 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     hours = Hours(chunk, timeline, pressure_inhg)
     agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, initial_load_g,
                            events, purges[i], hours) for i in range(n)]
+    hours_struck = hour_clock(env, timeline)
     for agent in agents:
-        env.process(agent.run(env))
+        env.process(agent.run(env, hours_struck))
     with fewer_young_collections():
         env.run()
     # The agents' own records as arrays; fleet sums are reduced from them like the vectorized
