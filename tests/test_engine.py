@@ -169,3 +169,29 @@ def test_the_agents_loop_collects_young_objects_less_often_and_restores_the_coll
     assert gc.get_threshold() == before
     for name in plain.daily:
         assert watched.daily[name].tobytes() == plain.daily[name].tobytes()
+
+
+def test_agents_clock_strikes_each_park_step_at_its_hour():
+    """The agents' shared clock (agents.hour_clock) triggers step k's event when the
+    simulation's time is the timeline's clock hour at the end of step k, a drive's hours
+    passing between two steps, and every agent waiting on it resumes then."""
+    import simpy
+
+    tl = build_timeline(parse_scenario(scenario_text(events=park_drive_park(30, 0.5, 20,
+                                                                            drive_h=3))))
+    env = simpy.Environment()
+    hours = agents.hour_clock(env, tl)
+    struck, resumed = [], []
+    for event in hours:
+        event.callbacks.append(lambda e: struck.append((e.value, env.now)))
+
+    def waiter(k):
+        yield hours[k]
+        resumed.append((k, env.now))
+
+    for k in (0, 29, 30, tl.n_steps - 1):
+        env.process(waiter(k))
+    env.run()
+    assert struck == [(k, int(h)) for k, h in enumerate(tl.step_hour)]
+    assert tl.step_hour[30] - tl.step_hour[29] == 1 + 3  # the drive's hours in between
+    assert resumed == [(k, int(tl.step_hour[k])) for k in (0, 29, 30, tl.n_steps - 1)]
