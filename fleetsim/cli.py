@@ -186,18 +186,31 @@ def _heavy_imports():
 
 
 def cmd_run(args) -> int:
-    with _heavy_imports():
-        from fleetsim import load_scenario
-        from fleetsim.analysis import report  # noqa: F401 - the run's heavy imports, all here
-        from fleetsim.runner import check_run_options, default_out_dir, run
+    # The figure process first, where the command owns its process: it imports matplotlib on
+    # the other core while this one imports the rest (10^6 vehicles: 2.216 -> 2.129 s, medians
+    # of 12 pairs, benchmarks/ab.py). Killed here if the run never takes it over.
+    plotter = None
+    if _OWNS_PROCESS and not args.no_figures:
+        from fleetsim.plot_process import PlotProcess  # loads no NumPy: it starts the child
 
-    scenario = load_scenario(args.scenario)
-    check_run_options(scenario, args.engine, args.chunk_size, args.workers, args.scheduler)
-    out = Path(args.out) if args.out else default_out_dir(scenario)
-    result = run(scenario, out, force=args.force, engine=args.engine,
-                 hourly_vehicles=True if args.hourly_vehicles else None,
-                 chunk_size=args.chunk_size, figures=not args.no_figures,
-                 workers=args.workers, scheduler=args.scheduler)
+        plotter = PlotProcess()
+    try:
+        with _heavy_imports():
+            from fleetsim import load_scenario
+            from fleetsim.analysis import report  # noqa: F401 - the run's heavy imports
+            from fleetsim.runner import check_run_options, default_out_dir, run
+
+        scenario = load_scenario(args.scenario)
+        check_run_options(scenario, args.engine, args.chunk_size, args.workers, args.scheduler)
+        out = Path(args.out) if args.out else default_out_dir(scenario)
+        result = run(scenario, out, force=args.force, engine=args.engine,
+                     hourly_vehicles=True if args.hourly_vehicles else None,
+                     chunk_size=args.chunk_size, figures=not args.no_figures,
+                     workers=args.workers, scheduler=args.scheduler, plotter=plotter)
+    except BaseException:
+        if plotter is not None:
+            plotter.kill()
+        raise
     print(_summary_text(result))
     return 0
 

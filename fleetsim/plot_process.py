@@ -2,7 +2,8 @@
 
 Matplotlib costs about half a second to import and as much again to draw four figures, all of
 it in Python holding the GIL, so a thread cannot overlap it. A child process started when the
-run starts imports matplotlib while the parent builds and steps the fleet; it draws each figure
+run starts (by the ``fleetsim`` command, before its own imports: :func:`fleetsim.cli.cmd_run`)
+imports matplotlib while the parent imports, builds and steps the fleet; it draws each figure
 (:func:`fleetsim.plot.plot_run`) once the parent says the figure's tables are written: the load
 traces while the parent still analyses, the rest after, split between itself and a forked copy
 so both cores draw. They are the bytes drawn in-process.

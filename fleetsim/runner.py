@@ -267,7 +267,7 @@ def plain_pages():
 def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | None = None,
         hourly_vehicles: bool | None = None, chunk_size: int | None = None,
         figures: bool = True, progress: bool | None = None, workers: int | None = None,
-        scheduler: str | None = None) -> RunResult:
+        scheduler: str | None = None, plotter: PlotProcess | None = None) -> RunResult:
     """Run a scenario and write its folder.
 
     Parameters
@@ -290,6 +290,9 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
         Progress bar on stderr (default: when stderr is a terminal).
     workers, scheduler
         For ``engine="dask"``: local cluster size, or the address of an existing scheduler.
+    plotter : PlotProcess, optional
+        A figure process already started (the ``fleetsim run`` command starts one before its
+        own imports); the run takes it over. Default: one is started here when ``figures``.
 
     Returns
     -------
@@ -297,11 +300,11 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
     """
     with plain_pages():
         return _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
-                    progress, workers, scheduler)
+                    progress, workers, scheduler, plotter)
 
 
 def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures, progress,
-         workers, scheduler) -> RunResult:
+         workers, scheduler, plotter) -> RunResult:
     from fleetsim.analysis.report import analyse, write_traces  # heavy (scipy): after validation
 
     engine, chunk_size = check_run_options(scenario, engine, chunk_size, workers, scheduler)
@@ -320,8 +323,13 @@ def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
     t0 = time.perf_counter()
     plan, timeline = preflight(scenario)
     writer = RunWriter(out_dir, force=force, scenario_sha256=scenario.sha256, protect=protect)
-    # Started now so that matplotlib loads on the other core while the fleet steps.
-    plotter = PlotProcess() if figures else None
+    # Started now (unless the caller did, earlier) so that matplotlib loads on the other core
+    # while the fleet steps.
+    if not figures and plotter is not None:
+        plotter.kill()
+        plotter = None
+    elif figures and plotter is None:
+        plotter = PlotProcess()
     try:
         totals = [GroupTotals(g.name) for g in scenario.groups]
         kept = None if engine == "dask" else CurveColumns(plan.n_vehicles)

@@ -27,7 +27,7 @@ from fleetsim.io import writer as writer_module
 from fleetsim.plot_process import PlotProcess
 from fleetsim.runner import plain_pages
 
-from .test_safety import _wait_for_partial, cli, leftovers, slow, small
+from .test_safety import ENV, _wait_for_partial, cli, leftovers, slow, small
 
 
 def _sha(path: Path) -> str:
@@ -111,6 +111,42 @@ def test_a_killed_run_leaves_no_figure_process(tmp_path, how):
     assert _gone(children[0]), f"the figure process outlived its run ({how})"
     if how == "SIGTERM":
         assert leftovers(tmp_path) == []
+
+
+def _tagged(tag: str) -> list[int]:
+    """Live processes whose environment holds FLEETSIM_TEST_TAG=tag (a figure process inherits
+    its command's environment, and an orphan keeps it after its parent is gone)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            environ = (entry / "environ").read_bytes().split(b"\0")
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if f"FLEETSIM_TEST_TAG={tag}".encode() in environ and state != "Z":
+            found.append(int(entry.name))
+    return found
+
+
+@pytest.mark.parametrize("failure", ["bad scenario", "folder exists"])
+def test_the_command_started_figure_process_dies_with_a_run_that_never_starts(tmp_path,
+                                                                               failure):
+    """The command starts its figure process before its imports (cli.cmd_run); a run that
+    fails before taking it over (a bad scenario, a folder that exists) must not leave it."""
+    tag = f"{tmp_path.name}-{failure.replace(' ', '-')}"
+    scenario = small(tmp_path)
+    out = tmp_path / "run"
+    if failure == "bad scenario":
+        scenario.write_text(scenario.read_text().replace("days = 2", "days = -2"))
+    else:
+        out.mkdir()
+    proc = subprocess.run([sys.executable, "-m", "fleetsim.cli", "run", str(scenario), "--out",
+                           str(out)], env={**ENV, "FLEETSIM_TEST_TAG": tag},
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert _tagged(tag) == []
 
 
 def test_a_failed_write_on_the_io_thread_fails_the_run_and_leaves_nothing(tmp_path, monkeypatch):
