@@ -298,9 +298,14 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
     -------
     RunResult
     """
-    with plain_pages():
-        return _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
-                    progress, workers, scheduler, plotter)
+    try:
+        with plain_pages():
+            return _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
+                        progress, workers, scheduler, plotter)
+    except BaseException:
+        if plotter is not None:  # taken over: a run that fails, even before it starts, stops it
+            plotter.kill()
+        raise
 
 
 def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures, progress,

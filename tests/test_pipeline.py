@@ -149,6 +149,16 @@ def test_the_command_started_figure_process_dies_with_a_run_that_never_starts(tm
     assert _tagged(tag) == []
 
 
+def test_a_figure_process_handed_to_a_run_that_fails_early_is_stopped(tmp_path):
+    """fleetsim.run(plotter=...) takes the process over, even when the run fails before it
+    starts (here: its folder exists and force is off)."""
+    (tmp_path / "run").mkdir()
+    child = PlotProcess()
+    with pytest.raises(fleetsim.FleetsimInputError, match="exists"):
+        fleetsim.run(small(tmp_path), tmp_path / "run", plotter=child)
+    assert child.proc.poll() is not None
+
+
 def test_a_failed_write_on_the_io_thread_fails_the_run_and_leaves_nothing(tmp_path, monkeypatch):
     calls = []
     real = pq.ParquetWriter.write_table
