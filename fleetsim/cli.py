@@ -198,7 +198,10 @@ def cmd_run(args) -> int:
         with _heavy_imports():
             from fleetsim import load_scenario
             from fleetsim.analysis import report  # noqa: F401 - the run's heavy imports
+            from fleetsim.fleet import load_compiled
             from fleetsim.runner import check_run_options, default_out_dir, run
+
+            load_compiled()  # Numba's one-time setup, here with the imports
 
         scenario = load_scenario(args.scenario)
         check_run_options(scenario, args.engine, args.chunk_size, args.workers, args.scheduler)

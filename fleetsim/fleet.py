@@ -61,6 +61,15 @@ def standard_normal_cdf(z) -> np.ndarray:
     return out
 
 
+def load_compiled() -> None:
+    """Numba's one-time setup (its target context: about 0.15 s of Python) and Φ's cached
+    kernel, loaded now. The ``fleetsim`` command calls this inside its collector-free import
+    block (:func:`fleetsim.cli._heavy_imports`), so that the first chunk's sampling on the build
+    thread, which the stepping waits for, does not pay it (10^6 CLI: 2.394 -> 2.354 s over 20
+    pairs, 2.541 -> 2.420 and 2.568 -> 2.562 s over 12, benchmarks/ab.py)."""
+    standard_normal_cdf(np.zeros(1))
+
+
 @dataclass
 class FleetChunk:
     """Vehicles ``start .. start + n`` of one group, one array per attribute (SI: see names)."""

@@ -132,3 +132,15 @@ def test_standard_normal_cdf_is_scipys_ndtr(zs):
     np.testing.assert_allclose(got, want, rtol=1e-13, atol=0)
     assert np.all(np.abs(got - want) <= np.finfo(float).eps)
     assert np.all((got >= 0) & (got <= 1))
+
+
+def test_load_compiled_loads_the_kernel_a_run_calls():
+    """The command loads Φ's kernel with its imports (fleet.load_compiled): the signature it
+    loads is the one sampling calls (float64 C arrays), so the first chunk finds it loaded
+    instead of compiling another."""
+    from fleetsim import fleet
+
+    fleet.load_compiled()
+    loaded = set(fleet._fill_ndtr.signatures)
+    standard_normal_cdf(np.linspace(-3.0, 3.0, 7).reshape(7, 1)[:, 0])  # a strided column
+    assert len(loaded) == 1 and set(fleet._fill_ndtr.signatures) == loaded
