@@ -187,7 +187,7 @@ def _heavy_imports():
 
 def cmd_run(args) -> int:
     # The figure process first, where the command owns its process: it imports matplotlib on
-    # the other core while this one imports the rest (10^6 vehicles: 2.216 -> 2.129 s, medians
+    # the other core while this one imports the rest (10^6 vehicles: 2.225 -> 2.162 s, medians
     # of 12 pairs, benchmarks/ab.py). Killed here if the run never takes it over.
     plotter = None
     if _OWNS_PROCESS and not args.no_figures:

@@ -157,11 +157,12 @@ class VehicleAgent:
         self.res.daily["load_end_g"][d, self.i] = self.load_g
         self.written[d] = True
 
-    def run(self, env: simpy.Environment, hours: list[simpy.Event]):
-        """The vehicle's life: each park step ``k`` when the clock strikes ``hours[k]``; the
-        fleet's drives (fleet-level events) as they come, between its park steps."""
+    def run(self, env: simpy.Environment, strikes: list[simpy.Event]):
+        """The vehicle's life: each park step ``k`` when the clock strikes ``strikes[k]``
+        (:func:`hour_clock`); the fleet's drives (fleet-level events) as they come, between its
+        park steps."""
         if self.parked is not None:
-            yield from self.run_own_days(env, hours)
+            yield from self.run_own_days(env, strikes)
             return
         park_hour = self.park_hour  # bound once: called every hour
         for segment in self.timeline.segments:
@@ -169,17 +170,17 @@ class VehicleAgent:
                 self.drive(segment)  # the clock lets the drive's hours pass before the next step
             else:
                 for k in range(segment[1], segment[2]):
-                    yield hours[k]
+                    yield strikes[k]
                     park_hour(k)
 
-    def run_own_days(self, env: simpy.Environment, hours: list[simpy.Event]):
+    def run_own_days(self, env: simpy.Environment, strikes: list[simpy.Event]):
         """Its own days: each step it is parked when the clock strikes it, a timeout of its own
         for each stretch of steps it drives through, and the drive purge at the step where each
         trip ends."""
         n_steps, k = self.timeline.n_steps, 0
         while k < n_steps:
             if self.parked[k]:
-                yield hours[k]
+                yield strikes[k]
                 self.park_hour(k)
                 self.trip_ends(k)
                 k += 1
@@ -206,7 +207,7 @@ def hour_clock(env: simpy.Environment, timeline: Timeline) -> list[simpy.Event]:
     no work, measured). Each agent still computes its own hour, in the same order, so the
     numbers are the same.
     """
-    hours = [env.event() for _ in range(timeline.n_steps)]
+    strikes = [env.event() for _ in range(timeline.n_steps)]
 
     def clock():
         for segment in timeline.segments:
@@ -216,10 +217,10 @@ def hour_clock(env: simpy.Environment, timeline: Timeline) -> list[simpy.Event]:
             else:
                 for k in range(segment[1], segment[2]):
                     yield env.timeout(1)
-                    hours[k].succeed(k)
+                    strikes[k].succeed(k)
 
     env.process(clock())
-    return hours
+    return strikes
 
 
 #: Allocations between the collector's youngest-generation passes while the agents run.
@@ -230,9 +231,11 @@ YOUNG_THRESHOLD = 20_000
 def fewer_young_collections():
     """Let the collector's youngest generation grow to :data:`YOUNG_THRESHOLD` objects (from
     Python's 700) while the SimPy loop runs, then restore the thresholds. Every hour of every
-    agent allocates an event and resumes a generator; those die young by reference counting,
-    yet they triggered a collection every 700 allocations: 300 passes, 0.1 s of a 10^4-vehicle
-    chunk, against 10 passes and 0.02 s. The setting is the process's, restored on the way out.
+    agent allocates small objects (the callback SimPy registers on the hour's event, the
+    canister functions' result tuples and floats); those die young by reference counting, yet
+    they triggered a collection every 700 allocations: 1,937 passes, 1.0 s of a 10^4-vehicle
+    chunk, against 271 passes and 0.1 s (run_chunk 2.3–2.5 s against 1.3–1.5 s). The setting
+    is the process's, restored on the way out.
     """
     before = gc.get_threshold()
     gc.set_threshold(max(before[0], YOUNG_THRESHOLD), *before[1:])
@@ -255,9 +258,9 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     hours = Hours(chunk, timeline, pressure_inhg)
     agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, initial_load_g,
                            events, purges[i], hours) for i in range(n)]
-    hours_struck = hour_clock(env, timeline)
+    strikes = hour_clock(env, timeline)
     for agent in agents:
-        env.process(agent.run(env, hours_struck))
+        env.process(agent.run(env, strikes))
     with fewer_young_collections():
         env.run()
     # The agents' own records as arrays; fleet sums are reduced from them like the vectorized
