@@ -20,6 +20,11 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "fleetsim"))
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
+#: The MOVES tables the package ships (what a user's machine has): the tests read these, so a bare
+#: clone passes. ``SHARED_MOVES`` is the project's source copy beside the clone, where it exists;
+#: tests/test_bundled_tables.py checks that the shipped tables equal it.
+MOVES_DIR = ROOT / "fleetsim" / "moves" / "data"
+SHARED_MOVES = ROOT.parent / "shared" / "moves"
 
 
 def scenario_text(groups: str = "", *, name: str = "t", days: int = 3, extra: str = "",

@@ -22,9 +22,8 @@ from fleetsim.params import hyperbola_sets as sets
 from fleetsim.physics.vapor import tank_vapor_generated
 from fleetsim.scenario import parse_scenario
 
-from .conftest import ROOT, SCENARIOS, scenario_text
+from .conftest import MOVES_DIR, SCENARIOS, scenario_text
 
-MOVES_DIR = ROOT.parent / "shared" / "moves"
 MOVES_X = [25.48, 44.90, 59.70, 70.98, 79.57]  # MODEL.md §6, days 1–5
 MILD = [70.0 + 15.0 * (1 - math.cos(2 * math.pi * h / 24)) / 2 for h in range(24)]
 HOT = [65.0 + 40.0 * (1 - math.cos(2 * math.pi * h / 24)) / 2 for h in range(24)]

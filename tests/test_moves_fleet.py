@@ -17,9 +17,7 @@ from fleetsim.io.moves_export import MOVES_COLUMNS, evaluate_expression, read_mo
 from fleetsim.moves.fleet import LEAK_SHARES, age_group_of, model_year_group_contains
 from fleetsim.scenario import parse_scenario
 
-from .conftest import ROOT
-
-MOVES_DIR = ROOT.parent / "shared" / "moves"
+from .conftest import MOVES_DIR
 
 
 def fleet_text(n=3000, source_type=21, year=2020, days=2, extra="", env=None, group_extra=""):

@@ -1,0 +1,45 @@
+"""The MOVES tables the package ships are the project's source tables (``../shared/moves``).
+
+The rest of the suite reads the shipped copies, so a bare clone passes; these checks run only
+where the source copy lies beside the clone (the developers' machines and CI), and skip with a
+reason elsewhere.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from .conftest import MOVES_DIR, SHARED_MOVES
+
+needs_shared = pytest.mark.skipif(not SHARED_MOVES.is_dir(),
+                                  reason=f"no source tables at {SHARED_MOVES} (a bare clone)")
+
+UNCHANGED = ["cumtvvcoeffs.csv", "samplevehicleday.csv", "samplevehiclesoakingday.csv",
+             "sourcetypeagedistribution.csv", "zonemonthhour.csv"]
+
+
+@needs_shared
+@pytest.mark.parametrize("name", UNCHANGED)
+def test_shipped_table_is_the_source_table(name):
+    assert (MOVES_DIR / name).read_bytes() == (SHARED_MOVES / name).read_bytes()
+
+
+@needs_shared
+def test_shipped_trips_are_the_first_and_next_trips_of_the_sample_days():
+    # fleetsim/moves/data/README.md: the F and N trips of the vehicle-days in samplevehicleday,
+    # the M marker rows and the columns hourID, priorTripID left out.
+    source = pd.read_csv(SHARED_MOVES / "samplevehicletrip.csv")
+    days = pd.read_csv(SHARED_MOVES / "samplevehicleday.csv")[["vehID", "dayID"]]
+    keep = source[source.tripType.isin(["F", "N"])].merge(days, on=["vehID", "dayID"])
+    keep = keep[["vehID", "dayID", "tripID", "keyontime", "keyOffTime", "tripType"]]
+    shipped = pd.read_csv(MOVES_DIR / "samplevehicletrip.csv")
+    pd.testing.assert_frame_equal(
+        shipped.sort_values(["vehID", "dayID", "tripID"]).reset_index(drop=True),
+        keep.sort_values(["vehID", "dayID", "tripID"]).reset_index(drop=True),
+        check_dtype=False)
+
+
+def test_the_suite_reads_the_shipped_tables():
+    for name in [*UNCHANGED, "samplevehicletrip.csv"]:
+        assert (MOVES_DIR / name).is_file(), name
