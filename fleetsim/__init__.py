@@ -4,6 +4,7 @@ Public API: :func:`tank_vapor_generated`, :class:`Hyperbola`, :func:`load_scenar
 """
 
 import importlib
+import os
 
 __version__ = "0.1.0"
 
@@ -34,9 +35,14 @@ def run(scenario, out_dir=None, **options):
     whose tables (``vehicles``, ``vehicle_daily``, ``fleet_hourly``, ``curves``, ``fits``,
     ``comparison``, ``traces``) are pandas DataFrames read from the run's Parquet files."""
     from fleetsim.runner import run as _run
-    from fleetsim.scenario import load_scenario
+    from fleetsim.scenario import Scenario, load_scenario
 
-    if not hasattr(scenario, "groups"):
+    if not isinstance(scenario, Scenario):
+        if not isinstance(scenario, str | os.PathLike):
+            from fleetsim.errors import FleetsimInputError
+
+            raise FleetsimInputError(f"scenario: must be a Scenario (fleetsim.load_scenario) or "
+                                     f"the path of a scenario file, got {type(scenario).__name__}")
         scenario = load_scenario(scenario)
     return _run(scenario, out_dir, **options)
 

@@ -30,7 +30,7 @@ import numba
 import numpy as np
 import pandas as pd
 
-from fleetsim.errors import FleetsimInputError
+from fleetsim.errors import FleetsimInputError, describe_cell, input_file
 from fleetsim.fleet import block_draws, check_csv_rows
 from fleetsim.physics.trips import trip_step
 from fleetsim.scenario import WEEKDAYS
@@ -187,9 +187,7 @@ def read_trip_table(path: Path, key: str, groups: list[tuple[str, np.ndarray]],
         ``gi``, ``index`` (the vehicle within its group), ``start_h``, ``end_h``,
         ``duration_min``, ``day`` (0-based), sorted by vehicle and time.
     """
-    if not path.is_file():
-        raise FleetsimInputError(f"{key}: file not found: {path.name} (paths are relative to "
-                                 "the scenario file)")
+    path = input_file(key, path)
     check_csv_rows(path, key)
     df = pd.read_csv(path, index_col=False, dtype={"vehicle_id": str, "group": str},
                      keep_default_na=False, na_values=[""])
@@ -206,7 +204,7 @@ def read_trip_table(path: Path, key: str, groups: list[tuple[str, np.ndarray]],
 
     def bad(i, col, what):
         raise FleetsimInputError(f"{key}: {path.name}: row {i + 2} column {col}: {what}, got "
-                                 f"{str(df[col].iloc[i])!r}")
+                                 f"{describe_cell(df[col].iloc[i])}")
 
     values = {}
     for col in ("day", "start_min", "duration_min"):

@@ -45,6 +45,19 @@ def _on_sigterm(signum, frame):
     raise Terminated(signum)
 
 
+def _ignore_signals() -> None:
+    for s in (signal.SIGINT, signal.SIGTERM):
+        try:
+            signal.signal(s, signal.SIG_IGN)
+        except ValueError:  # not the main thread
+            return
+
+
+def _one_line(text) -> str:
+    """A path or message as one line: control characters (a newline in a file name) escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+
+
 class _OneLineWarnings:
     """``warnings.showwarning`` for the command line: one line per distinct message, once."""
 
@@ -379,9 +392,15 @@ def main(argv=None) -> int:
         print(f"fleetsim: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
+        # The run has cleaned up (with further signals ignored); the process is ending, so a
+        # third Ctrl-C must not turn this line into a traceback.
+        _ignore_signals()
         what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
-        print(f"fleetsim: {what}; the partial output was removed and any earlier run folder "
-              "is untouched", file=sys.stderr)
+        left = getattr(exc, "fleetsim_left", None)
+        done = (f"the partial output {_one_line(left)} could not be removed" if left else
+                "the partial output was removed")
+        print(f"fleetsim: {what}; {done} and any earlier run folder is untouched",
+              file=sys.stderr)
         return 128 + (exc.signum if isinstance(exc, Terminated) else signal.SIGINT)
     except OSError as exc:  # the file system said no: name the path it refused
         where = f"{exc.filename}: " if exc.filename else ""

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import errno
+import os
+import stat
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -70,6 +74,16 @@ def check_range(
     return arr
 
 
+def check_finite_sum(name: str, weights) -> None:
+    """Refuse weights whose sum overflows (1e308 + 1e308): shares of an infinite total are 0 or
+    NaN, and the error would surface later under another key."""
+    with np.errstate(over="ignore"):
+        total = float(np.sum(np.asarray(weights, dtype=float)))
+    if not np.isfinite(total):
+        raise FleetsimInputError(f"{name}: the weights must add up to a finite number (scale "
+                                 f"them down: only their ratios count), got a sum of {total:g}")
+
+
 def out_of_range(values, low=None, high=None, low_open=False, high_open=False) -> np.ndarray:
     """Mask of the values that are not finite or fall outside the range (the one range test)."""
     arr = np.asarray(values, dtype=float)
@@ -91,3 +105,62 @@ def describe_range(low=None, high=None, low_open=False, high_open=False) -> str:
     if high is not None:
         return f"a finite number {'<' if high_open else '<='} {high:g}"
     return "a finite number"
+
+
+def describe_cell(value) -> str:
+    """A table cell as a message shows it: an empty cell (read as missing) is told apart from a
+    cell that holds text such as ``NaN``."""
+    if value is None or (isinstance(value, float) and np.isnan(value)) or value is pd_na():
+        return "an empty cell"
+    return repr(str(value))
+
+
+def pd_na():
+    """pandas' missing-value marker, if pandas is loaded (this module must not import it)."""
+    import sys
+
+    pandas = sys.modules.get("pandas")
+    return getattr(pandas, "NA", None) if pandas is not None else None
+
+
+#: Said after "file not found" for a path written in a scenario or sweep file.
+RELATIVE_HINT = " (paths are relative to the scenario file)"
+
+
+def input_file(key: str, path, suffixes: tuple[str, ...] = (), *, written=None,
+               hint: str = "") -> Path:
+    """The path of a file the user gives, after checking that it is a readable regular file.
+
+    Each way it can fail gets its own reason in one line naming ``key``: a file of another kind
+    (by its name as written), missing, a link to nothing, a symlink loop, a folder, a named pipe,
+    a device or a socket, unreadable. ``written`` is how the user wrote it (default: ``path``);
+    ``hint`` follows "file not found".
+    Returns the resolved path.
+    """
+    path = Path(path)
+    shown = written if written is not None else str(path)
+    shown = "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(shown))
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise FleetsimInputError(f"{key}: must be a {' or '.join(suffixes)} file, got {shown!r}")
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            why = "is a symlink loop"
+        elif exc.errno == errno.ENOENT and os.path.islink(path):
+            why = "is a link to a file that does not exist"
+        elif exc.errno in (errno.ENOENT, errno.ENOTDIR):
+            raise FleetsimInputError(f"{key}: file not found: {shown}{hint}") from None
+        else:
+            why = f"cannot read it: {exc.strerror}"
+        raise FleetsimInputError(f"{key}: {shown}: {why}") from None
+    kinds = [(stat.S_ISDIR, "is a folder, not a file"),
+             (stat.S_ISFIFO, "is a named pipe (FIFO), not a file"),
+             (stat.S_ISCHR, "is a device, not a file"), (stat.S_ISBLK, "is a device, not a file"),
+             (stat.S_ISSOCK, "is a socket, not a file")]
+    for test, why in kinds:
+        if test(st.st_mode):
+            raise FleetsimInputError(f"{key}: {shown}: {why}")
+    if not os.access(path, os.R_OK):
+        raise FleetsimInputError(f"{key}: {shown}: cannot read it: permission denied")
+    return path.resolve()

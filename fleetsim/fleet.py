@@ -17,7 +17,13 @@ import numba
 import numpy as np
 import pandas as pd
 
-from fleetsim.errors import FleetsimInputError, describe_range, out_of_range
+from fleetsim.errors import (
+    FleetsimInputError,
+    check_finite_sum,
+    describe_cell,
+    describe_range,
+    out_of_range,
+)
 from fleetsim.scenario import (
     VEHICLE_ATTRIBUTES,
     Distribution,
@@ -241,13 +247,14 @@ def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             cell = df[col].iloc[row]
-            got = "an empty cell" if pd.isna(cell) else repr(str(cell))
+            got = describe_cell(cell)
             raise FleetsimInputError(
                 f"{key}: {path.name}: row {row + 2} column {col}: must be "
                 f"{describe_range(**bounds)}, got {got}")
         if col != "weight":
             check_plausible(f"{key}: {path.name}: column {col}", values, col)
         df[col] = values
+    check_finite_sum(f"{key}: {path.name}: column weight", df["weight"].to_numpy())
     if df["weight"].sum() <= 0:
         raise FleetsimInputError(f"{key}: {path.name}: weights must not all be 0")
     has = set(df.columns) | set(dict(group.attributes))
@@ -270,6 +277,11 @@ def check_csv_rows(path: Path, key: str) -> None:
         header = next(reader, None)
         if not header:
             raise FleetsimInputError(f"{key}: {path.name}: is empty (no header row)")
+        names = [h.strip() for h in header]
+        for name in names:
+            if names.count(name) > 1:
+                raise FleetsimInputError(f"{key}: {path.name}: column {name!r} appears "
+                                         f"{names.count(name)} times in the header; give it once")
         for row in reader:
             if row and len(row) != len(header):
                 raise FleetsimInputError(

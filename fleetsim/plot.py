@@ -16,6 +16,7 @@ import pyarrow.parquet as pq  # noqa: E402
 from matplotlib import transforms  # noqa: E402
 
 from fleetsim.errors import FleetsimInputError  # noqa: E402
+from fleetsim.io.folders import record_files  # noqa: E402
 
 STYLE = {
     "weighted": dict(color="tab:blue", lw=2, label="weighted vehicle curves (IV.a)"),
@@ -353,5 +354,14 @@ def plot_run(run_dir, names=None) -> list[Path]:
                        else _read_parquet) for t in needed}
     out = run_dir / "figures"
     out.mkdir(exist_ok=True)
-    return [out / f"{name}.png" for name in names
-            if FIGURES[name][1](tables, out / f"{name}.png")]
+    drawn = []
+    try:
+        for name in names:
+            if FIGURES[name][1](tables, out / f"{name}.png"):
+                drawn.append(out / f"{name}.png")
+    finally:
+        # A finished run folder lists what was drawn into it (its own figures must never make
+        # --force refuse it); a run's partial folder has no manifest yet: the run lists them.
+        record_files(run_dir, [out / f"{name}.png" for name in names
+                               if (out / f"{name}.png").is_file()])
+    return drawn

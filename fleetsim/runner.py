@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import platform
 import tempfile
 import time
@@ -32,6 +33,7 @@ from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
 from fleetsim.errors import FleetsimInputError, warn
 from fleetsim.fleet import FleetChunk, FleetPlan, plan_fleet
+from fleetsim.io.folders import hold_signals, note_left
 from fleetsim.io.schema import constant_text
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.plot_process import EARLY_FIGURES, FIGURE_NAMES, PlotProcess
@@ -299,6 +301,8 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
     RunResult
     """
     try:
+        check_api_arguments(scenario, out_dir, force=force, hourly_vehicles=hourly_vehicles,
+                            figures=figures, progress=progress)
         with plain_pages():
             return _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
                         progress, workers, scheduler, plotter)
@@ -306,6 +310,23 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
         if plotter is not None:  # taken over: a run that fails, even before it starts, stops it
             plotter.kill()
         raise
+
+
+def check_api_arguments(scenario, out_dir, **flags) -> None:
+    """Refuse, in the one input-error type naming the argument, what a caller from Python could
+    pass that the command line cannot: another object for the scenario or the folder, a string
+    for a switch (``force="no"`` is not true)."""
+    if not isinstance(scenario, Scenario):
+        raise FleetsimInputError(f"scenario: must be a Scenario (fleetsim.load_scenario), "
+                                 f"got {type(scenario).__name__}")
+    if out_dir is not None and not isinstance(out_dir, str | os.PathLike):
+        raise FleetsimInputError(f"out_dir: must be a path (str or os.PathLike) or None, "
+                                 f"got {type(out_dir).__name__} {out_dir!r}")
+    for name, value in flags.items():
+        optional = name in ("hourly_vehicles", "progress")
+        if not (isinstance(value, bool | np.bool_) or (optional and value is None)):
+            allowed = "True, False or None" if optional else "True or False"
+            raise FleetsimInputError(f"{name}: must be {allowed}, got {value!r}")
 
 
 def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures, progress,
@@ -380,10 +401,11 @@ def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
         manifest = _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline,
                              t_sim, time.perf_counter() - t0)
         path = writer.commit(manifest)
-    except BaseException:
-        if plotter is not None:
-            plotter.kill()
-        writer.abort()
+    except BaseException as exc:
+        with hold_signals(deliver=False):  # cleanup, once started, is not interrupted
+            if plotter is not None:
+                plotter.kill()
+            note_left(exc, writer.abort())
         raise
     return RunResult(path=path, scenario=scenario, summary=summary, _tmp=tmp)
 

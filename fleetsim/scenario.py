@@ -19,8 +19,17 @@ from typing import Any
 
 import numpy as np
 
-from fleetsim.errors import FleetsimInputError, describe_range, out_of_range, warn
+from fleetsim.errors import (
+    RELATIVE_HINT,
+    FleetsimInputError,
+    check_finite_sum,
+    describe_range,
+    input_file,
+    out_of_range,
+    warn,
+)
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
+from fleetsim.params.limits import MAX_CANISTER_G, MAX_TANK_GAL
 from fleetsim.params.wade_reddy import (
     ALTITUDE_PRESSURE_INHG,
     HIGH_ALTITUDE_PRESSURE_INHG,
@@ -44,10 +53,7 @@ DISTRIBUTIONS = {
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+$")
 
 #: Vehicle attributes a group may give as a number or a distribution: (low, high, low_open).
-#: Upper bounds are far past any vehicle (the largest truck tanks hold ~300 gal, canisters
-#: ~300 g) and keep the arithmetic finite: a 1e308 g canister is a typo, not a vehicle.
-MAX_TANK_GAL = 1000.0
-MAX_CANISTER_G = 10_000.0
+#: Upper bounds: :mod:`fleetsim.params.limits`.
 MAX_VEHICLES = 10**9  # ~80 GB of vehicle_daily for a 5-day run: beyond one run's reach
 VEHICLE_ATTRIBUTES: dict[str, tuple[float | None, float | None, bool]] = {
     "tank_gal": (0.0, None, True),
@@ -204,13 +210,19 @@ class _Table:
     def __init__(self, data: Any, path: str):
         if not isinstance(data, dict):
             raise FleetsimInputError(f"{path}: must be a table, got {type(data).__name__}")
-        self.data, self.path, self.used = data, path, set()
+        self.data, self.path, self.used, self.asked = data, path, set(), set()
 
     def key(self, name: str) -> str:
         return f"{self.path}.{name}" if self.path else name
 
     def has(self, name: str) -> bool:
+        self.asked.add(name)  # a key this table knows, even when it is absent
         return name in self.data
+
+    def expect(self, known) -> None:
+        """Reject at once any key not in ``known`` (every key this table can take), so that a
+        typo is named before an error it causes (``tank_gall``: "tank_gal required")."""
+        self._reject([name for name in self.data if name not in known], known)
 
     def raw(self, name: str, default=None):
         self.used.add(name)
@@ -261,13 +273,17 @@ class _Table:
 
     def finish(self) -> None:
         """Reject keys nobody asked for, with the nearest known key as a hint."""
-        for name in self.data:
-            if name not in self.used:
-                hint = difflib.get_close_matches(name, sorted(self.used), n=1)
-                suggestion = f" (did you mean {hint[0]!r}?)" if hint else ""
-                allowed = ", ".join(sorted(self.used))
-                raise FleetsimInputError(f"{self.key(name)}: unknown key{suggestion}; "
-                                         f"allowed here: {allowed}")
+        self._reject([name for name in self.data if name not in self.used],
+                     self.used | self.asked)
+
+    def _reject(self, unknown: list, known) -> None:
+        if unknown:
+            name = unknown[0]
+            hint = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
+            suggestion = f" (did you mean {hint[0]!r}?)" if hint else ""
+            allowed = ", ".join(sorted(known))
+            raise FleetsimInputError(f"{self.key(name)}: unknown key{suggestion}; "
+                                     f"allowed here: {allowed}")
 
 
 def check_number(key, value, low=None, high=None, low_open=False, high_open=False) -> float:
@@ -301,7 +317,13 @@ def attribute_bounds(name: str) -> dict:
 # Sections
 
 
+ENVIRONMENT_KEYS = ("ambient_f", "diurnal", "moves_zone", "pressure_inhg", "altitude",
+                    "tank_temperature")
+ACTIVITY_KEYS = ("trips", "source", "first_day", "purge_time_constant_min")
+
+
 def _environment(t: _Table) -> Environment:
+    t.expect(ENVIRONMENT_KEYS)
     if t.has("pressure_inhg") and t.has("altitude"):
         raise FleetsimInputError(f"{t.key('altitude')}: give pressure_inhg or altitude, not both")
     altitude = t.string("altitude", None, choices=tuple(ALTITUDE_PRESSURE_INHG))
@@ -416,6 +438,7 @@ def _attribute(key: str, value, name: str) -> Attribute:
                        for i, w in enumerate(weights))
             if sum(ws) <= 0:
                 raise FleetsimInputError(f"{key}.weights: must not all be 0")
+            check_finite_sum(f"{key}.weights", ws)
             params.append(("weights", ws))
     else:
         for p in DISTRIBUTIONS[dist]:
@@ -435,7 +458,16 @@ def _attribute(key: str, value, name: str) -> Attribute:
     return Distribution(dist, tuple(params), lo, hi)
 
 
+#: Every key a [[groups]] table can take, and every top-level table of a scenario file.
+GROUP_KEYS = ("name", "weight", "vehicles", "table", "tank_canister_correlation",
+              "published_curve", "published_capacity_g", "average_capacity_g", "moves_fleet",
+              *VEHICLE_ATTRIBUTES)
+TOP_KEYS = ("scenario", "environment", "fuel", "canister", "events", "activity", "groups",
+            "aggregate", "output", "analysis")
+
+
 def _group(t: _Table, base_dir: Path) -> Group:
+    t.expect(GROUP_KEYS)
     name = t.string("name", None)
     if name is None or not NAME_PATTERN.match(name):
         raise FleetsimInputError(f"{t.key('name')}: required, letters, digits, '-' and '_', "
@@ -448,13 +480,8 @@ def _group(t: _Table, base_dir: Path) -> Group:
     table = None
     if t.has("table"):
         rel = t.string("table")
-        table = (base_dir / rel).resolve()
-        if table.suffix.lower() not in TABLE_SUFFIXES:
-            raise FleetsimInputError(f"{t.key('table')}: must be a .csv or .parquet file, "
-                                     f"got {rel!r}")
-        if not table.is_file():
-            raise FleetsimInputError(f"{t.key('table')}: file not found: {rel} "
-                                     f"(paths are relative to the scenario file)")
+        table = input_file(t.key("table"), base_dir / rel, TABLE_SUFFIXES, written=rel,
+                           hint=RELATIVE_HINT)
     published = t.string("published_curve", None, choices=tuple(PUBLISHED_CURVES))
     published_capacity = t.number("published_capacity_g", None, low=0.0, low_open=True)
     average_capacity = t.number("average_capacity_g", None, low=0.0, low_open=True)
@@ -523,18 +550,15 @@ ACTIVITY_SOURCES = ("moves-sample",)
 
 
 def _activity(t: _Table, base_dir: Path) -> Activity:
+    t.expect(ACTIVITY_KEYS)
     if t.has("trips") == t.has("source"):
         raise FleetsimInputError("activity.trips: give exactly one of trips (a trip table) or "
                                  "source = 'moves-sample'")
     trips = None
     if t.has("trips"):
         rel = t.string("trips")
-        trips = (base_dir / rel).resolve()
-        if trips.suffix.lower() != ".csv":
-            raise FleetsimInputError(f"activity.trips: must be a .csv file, got {rel!r}")
-        if not trips.is_file():
-            raise FleetsimInputError(f"activity.trips: file not found: {rel} (paths are "
-                                     "relative to the scenario file)")
+        trips = input_file("activity.trips", base_dir / rel, (".csv",), written=rel,
+                           hint=RELATIVE_HINT)
     source = t.string("source", None, choices=ACTIVITY_SOURCES)
     first_day = t.string("first_day", "monday", choices=WEEKDAYS)
     tau = t.number("purge_time_constant_min", DEFAULT_PURGE_TIME_CONSTANT_MIN, low=0.0,
@@ -559,6 +583,7 @@ def read_toml(text: str, what: str) -> dict:
 def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path(".")) -> Scenario:
     """Validate a scenario given as parsed TOML data; ``source_text`` is what gets hashed."""
     top = _Table(data, "")
+    top.expect(TOP_KEYS)
     s = _Table(top.raw("scenario", {}), "scenario")
     name = s.string("name", None)
     if name is None or not NAME_PATTERN.match(name):
@@ -605,6 +630,7 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
         raise FleetsimInputError("groups: the fleet is empty; give at least one [[groups]] table")
     groups = tuple(_group(_Table(g, f"groups[{i}]"), base_dir)
                    for i, g in enumerate(raw_groups))
+    check_finite_sum("groups[*].weight", [g.weight for g in groups])
     groups = _expand_moves_fleets(groups, seed)
     seen = set()
     for i, g in enumerate(groups):
@@ -648,11 +674,9 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
 
 def load_scenario(path) -> Scenario:
     """Read and validate a scenario file; vehicle tables are checked when the fleet is built."""
-    path = Path(path)
+    path = input_file("scenario", path)
     try:
         text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise FleetsimInputError(f"scenario: file not found: {path}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise FleetsimInputError(f"scenario: cannot read {path}: {exc}") from None
     scenario = parse_scenario(text, base_dir=path.resolve().parent)

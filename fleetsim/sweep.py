@@ -35,7 +35,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from fleetsim.errors import FleetsimInputError
+from fleetsim.errors import RELATIVE_HINT, FleetsimInputError, input_file
+from fleetsim.io.folders import note_left
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.scenario import NAME_PATTERN, _Table, read_toml, scenario_from_data
 
@@ -104,9 +105,8 @@ def load_sweep(path) -> tuple[str, Path, list[dict], dict, str, str]:
     base = s.string("base", None)
     if base is None:
         raise FleetsimInputError("sweep.base: required, the base scenario file")
-    base_path = (path.parent / base).resolve()
-    if not base_path.is_file():
-        raise FleetsimInputError(f"sweep.base: file not found: {base}")
+    base_path = input_file("sweep.base", path.parent / base, written=base,
+                           hint=RELATIVE_HINT)
     mode = s.string("mode", "grid", choices=("grid", "list"))
     s.string("description", "")
     s.finish()
@@ -206,7 +206,7 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
                        writer.tmp / "summary.parquet")
         path = writer.commit({"sweep": str(sweep_path), "points": len(points),
                               "engine": engine or "scenario's"})
-    except BaseException:
-        writer.abort()
+    except BaseException as exc:
+        note_left(exc, writer.abort())
         raise
     return SweepResult(path, summary)

@@ -219,16 +219,21 @@ def test_sigterm_removes_the_partial_folder_and_keeps_the_old_run(tmp_path):
     assert tree(out) == before
 
 
-def test_after_sigkill_the_next_run_removes_the_dead_partial(tmp_path):
+def test_after_sigkill_the_next_run_into_that_target_removes_the_dead_partial(tmp_path):
     out, before, proc = _forced_run_in_progress(tmp_path)
     proc.kill()
     proc.wait(timeout=30)
     assert leftovers(tmp_path), "SIGKILL cannot be caught: the partial folder stays"
+    assert [p.name for p in tmp_path.iterdir() if p.name.endswith(".lock")] == []
     assert tree(out) == before
+    # Another target in the same parent leaves it alone: only the run into it may remove it.
     assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / "next"),
                  "--no-figures"]) == 0
+    assert leftovers(tmp_path)
+    assert main(["run", str(small(tmp_path)), "--out", str(out), "--force",
+                 "--no-figures"]) == 0
     assert leftovers(tmp_path) == []
-    assert tree(out) == before
+    assert_complete(out)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -312,6 +317,10 @@ def test_numeric_table_ids_stay_numbers_and_sampled_groups_keep_numbering(tmp_pa
     (("vehicles = 1\nheadspace_gal = 10.5\ncanister_g = 80.0", "vehicles = 200\n"
       'headspace_gal = 10.5\ncanister_g = { dist = "normal", mean = 5.0, sd = 50.0 }'),
      "groups[0].canister_g"),
+    (("canister_g = 80.0\n", "canister_g = 80.0\nweight = 1e308\n[[groups]]\nname = \"h\"\n"
+      "vehicles = 1\nweight = 1e308\nheadspace_gal = 10.5\ncanister_g = 80.0\n"), "weight"),
+    (("canister_g = 80.0", 'canister_g = { dist = "empirical", values = [60.0, 80.0], '
+      "weights = [1e308, 1e308] }"), "groups[0].canister_g.weights"),
 ])
 def test_absurd_values_are_one_keyed_line_in_validate_and_run(tmp_path, capsys, change, key):
     text = scenario_text(name="absurd")
@@ -444,19 +453,77 @@ def test_every_csv_column_reads_back_as_numbers(tmp_path):
     assert "np." not in text
 
 
-def test_partial_folders_of_dead_runs_are_swept_whatever_their_suffix(tmp_path):
-    """The first wave named partials ``.NAME.partial-PID``; this one adds a random suffix."""
+def test_user_folders_with_leftover_like_names_are_never_touched(tmp_path):
+    """Only what fleetsim can prove it made (its marker inside, the exact name for the target
+    being written, a dead owner) is removed or restored; a user's dotted folders never are."""
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
-    old_style = tmp_path / f".x.partial-{dead.pid}"
-    new_style = tmp_path / f".y.partial-{dead.pid}-0123abcd"
-    mine = tmp_path / f".z.partial-{os.getpid()}-0123abcd"  # a live process's: kept
-    for folder in (old_style, new_style, mine):
-        (folder / "sub").mkdir(parents=True)
-        (folder / "sub" / "big.parquet").write_bytes(b"x" * 1000)
+    users = [".data.old-20240101", ".thesis.partial-20240315", f".notes.old-{dead.pid}",
+             f".run.partial-{dead.pid}", f".run.partial-{dead.pid}-0123abcd",
+             f".run.old-{dead.pid}-0123abcd", f".x.partial-{dead.pid}-0123abcd"]
+    for name in users:
+        (tmp_path / name / "sub").mkdir(parents=True)
+        (tmp_path / name / "sub" / "draft.tex").write_text(name)
+    # A forged marker that names another target, and a file with a leftover name.
+    (tmp_path / ".run.partial-1-00000000").mkdir()
+    (tmp_path / ".run.partial-1-00000000" / ".fleetsim-partial.json").write_text(json.dumps(
+        {"target": str(tmp_path / "other"), "pid": 1, "token": "00000000"}))
+    (tmp_path / ".bashrc.old-20240101").write_text("alias ll='ls -l'\n")
+    before = tree(tmp_path)
+    for out in ("run", "notes", "data", "thesis", "x"):
+        assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / out),
+                     "--no-figures"]) == 0
+    after = tree(tmp_path)
+    assert {k: v for k, v in after.items() if k in before} == before
+    assert not (tmp_path / "bashrc").exists()
+    rec = tmp_path / "rec.csv"
+    rec.write_text("time_h,temp_f,breakthrough_g\n0,70,0\n1,80,0\n2,90,1\n3,95,3\n")
+    assert main(["reconstruct", str(rec), "--rvp-psi", "9", "--headspace-gal", "10",
+                 "--canister-g", "100", "--out", str(tmp_path / ".bashrc")]) == 0
+    assert (tmp_path / ".bashrc.old-20240101").read_text() == "alias ll='ls -l'\n"
+    assert not (tmp_path / "bashrc").exists()
+
+
+def test_a_dead_runs_marked_partial_is_removed_by_the_next_run_into_its_target(tmp_path):
+    from fleetsim.io.folders import PartialFolder
+
+    dead = PartialFolder(tmp_path / "run")  # as a run killed by SIGKILL leaves it
+    (dead.path / "vehicles.parquet").write_bytes(b"x" * 100)
+    dead.release()  # the kernel drops the lock of a dead process
     assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / "run"),
                  "--no-figures"]) == 0
-    assert not old_style.exists() and not new_style.exists() and mine.exists()
+    assert not dead.path.exists()
+    assert leftovers(tmp_path) == []
+
+
+def test_a_live_partial_refuses_a_second_run_into_its_target(tmp_path, capsys):
+    from fleetsim.io.folders import PartialFolder
+
+    live = PartialFolder(tmp_path / "run")
+    try:
+        assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / "run"),
+                     "--no-figures"]) == 2
+        one_error_line(capsys.readouterr().err, "another run")
+        assert live.path.is_dir() and not (tmp_path / "run").exists()
+    finally:
+        live.remove()
+    assert leftovers(tmp_path) == []
+
+
+def test_no_lock_file_is_made_and_a_users_lock_file_or_link_is_untouched(tmp_path):
+    thesis = tmp_path / "thesis.txt"
+    thesis.write_text("chapter 1")
+    (tmp_path / ".run.lock").symlink_to(thesis)
+    (tmp_path / ".other.lock").write_text("mine")
+    before = tree(tmp_path)
+    for out in ("run", "other"):
+        assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / out),
+                     "--no-figures"]) == 0
+    assert thesis.read_text() == "chapter 1"
+    assert (tmp_path / ".run.lock").is_symlink() and (tmp_path / ".other.lock").exists()
+    assert {k: v for k, v in tree(tmp_path).items() if k in before} == before
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == [
+        ".other.lock", ".run.lock"]
 
 
 def test_the_command_keeps_its_status_and_output_and_skips_the_last_collections(tmp_path):
@@ -540,3 +607,187 @@ def test_the_command_freezes_what_its_imports_made_before_it_runs(tmp_path):
         assert done.stdout.splitlines() == [f"frozen at run {frozen} collector on True"], \
             done.stderr
         assert done.returncode == 128 + signal.SIGINT
+
+
+# ------------------------------------------------------------------------------------------------
+# --force replaces a run folder only as fleetsim wrote it
+
+
+def _run_folder(tmp_path, figures=False) -> tuple[Path, Path]:
+    scenario = small(tmp_path)
+    out = tmp_path / "run"
+    args = ["run", str(scenario), "--out", str(out)] + ([] if figures else ["--no-figures"])
+    assert main(args) == 0
+    return scenario, out
+
+
+@pytest.mark.parametrize("edit", ["append", "same-size", "truncate"])
+def test_force_refuses_a_run_folder_whose_files_were_edited(tmp_path, capsys, edit):
+    scenario, out = _run_folder(tmp_path)
+    target = out / "cumtvvcoeffs.csv"
+    text = target.read_bytes()
+    target.write_bytes({"append": text + b"# my note\n",
+                        "same-size": text[:-2] + b"9\n",
+                        "truncate": text[:10]}[edit])
+    before = tree(out)
+    assert main(["run", str(scenario), "--out", str(out), "--force", "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "--out")
+    assert "cumtvvcoeffs.csv" in err
+    assert tree(out) == before
+
+
+def test_force_refuses_a_forged_manifest_listing_a_users_file(tmp_path, capsys):
+    scenario, out = _run_folder(tmp_path)
+    (out / "thesis.tex").write_text("\\chapter{Results}")
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["files_sha256"]["thesis.tex"] = "0" * 64
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    assert main(["run", str(scenario), "--out", str(out), "--force", "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "--out")
+    assert "thesis.tex" in err
+    assert (out / "thesis.tex").read_text() == "\\chapter{Results}"
+
+
+def test_force_refuses_a_listed_file_replaced_by_a_link(tmp_path, capsys):
+    scenario, out = _run_folder(tmp_path)
+    mine = tmp_path / "mine.csv"
+    (out / "cumtvvcoeffs.csv").rename(mine)
+    (out / "cumtvvcoeffs.csv").symlink_to(mine)
+    assert main(["run", str(scenario), "--out", str(out), "--force", "--no-figures"]) == 2
+    one_error_line(capsys.readouterr().err, "cumtvvcoeffs.csv")
+    assert mine.is_file()
+
+
+def test_plot_lists_what_it_draws_so_force_still_replaces_the_folder(tmp_path, capsys):
+    scenario, out = _run_folder(tmp_path)  # no figures: plot adds them all
+    assert main(["plot", str(out)]) == 0
+    capsys.readouterr()
+    assert list((out / "figures").glob("*.png"))
+    assert_complete(out)
+    assert not_a_run_folder(out) is None
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
+    assert main(["run", str(scenario), "--out", str(out), "--force", "--no-figures"]) == 0
+    assert_complete(out)
+
+
+# ------------------------------------------------------------------------------------------------
+# Signals during cleanup
+
+
+@pytest.mark.parametrize("second", [(signal.SIGINT, 0.01), (signal.SIGINT, 0.05),
+                                    (signal.SIGTERM, 0.02), (signal.SIGINT, 0.1)])
+def test_a_second_signal_during_cleanup_is_ignored_until_it_is_done(tmp_path, second):
+    out, before, proc = _forced_run_in_progress(tmp_path)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(second[1])
+    with __import__("contextlib").suppress(ProcessLookupError):
+        proc.send_signal(second[0])
+        time.sleep(0.01)
+        proc.send_signal(second[0])
+    code = proc.wait(timeout=60)
+    _, err = proc.communicate()
+    assert code in (130, 143), (code, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert "removed" in lines[0]
+    assert leftovers(tmp_path) == []
+    assert tree(out) == before
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda p: fleetsim.run({"scenario": {"name": "x"}}), "scenario"),
+    (lambda p: fleetsim.run(42), "scenario"),
+    (lambda p: fleetsim.run(fleetsim.load_scenario(small(p)), out_dir=123), "out_dir"),
+    (lambda p: fleetsim.run(fleetsim.load_scenario(small(p)), p / "o", force="no"), "force"),
+    (lambda p: fleetsim.run(fleetsim.load_scenario(small(p)), p / "o", figures=1), "figures"),
+    (lambda p: fleetsim.run(fleetsim.load_scenario(small(p)), p / "o",
+                            hourly_vehicles="yes"), "hourly_vehicles"),
+])
+def test_run_api_refuses_wrong_types_naming_the_argument(tmp_path, call, name):
+    with pytest.raises(FleetsimInputError, match=rf"^{name}: "):
+        call(tmp_path)
+    assert not (tmp_path / "o").exists()
+
+
+def test_table_weights_whose_sum_overflows_name_the_weight_column(tmp_path, capsys):
+    path = _table_scenario(tmp_path, "weight,canister_g,headspace_gal\n1e308,80,10\n1e308,90,10\n")
+    for args in (["validate", str(path)], ["run", str(path), "--out", str(tmp_path / "o")]):
+        assert main(args) == 2
+        one_error_line(capsys.readouterr().err, "column weight")
+    assert not (tmp_path / "o").exists()
+
+
+def _make_odd_file(tmp_path, kind) -> str:
+    """A table path of a kind that is not a readable regular file: (name in the scenario)."""
+    name = f"{kind}.csv"
+    target = tmp_path / name
+    if kind == "loop":
+        (tmp_path / "loop-b.csv").symlink_to(target)
+        target.symlink_to(tmp_path / "loop-b.csv")
+    elif kind == "folder":
+        target.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(target)
+    elif kind == "device":
+        target.symlink_to("/dev/zero")
+    elif kind == "dangling":
+        target.symlink_to(tmp_path / "gone.csv")
+    return name
+
+
+@pytest.mark.parametrize("kind, why", [
+    ("loop", "symlink loop"), ("folder", "is a folder"), ("fifo", "named pipe"),
+    ("device", "is a device"), ("dangling", "link to a file that does not exist"),
+    ("missing", "file not found"),
+])
+@pytest.mark.parametrize("where", ["table", "trips"])
+def test_table_and_trip_files_that_are_not_files_get_their_reason(tmp_path, capsys, kind, why,
+                                                                   where):
+    name = _make_odd_file(tmp_path, kind)
+    if where == "table":
+        groups = f'[[groups]]\nname = "m"\ntable = "{name}"\n'
+        path = tmp_path / "t.toml"
+        path.write_text(scenario_text(groups, name="t", days=1))
+    else:
+        path = tmp_path / "t.toml"
+        path.write_text(scenario_text(name="t", days=1, extra=f'[activity]\ntrips = "{name}"\n'))
+    for args in (["validate", str(path)], ["run", str(path), "--out", str(tmp_path / "o")]):
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        one_error_line(err, why)
+        assert name in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_record_that_is_a_folder_or_loop_is_named_so(tmp_path, capsys):
+    for kind, why in (("folder", "is a folder"), ("loop", "symlink loop")):
+        name = _make_odd_file(tmp_path, kind)
+        assert main(["reconstruct", str(tmp_path / name), "--rvp-psi", "9", "--headspace-gal",
+                     "10", "--canister-g", "100"]) == 2
+        one_error_line(capsys.readouterr().err, why)
+
+
+def test_a_duplicated_header_column_is_named_as_itself(tmp_path, capsys):
+    path = _table_scenario(tmp_path, "canister_g,headspace_gal,headspace_gal\n80,10,10\n")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "'headspace_gal' appears 2 times")
+    assert "headspace_gal.1" not in err
+
+
+def test_empty_and_nan_cells_are_told_apart(tmp_path, capsys):
+    path = _table_scenario(tmp_path, "canister_g,headspace_gal\n80,\n90,NaN\n")
+    assert main(["validate", str(path)]) == 2
+    one_error_line(capsys.readouterr().err, "row 2 column headspace_gal")
+    path = _table_scenario(tmp_path, "canister_g,headspace_gal\n80,10\n90,NaN\n")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "row 3 column headspace_gal")
+    assert "'NaN'" in err and "empty" not in err
+    rec = tmp_path / "r.csv"
+    rec.write_text("time_h,temp_f,breakthrough_g\n0,70,\n1,80,0\n")
+    assert main(["reconstruct", str(rec), "--rvp-psi", "9", "--headspace-gal", "10",
+                 "--canister-g", "100"]) == 2
+    assert "an empty cell" in capsys.readouterr().err

@@ -8,6 +8,7 @@ import pytest
 
 from fleetsim import FleetsimInputError, load_scenario
 from fleetsim.cli import main
+from fleetsim.scenario import parse_scenario
 
 from .conftest import SCENARIOS, scenario_text
 
@@ -169,3 +170,25 @@ def test_parquet_vehicle_table_runs_like_csv(tmp_path, write_scenario):
     pd.testing.assert_frame_equal(a, b)
     assert results[0].vehicles.weight.tolist() == [0.25, 0.5, 0.25]
     assert results[0].vehicles.headspace_gal.tolist() == pytest.approx([7.2, 11.46, 24.0])
+
+
+@pytest.mark.parametrize("change, key, hint, listed", [
+    (("[fuel]", "[activty]\nsource = \"moves-sample\"\n[fuel]"), "activty", "activity",
+     ["activity", "groups", "analysis"]),
+    (("canister_g = 80.0", "canister_g = 80.0\ntank_gall = 12.0"), "groups[0].tank_gall",
+     "tank_gal", ["tank_gal", "moves_fleet", "published_curve", "vehicles"]),
+    (("canister_g = 80.0", "canister_g = 80.0\nmoves_fleat = 3"), "groups[0].moves_fleat",
+     "moves_fleet", ["tank_gal", "moves_fleet", "table"]),
+    (("diurnal =", "moves_zonee = 1\ndiurnal ="), "environment.moves_zonee", "moves_zone",
+     ["ambient_f", "altitude", "pressure_inhg"]),
+])
+def test_unknown_keys_get_the_hint_and_every_allowed_key(change, key, hint, listed):
+    text = scenario_text()
+    assert change[0] in text
+    # The group has no tank_gal: the typo must be named, not the "tank_gal required" it causes.
+    text = text.replace(*change).replace("headspace_gal = 10.5\n", "")
+    with pytest.raises(FleetsimInputError) as err:
+        parse_scenario(text)
+    message = str(err.value)
+    assert message.startswith(f"{key}: unknown key (did you mean {hint!r}?)"), message
+    assert all(k in message.split("allowed here:")[1] for k in listed), message

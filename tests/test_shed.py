@@ -76,3 +76,19 @@ def test_cli_bad_record(tmp_path, capsys):
                  "--canister-g", "120"]) == 2
     assert "missing column 'temp_f'" in capsys.readouterr().err
     assert not (tmp_path / "bad-tvg-tvv").exists()
+
+
+@pytest.mark.parametrize("option, value", [
+    ("--headspace-gal", "0"), ("--headspace-gal", "-3"), ("--headspace-gal", "nan"),
+    ("--canister-g", "0"), ("--canister-g", "-1"), ("--canister-g", "1e308"),
+    ("--rvp-psi", "0"), ("--headspace-gal", "inf"),
+])
+def test_cli_refuses_sizes_the_scenario_refuses(tmp_path, capsys, option, value):
+    rec = synthetic_record(0.6, 120.0, backpurge=0.0)
+    path = tmp_path / "r.csv"
+    rec.to_csv(path, index=False)
+    args = {"--rvp-psi": "9", "--headspace-gal": "10.5", "--canister-g": "120", option: value}
+    assert main(["reconstruct", str(path), *[x for kv in args.items() for x in kv]]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and option in err, err
+    assert not (tmp_path / "r-tvg-tvv").exists()

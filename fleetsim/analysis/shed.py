@@ -19,10 +19,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fleetsim.errors import FleetsimInputError, check_range
+from fleetsim.errors import FleetsimInputError, check_range, describe_cell, input_file
 from fleetsim.fleet import check_csv_rows
+from fleetsim.io.folders import note_left
 from fleetsim.io.writer import RunWriter, check_target
-from fleetsim.physics.vapor import tank_vapor_generated
+from fleetsim.params.limits import MAX_CANISTER_G, MAX_TANK_GAL
+from fleetsim.physics.vapor import PRESSURE_RANGE_INHG, RVP_RANGE_PSI, tank_vapor_generated
 
 BREAKTHROUGH_SHARE = 0.02
 RECORD_COLUMNS = ("time_h", "temp_f", "breakthrough_g")
@@ -87,7 +89,14 @@ def reconstruct(time_h, temp_f, breakthrough_g, *, rvp_psi: float, headspace_gal
     t = check_range("time_h", time_h)
     temp = check_range("temp_f", temp_f, low=-40.0, high=140.0)
     b = check_range("breakthrough_g", breakthrough_g, low=0.0)
-    check_range("canister_g", canister_g, low=0.0, low_open=True)
+    check_range("canister_g (--canister-g)", canister_g, low=0.0, low_open=True,
+                high=MAX_CANISTER_G)
+    check_range("headspace_gal (--headspace-gal)", headspace_gal, low=0.0, low_open=True,
+                high=MAX_TANK_GAL)
+    check_range("rvp_psi (--rvp-psi)", rvp_psi, low=RVP_RANGE_PSI[0], high=RVP_RANGE_PSI[1])
+    check_range("ethanol_pct (--ethanol-pct)", ethanol_pct, low=0.0, high=100.0)
+    check_range("pressure_inhg (--pressure-inhg)", pressure_inhg, low=PRESSURE_RANGE_INHG[0],
+                high=PRESSURE_RANGE_INHG[1])
     if len(t) < 2 or np.any(np.diff(t) <= 0):
         row = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1 if len(t) >= 2 else 0
         raise FleetsimInputError(f"time_h: must increase from row to row (at least 2 rows); "
@@ -116,6 +125,7 @@ def reconstruct(time_h, temp_f, breakthrough_g, *, rvp_psi: float, headspace_gal
 
 
 def read_record(path: Path) -> pd.DataFrame:
+    path = input_file("RECORD", path)
     try:
         check_csv_rows(path, "RECORD")
         df = pd.read_csv(path, index_col=False, keep_default_na=False, na_values=[""])
@@ -134,7 +144,7 @@ def read_record(path: Path) -> pd.DataFrame:
         bad = np.flatnonzero(values.isna().to_numpy())
         if len(bad):
             raise FleetsimInputError(f"RECORD: {path.name}: row {bad[0] + 2} column {c}: must be "
-                                     f"a number, got {str(df[c].iloc[bad[0]])!r}")
+                                     f"a number, got {describe_cell(df[c].iloc[bad[0]])}")
         df[c] = values.astype(float)
     return df
 
@@ -154,8 +164,8 @@ def reconstruct_file(record, *, out=None, force: bool = False, **test) -> ShedRe
                               "breakthrough_point_g": result.breakthrough_point_g,
                               "fraction_2pct": result.fraction_2pct, "onset_g": result.onset_g,
                               "capacity_fraction": result.capacity_fraction})
-    except BaseException:
-        writer.abort()
+    except BaseException as exc:
+        note_left(exc, writer.abort())
         raise
     return ShedResult(result.points, result.canister_g, result.breakthrough_point_g,
                       result.onset_g, path)

@@ -6,10 +6,8 @@ only if it is a fleetsim run folder (the rules live in :mod:`fleetsim.io.folders
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
-import shutil
 import uuid
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
@@ -21,13 +19,13 @@ from fleetsim import __version__
 from fleetsim.io import schema as sch
 from fleetsim.io.folders import (
     MANIFEST,
-    TargetLock,
+    PartialFolder,
     check_target,
+    hold_signals,
     make_parents,
     move_into_place,
-    partial_name,
     remove_empty,
-    sweep_leftovers,
+    sha256_file,
 )
 
 __all__ = ["RunWriter", "check_target", "table_files", "write_part"]
@@ -49,16 +47,14 @@ class RunWriter:
         self.force = force
         check_target(self.out_dir, force, protect)
         self.created = make_parents(self.out_dir.parent)
-        self.lock = None
+        self.partial = None
         try:
-            self.lock = TargetLock(self.out_dir)
+            self.partial = PartialFolder(self.out_dir)  # locked: no other run writes this target
             check_target(self.out_dir, force, protect)  # again, now that no run can change it
-            sweep_leftovers(self.out_dir.parent)
-            self.tmp = partial_name(self.out_dir)
-            self.tmp.mkdir()
         except BaseException:
             self._release()
             raise
+        self.tmp = self.partial.path
         self.sha = scenario_sha256
         # The streamed tables belong to the I/O thread: it lays out their rows (when given a
         # function), converts, encodes and writes the row groups, closes the files and hashes
@@ -122,10 +118,10 @@ class RunWriter:
                 writer.write_table(pa.concat_tables(pending), ROW_GROUP_ROWS)
             writer.close()
             path = self.path(f"{table}.parquet")
-            self.hashes[path] = _sha256(path)
+            self.hashes[path] = sha256_file(path)
 
     def _hash_soon(self, path: Path) -> None:
-        self.hashes[path] = self.io.submit(_sha256, path)
+        self.hashes[path] = self.io.submit(sha256_file, path)
 
     def write(self, table: str, data) -> None:
         """Write a whole (small) table in one go, on this thread: the file is whole on disk when
@@ -159,17 +155,21 @@ class RunWriter:
     def commit(self, manifest: dict) -> Path:
         """Close everything, write the manifest with file hashes, and move the folder into place."""
         self.close_streams()
-        files = {}
+        self.partial.unmark()
+        files, sizes = {}, {}
         for p in sorted(self.tmp.rglob("*")):
             if p.is_file():
                 done = self.hashes.get(p)
                 if isinstance(done, Future):
                     done = done.result()
-                files[str(p.relative_to(self.tmp))] = done or _sha256(p)
+                rel = str(p.relative_to(self.tmp))
+                files[rel] = done or sha256_file(p)
+                sizes[rel] = p.stat().st_size
         self._stop_io()
-        # Every folder fleetsim writes (run, sweep, reconstruct) says so: --force may replace it.
+        # Every folder fleetsim writes (run, sweep, reconstruct) says so, with each file's hash
+        # and size: --force may replace it only while every file is as written.
         manifest = {"fleetsim_version": __version__, **manifest, "row_counts": self.rows,
-                    "files_sha256": files}
+                    "files_sha256": files, "files_bytes": sizes}
         (self.tmp / MANIFEST).write_text(json.dumps(manifest, indent=2, default=str) + "\n")
         move_into_place(self.tmp, self.out_dir, self.force)
         self.created = []  # they hold the run now
@@ -182,23 +182,28 @@ class RunWriter:
         self.hashes.clear()
 
     def _release(self) -> None:
-        if self.lock is not None:
-            self.lock.release()
-            self.lock = None
+        if self.partial is not None:
+            self.partial.release()
+            self.partial = None
         remove_empty(self.created)
 
-    def abort(self) -> None:
-        # First the I/O thread: no write may still be under way on a file closed or removed.
-        self._stop_io()  # also: no thread may still read a file of the folder being removed
-        for writer in self.streams.values():
-            try:
-                writer.close()
-            except Exception:  # noqa: BLE001 - best effort while unwinding another error
-                pass
-        self.streams.clear()
-        self.pending.clear()
-        shutil.rmtree(self.tmp, ignore_errors=True)
-        self._release()
+    def abort(self) -> Path | None:
+        """Remove the partial folder, with SIGINT and SIGTERM ignored until it is done; returns
+        the folder if it could not be removed (else None). Called while unwinding an error."""
+        with hold_signals(deliver=False):
+            # First the I/O thread: no write may still be under way on a file closed or
+            # removed, and no thread may still read a file of the folder being removed.
+            self._stop_io()
+            for writer in self.streams.values():
+                try:
+                    writer.close()
+                except Exception:  # noqa: BLE001 - best effort while unwinding another error
+                    pass
+            self.streams.clear()
+            self.pending.clear()
+            left = None if self.partial is None or self.partial.remove() else self.tmp
+            self._release()
+        return left
 
 
 def write_part(folder: Path, table: str, name: str, data, scenario_sha256: str) -> Path:
@@ -227,11 +232,3 @@ def table_files(folder: Path, table: str) -> list[Path]:
     if single.is_file():
         return [single]
     return sorted((Path(folder) / table).glob("*.parquet"))
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
