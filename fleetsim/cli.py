@@ -389,7 +389,7 @@ def main(argv=None) -> int:
             warnings.showwarning = _OneLineWarnings()
             return args.func(args)
     except FleetsimInputError as exc:
-        print(f"fleetsim: error: {exc}", file=sys.stderr)
+        print(f"fleetsim: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
         # The run has cleaned up (with further signals ignored); the process is ending, so a
@@ -404,7 +404,8 @@ def main(argv=None) -> int:
         return 128 + (exc.signum if isinstance(exc, Terminated) else signal.SIGINT)
     except OSError as exc:  # the file system said no: name the path it refused
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"fleetsim: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        print(f"fleetsim: error: {_one_line(where)}{_one_line(exc.strerror or exc)}",
+              file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 - a bug, but still no traceback for the user
         if os.environ.get("FLEETSIM_DEBUG"):

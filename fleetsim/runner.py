@@ -406,6 +406,8 @@ def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
             if plotter is not None:
                 plotter.kill()
             note_left(exc, writer.abort())
+        if isinstance(exc, OSError):
+            raise writer.os_error(exc) from None
         raise
     return RunResult(path=path, scenario=scenario, summary=summary, _tmp=tmp)
 

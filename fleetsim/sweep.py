@@ -26,6 +26,7 @@ from __future__ import annotations
 import copy
 import itertools
 import json
+import math
 import re
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
@@ -121,6 +122,8 @@ def load_sweep(path) -> tuple[str, Path, list[dict], dict, str, str]:
         for key, values in grid.items():
             if not isinstance(values, list) or not values:
                 raise FleetsimInputError(f"grid.{key!r}: must be a non-empty list of values")
+        sizes = [len(v) for v in grid.values()]
+        check_point_count("grid", math.prod(sizes), " × ".join(map(str, sizes)))
         keys = list(grid)
         points = [dict(zip(keys, combo)) for combo in itertools.product(*grid.values())]
     else:
@@ -128,9 +131,21 @@ def load_sweep(path) -> tuple[str, Path, list[dict], dict, str, str]:
         if not isinstance(raw, list) or not raw or not all(isinstance(p, dict) for p in raw):
             raise FleetsimInputError("points: required in list mode, an array of [[points]] "
                                      "tables")
+        check_point_count("points", len(raw), "[[points]] tables")
         points = raw
     top.finish()
     return name, base_path, points, fixed, base_path.read_text(encoding="utf-8"), text
+
+
+#: The most points one sweep may run: each is a run folder of its own. Counted from the grid's
+#: list lengths before any point is made, so a huge grid is refused at once.
+MAX_POINTS = 1000
+
+
+def check_point_count(key: str, n: int, how: str) -> None:
+    if n > MAX_POINTS:
+        raise FleetsimInputError(f"{key}: {n:,} points ({how}); a sweep runs at most "
+                                 f"{MAX_POINTS:,} points: split it into several sweeps")
 
 
 def point_scenarios(sweep_path):
@@ -208,5 +223,7 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
                               "engine": engine or "scenario's"})
     except BaseException as exc:
         note_left(exc, writer.abort())
+        if isinstance(exc, OSError):
+            raise writer.os_error(exc) from None
         raise
     return SweepResult(path, summary)

@@ -791,3 +791,47 @@ def test_empty_and_nan_cells_are_told_apart(tmp_path, capsys):
     assert main(["reconstruct", str(rec), "--rvp-psi", "9", "--headspace-gal", "10",
                  "--canister-g", "100"]) == 2
     assert "an empty cell" in capsys.readouterr().err
+
+
+def test_a_read_only_file_system_names_out(tmp_path, capsys, monkeypatch):
+    import errno
+
+    real = Path.mkdir
+
+    def refuse(self, *a, **k):
+        if ".partial-" in self.name:
+            raise OSError(errno.EROFS, "Read-only file system", str(self))
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(Path, "mkdir", refuse)
+    assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / "run"),
+                 "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "--out")
+    assert "Read-only file system" in err and ".partial" not in err and ".lock" not in err
+    assert leftovers(tmp_path) == [] and not (tmp_path / "run").exists()
+
+
+def test_a_full_disk_names_out_and_the_file_being_written(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import fleetsim.io.writer as writer
+
+    def full(arrow, path):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(writer, "_write_whole", full)
+    assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / "run"),
+                 "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "--out")
+    assert "No space left on device" in err and ".parquet" in err and ".partial" not in err
+    assert leftovers(tmp_path) == [] and not (tmp_path / "run").exists()
+
+
+def test_a_newline_in_a_path_stays_on_one_line(tmp_path, capsys):
+    odd = tmp_path / "two\nlines.toml"
+    assert main(["validate", str(odd)]) == 2
+    err = capsys.readouterr().err
+    one_error_line(err, "scenario")
+    assert "\\n" in err

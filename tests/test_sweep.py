@@ -8,7 +8,7 @@ import pytest
 from fleetsim.cli import main
 from fleetsim.sweep import run_sweep_file
 
-from .conftest import SCENARIOS
+from .conftest import SCENARIOS, scenario_text
 
 SWEEP = SCENARIOS / "sweeps" / "rvp-temperature.toml"
 
@@ -72,3 +72,21 @@ def test_cli_sweep_prints_summary(tmp_path, capsys):
     assert main(["sweep", str(small_sweep(tmp_path)), "--out", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert "fuel__rvp_psi" in out and "Wrote" in out
+
+
+@pytest.mark.parametrize("grid, n", [('"fuel.rvp_psi" = [%s]\n"groups[0].vehicles" = [%s]', 10**6),
+                                     ('"fuel.rvp_psi" = [%s]', 1001)])
+def test_a_sweep_over_the_cap_is_refused_at_once(tmp_path, capsys, grid, n):
+    base = tmp_path / "base.toml"
+    base.write_text(scenario_text(name="base"))
+    if n == 1001:
+        body = grid % ", ".join(f"{4 + 12 * i / 1000:.4f}" for i in range(1001))
+    else:
+        body = grid % (", ".join(["9.0"] * 1000), ", ".join(str(i + 1) for i in range(1000)))
+    sweep = tmp_path / "big.toml"
+    sweep.write_text(f'[sweep]\nname = "big"\nbase = "base.toml"\n[grid]\n{body}\n')
+    for args in (["validate", str(sweep)], ["sweep", str(sweep), "--out", str(tmp_path / "o")]):
+        assert main(args) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and f"{n:,} points" in err and "at most 1,000" in err
+    assert not (tmp_path / "o").exists()

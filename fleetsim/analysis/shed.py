@@ -166,6 +166,8 @@ def reconstruct_file(record, *, out=None, force: bool = False, **test) -> ShedRe
                               "capacity_fraction": result.capacity_fraction})
     except BaseException as exc:
         note_left(exc, writer.abort())
+        if isinstance(exc, OSError):
+            raise writer.os_error(exc) from None
         raise
     return ShedResult(result.points, result.canister_g, result.breakthrough_point_g,
                       result.onset_g, path)

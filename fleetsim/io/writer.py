@@ -16,6 +16,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from fleetsim import __version__
+from fleetsim.errors import FleetsimInputError
 from fleetsim.io import schema as sch
 from fleetsim.io.folders import (
     MANIFEST,
@@ -48,13 +49,17 @@ class RunWriter:
         check_target(self.out_dir, force, protect)
         self.created = make_parents(self.out_dir.parent)
         self.partial = None
+        self.partial_path = self.out_dir.parent / f".{self.out_dir.name}.partial"
         try:
             self.partial = PartialFolder(self.out_dir)  # locked: no other run writes this target
             check_target(self.out_dir, force, protect)  # again, now that no run can change it
+        except OSError as exc:
+            self._release()
+            raise self.os_error(exc) from None
         except BaseException:
             self._release()
             raise
-        self.tmp = self.partial.path
+        self.tmp = self.partial_path = self.partial.path
         self.sha = scenario_sha256
         # The streamed tables belong to the I/O thread: it lays out their rows (when given a
         # function), converts, encodes and writes the row groups, closes the files and hashes
@@ -186,6 +191,19 @@ class RunWriter:
             self.partial.release()
             self.partial = None
         remove_empty(self.created)
+
+    def os_error(self, exc: OSError) -> FleetsimInputError:
+        """The file system's refusal (read-only, full, no permission) as one line naming
+        ``--out`` and the file being written, not the hidden partial folder."""
+        where = ""
+        name = getattr(exc, "filename", None)
+        if name:
+            try:
+                where = f" ({Path(name).relative_to(self.partial_path)})"
+            except ValueError:
+                where = ""
+        reason = exc.strerror or (str(exc).splitlines() or [type(exc).__name__])[0]
+        return FleetsimInputError(f"--out: cannot write {self.out_dir}{where}: {reason}")
 
     def abort(self) -> Path | None:
         """Remove the partial folder, with SIGINT and SIGTERM ignored until it is done; returns
