@@ -43,7 +43,7 @@ EXPECTED = HERE / "expected_totals.json"
 
 def scenario(n: int, activity: bool = False):
     import fleetsim
-    from fleetsim.scenario import Activity
+    from fleetsim.config import Activity
 
     s = fleetsim.load_scenario(HERE / "fleet.toml")
     s = dataclasses.replace(s, groups=(dataclasses.replace(s.groups[0], vehicles=n),))

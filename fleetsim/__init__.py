@@ -6,7 +6,7 @@ Public API: :func:`tank_vapor_generated`, :class:`Hyperbola`, :func:`load_scenar
 import importlib
 import os
 
-__version__ = "0.1.0"
+from fleetsim.version import __version__  # noqa: F401 - the package's version
 
 #: The public names and the modules they live in, imported on first use (PEP 562): importing
 #: ``fleetsim`` (as the command line does before anything else) loads no NumPy, so the command

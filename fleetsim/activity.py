@@ -21,70 +21,25 @@ both apply the rule of :func:`fleetsim.physics.trips.trip_step_effects`.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numba
 import numpy as np
 import pandas as pd
 
+from fleetsim.draws import block_draws
 from fleetsim.errors import FleetsimInputError, describe_cell, input_file
-from fleetsim.fleet import block_draws, check_csv_rows
+from fleetsim.moves.sample_days import (
+    moves_day_id,
+    moves_sample,
+    soak_persistence,
+)
 from fleetsim.physics.trips import trip_step
-from fleetsim.scenario import WEEKDAYS
+from fleetsim.tables import check_csv_rows
 
 ACTIVITY_KEY = 0xAC71  # spawn-key namespace of activity draws (never the fleet's own)
-MOVES_WEEKDAY, MOVES_WEEKEND = 5, 2  # MOVES dayID
 TRIP_COLUMNS = ("vehicle_id", "day", "start_min", "duration_min")
-
-
-def moves_day_id(first_day: str, day_index: np.ndarray) -> np.ndarray:
-    """MOVES dayID (5 weekday, 2 weekend) of 0-based run days, day 0 being ``first_day``."""
-    weekday = (WEEKDAYS.index(first_day) + np.asarray(day_index)) % 7
-    return np.where(weekday >= 5, MOVES_WEEKEND, MOVES_WEEKDAY)
-
-
-@dataclass(frozen=True)
-class SampleDays:
-    """MOVES' started sample vehicle-days of one dayID as CSR arrays of their trips [min]."""
-
-    offsets: np.ndarray  # (n_days + 1,)
-    start_min: np.ndarray
-    duration_min: np.ndarray
-    no_start_share: float  # F1: the share of sample vehicle-days with no trip
-
-
-@functools.lru_cache(maxsize=1)
-def moves_sample() -> dict[int, SampleDays]:
-    """The bundled sample, by dayID (see ``fleetsim/moves/data/README.md``)."""
-    folder = resources.files("fleetsim.moves") / "data"
-    with resources.as_file(folder) as path:
-        days = pd.read_csv(Path(path) / "samplevehicleday.csv")
-        trips = pd.read_csv(Path(path) / "samplevehicletrip.csv")
-    trips = trips.sort_values(["dayID", "vehID", "keyontime", "tripID"])
-    out = {}
-    for day_id, sample in days.groupby("dayID"):
-        mine = trips[trips.dayID == day_id]
-        started = mine.vehID.unique()
-        counts = mine.groupby("vehID", sort=False).size().reindex(started).to_numpy()
-        out[int(day_id)] = SampleDays(
-            offsets=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
-            start_min=mine.keyontime.to_numpy(dtype=float),
-            duration_min=(mine.keyOffTime - mine.keyontime).to_numpy(dtype=float),
-            no_start_share=1.0 - len(started) / len(sample))
-    return out
-
-
-@functools.lru_cache(maxsize=1)
-def soak_persistence() -> np.ndarray:
-    """F of soak days 2..5 (stay parked after 1..4+ whole parked days), from MOVES' table."""
-    folder = resources.files("fleetsim.moves") / "data"
-    with resources.as_file(folder) as path:
-        table = pd.read_csv(Path(path) / "samplevehiclesoakingday.csv")
-    weekday = table[table.dayID == MOVES_WEEKDAY].set_index("soakDayID")["F"]
-    return weekday.loc[[2, 3, 4, 5]].to_numpy(dtype=float)
 
 
 @dataclass

@@ -11,9 +11,9 @@ import os
 import signal
 import sys
 import warnings
-from contextlib import contextmanager
 from pathlib import Path
 
+from fleetsim import process
 from fleetsim.threads import one_thread_by_default
 
 DESCRIPTION = """\
@@ -179,40 +179,21 @@ def _summary_text(result) -> str:
 _OWNS_PROCESS = False
 
 
-@contextmanager
-def _heavy_imports():
-    """In the command's own process, import without the garbage collector (the imports make
-    about 110,000 long-lived objects and little garbage: some 400 collections, 0.1 s), then
-    move what they made out of its reach (:func:`gc.freeze`), so that the full collections a
-    run's allocations trigger no longer walk them (one of 57 ms at 10^6 vehicles). Those
-    objects live as long as the process anyway. :func:`main` called from Python leaves the
-    caller's collector alone."""
-    if not _OWNS_PROCESS:
-        yield
-        return
-    gc.disable()
-    try:
-        yield
-    finally:
-        gc.freeze()
-        gc.enable()
-
-
 def cmd_run(args) -> int:
     # The figure process first, where the command owns its process: it imports matplotlib on
-    # the other core while this one imports the rest (10^6 vehicles: 2.225 -> 2.162 s, medians
-    # of 12 pairs, benchmarks/ab.py). Killed here if the run never takes it over.
+    # the other core while this one imports the rest. Killed here if the run never takes it
+    # over.
     plotter = None
     if _OWNS_PROCESS and not args.no_figures:
         from fleetsim.plot_process import PlotProcess  # loads no NumPy: it starts the child
 
         plotter = PlotProcess()
     try:
-        with _heavy_imports():
-            from fleetsim import load_scenario
+        with process.imports_without_collector(_OWNS_PROCESS):
             from fleetsim.analysis import report  # noqa: F401 - the run's heavy imports
             from fleetsim.fleet import load_compiled
             from fleetsim.runner import check_run_options, default_out_dir, run
+            from fleetsim.scenario import load_scenario
 
             load_compiled()  # Numba's one-time setup, here with the imports
 
@@ -232,8 +213,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from fleetsim import load_scenario
     from fleetsim.runner import preflight
+    from fleetsim.scenario import load_scenario
 
     if _is_sweep_file(args.scenario):
         from fleetsim.sweep import point_scenarios
@@ -275,7 +256,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_reconstruct(args) -> int:
-    from fleetsim.analysis.shed import reconstruct_file
+    from fleetsim.reconstruct import reconstruct_file
 
     result = reconstruct_file(args.record, out=args.out, force=args.force,
                               rvp_psi=args.rvp_psi, ethanol_pct=args.ethanol_pct,
@@ -295,7 +276,7 @@ def cmd_sweep(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from fleetsim import __version__
+    from fleetsim.version import __version__
 
     p = argparse.ArgumentParser(prog="fleetsim", description=DESCRIPTION, epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -423,15 +404,17 @@ def console() -> None:
 
     Before the interpreter exits, every object is frozen out of the garbage collector's reach
     (:func:`gc.freeze`): the interpreter's last collections would walk all the objects numba,
-    scipy and pandas made, which measured 0.3–0.6 s at the end of even a 1,000-vehicle run, for
-    a process that is about to end. Destructors that reference counting runs still run, and
-    every file a command writes is closed before it returns; only objects in reference cycles
-    are left to the operating system. Only the command does this: :func:`main` called from
-    Python leaves the caller's collector alone.
+    scipy and pandas made, a noticeable pause at the end of even a small run, for a process
+    that is about to end. Destructors that reference counting runs still run, and every file a
+    command writes is closed before it returns; only objects in reference cycles are left to
+    the operating system. Only the command does this: :func:`main` called from Python leaves
+    the caller's collector alone.
+
 
     The command also holds BLAS and OpenMP to one thread unless the user set them
     (:mod:`fleetsim.threads`), and ``run`` freezes what its imports made once they are done
-    (:func:`_heavy_imports`); :func:`main` called from Python leaves those alone too.
+    (:func:`fleetsim.process.imports_without_collector`); :func:`main` called from Python
+    leaves those alone too.
     """
     global _OWNS_PROCESS
     _OWNS_PROCESS = True

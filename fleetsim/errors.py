@@ -19,6 +19,12 @@ class FleetsimInputError(ValueError):
     """
 
 
+class FleetsimOutputError(OSError, FleetsimInputError):
+    """The file system refused the output (read-only, full, no permission): one line naming
+    ``--out`` and the file, exit status 2 like bad input. It is an :class:`OSError` too, so code
+    that handles the file system's errors still catches it."""
+
+
 class FleetsimWarning(UserWarning):
     """A valid but doubtful input; the CLI prints it as one line, once."""
 

@@ -1,13 +1,13 @@
 """The fleet as arrays, sampled from a group's distributions or read from a table.
 
-Randomness is drawn in fixed blocks of :data:`SAMPLING_BLOCK` vehicles, each from its own
-``numpy.random.SeedSequence(seed, spawn_key=(group_index, block))``, so a vehicle's attributes
-depend only on the seed, its group and its index, never on how the run is chunked.
+Randomness is drawn in fixed blocks of :data:`fleetsim.draws.SAMPLING_BLOCK` vehicles, each
+from its own ``numpy.random.SeedSequence(seed, spawn_key=(group_index, block))``, so a
+vehicle's attributes depend only on the seed, its group and its index, never on how the run
+is chunked.
 """
 
 from __future__ import annotations
 
-import csv
 import math
 import re
 from dataclasses import dataclass, fields
@@ -17,6 +17,8 @@ import numba
 import numpy as np
 import pandas as pd
 
+from fleetsim.config import Distribution, Group, Scenario
+from fleetsim.draws import block_draws
 from fleetsim.errors import (
     FleetsimInputError,
     check_finite_sum,
@@ -24,16 +26,9 @@ from fleetsim.errors import (
     describe_range,
     out_of_range,
 )
-from fleetsim.scenario import (
-    VEHICLE_ATTRIBUTES,
-    Distribution,
-    Group,
-    Scenario,
-    attribute_bounds,
-    check_plausible,
-)
+from fleetsim.scenario import VEHICLE_ATTRIBUTES, attribute_bounds, check_plausible
+from fleetsim.tables import check_csv_rows
 
-SAMPLING_BLOCK = 65_536
 DEFAULT_FILL_FRACTION = 0.4  # MOVES' light-duty tankFillFraction
 DEFAULT_CAPACITY_FRACTION = 1.0  # an ideal canister (report III)
 _ATTR_ORDER = tuple(VEHICLE_ATTRIBUTES)  # column of the standard-normal draw for each attribute
@@ -58,8 +53,8 @@ def standard_normal_cdf(z) -> np.ndarray:
 
     The formula of Cephes' ``ndtr`` (SciPy's ``scipy.special.ndtr``): ½ + ½·erf(z/√2) near 0,
     else ½·erfc(|z|/√2) from the nearer tail, so the small tail stays exact; with the C
-    library's erf and erfc. Compiled here, not imported from SciPy, because ``scipy.special``
-    costs 0.15–0.2 s of every run's start-up for this one function.
+    library's erf and erfc. Compiled here, not imported from SciPy, because importing
+    ``scipy.special`` would cost every run's start-up more than this one function is worth.
     """
     z = np.ascontiguousarray(z, dtype=float)
     out = np.empty_like(z)
@@ -68,11 +63,10 @@ def standard_normal_cdf(z) -> np.ndarray:
 
 
 def load_compiled() -> None:
-    """Numba's one-time setup (its target context: about 0.15 s of Python) and Φ's cached
-    kernel, loaded now. The ``fleetsim`` command calls this inside its collector-free import
-    block (:func:`fleetsim.cli._heavy_imports`), so that the first chunk's sampling on the build
-    thread, which the stepping waits for, does not pay it (10^6 CLI: 2.394 -> 2.354 s over 20
-    pairs, 2.541 -> 2.420 and 2.568 -> 2.562 s over 12, benchmarks/ab.py)."""
+    """Numba's one-time setup (its target context) and Φ's cached kernel, loaded now. The
+    ``fleetsim`` command calls this inside its collector-free import block
+    (:func:`fleetsim.process.imports_without_collector`), so that the first chunk's sampling on
+    the build thread, which the stepping waits for, does not pay it."""
     standard_normal_cdf(np.zeros(1))
 
 
@@ -270,25 +264,6 @@ def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
 _WHOLE_NUMBER = re.compile(r"^[+-]?\d{1,18}$")
 
 
-def check_csv_rows(path: Path, key: str) -> None:
-    """Every row of a CSV table has as many fields as its header (else one error naming it)."""
-    with path.open(newline="", encoding="utf-8-sig") as f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if not header:
-            raise FleetsimInputError(f"{key}: {path.name}: is empty (no header row)")
-        names = [h.strip() for h in header]
-        for name in names:
-            if names.count(name) > 1:
-                raise FleetsimInputError(f"{key}: {path.name}: column {name!r} appears "
-                                         f"{names.count(name)} times in the header; give it once")
-        for row in reader:
-            if row and len(row) != len(header):
-                raise FleetsimInputError(
-                    f"{key}: {path.name}: row {reader.line_num} has {len(row)} fields, the "
-                    f"header has {len(header)} ({', '.join(header)})")
-
-
 def table_ids(ids: pd.Series, key: str, file_name: str) -> pd.Series:
     """A table's own vehicle ids: whole numbers as int64, anything else as text; no repeats."""
     text = ids.map(lambda v: "" if v is None or (isinstance(v, float) and math.isnan(v))
@@ -309,19 +284,6 @@ def table_ids(ids: pd.Series, key: str, file_name: str) -> pd.Series:
                                      for v in text):
         return text.astype(np.int64)
     return text.astype(object)
-
-
-def block_draws(seed: int, key: tuple, start: int, stop: int, draw) -> np.ndarray:
-    """Random draws for vehicles ``start..stop``, made block by block so that a vehicle's draws
-    depend only on the seed, ``key`` and its index, never on the chunking.
-
-    ``draw(rng, n)`` makes the draws of one block of ``n`` = :data:`SAMPLING_BLOCK` vehicles
-    (first axis: vehicles) from ``SeedSequence(seed, spawn_key=(*key, block))``.
-    """
-    first, last = start // SAMPLING_BLOCK, (stop - 1) // SAMPLING_BLOCK
-    blocks = [draw(np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(*key, b))),
-                   SAMPLING_BLOCK) for b in range(first, last + 1)]
-    return np.concatenate(blocks)[start - first * SAMPLING_BLOCK: stop - first * SAMPLING_BLOCK]
 
 
 def _sample(group: Group, gi: int, start: int, stop: int, seed: int) -> dict[str, np.ndarray]:

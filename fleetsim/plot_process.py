@@ -109,7 +109,7 @@ class PlotProcess:
 #: The figures (:data:`fleetsim.plot.FIGURES`) in two sets: for a request of figures from both,
 #: the child forks and each process draws one set, so both cores draw. A run asks for the load
 #: traces first (:data:`EARLY_FIGURES`), then for the rest, which the sets split about evenly:
-#: 0.27 s against 0.15 + 0.15 s for the benchmark fleet.
+#: each set takes about half the time of all of them (benchmarks/README.md).
 SPLIT = (("tvg_tvv_curves", "load_traces"),
          ("normalized_curves", "daily_tvv_by_method", "model_years"))
 FIGURE_NAMES = tuple(n for names in SPLIT for n in names)
@@ -179,7 +179,7 @@ def serve() -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     answer_to = sys.stdout
     sys.stdout = sys.stderr  # nothing printed while drawing may corrupt the answer
-    gc.disable()  # the imports make long-lived objects and little garbage (0.07 s of collections)
+    gc.disable()  # the imports make long-lived objects and little garbage: nothing to collect
     from fleetsim.plot import warm_up
 
     warm_up()  # while the parent still steps the fleet

@@ -14,8 +14,6 @@ import os
 import platform
 import tempfile
 import time
-from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from importlib import metadata
@@ -24,58 +22,25 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fleetsim import __version__, activity
-from fleetsim.activity import StepEvents
+from fleetsim import activity
 from fleetsim.analysis.curves import CurveColumns
-from fleetsim.engine import agents, vectorized
-from fleetsim.engine.results import DAILY_FIELDS, ChunkResult, snap_chunk_size
+from fleetsim.config import Scenario
+from fleetsim.engine.chunks import STEPPERS, prepared_chunks, step_chunk
+from fleetsim.engine.results import snap_chunk_size
 from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
 from fleetsim.errors import FleetsimInputError, warn
-from fleetsim.fleet import FleetChunk, FleetPlan, plan_fleet
+from fleetsim.fleet import FleetPlan, plan_fleet
 from fleetsim.io.folders import hold_signals, note_left
-from fleetsim.io.schema import constant_text
+from fleetsim.io.report import write_report, write_traces
+from fleetsim.io.rows import HourlyVehicleSink, daily_rows, vehicle_rows, write_chunk_parts
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.plot_process import EARLY_FIGURES, FIGURE_NAMES, PlotProcess
+from fleetsim.process import plain_pages
 from fleetsim.progress import Progress
-from fleetsim.scenario import Scenario
+from fleetsim.version import __version__
 
-STEPPERS = {"vectorized": vectorized.run_chunk, "agents": agents.run_chunk}
-_VEHICLE_COLUMNS = ("weight", "tank_gal", "fill_fraction", "headspace_gal", "canister_g",
-                    "capacity_fraction", "rvp_psi", "ethanol_pct", "backpurge_fraction")
-HOURLY_ROWS_PER_GROUP = 1_000_000
-BUILD_AHEAD = 1
 SAMPLING_CHECK_CHUNK = 1 << 20
-
-
-class HourlyVehicleSink:
-    """Streams opt-in per-vehicle hourly rows as row groups of about a million rows."""
-
-    def __init__(self, writer: RunWriter, chunk: FleetChunk, timeline: Timeline):
-        self.writer, self.chunk, self.timeline = writer, chunk, timeline
-        self.buffer: list[tuple[int, list[np.ndarray]]] = []
-        self.rows = 0
-
-    def __call__(self, k, tvg, tvv, backpurge, load) -> None:
-        self.buffer.append((k, [tvg.copy(), tvv.copy(), backpurge.copy(), load.copy()]))
-        self.rows += len(load)
-        if self.rows >= HOURLY_ROWS_PER_GROUP:
-            self.flush()
-
-    def flush(self) -> None:
-        if not self.buffer:
-            return
-        n = len(self.chunk)
-        ks = np.array([k for k, _ in self.buffer])
-        cols = [np.concatenate([v[i] for _, v in self.buffer]) for i in range(4)]
-        self.writer.append("vehicle_hourly", {
-            "vehicle_id": np.tile(self.chunk.vehicle_id, len(ks)),
-            "group": constant_text(self.chunk.group, n * len(ks)),
-            "hour": np.repeat(self.timeline.step_hour[ks], n).astype(np.int32),
-            "day": np.repeat(self.timeline.step_day[ks] + 1, n).astype(np.int32),
-            "tvg_g": cols[0], "tvv_g": cols[1], "backpurge_g": cols[2], "load_g": cols[3],
-        })
-        self.buffer, self.rows = [], 0
 
 
 @dataclass
@@ -107,83 +72,6 @@ class RunResult:
     def __repr__(self) -> str:
         return (f"RunResult(path={str(self.path)!r}, scenario={self.scenario.name!r}, "
                 f"groups={len(self.summary)}, vehicles={int(self.summary['vehicles'].sum()):,})")
-
-
-def prepared_chunks(scenario: Scenario, plan: FleetPlan, timeline: Timeline, chunk_size: int):
-    """(group index, chunk, its activity) for every chunk in order, the next one built on a
-    thread while the caller steps this one.
-
-    Sampling the fleet and laying the trips on the steps (compiled, GIL released) cost as much
-    as stepping with per-vehicle activity; on a second core they no longer add to it. One chunk
-    ahead at most, so memory stays bounded. The values do not depend on where they are built.
-    """
-    def prepare(gi, start, stop):
-        chunk = plan.build(gi, start, stop)
-        return gi, chunk, activity.chunk_events(scenario, plan.trip_table, chunk, timeline)
-
-    pool = ThreadPoolExecutor(BUILD_AHEAD, thread_name_prefix="fleetsim-build")
-    try:
-        ahead: list = []
-        for spec in plan.chunks(chunk_size):
-            ahead.append(pool.submit(prepare, *spec))
-            if len(ahead) > BUILD_AHEAD:
-                yield ahead.pop(0).result()
-        for future in ahead:
-            yield future.result()
-    finally:
-        pool.shutdown(wait=False, cancel_futures=True)
-
-
-def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine: str,
-               on_hour=None, events: StepEvents | None = None) -> ChunkResult:
-    """Run one chunk of vehicles through the chosen stepper."""
-    # A chunk whose vehicles all stay parked runs the parked path: the same numbers, exactly.
-    return STEPPERS[engine](chunk, timeline, pressure_inhg=scenario.environment.pressure_inhg,
-                            initial_load_g=scenario.canister.initial_load_g,
-                            trace_vehicles=scenario.output.trace_vehicles, on_hour=on_hour,
-                            events=None if events is None or events.trivial else events)
-
-
-def moves_columns(chunk: FleetChunk, moves) -> dict:
-    """model_year, age, leaking and tvv_equation of a MOVES fleet's vehicles (else empty)."""
-    n = len(chunk)
-    return {"model_year": np.full(n, moves.model_year if moves else -1, dtype=np.int32),
-            "age": np.full(n, moves.age if moves else -1, dtype=np.int32),
-            "leaking": chunk.leaks > 0,
-            "tvv_equation": constant_text(moves.tvv_equation if moves else "", n)}
-
-
-def chunk_tables(chunk: FleetChunk, res: ChunkResult, n_days: int,
-                 events: StepEvents | None = None,
-                 activity: str = "fleet-events", moves=None) -> tuple[dict, dict]:
-    """The rows of vehicles.parquet and vehicle_daily.parquet for one chunk."""
-    return vehicle_rows(chunk, activity, moves), daily_rows(chunk, res, n_days, events)
-
-
-def vehicle_rows(chunk: FleetChunk, activity: str = "fleet-events", moves=None) -> dict:
-    """The rows of vehicles.parquet for one chunk."""
-    n = len(chunk)
-    return {"vehicle_id": chunk.vehicle_id, "group": constant_text(chunk.group, n),
-            **{c: getattr(chunk, c) for c in _VEHICLE_COLUMNS},
-            "effective_capacity_g": chunk.effective_capacity_g,
-            "activity": constant_text(activity, n),
-            **moves_columns(chunk, moves)}
-
-
-def daily_rows(chunk: FleetChunk, res: ChunkResult, n_days: int,
-               events: StepEvents | None = None) -> dict:
-    """The rows of vehicle_daily.parquet for one chunk: vehicle-major, days within."""
-    n = len(chunk)
-    daily = {"vehicle_id": np.repeat(chunk.vehicle_id, n_days),
-             "group": constant_text(chunk.group, n * n_days),
-             "day": np.tile(np.arange(1, n_days + 1, dtype=np.int32), n)}
-    for f in DAILY_FIELDS:
-        daily[f] = res.daily[f].T.ravel()  # the stepper's (day, vehicle) arrays, transposed
-    daily["trips"] = (events.trips_started.T.ravel().astype(np.int32) if events is not None
-                      else np.zeros(n * n_days, dtype=np.int32))
-    daily["drive_min"] = (events.drive_min.T.ravel() if events is not None
-                          else np.zeros(n * n_days))
-    return daily
 
 
 def default_out_dir(scenario: Scenario) -> Path:
@@ -242,30 +130,6 @@ def check_initial_load(scenario: Scenario, largest_capacity_g: float) -> None:
              "first warming hour")
 
 
-@contextmanager
-def plain_pages():
-    """Turn off NumPy's transparent-huge-page advice for the run, then restore it.
-
-    NumPy advises Linux to back every array of 4 MB and more with huge pages (``madvise``;
-    ``NUMPY_MADVISE_HUGEPAGE`` is its documented switch, read at import). Where the kernel
-    compacts memory to find a huge page on the first touch (``transparent_hugepage/defrag`` =
-    ``madvise``, as on the machine of ``benchmarks/``), filling a fresh 10 MB array took 26 ms
-    instead of 5 ms, and a run fills a fresh array for every column of every chunk's rows.
-    Only where memory comes from changes; no number does. The switch is process-wide: runs in
-    two threads of one process may restore it out of order, which affects speed only.
-    """
-    toggle = getattr(getattr(np, "_core", None), "multiarray", None)
-    toggle = getattr(toggle, "_set_madvise_hugepage", None)
-    if toggle is None:  # a NumPy without the switch: nothing to do
-        yield
-        return
-    before = toggle(False)
-    try:
-        yield
-    finally:
-        toggle(before)
-
-
 def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | None = None,
         hourly_vehicles: bool | None = None, chunk_size: int | None = None,
         figures: bool = True, progress: bool | None = None, workers: int | None = None,
@@ -304,8 +168,13 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
         check_api_arguments(scenario, out_dir, force=force, hourly_vehicles=hourly_vehicles,
                             figures=figures, progress=progress)
         with plain_pages():
-            return _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
-                        progress, workers, scheduler, plotter)
+            tmp = None
+            if out_dir is None:  # a temporary folder that lives as long as the result
+                tmp = tempfile.TemporaryDirectory(prefix=f"fleetsim-{scenario.name}-")
+                out_dir = Path(tmp.name) / scenario.name
+            opts = _options(scenario, Path(out_dir), force, engine, hourly_vehicles, chunk_size,
+                            figures, progress, workers, scheduler)
+            return _run(scenario, opts, plotter, tmp)
     except BaseException:
         if plotter is not None:  # taken over: a run that fails, even before it starts, stops it
             plotter.kill()
@@ -329,61 +198,40 @@ def check_api_arguments(scenario, out_dir, **flags) -> None:
             raise FleetsimInputError(f"{name}: must be {allowed}, got {value!r}")
 
 
-def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures, progress,
-         workers, scheduler, plotter) -> RunResult:
-    from fleetsim.analysis.report import analyse, write_traces  # heavy (scipy): after validation
+@dataclass(frozen=True)
+class RunOptions:
+    """How one run is carried out, once checked (:func:`run` documents each)."""
 
-    engine, chunk_size = check_run_options(scenario, engine, chunk_size, workers, scheduler)
-    if hourly_vehicles is None:
-        hourly_vehicles = scenario.output.hourly_vehicles
-    if hourly_vehicles and engine == "dask":
-        raise FleetsimInputError("--hourly-vehicles: not available with --engine dask; "
-                                 "use the vectorized or agents engine")
-    tmp = None
-    if out_dir is None:
-        tmp = tempfile.TemporaryDirectory(prefix=f"fleetsim-{scenario.name}-")
-        out_dir = Path(tmp.name) / scenario.name
-    out_dir = Path(out_dir)
+    out_dir: Path
+    force: bool
+    engine: str
+    chunk_size: int
+    hourly_vehicles: bool
+    figures: bool
+    progress: bool | None
+    workers: int | None
+    scheduler: str | None
+
+
+def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp) -> RunResult:
+    """The run's story: check, plan, step every chunk, analyse, write, commit."""
+    from fleetsim.analysis.report import analyse, traces_table  # heavy (scipy): after validation
+
     protect = protected_paths(scenario)
-    check_target(out_dir, force, protect)
+    check_target(opts.out_dir, opts.force, protect)
     t0 = time.perf_counter()
     plan, timeline = preflight(scenario)
-    writer = RunWriter(out_dir, force=force, scenario_sha256=scenario.sha256, protect=protect)
+    writer = RunWriter(opts.out_dir, force=opts.force, scenario_sha256=scenario.sha256,
+                       protect=protect)
     # Started now (unless the caller did, earlier) so that matplotlib loads on the other core
     # while the fleet steps.
-    if not figures and plotter is not None:
+    if not opts.figures and plotter is not None:
         plotter.kill()
         plotter = None
-    elif figures and plotter is None:
+    elif opts.figures and plotter is None:
         plotter = PlotProcess()
     try:
-        totals = [GroupTotals(g.name) for g in scenario.groups]
-        kept = None if engine == "dask" else CurveColumns(plan.n_vehicles)
-        bar = Progress(plan.n_vehicles * timeline.n_steps, f"{scenario.name}", enabled=progress)
-        if engine == "dask":
-            from fleetsim.engine.dask_engine import run_chunks_on_dask
-
-            for summary in run_chunks_on_dask(plan, timeline, chunk_size, writer.tmp,
-                                              workers=workers, scheduler=scheduler):
-                totals[summary.group_index].add(summary)
-                bar.advance(summary.n_vehicles * timeline.n_steps)
-        else:
-            for gi, chunk, events in prepared_chunks(scenario, plan, timeline, chunk_size):
-                sink = HourlyVehicleSink(writer, chunk, timeline) if hourly_vehicles else None
-                res = step_chunk(scenario, chunk, timeline, engine, sink, events)
-                if sink is not None:
-                    sink.flush()
-                # Laid out on the I/O thread (the transposes are a fifth of a chunk's time on
-                # this one); nothing here changes the chunk or its results afterwards.
-                writer.append("vehicles", partial(vehicle_rows, chunk, activity.describe(
-                    scenario), scenario.groups[gi].moves))
-                writer.append("vehicle_daily", partial(daily_rows, chunk, res, timeline.n_days,
-                                                       events))
-                totals[gi].add(summarize(chunk, res, events))
-                kept.keep(chunk)
-                bar.advance(len(chunk) * timeline.n_steps)
-                del chunk, res, events
-        bar.close()
+        totals, kept = _simulate(scenario, plan, timeline, writer, opts)
         check_initial_load(scenario, max(t.max_effective_capacity_g for t in totals))
         # The I/O thread finishes the vehicle files while the analysis computes from the totals
         # and the kept curve columns; what reads the files back waits for them.
@@ -391,16 +239,16 @@ def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
         t_sim = time.perf_counter() - t0
         # Each figure is drawn as soon as its tables are written: the traces' while the
         # analysis runs, the others after it.
-        write_traces(scenario, timeline, totals, writer)
+        write_traces(writer, traces_table(scenario, timeline, totals))
         if plotter is not None:
             plotter.draw(writer.tmp, EARLY_FIGURES)
-        summary = analyse(scenario, timeline, totals, writer, kept)
+        report = analyse(scenario, timeline, totals, writer.finished_files, kept)
+        write_report(writer, report)
         if plotter is not None:
             plotter.draw(writer.tmp, [n for n in FIGURE_NAMES if n not in EARLY_FIGURES])
             plotter.wait()
-        manifest = _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline,
-                             t_sim, time.perf_counter() - t0)
-        path = writer.commit(manifest)
+        path = writer.commit(_manifest(scenario, opts, plan, timeline, t_sim,
+                                       time.perf_counter() - t0))
     except BaseException as exc:
         with hold_signals(deliver=False):  # cleanup, once started, is not interrupted
             if plotter is not None:
@@ -409,10 +257,56 @@ def _run(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures,
         if isinstance(exc, OSError):
             raise writer.os_error(exc) from None
         raise
-    return RunResult(path=path, scenario=scenario, summary=summary, _tmp=tmp)
+    return RunResult(path=path, scenario=scenario, summary=report.summary, _tmp=tmp)
 
 
-def _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline, t_sim, t_total):
+def _options(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures, progress,
+             workers, scheduler) -> RunOptions:
+    engine, chunk_size = check_run_options(scenario, engine, chunk_size, workers, scheduler)
+    if hourly_vehicles is None:
+        hourly_vehicles = scenario.output.hourly_vehicles
+    if hourly_vehicles and engine == "dask":
+        raise FleetsimInputError("--hourly-vehicles: not available with --engine dask; "
+                                 "use the vectorized or agents engine")
+    return RunOptions(out_dir, force, engine, chunk_size, bool(hourly_vehicles), figures,
+                      progress, workers, scheduler)
+
+
+def _simulate(scenario, plan, timeline, writer, opts: RunOptions):
+    """Step every chunk (here, or as Dask tasks), streaming the vehicle rows to the writer;
+    return the group totals and the kept curve columns (None on Dask)."""
+    totals = [GroupTotals(g.name) for g in scenario.groups]
+    bar = Progress(plan.n_vehicles * timeline.n_steps, f"{scenario.name}",
+                   enabled=opts.progress)
+    if opts.engine == "dask":
+        from fleetsim.engine.dask_engine import run_chunks_on_dask
+
+        write = partial(write_chunk_parts, str(writer.tmp), scenario, timeline.n_days)
+        for summary in run_chunks_on_dask(plan, timeline, opts.chunk_size, write,
+                                          workers=opts.workers, scheduler=opts.scheduler):
+            totals[summary.group_index].add(summary)
+            bar.advance(summary.n_vehicles * timeline.n_steps)
+        bar.close()
+        return totals, None
+    kept = CurveColumns(plan.n_vehicles)
+    for gi, chunk, events in prepared_chunks(scenario, plan, timeline, opts.chunk_size):
+        sink = HourlyVehicleSink(writer, chunk, timeline) if opts.hourly_vehicles else None
+        res = step_chunk(scenario, chunk, timeline, opts.engine, sink, events)
+        if sink is not None:
+            sink.flush()
+        # Laid out on the I/O thread; nothing here changes the chunk or its results afterwards.
+        writer.append("vehicles", partial(vehicle_rows, chunk, activity.describe(scenario),
+                                          scenario.groups[gi].moves))
+        writer.append("vehicle_daily", partial(daily_rows, chunk, res, timeline.n_days, events))
+        totals[gi].add(summarize(chunk, res, events))
+        kept.keep(chunk)
+        bar.advance(len(chunk) * timeline.n_steps)
+        del chunk, res, events
+    bar.close()
+    return totals, kept
+
+
+def _manifest(scenario, opts: RunOptions, plan, timeline, t_sim, t_total) -> dict:
     deps = {}
     for dist in ("simpy", "numpy", "pandas", "scipy", "pyarrow", "matplotlib", "numba",
                  "dask", "distributed"):
@@ -431,9 +325,9 @@ def _manifest(scenario, engine, chunk_size, hourly_vehicles, plan, timeline, t_s
         "scenario": resolved,
         "scenario_toml": scenario.source_text,
         "seed": scenario.seed,
-        "engine": engine,
-        "chunk_size": chunk_size,
-        "hourly_vehicles": hourly_vehicles,
+        "engine": opts.engine,
+        "chunk_size": opts.chunk_size,
+        "hourly_vehicles": opts.hourly_vehicles,
         "vehicles": plan.n_vehicles,
         "park_hours": timeline.n_steps,
         "days": timeline.n_days,

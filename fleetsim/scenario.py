@@ -9,16 +9,30 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import hashlib
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from fleetsim.config import (
+    DEFAULT_PURGE_TIME_CONSTANT_MIN,
+    WEEKDAYS,
+    Activity,
+    Aggregate,
+    Analysis,
+    Attribute,
+    Canister,
+    Distribution,
+    Environment,
+    Event,
+    Fuel,
+    Group,
+    Output,
+    Scenario,
+)
 from fleetsim.errors import (
     RELATIVE_HINT,
     FleetsimInputError,
@@ -42,8 +56,6 @@ TANK_TEMPERATURE_MODELS = ("ambient", "moves-cold-soak")
 DIURNAL_SHAPES = ("sine", "triangle")
 BACKPURGE_RULES = ("nightly", "drop")
 AGGREGATE_CONVENTIONS = ("fleetsim", "moves")
-#: Drive purge time constant τ [min] (load *= exp(−minutes/τ)); docs/conventions.md: its basis.
-DEFAULT_PURGE_TIME_CONSTANT_MIN = 20.0
 DISTRIBUTIONS = {
     "normal": ("mean", "sd"),
     "lognormal": ("mean", "sd"),
@@ -70,134 +82,6 @@ HIGH_OPEN = {"fill_fraction"}
 SANITY_MAX = {"tank_gal": MAX_TANK_GAL, "headspace_gal": MAX_TANK_GAL,
               "canister_g": MAX_CANISTER_G}
 TABLE_SUFFIXES = (".csv", ".parquet")
-
-
-@dataclass(frozen=True)
-class Distribution:
-    """A sampled vehicle attribute: ``dist`` with its parameters and optional bounds (clipped)."""
-
-    dist: str
-    params: tuple[tuple[str, Any], ...]
-    min: float | None = None
-    max: float | None = None
-
-    def param(self, key: str, default=None):
-        return dict(self.params).get(key, default)
-
-
-Attribute = float | Distribution
-
-
-@dataclass(frozen=True)
-class Group:
-    name: str
-    weight: float
-    vehicles: int
-    attributes: tuple[tuple[str, Attribute], ...] = ()
-    table: Path | None = None
-    tank_canister_correlation: float = 0.0
-    published_curve: str | None = None  # for the aggregate-published method and comparisons
-    average_capacity_g: float | None = None  # K̄; default: the weighted mean canister_g
-    published_capacity_g: float | None = None
-    moves_fleet: tuple[int, int] | None = None  # (source_type, year) before expansion
-    moves: Any = None  # fleetsim.moves.fleet.MovesKey of a model-year group
-    parent: str | None = None  # the MOVES fleet group a model-year group came from
-
-    def attribute(self, key: str, default=None):
-        return dict(self.attributes).get(key, default)
-
-
-@dataclass(frozen=True)
-class Event:
-    type: str  # "park" or "drive"
-    hours: int
-    purge_fraction: float = 0.0
-
-
-@dataclass(frozen=True)
-class Environment:
-    pressure_inhg: float
-    ambient_f: tuple[float, ...]
-    tank_temperature: str = "ambient"
-    relative_humidity_pct: tuple[float, ...] | None = None  # moves_zone only (information)
-    moves_zone: str | None = None  # the zone's label, e.g. "AZ state zone 40000, month 7"
-
-
-@dataclass(frozen=True)
-class Fuel:
-    rvp_psi: float
-    ethanol_pct: float = 0.0
-
-
-@dataclass(frozen=True)
-class Canister:
-    backpurge_fraction: float
-    initial_load_g: float = 0.0
-    backpurge_reference_drop_f: float | None = None
-    backpurge_rule: str = "nightly"  # MODEL.md §3: "nightly" (D_d of each day) or "drop"
-
-
-@dataclass(frozen=True)
-class Aggregate:
-    """Defaults for the aggregate-published method of groups that name no curve of their own."""
-
-    published_curve: str | None = None
-    published_capacity_g: float | None = None
-    convention: str = "fleetsim"  # or "moves": MOVES5's own multiday algorithm (moves/aggregate)
-
-
-@dataclass(frozen=True)
-class Activity:
-    """``[activity]``: every vehicle's own trips (fleetsim/activity.py)."""
-
-    trips: Path | None = None  # a trip table: vehicle_id, day, start_min, duration_min
-    source: str | None = None  # "moves-sample"
-    first_day: str = "monday"
-    purge_time_constant_min: float = DEFAULT_PURGE_TIME_CONSTANT_MIN
-
-
-@dataclass(frozen=True)
-class Output:
-    hourly_vehicles: bool = False
-    trace_vehicles: int = 200
-    chunk_size: int = 250_000
-
-
-@dataclass(frozen=True)
-class Analysis:
-    curve_max_tvg_g: float | None = None
-    curve_points: int = 201
-    fit_curve: str = "weighted"  # the curve whose fit drives aggregate-fit and the MOVES export
-    bootstrap: int = 0  # resamples of vehicles for 5–95 % bands (analysis/bootstrap.py)
-
-
-@dataclass(frozen=True)
-class Scenario:
-    name: str
-    description: str
-    seed: int
-    engine: str
-    environment: Environment
-    fuel: Fuel
-    canister: Canister
-    events: tuple[Event, ...]
-    groups: tuple[Group, ...]
-    aggregate: Aggregate = field(default_factory=Aggregate)
-    output: Output = field(default_factory=Output)
-    analysis: Analysis = field(default_factory=Analysis)
-    activity: Activity | None = None
-    source_text: str = ""
-    base_dir: Path = Path(".")
-    path: Path | None = None  # the scenario file, when read from one
-
-    @property
-    def total_hours(self) -> int:
-        return sum(e.hours for e in self.events)
-
-    @property
-    def sha256(self) -> str:
-        return hashlib.sha256(self.source_text.encode()).hexdigest()
-
 
 
 # ------------------------------------------------------------------------------------------------
@@ -545,7 +429,6 @@ def _expand_moves_fleets(groups: tuple[Group, ...], seed: int) -> tuple[Group, .
     return tuple(out)
 
 
-WEEKDAYS = ("monday", "tuesday", "wednesday", "thursday", "friday", "saturday", "sunday")
 ACTIVITY_SOURCES = ("moves-sample",)
 
 
@@ -580,27 +463,14 @@ def read_toml(text: str, what: str) -> dict:
         raise FleetsimInputError(f"{what}: not valid TOML: {exc}") from None
 
 
-def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path(".")) -> Scenario:
-    """Validate a scenario given as parsed TOML data; ``source_text`` is what gets hashed."""
-    top = _Table(data, "")
-    top.expect(TOP_KEYS)
-    s = _Table(top.raw("scenario", {}), "scenario")
-    name = s.string("name", None)
-    if name is None or not NAME_PATTERN.match(name):
-        raise FleetsimInputError(f"scenario.name: required, letters, digits, '-' and '_', "
-                                 f"got {name!r}")
-    description = s.string("description", "")
-    seed = s.integer("seed", 0, low=0)
-    engine = s.string("engine", "vectorized", choices=ENGINES)
-    days = s.integer("days", 3, low=1, high=3650)
-    s.finish()
-
-    environment = _environment(_Table(top.raw("environment", {}), "environment"))
-    f = _Table(top.raw("fuel", {}), "fuel")
+def _fuel(f: _Table) -> Fuel:
     fuel = Fuel(f.number("rvp_psi", required=True, low=RVP_RANGE_PSI[0], high=RVP_RANGE_PSI[1]),
                 f.number("ethanol_pct", 0.0, low=0.0, high=100.0))
     f.finish()
-    c = _Table(top.raw("canister", {}), "canister")
+    return fuel
+
+
+def _canister(c: _Table) -> Canister:
     rule = c.string("backpurge_rule", "nightly", choices=BACKPURGE_RULES)
     reference = c.number("backpurge_reference_drop_f", None, low=0.0, low_open=True, high=180.0)
     if rule == "drop" and reference is None:
@@ -617,6 +487,60 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
         backpurge_reference_drop_f=reference, backpurge_rule=rule,
     )
     c.finish()
+    return canister
+
+
+def _aggregate(a: _Table) -> Aggregate:
+    aggregate = Aggregate(
+        published_curve=a.string("published_curve", None, choices=tuple(PUBLISHED_CURVES)),
+        published_capacity_g=a.number("published_capacity_g", None, low=0.0, low_open=True),
+        convention=a.string("convention", "fleetsim", choices=AGGREGATE_CONVENTIONS),
+    )
+    a.finish()
+    return aggregate
+
+
+def _output(o: _Table) -> Output:
+    output = Output(hourly_vehicles=o.boolean("hourly_vehicles", False),
+                    trace_vehicles=o.integer("trace_vehicles", 200, low=0, high=100_000),
+                    chunk_size=o.integer("chunk_size", 250_000, low=1))
+    o.finish()
+    return output
+
+
+def _analysis(an: _Table) -> Analysis:
+    # A grid must reach past the knee to say anything; 1 g is far below any canister.
+    analysis = Analysis(curve_max_tvg_g=an.number("curve_max_tvg_g", None, low=1.0,
+                                                  high=100 * MAX_CANISTER_G),
+                        curve_points=an.integer("curve_points", 201, low=10, high=100_000),
+                        fit_curve=an.string("fit_curve", "weighted",
+                                            choices=("weighted", "normalized")),
+                        bootstrap=an.integer("bootstrap", 0, low=0, high=10_000))
+    if analysis.bootstrap == 1:
+        raise FleetsimInputError("analysis.bootstrap: 0 (off) or at least 2 resamples "
+                                 "(200 gives steady 5–95 % bands), got 1")
+    an.finish()
+    return analysis
+
+
+def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path(".")) -> Scenario:
+    """Validate a scenario given as parsed TOML data; ``source_text`` is what gets hashed."""
+    top = _Table(data, "")
+    top.expect(TOP_KEYS)
+    s = _Table(top.raw("scenario", {}), "scenario")
+    name = s.string("name", None)
+    if name is None or not NAME_PATTERN.match(name):
+        raise FleetsimInputError(f"scenario.name: required, letters, digits, '-' and '_', "
+                                 f"got {name!r}")
+    description = s.string("description", "")
+    seed = s.integer("seed", 0, low=0)
+    engine = s.string("engine", "vectorized", choices=ENGINES)
+    days = s.integer("days", 3, low=1, high=3650)
+    s.finish()
+
+    environment = _environment(_Table(top.raw("environment", {}), "environment"))
+    fuel = _fuel(_Table(top.raw("fuel", {}), "fuel"))
+    canister = _canister(_Table(top.raw("canister", {}), "canister"))
     events = _events(top.raw("events"), days)
     activity = None
     if top.has("activity"):
@@ -641,30 +565,9 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
         raise FleetsimInputError(f"groups: {sum(g.vehicles for g in groups):,} vehicles in all; "
                                  f"at most {MAX_VEHICLES:,} per run (split it into runs)")
 
-    a = _Table(top.raw("aggregate", {}), "aggregate")
-    aggregate = Aggregate(
-        published_curve=a.string("published_curve", None, choices=tuple(PUBLISHED_CURVES)),
-        published_capacity_g=a.number("published_capacity_g", None, low=0.0, low_open=True),
-        convention=a.string("convention", "fleetsim", choices=AGGREGATE_CONVENTIONS),
-    )
-    a.finish()
-    o = _Table(top.raw("output", {}), "output")
-    output = Output(hourly_vehicles=o.boolean("hourly_vehicles", False),
-                    trace_vehicles=o.integer("trace_vehicles", 200, low=0, high=100_000),
-                    chunk_size=o.integer("chunk_size", 250_000, low=1))
-    o.finish()
-    an = _Table(top.raw("analysis", {}), "analysis")
-    # A grid must reach past the knee to say anything; 1 g is far below any canister.
-    analysis = Analysis(curve_max_tvg_g=an.number("curve_max_tvg_g", None, low=1.0,
-                                                  high=100 * MAX_CANISTER_G),
-                        curve_points=an.integer("curve_points", 201, low=10, high=100_000),
-                        fit_curve=an.string("fit_curve", "weighted",
-                                            choices=("weighted", "normalized")),
-                        bootstrap=an.integer("bootstrap", 0, low=0, high=10_000))
-    if analysis.bootstrap == 1:
-        raise FleetsimInputError("analysis.bootstrap: 0 (off) or at least 2 resamples "
-                                 "(200 gives steady 5–95 % bands), got 1")
-    an.finish()
+    aggregate = _aggregate(_Table(top.raw("aggregate", {}), "aggregate"))
+    output = _output(_Table(top.raw("output", {}), "output"))
+    analysis = _analysis(_Table(top.raw("analysis", {}), "analysis"))
     top.finish()
     return Scenario(name=name, description=description, seed=seed, engine=engine,
                     environment=environment, fuel=fuel, canister=canister, events=events,

@@ -1,14 +1,14 @@
 """Native thread pools (BLAS, OpenMP) held to one thread in the processes fleetsim owns.
 
 OpenBLAS starts a pool thread when it loads, and that thread spins for about a tenth of a
-second before it sleeps (NumPy's and SciPy's each: 0.1 CPU-second apiece, measured), then
-again after every call it joins. A run's BLAS calls are small (the fits' SVDs of a few hundred
-rows, dot products of a chunk's columns); its parallelism is its own threads (building the
-next chunk, writing Parquet) and the figure process, which the spinning took CPU from (user
-time of a 10^6 run 3.2–3.3 s against 3.0 s with one thread). The libraries read these settings
-once, when they load, so they are set before NumPy is imported: by the ``fleetsim`` command
-(:func:`fleetsim.cli.console`) for itself, and for the figure process it starts. Python code
-that imports fleetsim keeps its own settings.
+second before it sleeps (NumPy's and SciPy's each), then again after every call it joins. A
+run's BLAS calls are small (the fits' SVDs of a few hundred rows, dot products of a chunk's
+columns); its parallelism is its own threads (building the next chunk, writing Parquet) and the
+figure process, which the spinning takes CPU from (benchmarks/README.md). The libraries read
+these settings once, when they load, so they are set before NumPy is imported: by the
+``fleetsim`` command (:func:`fleetsim.cli.console`) for itself, and for the figure process it
+starts. Python code that imports fleetsim keeps its own settings.
+
 """
 
 from __future__ import annotations

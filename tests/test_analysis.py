@@ -8,10 +8,10 @@ from hypothesis import strategies as st
 
 import fleetsim
 from fleetsim.aggregate import AverageVehicle
+from fleetsim.aggregate.moves import moves_states
 from fleetsim.analysis.fit import Objective, PathTarget, fit_hyperbola, rescale, score
 from fleetsim.engine.timeline import build_timeline
 from fleetsim.io.moves_export import evaluate_expression, parse_expression
-from fleetsim.moves.aggregate import moves_states
 from fleetsim.params import e77
 from fleetsim.params.hyperbola_sets import DELTA_TIER2, MOVES_T1, PUBLISHED_CURVES
 from fleetsim.physics.hyperbola import Hyperbola

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 import fleetsim
-from fleetsim.engine import dask_engine
+from fleetsim.io import rows
 
 from .conftest import SCENARIOS
 
@@ -37,7 +37,7 @@ def test_dask_matches_local_engine_exactly(tmp_path, cluster):
 
 
 def test_failed_task_is_retried_without_duplicate_rows(tmp_path, cluster, monkeypatch):
-    real = dask_engine.write_part
+    real = rows.write_part
     failed = set()
 
     def flaky(folder, table, name, data, sha):
@@ -48,7 +48,7 @@ def test_failed_task_is_retried_without_duplicate_rows(tmp_path, cluster, monkey
             raise OSError("worker lost")
         return out
 
-    monkeypatch.setattr(dask_engine, "write_part", flaky)
+    monkeypatch.setattr(rows, "write_part", flaky)
     path = SCENARIOS / "moves-ld-2010-5day.toml"
     local = fleetsim.run(path, tmp_path / "local", figures=False)
     on_dask = fleetsim.run(path, tmp_path / "dask", figures=False, engine="dask",

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fleetsim import process
 from fleetsim.engine import agents, vectorized
 from fleetsim.engine.timeline import build_timeline
 from fleetsim.fleet import build_fleet
@@ -151,7 +152,7 @@ def test_drive_purges_and_clock_runs_on():
 def test_the_agents_loop_collects_young_objects_less_often_and_restores_the_collector(
         monkeypatch):
     """While the SimPy loop runs, the youngest generation's threshold is at least
-    agents.YOUNG_THRESHOLD; afterwards the process's own thresholds are back, results alike."""
+    process.YOUNG_THRESHOLD; afterwards the process's own thresholds are back, results alike."""
     import gc
 
     seen, real = [], agents.VehicleAgent.park_hour
@@ -165,7 +166,7 @@ def test_the_agents_loop_collects_young_objects_less_often_and_restores_the_coll
     _, _, plain = _run(s, agents.run_chunk)
     monkeypatch.setattr(agents.VehicleAgent, "park_hour", recording)
     _, _, watched = _run(s, agents.run_chunk)
-    assert seen and min(seen) >= agents.YOUNG_THRESHOLD
+    assert seen and min(seen) >= process.YOUNG_THRESHOLD
     assert gc.get_threshold() == before
     for name in plain.daily:
         assert watched.daily[name].tobytes() == plain.daily[name].tobytes()

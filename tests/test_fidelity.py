@@ -15,9 +15,9 @@ from hypothesis import strategies as st
 
 import fleetsim
 from fleetsim.aggregate import AverageVehicle, vented
+from fleetsim.aggregate.moves import TAIL_FACTORS, moves_states
 from fleetsim.engine.timeline import build_timeline
 from fleetsim.errors import FleetsimInputError
-from fleetsim.moves.aggregate import TAIL_FACTORS, moves_states
 from fleetsim.params import hyperbola_sets as sets
 from fleetsim.physics.vapor import tank_vapor_generated
 from fleetsim.scenario import parse_scenario

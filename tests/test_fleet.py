@@ -9,7 +9,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.special import ndtr
 
-from fleetsim.fleet import SAMPLING_BLOCK, build_fleet, plan_fleet, standard_normal_cdf
+from fleetsim.draws import SAMPLING_BLOCK
+from fleetsim.fleet import build_fleet, plan_fleet, standard_normal_cdf
 from fleetsim.scenario import parse_scenario
 
 from .conftest import scenario_text

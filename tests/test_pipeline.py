@@ -25,7 +25,7 @@ from fleetsim import plot
 from fleetsim.analysis import curves as curves_module
 from fleetsim.io import writer as writer_module
 from fleetsim.plot_process import PlotProcess
-from fleetsim.runner import plain_pages
+from fleetsim.process import plain_pages
 
 from .test_safety import ENV, _wait_for_partial, cli, leftovers, slow, small
 

@@ -225,7 +225,7 @@ class Objective:
 
     def jacobian(self, p) -> np.ndarray:
         """d residuals / d p from the root's derivatives: one evaluation, where a finite
-        difference costs one per parameter (each bundled scenario's fits 15–38 % faster).
+        difference costs one per parameter.
         Where the root, the value or a day's TVV is clamped, its derivative is 0, as the
         function is flat there."""
         n, path, c, x = len(self.x), self.path, self.c, self.points

@@ -1,4 +1,4 @@
-"""A run's analysis: curves, fits, the aggregate methods, the comparison, the MOVES export.
+"""A run's analysis: curves, fits, the aggregate methods, the comparison, the MOVES export rows.
 
 Works from the per-group totals the runner gathered and the group's curve columns (kept in
 memory, or read from the vehicles file), batched the same way for any chunking, so the results
@@ -8,6 +8,8 @@ are the same bytes however the run was cut.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -20,6 +22,7 @@ from fleetsim.aggregate import (
     soak_paths,
     vented,
 )
+from fleetsim.aggregate.moves import moves_states
 from fleetsim.analysis.bootstrap import Bands, bootstrap_group, read_group
 from fleetsim.analysis.comparison import compare
 from fleetsim.analysis.curves import (
@@ -31,12 +34,11 @@ from fleetsim.analysis.curves import (
     simulated_curve,
 )
 from fleetsim.analysis.fit import FitResult, PathTarget, fit_hyperbola, score
+from fleetsim.analysis.moves_coeffs import moves_rows
+from fleetsim.config import Scenario
 from fleetsim.engine.timeline import Timeline
-from fleetsim.io import moves_export
-from fleetsim.moves.aggregate import moves_states
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
 from fleetsim.physics.curves import TabulatedCurve
-from fleetsim.scenario import Scenario
 
 FIT_POINTS = ("weighted", "normalized")
 #: The aggregate's X path under each convention (fleetsim's hour by hour, or MOVES5's own).
@@ -100,9 +102,10 @@ def method_name(method: str, convention: str, scenario: Scenario) -> str:
     return method if convention == scenario.aggregate.convention else f"{method}-{convention}"
 
 
-def write_traces(scenario: Scenario, timeline: Timeline, totals, writer) -> None:
-    """Write traces: each group's traced vehicles hour by hour. It needs only the run's totals,
-    so it is written before the analysis, and the figures drawn from it while the rest runs."""
+def traces_table(scenario: Scenario, timeline: Timeline, totals) -> pd.DataFrame | None:
+    """Each group's traced vehicles hour by hour (None if none is traced). It needs only the
+    run's totals, so it is written before the analysis, and its figure drawn while the rest
+    runs."""
     parts = []
     for g, tot in zip(scenario.groups, totals):
         n_tr = len(tot.trace("weight"))
@@ -116,171 +119,250 @@ def write_traces(scenario: Scenario, timeline: Timeline, totals, writer) -> None
             **{f: tot.trace(f).ravel() for f in ("tvg_g", "tvv_g", "load_g")},
             **{f: np.repeat(tot.trace(f), timeline.n_steps)
                for f in ("capacity_fraction", "effective_capacity_g")}}))
-    if parts:
-        writer.write("traces", pd.concat(parts, ignore_index=True))
-    else:
-        writer.write_empty("traces")
+    return pd.concat(parts, ignore_index=True) if parts else None
 
 
-def analyse(scenario: Scenario, timeline: Timeline, totals, writer,
-            curve_columns: CurveColumns | None = None):
-    """Write fleet_hourly, curves, fits, comparison and cumtvvcoeffs; return a summary.
+@dataclass
+class Report:
+    """What the analysis computed, for :func:`fleetsim.io.report.write_report` to write."""
+
+    fleet_hourly: pd.DataFrame
+    curves: pd.DataFrame
+    fits: pd.DataFrame
+    comparison: pd.DataFrame
+    coeffs: list[dict]  # cumtvvcoeffs.csv, one row per group (tvvEquation: the Hyperbola)
+    moves_coeffs: list[dict] | None  # cumtvvcoeffs_moves.csv, for runs with MOVES fleets
+    summary: pd.DataFrame
+
+
+@dataclass
+class _Context:
+    """What every group's analysis reads: the scenario, the clock, and the run's files."""
+
+    scenario: Scenario
+    timeline: Timeline
+    files: Callable[[str], list]  # table name -> its finished file(s)
+    curve_batches: Callable[[str], object]  # group name -> its curve columns
+
+    @property
+    def pressure(self) -> float:
+        return self.scenario.environment.pressure_inhg
+
+    def path(self, convention: str, vehicle: AverageVehicle) -> dict:
+        return PATHS[convention](vehicle, self.timeline, pressure_inhg=self.pressure,
+                                 initial_x_g=self.scenario.canister.initial_load_g)
+
+    def soak_paths(self, vehicle: AverageVehicle, shares, conventions_) -> dict:
+        if shares is None:
+            return {}
+        return {c: soak_paths(PATHS[c], vehicle, self.timeline, shares,
+                              pressure_inhg=self.pressure,
+                              initial_x_g=self.scenario.canister.initial_load_g)
+                for c in conventions_}
+
+
+@dataclass
+class _GroupAnalysis:
+    """One group's part of the report."""
+
+    hourly: list = field(default_factory=list)
+    curves: list = field(default_factory=list)
+    fits: list = field(default_factory=list)
+    coeffs: dict | None = None
+    summary: dict | None = None
+    bands: Bands | None = None
+
+
+def average_vehicle(g, tot) -> AverageVehicle:
+    """The aggregate method's average vehicle of a group (report IV.b): weighted means."""
+    return AverageVehicle(headspace_gal=tot.mean("headspace_gal"),
+                          average_capacity_g=g.average_capacity_g or tot.mean("canister_g"),
+                          backpurge_fraction=tot.mean("backpurge_fraction"),
+                          rvp_psi=tot.mean("rvp_psi"), ethanol_pct=tot.mean("ethanol_pct"))
+
+
+def _fit_group(ctx: _Context, g, grid, curves, targets, k_bar, published, published_name,
+               out: _GroupAnalysis) -> dict[str, FitResult]:
+    """The free and slope-1 fits of both curves, and the published set scored beside them."""
+    fits: dict[str, FitResult] = {}
+    for points_name in FIT_POINTS:
+        for slope_one in (False, True):
+            fit = fit_hyperbola(grid, curves[points_name], slope_one=slope_one,
+                                capacity_g=k_bar, path=targets[points_name],
+                                name=f"fit{'-slope1' if slope_one else ''}-{points_name}")
+            fits[fit.hyperbola.name] = fit
+            out.fits.append(_fit_row(g.name, points_name, "slope1" if slope_one else "free",
+                                     fit.hyperbola.name, fit.hyperbola, fit.score, fit.status))
+    if published is not None:
+        for points_name in FIT_POINTS:
+            out.fits.append(_fit_row(g.name, points_name, "published", published_name,
+                                     published, score(published, grid, curves[points_name],
+                                                      targets[points_name]), "published"))
+    return fits
+
+
+def _method_rows(ctx: _Context, g, paths, soaks, published_paths, published_soaks, shares,
+                 tabulated, main_fit, published, parked_share, out: _GroupAnalysis) -> None:
+    """The aggregate method on the weighted curve, on its fit, and on a published set, under
+    each convention the run computes: fleet_hourly rows."""
+    for convention, path in paths.items():
+        methods = {"aggregate": (path, tabulated["weighted"]),
+                   "aggregate-fit": (path, main_fit.hyperbola)}
+        if published is not None:
+            methods["aggregate-published"] = (published_paths[convention], published)
+        for method, (states, curve) in methods.items():
+            if shares is not None:
+                soak = (published_soaks if method == "aggregate-published" else soaks)
+                values = mixed(soak[convention], shares, curve)
+            else:
+                values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve),
+                          "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
+            if g.moves is not None:
+                # MOVES' average vehicle of a model year leaks as MOVES blends it:
+                # (1 − lf)·V(X) + lf·k·TVG.
+                lf, k = g.moves.leak_fraction, g.moves.leak_share
+                values["tvv_g"] = (1.0 - lf) * values["tvv_g"] + lf * k * values["tvg_g"]
+            out.hourly.append(_hourly_rows(method_name(method, convention, ctx.scenario),
+                                           g.name, ctx.timeline, values, parked_share))
+
+
+def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap) -> Bands:
+    scenario, timeline = ctx.scenario, ctx.timeline
+    columns, daily_tvv = read_group(ctx.files("vehicles"), ctx.files("vehicle_daily"),
+                                    g.name, timeline.n_days)
+    convention = scenario.aggregate.convention
+    return bootstrap_group(
+        seed=scenario.seed, group_index=gi, n_boot=scenario.analysis.bootstrap,
+        columns=columns, daily_tvv=daily_tvv, grid=grid,
+        average_capacity_g=g.average_capacity_g,
+        paths=lambda v, convention=convention: ctx.path(convention, v),
+        timeline=timeline, main_fit=main_fit.hyperbola, fit_points=scenario.analysis.fit_curve,
+        published=published, published_capacity_g=published_cap)
+
+
+def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
+    """One group: its per-vehicle rows, average vehicle and paths, curves, fits, bootstrap
+    bands, aggregate methods, export row and summary."""
+    scenario, timeline = ctx.scenario, ctx.timeline
+    out = _GroupAnalysis()
+    per_vehicle = {f: v / tot.weight_sum for f, v in tot.hourly.items()}
+    parked_share = tot.parked_share
+    out.hourly.append(_hourly_rows("per-vehicle", g.name, timeline, per_vehicle, parked_share))
+
+    # The average vehicle of the aggregate method: its X path does not depend on the curve.
+    avg = average_vehicle(g, tot)
+    k_bar = avg.average_capacity_g
+    paths = {c: ctx.path(c, avg) for c in conventions(scenario)}
+    # Per-vehicle activity: one average vehicle per soak, weighted by the fleet's shares.
+    shares = tot.soak_shares()
+    soaks = ctx.soak_paths(avg, shares, paths)
+    published_name = g.published_curve or scenario.aggregate.published_curve
+    published = PUBLISHED_CURVES[published_name] if published_name else None
+    published_cap = g.published_capacity_g or scenario.aggregate.published_capacity_g
+    published_paths, published_soaks = {}, {}
+    if published is not None:
+        vehicle = dataclasses.replace(avg, average_capacity_g=published_cap or k_bar)
+        published_paths = {c: ctx.path(c, vehicle) for c in paths}
+        published_soaks = ctx.soak_paths(vehicle, shares, paths)
+
+    # Curves of the group (report IV.a and VI) on the grid and on every aggregate X path.
+    grid = curve_grid(tot.max_effective_capacity_g, scenario.analysis.curve_max_tvg_g,
+                      scenario.analysis.curve_points)
+    every_path = [*paths.values(), *(p for c in soaks.values() for p in c.values())]
+    points = np.concatenate([grid, *(p[k] for p in every_path
+                                     for k in ("x_start_g", "load_g"))])
+    at_points = group_curves(ctx.curve_batches(g.name), points, k_bar)
+    tabulated = {name: TabulatedCurve(points, at_points[name]) for name in FIT_POINTS}
+    curves = {name: values[: len(grid)] for name, values in at_points.items()}
+    tr_w = tot.trace("weight")
+    share = 1.0
+    if len(tr_w):
+        curves["simulated"], share = simulated_curve(tot.trace("tvg_g"), tot.trace("tvv_g"),
+                                                     tr_w, grid)
+
+    # Fits, fitted and scored on the curve's points and on the daily TVV along the path of
+    # the run's own aggregate convention (where MOVES will use them).
+    main_path = paths[scenario.aggregate.convention]
+    targets = {name: PathTarget(main_path, timeline.step_day, timeline.n_days,
+                                daily_vented(main_path, tabulated[name], timeline))
+               for name in FIT_POINTS}
+    fits = _fit_group(ctx, g, grid, curves, targets, k_bar, published, published_name, out)
+    main = scenario.analysis.fit_curve
+    main_fit = fits[f"fit-{main}"]
+    curves["fit"] = main_fit.hyperbola(grid)
+    curves["fit-slope1"] = fits[f"fit-slope1-{main}"].hyperbola(grid)
+    if published is not None:
+        curves["published"] = published(grid)
+
+    if scenario.analysis.bootstrap:
+        out.bands = _bootstrap(ctx, gi, g, grid, main_fit, published, published_cap)
+    for source, tvv in curves.items():
+        band = out.bands.curves.get(source) if out.bands is not None else None
+        out.curves.append(pd.DataFrame({
+            "group": g.name, "source": source, "tvg_g": grid, "tvv_g": tvv,
+            "weight_share": share if source == "simulated" else 1.0,
+            "tvv_p05_g": band[0] if band is not None else np.nan,
+            "tvv_p95_g": band[1] if band is not None else np.nan}))
+
+    _method_rows(ctx, g, paths, soaks, published_paths, published_soaks, shares, tabulated,
+                 main_fit, published, parked_share, out)
+    out.coeffs = coeffs_row(
+        g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,
+        average_canister_capacity_g=k_bar, tank_gal=tot.mean("tank_gal"),
+        fill_fraction=tot.mean("fill_fraction"), headspace_gal=avg.headspace_gal,
+        backpurge_fraction=avg.backpurge_fraction)
+    tvg = float(per_vehicle["tvg_g"].sum())
+    tvv = float(per_vehicle["tvv_g"].sum())
+    out.summary = {"group": g.name, "vehicles": tot.n_vehicles, "tvg_g": tvg, "tvv_g": tvv,
+                   "vented_share": tvv / tvg if tvg > 0 else np.nan}
+    return out
+
+
+def coeffs_row(group: str, h, *, points: str, rmse_g: float, average_canister_capacity_g: float,
+               tank_gal: float, fill_fraction: float, headspace_gal: float,
+               backpurge_fraction: float) -> dict:
+    """One row of ``cumtvvcoeffs.csv`` (its columns: :data:`fleetsim.io.moves_export.COLUMNS`);
+    ``tvvEquation`` is the :class:`~fleetsim.physics.hyperbola.Hyperbola`, written as a MOVES
+    expression."""
+    coeffs = dict(zip("ABCDEF", (float(v) for v in h.coefficients)))
+    return {"group": group, "tvvEquation": h, **coeffs, "slope": h.slope,
+            "averageCanisterCapacity": average_canister_capacity_g, "tankSize": tank_gal,
+            "tankFillFraction": fill_fraction, "headspace_gal": headspace_gal,
+            "backPurgeFactor": backpurge_fraction, "fit_points": points, "rmse_g": rmse_g}
+
+
+def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str], list],
+            curve_columns: CurveColumns | None = None) -> Report:
+    """fleet_hourly, curves, fits, comparison, the MOVES export rows and the run's summary.
 
     The curves come from ``curve_columns`` where the run kept them, else from the vehicles
-    file(s), read once the writer has them whole on disk (so the vehicle tables may still be
-    being written when this starts).
+    file(s): ``files(table)`` gives a table's files once they are whole on disk (so the vehicle
+    tables may still be being written when this starts).
     """
-    hourly_parts, curve_parts, fit_rows, export_rows, summary = [], [], [], [], []
-    bands: dict[str, Bands] = {}
-    pressure = scenario.environment.pressure_inhg
-    initial = scenario.canister.initial_load_g
-
     def curve_batches(group: str):
         kept = curve_columns.batches(group) if curve_columns is not None else None
-        return kept if kept is not None else group_batches(writer.finished_files("vehicles"),
-                                                           group, CURVE_COLUMNS)
+        return kept if kept is not None else group_batches(files("vehicles"), group,
+                                                           CURVE_COLUMNS)
 
-    main = scenario.analysis.fit_curve
-    for gi, (g, tot) in enumerate(zip(scenario.groups, totals)):
-        weight_sum = tot.weight_sum
-        per_vehicle = {f: v / weight_sum for f, v in tot.hourly.items()}
-        parked_share = tot.parked_share
-        hourly_parts.append(_hourly_rows("per-vehicle", g.name, timeline, per_vehicle,
-                                         parked_share))
-
-        # The average vehicle of the aggregate method: its X path does not depend on the curve.
-        k_bar = g.average_capacity_g or tot.mean("canister_g")
-        avg = AverageVehicle(headspace_gal=tot.mean("headspace_gal"), average_capacity_g=k_bar,
-                             backpurge_fraction=tot.mean("backpurge_fraction"),
-                             rvp_psi=tot.mean("rvp_psi"), ethanol_pct=tot.mean("ethanol_pct"))
-        paths = {c: PATHS[c](avg, timeline, pressure_inhg=pressure, initial_x_g=initial)
-                 for c in conventions(scenario)}
-        # Per-vehicle activity: one average vehicle per soak, weighted by the fleet's shares.
-        shares = tot.soak_shares()
-        soaks = ({c: soak_paths(PATHS[c], avg, timeline, shares, pressure_inhg=pressure,
-                                initial_x_g=initial) for c in paths}
-                 if shares is not None else {})
-        published_name = g.published_curve or scenario.aggregate.published_curve
-        published = PUBLISHED_CURVES[published_name] if published_name else None
-        published_cap = g.published_capacity_g or scenario.aggregate.published_capacity_g
-        published_paths = {}
-        if published is not None:
-            vehicle = dataclasses.replace(avg, average_capacity_g=published_cap or k_bar)
-            published_paths = {c: PATHS[c](vehicle, timeline, pressure_inhg=pressure,
-                                            initial_x_g=initial) for c in paths}
-            published_soaks = ({c: soak_paths(PATHS[c], vehicle, timeline, shares,
-                                              pressure_inhg=pressure, initial_x_g=initial)
-                                for c in paths} if shares is not None else {})
-
-        # Curves of the group (report IV.a and VI) on the grid and on every aggregate X path.
-        grid = curve_grid(tot.max_effective_capacity_g, scenario.analysis.curve_max_tvg_g,
-                          scenario.analysis.curve_points)
-        every_path = [*paths.values(), *(p for c in soaks.values() for p in c.values())]
-        points = np.concatenate([grid, *(p[k] for p in every_path
-                                         for k in ("x_start_g", "load_g"))])
-        at_points = group_curves(curve_batches(g.name), points, k_bar)
-        tabulated = {name: TabulatedCurve(points, at_points[name]) for name in FIT_POINTS}
-        curves = {name: values[: len(grid)] for name, values in at_points.items()}
-        tr_w = tot.trace("weight")
-        if len(tr_w):
-            curves["simulated"], share = simulated_curve(tot.trace("tvg_g"), tot.trace("tvv_g"),
-                                                         tr_w, grid)
-
-        # Fits, fitted and scored on the curve's points and on the daily TVV along the path of
-        # the run's own aggregate convention (where MOVES will use them).
-        main_path = paths[scenario.aggregate.convention]
-        targets = {}
-        for name in FIT_POINTS:
-            targets[name] = PathTarget(main_path, timeline.step_day, timeline.n_days,
-                                       daily_vented(main_path, tabulated[name], timeline))
-        fits: dict[str, FitResult] = {}
-        for points_name in FIT_POINTS:
-            for slope_one in (False, True):
-                fit = fit_hyperbola(grid, curves[points_name], slope_one=slope_one,
-                                    capacity_g=k_bar, path=targets[points_name],
-                                    name=f"fit{'-slope1' if slope_one else ''}-{points_name}")
-                fits[fit.hyperbola.name] = fit
-                fit_rows.append(_fit_row(g.name, points_name, "slope1" if slope_one else "free",
-                                         fit.hyperbola.name, fit.hyperbola, fit.score, fit.status))
-        if published is not None:
-            for points_name in FIT_POINTS:
-                fit_rows.append(_fit_row(g.name, points_name, "published", published_name,
-                                         published, score(published, grid, curves[points_name],
-                                                          targets[points_name]), "published"))
-        main_fit = fits[f"fit-{main}"]
-        curves["fit"] = main_fit.hyperbola(grid)
-        curves["fit-slope1"] = fits[f"fit-slope1-{main}"].hyperbola(grid)
-        if published is not None:
-            curves["published"] = published(grid)
-
-        if scenario.analysis.bootstrap:
-            columns, daily_tvv = read_group(writer.finished_files("vehicles"),
-                                            writer.finished_files("vehicle_daily"),
-                                            g.name, timeline.n_days)
-            convention = PATHS[scenario.aggregate.convention]
-            bands[g.name] = bootstrap_group(
-                seed=scenario.seed, group_index=gi, n_boot=scenario.analysis.bootstrap,
-                columns=columns, daily_tvv=daily_tvv, grid=grid,
-                average_capacity_g=g.average_capacity_g,
-                paths=lambda v, convention=convention: convention(
-                    v, timeline, pressure_inhg=pressure, initial_x_g=initial),
-                timeline=timeline, main_fit=main_fit.hyperbola, fit_points=main,
-                published=published, published_capacity_g=published_cap)
-            del columns, daily_tvv
-        for source, tvv in curves.items():
-            band = bands[g.name].curves.get(source) if g.name in bands else None
-            curve_parts.append(pd.DataFrame({
-                "group": g.name, "source": source, "tvg_g": grid, "tvv_g": tvv,
-                "weight_share": share if source == "simulated" else 1.0,
-                "tvv_p05_g": band[0] if band is not None else np.nan,
-                "tvv_p95_g": band[1] if band is not None else np.nan}))
-
-        # The aggregate method on the weighted curve, on its fit, and on a published set, under
-        # each convention the run computes.
-        for convention, path in paths.items():
-            methods = {"aggregate": (path, tabulated["weighted"]),
-                       "aggregate-fit": (path, main_fit.hyperbola)}
-            if published is not None:
-                methods["aggregate-published"] = (published_paths[convention], published)
-            for method, (states, curve) in methods.items():
-                if shares is not None:
-                    soak = (published_soaks if method == "aggregate-published" else soaks)
-                    values = mixed(soak[convention], shares, curve)
-                else:
-                    values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve),
-                              "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
-                if g.moves is not None:
-                    # MOVES' average vehicle of a model year leaks as MOVES blends it:
-                    # (1 − lf)·V(X) + lf·k·TVG.
-                    lf, k = g.moves.leak_fraction, g.moves.leak_share
-                    values["tvv_g"] = (1.0 - lf) * values["tvv_g"] + lf * k * values["tvg_g"]
-                hourly_parts.append(_hourly_rows(method_name(method, convention, scenario),
-                                                 g.name, timeline, values, parked_share))
-
-        export_rows.append(moves_export.row(
-            g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,
-            average_canister_capacity_g=k_bar, tank_gal=tot.mean("tank_gal"),
-            fill_fraction=tot.mean("fill_fraction"), headspace_gal=avg.headspace_gal,
-            backpurge_fraction=avg.backpurge_fraction))
-        tvg = float(per_vehicle["tvg_g"].sum())
-        tvv = float(per_vehicle["tvv_g"].sum())
-        summary.append({"group": g.name, "vehicles": tot.n_vehicles, "tvg_g": tvg, "tvv_g": tvv,
-                        "vented_share": tvv / tvg if tvg > 0 else np.nan})
-
-    fleet_hourly = pd.concat([pd.DataFrame(p) for p in hourly_parts], ignore_index=True)
-    writer.write("fleet_hourly", fleet_hourly)
-    writer.write("curves", pd.concat(curve_parts, ignore_index=True))
-    writer.write("fits", pd.DataFrame(fit_rows))
+    ctx = _Context(scenario, timeline, files, curve_batches)
+    parts = [analyse_group(ctx, gi, g, tot)
+             for gi, (g, tot) in enumerate(zip(scenario.groups, totals))]
+    bands = {g.name: p.bands for g, p in zip(scenario.groups, parts) if p.bands is not None}
+    fleet_hourly = pd.concat([pd.DataFrame(h) for p in parts for h in p.hourly],
+                             ignore_index=True)
     comparison = roll_up(compare(fleet_hourly, bands), scenario)
     drove = {g.name: tot.drove_share() for g, tot in zip(scenario.groups, totals)}
     comparison["drove_share"] = [drove[g][d - 1] if drove.get(g) is not None else np.nan
                                  for g, d in zip(comparison["group"], comparison["day"])]
-    writer.write("comparison", comparison)
-    moves_export.write_csv(writer.path(moves_export.FILE_NAME), export_rows)
-    if any(g.moves is not None for g in scenario.groups):
-        moves_export.write_moves_csv(writer.path(moves_export.MOVES_FILE_NAME),
-                                     moves_export.moves_rows(scenario, totals, curve_batches))
-    summary = pd.DataFrame(summary)
+    summary = pd.DataFrame([p.summary for p in parts])
     sums = ["aggregate_tvv_g", "aggregate_fit_tvv_g", "aggregate_fleetsim_tvv_g"]
     totals_by_group = comparison.groupby("group", sort=False)[sums].sum(min_count=1)
-    return summary.merge(totals_by_group.reset_index(), on="group", how="left")
+    return Report(
+        fleet_hourly=fleet_hourly,
+        curves=pd.concat([c for p in parts for c in p.curves], ignore_index=True),
+        fits=pd.DataFrame([f for p in parts for f in p.fits]),
+        comparison=comparison,
+        coeffs=[p.coeffs for p in parts],
+        moves_coeffs=(moves_rows(scenario, totals, curve_batches)
+                      if any(g.moves is not None for g in scenario.groups) else None),
+        summary=summary.merge(totals_by_group.reset_index(), on="group", how="left"))

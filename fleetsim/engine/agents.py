@@ -10,13 +10,12 @@ chunk's preallocated arrays (no per-step objects are collected).
 
 from __future__ import annotations
 
-import gc
 from array import array
-from contextlib import contextmanager
 
 import numpy as np
 import simpy
 
+from fleetsim import process
 from fleetsim.activity import StepEvents
 from fleetsim.engine.results import (
     HOURLY_FIELDS,
@@ -76,7 +75,7 @@ class VehicleAgent:
         self.i, self.timeline, self.res = i, timeline, res
         self.hours = hours = hours or Hours(chunk, timeline, pressure_inhg)
         # Its own records, doubles in place (array "d", zeros to start), not lists of float
-        # objects: 10^4 agents' lists kept ~5·10^6 floats alive and ran 10-15 % slower.
+        # objects: lists of floats keep every float alive as an object of its own.
         self.hourly = {f: hours.zero_steps[:] for f in HOURLY_FIELDS}
         self.daily = {f: hours.zero_days[:] for f in SUMMED_DAILY}
         self.hour_tvg, self.hour_tvv, self.hour_backpurge, self.hour_load = (
@@ -202,10 +201,9 @@ def hour_clock(env: simpy.Environment, timeline: Timeline) -> list[simpy.Event]:
     drive's hours pass between two steps), for every agent to wait on.
 
     The agents share the hour as they share its temperatures: one event per hour for the
-    fleet, where one timeout per agent per hour made SimPy schedule, order and pop 10^4 events
-    an hour (its loop took 1.8–2.3 s against 0.5–0.6 s for 10^4 processes over 120 hours with
-    no work, measured). Each agent still computes its own hour, in the same order, so the
-    numbers are the same.
+    fleet, where one timeout per agent per hour would make SimPy schedule, order and pop an
+    event per agent per hour, costing more than the agents' own work. Each agent still computes
+    its own hour, in the same order, so the numbers are the same.
     """
     strikes = [env.event() for _ in range(timeline.n_steps)]
 
@@ -221,28 +219,6 @@ def hour_clock(env: simpy.Environment, timeline: Timeline) -> list[simpy.Event]:
 
     env.process(clock())
     return strikes
-
-
-#: Allocations between the collector's youngest-generation passes while the agents run.
-YOUNG_THRESHOLD = 20_000
-
-
-@contextmanager
-def fewer_young_collections():
-    """Let the collector's youngest generation grow to :data:`YOUNG_THRESHOLD` objects (from
-    Python's 700) while the SimPy loop runs, then restore the thresholds. Every hour of every
-    agent allocates small objects (the callback SimPy registers on the hour's event, the
-    canister functions' result tuples and floats); those die young by reference counting, yet
-    they triggered a collection every 700 allocations: 1,937 passes, 1.0 s of a 10^4-vehicle
-    chunk, against 271 passes and 0.1 s (run_chunk 2.3–2.5 s against 1.3–1.5 s). The setting
-    is the process's, restored on the way out.
-    """
-    before = gc.get_threshold()
-    gc.set_threshold(max(before[0], YOUNG_THRESHOLD), *before[1:])
-    try:
-        yield
-    finally:
-        gc.set_threshold(*before)
 
 
 def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
@@ -261,7 +237,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     strikes = hour_clock(env, timeline)
     for agent in agents:
         env.process(agent.run(env, strikes))
-    with fewer_young_collections():
+    with process.fewer_young_collections():  # speed only: see fleetsim.process
         env.run()
     # The agents' own records as arrays; fleet sums are reduced from them like the vectorized
     # stepper's (agents run small fleets, so an hours x vehicles array is cheap).

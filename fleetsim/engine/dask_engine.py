@@ -9,37 +9,25 @@ adds the summaries in vehicle order: the numbers are the local engine's, byte fo
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from contextlib import contextmanager
-from pathlib import Path
 
-from fleetsim import activity
+from fleetsim.engine.chunks import build_chunk, step_chunk
 from fleetsim.engine.summary import ChunkSummary, summarize
 from fleetsim.engine.timeline import Timeline
 from fleetsim.errors import FleetsimInputError
 from fleetsim.fleet import FleetPlan
-from fleetsim.io.writer import write_part
 
 TASK_RETRIES = 2
 
 
-def part_name(gi: int, start: int) -> str:
-    return f"part-g{gi:03d}-v{start:012d}"
-
-
 def simulate_part(plan: FleetPlan, timeline: Timeline, gi: int, start: int, stop: int,
-                  folder: str) -> ChunkSummary:
-    """One task: simulate vehicles ``start..stop`` of group ``gi`` and write their parts."""
-    from fleetsim.runner import chunk_tables, step_chunk
-
-    s = plan.scenario
-    chunk = plan.build(gi, start, stop)
-    events = activity.chunk_events(s, plan.trip_table, chunk, timeline)  # its own trips
-    res = step_chunk(s, chunk, timeline, "vectorized", events=events)
-    vehicles, daily = chunk_tables(chunk, res, timeline.n_days, events, activity.describe(s),
-                                   s.groups[gi].moves)
-    name = part_name(gi, start)
-    write_part(Path(folder), "vehicles", name, vehicles, s.sha256)
-    write_part(Path(folder), "vehicle_daily", name, daily, s.sha256)
+                  write: Callable) -> ChunkSummary:
+    """One task: simulate vehicles ``start..stop`` of group ``gi`` and write their parts with
+    ``write(gi, start, chunk, result, events)`` (picklable; the runner gives it)."""
+    chunk, events = build_chunk(plan, timeline, gi, start, stop)
+    res = step_chunk(plan.scenario, chunk, timeline, "vectorized", events=events)
+    write(gi, start, chunk, res, events)
     return summarize(chunk, res, events)
 
 
@@ -66,16 +54,17 @@ def client_for(workers: int | None, scheduler: str | None):
         yield client
 
 
-def run_chunks_on_dask(plan: FleetPlan, timeline: Timeline, chunk_size: int, folder: Path, *,
-                       workers: int | None = None, scheduler: str | None = None):
-    """Yield each chunk's :class:`ChunkSummary` as its task finishes (any order)."""
+def run_chunks_on_dask(plan: FleetPlan, timeline: Timeline, chunk_size: int, write: Callable,
+                       *, workers: int | None = None, scheduler: str | None = None):
+    """Yield each chunk's :class:`ChunkSummary` as its task finishes (any order); each task
+    writes its own parts with ``write`` (see :func:`simulate_part`)."""
     from dask.distributed import as_completed
 
     with client_for(workers, scheduler) as client:
         shared_plan, shared_timeline = client.scatter([plan, timeline], broadcast=True)
         futures = [client.submit(simulate_part, shared_plan, shared_timeline, gi, start, stop,
-                                 str(folder), key=f"fleetsim-{plan.scenario.sha256[:12]}-"
-                                 f"{part_name(gi, start)}", retries=TASK_RETRIES, pure=False)
+                                 write, key=f"fleetsim-{plan.scenario.sha256[:12]}-"
+                                 f"g{gi:03d}-v{start:012d}", retries=TASK_RETRIES, pure=False)
                    for gi, start, stop in plan.chunks(chunk_size)]
         for future in as_completed(futures):
             yield future.result()

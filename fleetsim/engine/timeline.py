@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fleetsim.config import Scenario
 from fleetsim.physics import canister, tank_temperature
-from fleetsim.scenario import Scenario
 
 
 @dataclass(frozen=True)

@@ -88,16 +88,6 @@ def evaluate_expression(text: str, x: float, name: str = "X") -> float:
     return ev(tree)
 
 
-def row(group: str, h: Hyperbola, *, points: str, rmse_g: float,
-        average_canister_capacity_g: float, tank_gal: float, fill_fraction: float,
-        headspace_gal: float, backpurge_fraction: float) -> dict:
-    coeffs = dict(zip("ABCDEF", (float(v) for v in h.coefficients)))
-    return {"group": group, "tvvEquation": expression(h), **coeffs, "slope": h.slope,
-            "averageCanisterCapacity": average_canister_capacity_g, "tankSize": tank_gal,
-            "tankFillFraction": fill_fraction, "headspace_gal": headspace_gal,
-            "backPurgeFactor": backpurge_fraction, "fit_points": points, "rmse_g": rmse_g}
-
-
 def csv_cell(value) -> str:
     """One CSV cell: numbers as plain shortest round-trip decimals (``repr(float)``, never a
     NumPy scalar's ``np.float64(…)``), NaN as an empty cell, text as it is."""
@@ -111,10 +101,14 @@ def csv_cell(value) -> str:
 
 
 def write_csv(path: Path, rows: list[dict], columns: list[str] | None = None) -> None:
+    """Write rows of :data:`COLUMNS` (default); a :class:`Hyperbola` in ``tvvEquation`` is
+    written as its MOVES expression."""
     with Path(path).open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=columns or [c[0] for c in COLUMNS])
         w.writeheader()
         for r in rows:
+            if isinstance(r.get("tvvEquation"), Hyperbola):
+                r = {**r, "tvvEquation": expression(r["tvvEquation"])}
             w.writerow({k: csv_cell(v) for k, v in r.items()})
 
 
@@ -138,55 +132,11 @@ def leak_expression(share: float) -> str:
     return f"{float(share)!r}*{TVG_NAME}"
 
 
-def moves_rows(scenario, totals, curve_batches) -> list[dict]:
-    """One row per regClassID × modelYearGroupID × ageGroupID the run's MOVES fleets cover.
-
-    The TVV equation is a hyperbola fitted to the pooled weighted curve (IV.a) of every model
-    year of the model-year group; the scalar columns are the weighted means of the run's
-    vehicles in the key (``leakFraction``: the share that leaked); the legacy tvvTerm columns
-    and ``leakFractionIM`` are MOVES' own. ``curve_batches(group)`` gives a group's curve
-    columns (:func:`fleetsim.analysis.curves.group_curves`).
-    """
-    from fleetsim.analysis.curves import curve_grid, group_curves
-    from fleetsim.analysis.fit import fit_hyperbola
-
-    by_group: dict[tuple, list] = {}
-    for g, tot in zip(scenario.groups, totals):
-        if g.moves is not None:
-            by_group.setdefault((g.moves.reg_class, g.moves.model_year_group), []).append(
-                (g, tot))
-    rows = []
-    for (reg, myg), members in by_group.items():
-        weights = np.array([tot.weight_sum for _, tot in members])
-        k_bar = float(np.dot(weights, [tot.mean("canister_g") for _, tot in members])
-                      / weights.sum())
-        grid = curve_grid(max(tot.max_effective_capacity_g for _, tot in members),
-                          scenario.analysis.curve_max_tvg_g, scenario.analysis.curve_points)
-        pooled = sum(w * group_curves(curve_batches(g.name), grid, k_bar)["weighted"]
-                     for w, (g, _) in zip(weights, members)) / weights.sum()
-        fit = fit_hyperbola(grid, pooled, capacity_g=k_bar, name=f"moves-{reg}-{myg}")
-        keys: dict[int, list] = {}
-        for (g, tot), w in zip(members, weights):
-            keys.setdefault(g.moves.age_group, []).append((g, tot, w))
-        for age_group, parts in sorted(keys.items()):
-            w = np.array([p[2] for p in parts])
-
-            def mean(col, parts=parts, w=w):
-                return float(np.dot(w, [tot.mean(col) for _, tot, _ in parts]) / w.sum())
-
-            moves_row = dict(parts[0][0].moves.row)
-            rows.append({**moves_row, "regClassID": reg, "modelYearGroupID": myg,
-                         "ageGroupID": age_group, "polProcessID": 112,
-                         "backPurgeFactor": mean("backpurge_fraction"),
-                         "averageCanisterCapacity": mean("canister_g"),
-                         "tvvEquation": expression(fit.hyperbola, X_NAME),
-                         "leakEquation": leak_expression(parts[0][0].moves.leak_share),
-                         "leakFraction": mean("leaking"), "tankSize": mean("tank_gal"),
-                         "tankFillFraction": mean("fill_fraction")})
-    return rows
-
-
 def write_moves_csv(path: Path, rows: list[dict]) -> None:
+    """Write :func:`fleetsim.analysis.moves_coeffs.moves_rows`' rows: their ``tvvEquation`` (a
+    :class:`Hyperbola`) and ``leakEquation`` (a leak share) as MOVES expressions."""
+    rows = [{**r, "tvvEquation": expression(r["tvvEquation"], X_NAME),
+             "leakEquation": leak_expression(r["leakEquation"])} for r in rows]
     write_csv(path, rows, list(MOVES_COLUMNS))
 
 

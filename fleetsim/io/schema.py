@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pyarrow as pa
 
-from fleetsim import __version__
+from fleetsim.io.moves_export import COLUMNS
+from fleetsim.version import __version__
 
 I64, I32, F64, STR = pa.int64(), pa.int32(), pa.float64(), pa.string()
 
@@ -219,13 +220,14 @@ Generated from `fleetsim/io/schema.py` and `fleetsim/io/moves_export.py` by
 column carries `unit` and `description` in its Arrow field metadata; each file's schema metadata
 carries `fleetsim_version`, `scenario_sha256` and `table`.
 
-A run folder (`outputs/<scenario name>/` or `--out`) holds `manifest.json` (resolved scenario,
-its TOML and sha256, fleetsim, Python and dependency versions, seed, engine, chunk size, row
-counts, timings and the sha256 of every file), the Parquet tables below, `cumtvvcoeffs.csv` and
-`figures/*.png`. `vehicle_hourly.parquet` is written only with `--hourly-vehicles`. With
-`--engine dask`, `vehicles` and `vehicle_daily` are folders of parts (`part-gGGG-vNNN.parquet`,
-read as one dataset by pandas, pyarrow, DuckDB or Spark); everything else is the same.
-Rows per vehicle are in vehicle order; row groups hold 2^20 rows, whatever the chunk size.
+A run folder (`outputs/<scenario name>/` or `--out`) holds `manifest.json` (resolved scenario, its
+TOML and sha256, fleetsim, Python and dependency versions, seed, engine, chunk size, row counts,
+timings, and the sha256 (`files_sha256`) and size in bytes (`files_bytes`) of every file:
+`--force` replaces the folder only while every file matches them), the Parquet tables below,
+`cumtvvcoeffs.csv` and `figures/*.png`. `vehicle_hourly.parquet` is written only with `--hourly-
+vehicles`. With `--engine dask`, `vehicles` and `vehicle_daily` are folders of parts (`part-gGGG-
+vNNN.parquet`, read as one dataset by pandas, pyarrow, DuckDB or Spark); everything else is the
+same. Rows per vehicle are in vehicle order; row groups hold 2^20 rows, whatever the chunk size.
 `fleetsim reconstruct` writes `shed_points.parquet` and a manifest. Runs with MOVES fleets also
 write `cumtvvcoeffs_moves.csv` (MOVES' own cumTVVCoeffs schema; `docs/conventions.md`) and
 `figures/model_years.png`.
@@ -244,8 +246,6 @@ folder as below.
 
 def markdown() -> str:
     """The whole of docs/outputs.md."""
-    from fleetsim.io.moves_export import COLUMNS
-
     out = [_INTRO]
     for table, cols in TABLES.items():
         out.append(f"### `{table}`\n\n| column | type | unit | meaning |\n|---|---|---|---|")

@@ -15,8 +15,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from fleetsim import __version__
-from fleetsim.errors import FleetsimInputError
+from fleetsim.errors import FleetsimOutputError
 from fleetsim.io import schema as sch
 from fleetsim.io.folders import (
     MANIFEST,
@@ -28,6 +27,7 @@ from fleetsim.io.folders import (
     remove_empty,
     sha256_file,
 )
+from fleetsim.version import __version__
 
 __all__ = ["RunWriter", "check_target", "table_files", "write_part"]
 
@@ -192,7 +192,7 @@ class RunWriter:
             self.partial = None
         remove_empty(self.created)
 
-    def os_error(self, exc: OSError) -> FleetsimInputError:
+    def os_error(self, exc: OSError) -> FleetsimOutputError:
         """The file system's refusal (read-only, full, no permission) as one line naming
         ``--out`` and the file being written, not the hidden partial folder."""
         where = ""
@@ -203,7 +203,9 @@ class RunWriter:
             except ValueError:
                 where = ""
         reason = exc.strerror or (str(exc).splitlines() or [type(exc).__name__])[0]
-        return FleetsimInputError(f"--out: cannot write {self.out_dir}{where}: {reason}")
+        error = FleetsimOutputError(f"--out: cannot write {self.out_dir}{where}: {reason}")
+        error.errno = exc.errno
+        return error
 
     def abort(self) -> Path | None:
         """Remove the partial folder, with SIGINT and SIGTERM ignored until it is done; returns

@@ -17,15 +17,14 @@ leaker loses the share k of its leak label of every warming hour's TVG straight 
 from __future__ import annotations
 
 import dataclasses
-import functools
-from dataclasses import dataclass
-from importlib import resources
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from fleetsim.config import Distribution, MovesKey
+from fleetsim.draws import block_draws
 from fleetsim.errors import FleetsimInputError
+from fleetsim.moves.tables import moves_table
 
 SOURCE_TYPES = {21: "passenger car", 31: "passenger truck", 32: "light commercial truck"}
 REG_CLASS = {21: 20, 31: 30, 32: 30}  # LDV, LDT
@@ -42,42 +41,12 @@ FLEET_KEY = 0xF1EE7  # spawn-key namespace of the model-year draws
 LEAK_KEY = 0x1EA4  # spawn-key namespace of the leak draws
 
 
-@dataclass(frozen=True)
-class MovesKey:
-    """What a model-year group of a MOVES fleet is, with its cumTVVCoeffs row."""
-
-    source_type: int
-    year: int
-    model_year: int
-    age: int
-    reg_class: int
-    model_year_group: int
-    age_group: int
-    tvv_equation: str
-    leak_equation: str
-    leak_fraction: float
-    leak_share: float
-    row: tuple  # the cumTVVCoeffs row: (column, value) pairs, MOVES' 24 columns in order
-
-    def value(self, column: str):
-        """One column of the cumTVVCoeffs row."""
-        return dict(self.row)[column]
-
-
-def _data(name: str) -> pd.DataFrame:
-    folder = resources.files("fleetsim.moves") / "data"
-    with resources.as_file(folder) as path:
-        return pd.read_csv(Path(path) / name)
-
-
-@functools.lru_cache(maxsize=1)
 def cum_tvv_coeffs() -> pd.DataFrame:
-    return _data("cumtvvcoeffs.csv")
+    return moves_table("cumtvvcoeffs.csv")
 
 
-@functools.lru_cache(maxsize=1)
 def age_distribution() -> pd.DataFrame:
-    return _data("sourcetypeagedistribution.csv")
+    return moves_table("sourcetypeagedistribution.csv")
 
 
 def model_year_group_contains(group_id: int, model_year: int) -> bool:
@@ -137,8 +106,6 @@ def e77_fractions(tvv_equation: str) -> tuple[float, ...]:
 
 def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> list:
     """The group's model-year groups (``NAME/MYyyyy``), MOVES' values under its own."""
-    from fleetsim.scenario import Distribution
-
     given = dict(group.attributes)
     parts = []
     for age, count in model_year_counts(source_type, year, group.vehicles, seed, gi, key):
@@ -164,7 +131,5 @@ def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> 
 
 def leak_draws(seed: int, gi: int, start: int, stop: int, leak_fraction: float) -> np.ndarray:
     """Which of vehicles ``start..stop`` of a model-year group leak (Bernoulli, by block)."""
-    from fleetsim.fleet import block_draws
-
     u = block_draws(seed, (LEAK_KEY, gi), start, stop, lambda rng, n: rng.random(n))
     return u < leak_fraction

@@ -9,14 +9,12 @@ comes along as information only.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
-from importlib import resources
-from pathlib import Path
 
 import pandas as pd
 
 from fleetsim.errors import FleetsimInputError
+from fleetsim.moves.tables import moves_table
 
 STATE_FIPS = {
     "AL": 1, "AK": 2, "AZ": 4, "AR": 5, "CA": 6, "CO": 8, "CT": 9, "DE": 10, "DC": 11, "FL": 12,
@@ -38,11 +36,8 @@ class ZoneWeather:
     label: str
 
 
-@functools.lru_cache(maxsize=1)
 def zone_month_hour() -> pd.DataFrame:
-    folder = resources.files("fleetsim.moves") / "data"
-    with resources.as_file(folder) as path:
-        return pd.read_csv(Path(path) / "zonemonthhour.csv")
+    return moves_table("zonemonthhour.csv")
 
 
 def _state_fips(value, key: str) -> int:

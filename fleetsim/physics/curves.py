@@ -85,8 +85,7 @@ def _bin_by_first_point_above(sorted_points, thresholds, weight, w_bins, wt_bins
     knows how many points lie at or below the lower edge of the cell before it, and a short
     scan forward from there ends at the answer. That start is never past the answer (checked:
     where rounding could put it past, the item is bisected instead), so the index, and every
-    sum, is exactly the bisection's; a third of its time on a million vehicles
-    (11 ms against 34 ms, and NumPy's 66 ms, for 2^20 items and 700 points).
+    sum, is exactly the bisection's, in a fraction of its time (benchmarks/README.md).
     """
     m = sorted_points.shape[0]
     n_cells = max(1, _CELLS_PER_POINT * m)

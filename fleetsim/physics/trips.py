@@ -1,4 +1,4 @@
-"""What a trip does to a parked vehicle's hours (fleetsim issue 10; docs/conventions.md).
+"""What a trip does to a parked vehicle's hours (docs/conventions.md).
 
 A trip occupies clock hours [a, b), a = 24·(day − 1) + start_min/60, b = a + duration_min/60.
 A park step (t − 1, t] that lies wholly inside [a, b] is skipped: no TVG, no vent, no backpurge,

@@ -85,7 +85,7 @@ def daily_vented(states: dict[str, np.ndarray], curve: Curve, timeline: Timeline
 def vented(states: dict[str, np.ndarray], curve: Curve) -> np.ndarray:
     """TVV of each step: the curve's increase over the warming steps, ``curve(X') − curve(X)``.
 
-    States from :func:`fleetsim.moves.aggregate.moves_states` say which steps are warming and
+    States from :func:`fleetsim.aggregate.moves.moves_states` say which steps are warming and
     which take a share of the day's peak-hour TVV (MOVES' tail); fleetsim's own path warms
     where it generates vapor and has no tail.
     """

@@ -1,7 +1,7 @@
 """The aggregate method exactly as MOVES5 computes a multiday cold soak (polProcess 112).
 
 ``[aggregate] convention = "moves"`` runs this instead of fleetsim's hour-by-hour path
-(:mod:`fleetsim.aggregate`). MOVES' rules, from ``shared/moves/README.md`` and fleetsim issue 9:
+(:mod:`fleetsim.aggregate`). MOVES' rules, from MOVES5's SQL as ``shared/moves/README.md`` gives it:
 
 * Hour mapping: profile value k is MOVES hourID k + 1; the park step ending at clock hour t is
   soak day ``t // 24 + 1``, hourID ``t % 24 + 1`` (the run starts at day 1, hourID 1).
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fleetsim.aggregate import AverageVehicle
+from fleetsim.aggregate.average import AverageVehicle
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.physics import tank_temperature
 from fleetsim.physics.vapor import tank_vapor_generated

@@ -1,0 +1,167 @@
+"""What a run is made of: the frozen dataclasses a scenario becomes.
+
+Nothing here reads a file or checks a value: :mod:`fleetsim.scenario` turns a TOML file into
+these (parsing, validation, MOVES expansion), and every later layer reads them. Units are in the
+field names or their comments (°F, psi, inHg, gal, g, min, h).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+#: Drive purge time constant τ [min] (load *= exp(−minutes/τ)); docs/conventions.md: its basis.
+DEFAULT_PURGE_TIME_CONSTANT_MIN = 20.0
+#: ``[activity] first_day``: the weekday of the run's day 1.
+WEEKDAYS = ("monday", "tuesday", "wednesday", "thursday", "friday", "saturday", "sunday")
+
+
+@dataclass(frozen=True)
+class MovesKey:
+    """What a model-year group of a MOVES fleet is, with its cumTVVCoeffs row."""
+
+    source_type: int
+    year: int
+    model_year: int
+    age: int
+    reg_class: int
+    model_year_group: int
+    age_group: int
+    tvv_equation: str
+    leak_equation: str
+    leak_fraction: float
+    leak_share: float
+    row: tuple  # the cumTVVCoeffs row: (column, value) pairs, MOVES' 24 columns in order
+
+    def value(self, column: str):
+        """One column of the cumTVVCoeffs row."""
+        return dict(self.row)[column]
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A sampled vehicle attribute: ``dist`` with its parameters and optional bounds (clipped)."""
+
+    dist: str
+    params: tuple[tuple[str, Any], ...]
+    min: float | None = None
+    max: float | None = None
+
+    def param(self, key: str, default=None):
+        return dict(self.params).get(key, default)
+
+
+Attribute = float | Distribution
+
+
+@dataclass(frozen=True)
+class Group:
+    name: str
+    weight: float
+    vehicles: int
+    attributes: tuple[tuple[str, Attribute], ...] = ()
+    table: Path | None = None
+    tank_canister_correlation: float = 0.0
+    published_curve: str | None = None  # for the aggregate-published method and comparisons
+    average_capacity_g: float | None = None  # K̄; default: the weighted mean canister_g
+    published_capacity_g: float | None = None
+    moves_fleet: tuple[int, int] | None = None  # (source_type, year) before expansion
+    moves: MovesKey | None = None  # what a model-year group of a MOVES fleet is
+    parent: str | None = None  # the MOVES fleet group a model-year group came from
+
+    def attribute(self, key: str, default=None):
+        return dict(self.attributes).get(key, default)
+
+
+@dataclass(frozen=True)
+class Event:
+    type: str  # "park" or "drive"
+    hours: int
+    purge_fraction: float = 0.0
+
+
+@dataclass(frozen=True)
+class Environment:
+    pressure_inhg: float
+    ambient_f: tuple[float, ...]
+    tank_temperature: str = "ambient"
+    relative_humidity_pct: tuple[float, ...] | None = None  # moves_zone only (information)
+    moves_zone: str | None = None  # the zone's label, e.g. "AZ state zone 40000, month 7"
+
+
+@dataclass(frozen=True)
+class Fuel:
+    rvp_psi: float
+    ethanol_pct: float = 0.0
+
+
+@dataclass(frozen=True)
+class Canister:
+    backpurge_fraction: float
+    initial_load_g: float = 0.0
+    backpurge_reference_drop_f: float | None = None
+    backpurge_rule: str = "nightly"  # MODEL.md §3: "nightly" (D_d of each day) or "drop"
+
+
+@dataclass(frozen=True)
+class Aggregate:
+    """Defaults for the aggregate-published method of groups that name no curve of their own."""
+
+    published_curve: str | None = None
+    published_capacity_g: float | None = None
+    convention: str = "fleetsim"  # or "moves": MOVES5's own multiday algorithm (aggregate/moves)
+
+
+@dataclass(frozen=True)
+class Activity:
+    """``[activity]``: every vehicle's own trips (fleetsim/activity.py)."""
+
+    trips: Path | None = None  # a trip table: vehicle_id, day, start_min, duration_min
+    source: str | None = None  # "moves-sample"
+    first_day: str = "monday"
+    purge_time_constant_min: float = DEFAULT_PURGE_TIME_CONSTANT_MIN
+
+
+@dataclass(frozen=True)
+class Output:
+    hourly_vehicles: bool = False
+    trace_vehicles: int = 200
+    chunk_size: int = 250_000
+
+
+@dataclass(frozen=True)
+class Analysis:
+    curve_max_tvg_g: float | None = None
+    curve_points: int = 201
+    fit_curve: str = "weighted"  # the curve whose fit drives aggregate-fit and the MOVES export
+    bootstrap: int = 0  # resamples of vehicles for 5–95 % bands (analysis/bootstrap.py)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    seed: int
+    engine: str
+    environment: Environment
+    fuel: Fuel
+    canister: Canister
+    events: tuple[Event, ...]
+    groups: tuple[Group, ...]
+    aggregate: Aggregate = field(default_factory=Aggregate)
+    output: Output = field(default_factory=Output)
+    analysis: Analysis = field(default_factory=Analysis)
+    activity: Activity | None = None
+    source_text: str = ""
+    base_dir: Path = Path(".")
+    path: Path | None = None  # the scenario file, when read from one
+
+    @property
+    def total_hours(self) -> int:
+        return sum(e.hours for e in self.events)
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.source_text.encode()).hexdigest()

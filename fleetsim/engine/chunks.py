@@ -1,0 +1,60 @@
+"""Chunk stepping, the one path the local run and the Dask tasks share: build a chunk of
+vehicles and its activity, and step it through the chosen stepper."""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+from fleetsim import activity
+from fleetsim.activity import StepEvents
+from fleetsim.config import Scenario
+from fleetsim.engine import agents, vectorized
+from fleetsim.engine.results import ChunkResult
+from fleetsim.engine.timeline import Timeline
+from fleetsim.fleet import FleetChunk, FleetPlan
+
+STEPPERS = {"vectorized": vectorized.run_chunk, "agents": agents.run_chunk}
+#: Chunks built ahead of the one being stepped, at most (memory stays bounded).
+BUILD_AHEAD = 1
+
+
+def build_chunk(plan: FleetPlan, timeline: Timeline, gi: int, start: int, stop: int):
+    """Vehicles ``start..stop`` of group ``gi`` and their activity (their own trips)."""
+    chunk = plan.build(gi, start, stop)
+    return chunk, activity.chunk_events(plan.scenario, plan.trip_table, chunk, timeline)
+
+
+def prepared_chunks(scenario: Scenario, plan: FleetPlan, timeline: Timeline, chunk_size: int):
+    """(group index, chunk, its activity) for every chunk in order, the next one built on a
+    thread while the caller steps this one.
+
+    Sampling the fleet and laying the trips on the steps (compiled, GIL released) cost as much
+    as stepping with per-vehicle activity; on a second core they no longer add to it. One chunk
+    ahead at most, so memory stays bounded. The values do not depend on where they are built.
+    """
+    def prepare(gi, start, stop):
+        return gi, *build_chunk(plan, timeline, gi, start, stop)
+
+    pool = ThreadPoolExecutor(BUILD_AHEAD, thread_name_prefix="fleetsim-build")
+    try:
+        ahead: list = []
+        for spec in plan.chunks(chunk_size):
+            ahead.append(pool.submit(prepare, *spec))
+            if len(ahead) > BUILD_AHEAD:
+                yield ahead.pop(0).result()
+        for future in ahead:
+            yield future.result()
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine: str,
+               on_hour=None, events: StepEvents | None = None) -> ChunkResult:
+    """Run one chunk of vehicles through the chosen stepper."""
+    # A chunk whose vehicles all stay parked runs the parked path: the same numbers, exactly.
+    return STEPPERS[engine](chunk, timeline, pressure_inhg=scenario.environment.pressure_inhg,
+                            initial_load_g=scenario.canister.initial_load_g,
+                            trace_vehicles=scenario.output.trace_vehicles, on_hour=on_hour,
+                            events=None if events is None or events.trivial else events)
+
+

@@ -1,0 +1,28 @@
+"""The analysis' tables written into the run folder: what :func:`fleetsim.analysis.report.analyse`
+computed, as Parquet and as the MOVES CSV files."""
+
+from __future__ import annotations
+
+from fleetsim.io import moves_export
+from fleetsim.io.writer import RunWriter
+
+
+def write_traces(writer: RunWriter, traces) -> None:
+    """``traces.parquet`` (an empty table when no vehicle is traced)."""
+    if traces is not None:
+        writer.write("traces", traces)
+    else:
+        writer.write_empty("traces")
+
+
+def write_report(writer: RunWriter, report) -> None:
+    """fleet_hourly, curves, fits, comparison, cumtvvcoeffs.csv and, for runs with MOVES
+    fleets, cumtvvcoeffs_moves.csv."""
+    writer.write("fleet_hourly", report.fleet_hourly)
+    writer.write("curves", report.curves)
+    writer.write("fits", report.fits)
+    writer.write("comparison", report.comparison)
+    moves_export.write_csv(writer.path(moves_export.FILE_NAME), report.coeffs)
+    if report.moves_coeffs is not None:
+        moves_export.write_moves_csv(writer.path(moves_export.MOVES_FILE_NAME),
+                                     report.moves_coeffs)

@@ -1,0 +1,21 @@
+"""MOVES5's default tables that fleetsim ships (``fleetsim/moves/data``, its README says what
+each holds and where it comes from): the one loader every MOVES module reads them through."""
+
+from __future__ import annotations
+
+import functools
+from importlib import resources
+from pathlib import Path
+
+import pandas as pd
+
+
+@functools.cache
+def moves_table(name: str) -> pd.DataFrame:
+    """A shipped MOVES table by file name (``"zonemonthhour.csv"``), read once per process.
+
+    The frame is shared: callers must not change it.
+    """
+    folder = resources.files("fleetsim.moves") / "data"
+    with resources.as_file(folder) as path:
+        return pd.read_csv(Path(path) / name)

@@ -1,0 +1,87 @@
+"""The process's plumbing, kept out of the science: what changes speed and nothing else.
+
+Three switches, each restored on the way out (so a caller from Python keeps its own settings):
+
+* :func:`imports_without_collector`: the command's heavy imports without the garbage collector,
+  then what they made frozen out of its reach (:func:`gc.freeze`);
+* :func:`fewer_young_collections`: a larger youngest generation while a SimPy loop runs (the
+  ``agents`` stepper);
+* :func:`plain_pages`: NumPy's transparent-huge-page advice off while a run fills its arrays.
+
+The figure process lives in :mod:`fleetsim.plot_process` and the native thread pools' settings in
+:mod:`fleetsim.threads`. This module loads no NumPy until :func:`plain_pages` is entered. What
+each switch measured is in ``benchmarks/README.md``.
+"""
+
+from __future__ import annotations
+
+import gc
+from contextlib import contextmanager
+
+
+@contextmanager
+def imports_without_collector(owned: bool = True):
+    """Import without the garbage collector, then freeze what the imports made.
+
+    The imports make some 10^5 long-lived objects and little garbage; collecting during them
+    is wasted, and the full collections a run's allocations trigger later would walk them all.
+    Those objects live as long as the process anyway. Only where the caller ``owned`` the
+    process (the ``fleetsim`` command); otherwise nothing changes.
+    """
+    if not owned:
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        gc.enable()
+
+
+#: Allocations between the collector's youngest-generation passes while the agents run.
+YOUNG_THRESHOLD = 20_000
+
+
+@contextmanager
+def fewer_young_collections():
+    """Let the collector's youngest generation grow to :data:`YOUNG_THRESHOLD` objects (from
+    Python's 700) while the SimPy loop runs, then restore the thresholds. Every hour of every
+    agent allocates small objects (the callback SimPy registers on the hour's event, the
+    canister functions' result tuples and floats); those die young by reference counting, yet
+    they would trigger a collection every 700 allocations. The setting is the process's,
+    restored on the way out.
+    """
+    before = gc.get_threshold()
+    gc.set_threshold(max(before[0], YOUNG_THRESHOLD), *before[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*before)
+
+
+
+@contextmanager
+def plain_pages():
+    """Turn off NumPy's transparent-huge-page advice for the run, then restore it.
+
+    NumPy advises Linux to back every array of 4 MB and more with huge pages (``madvise``;
+    ``NUMPY_MADVISE_HUGEPAGE`` is its documented switch, read at import). Where the kernel
+    compacts memory to find a huge page on the first touch (``transparent_hugepage/defrag`` =
+    ``madvise``, as on the machine of ``benchmarks/``), filling a fresh array is several times
+    slower, and a run fills a fresh array for every column of every chunk's rows.
+    Only where memory comes from changes; no number does. The switch is process-wide: runs in
+    two threads of one process may restore it out of order, which affects speed only.
+    """
+    import numpy as np
+
+    toggle = getattr(getattr(np, "_core", None), "multiarray", None)
+    toggle = getattr(toggle, "_set_madvise_hugepage", None)
+    if toggle is None:  # a NumPy without the switch: nothing to do
+        yield
+        return
+    before = toggle(False)
+    try:
+        yield
+    finally:
+        toggle(before)
