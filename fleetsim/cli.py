@@ -45,6 +45,10 @@ def _on_sigterm(signum, frame):
     raise Terminated(signum)
 
 
+def _interrupted() -> bool:
+    return signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+
+
 def _ignore_signals() -> None:
     for s in (signal.SIGINT, signal.SIGTERM):
         try:
@@ -270,7 +274,8 @@ def cmd_sweep(args) -> int:
     from fleetsim.sweep import run_sweep_file
 
     result = run_sweep_file(args.sweep, out=args.out, force=args.force, engine=args.engine,
-                            workers=args.workers, scheduler=args.scheduler)
+                            workers=args.workers, scheduler=args.scheduler,
+                            figures=not args.no_figures)
     print(result.describe())
     return 0
 
@@ -347,6 +352,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("sweep", help="sweep file (TOML; scenarios/README.md)")
     out_options(sw, "outputs/<sweep name>")
     engine_options(sw)
+    sw.add_argument("--no-figures", action="store_true",
+                    help="skip the PNG figures (each point's and the sweep's own)")
     sw.set_defaults(func=cmd_sweep)
     return p
 
@@ -395,7 +402,9 @@ def main(argv=None) -> int:
               "it; FLEETSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
         return EXIT_INTERNAL
     finally:
-        if previous is not None:
+        # After an interrupt the command is ending: its signals stay ignored (a late second
+        # SIGTERM must not kill it between its last line and its exit status).
+        if previous is not None and not (_OWNS_PROCESS and _interrupted()):
             signal.signal(signal.SIGTERM, previous)
 
 

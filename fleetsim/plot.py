@@ -365,3 +365,31 @@ def plot_run(run_dir, names=None) -> list[Path]:
         record_files(run_dir, [out / f"{name}.png" for name in names
                                if (out / f"{name}.png").is_file()])
     return drawn
+
+
+def plot_sweep(fleet: pd.DataFrame, keys: list[str], path: Path) -> Path:
+    """The sweep's own figure: the fleet's TVV per vehicle over the run by method, against the
+    swept value (one swept number), or against each point labelled by its overrides."""
+    methods = {"per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
+               "aggregate_fit_tvv_g": "aggregate-fit",
+               "aggregate_published_tvv_g": "aggregate-published"}
+    fig, ax = plt.subplots(figsize=(8, 4.8))
+    numeric = len(keys) == 1 and pd.api.types.is_numeric_dtype(fleet[keys[0]])
+    x = fleet[keys[0]].to_numpy(dtype=float) if numeric else np.arange(len(fleet))
+    for col, label in methods.items():
+        if col in fleet and fleet[col].notna().any():
+            ax.plot(x, fleet[col], marker="o", label=label)
+    if numeric:
+        ax.set_xlabel(keys[0])
+    else:
+        ax.set_xticks(x)
+        ax.set_xticklabels([", ".join(f"{k}={r[k]}" for k in keys)
+                            for _, r in fleet.iterrows()], rotation=45, ha="right", fontsize=8)
+        ax.set_xlabel("sweep point")
+    ax.set_ylabel("TVV per vehicle over the run [g]")
+    ax.set_title("Sweep: the fleet's vented mass by method")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

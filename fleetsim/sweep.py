@@ -55,6 +55,16 @@ class SweepResult:
         return f"{table}\n\nWrote {self.path}"
 
 
+def fleet_totals(comparison: pd.DataFrame) -> pd.DataFrame:
+    """The fleet's TVV per vehicle over the run by method: its whole-fleet rows where it has
+    several groups, else its one group's."""
+    group = "(all)" if (comparison.group == "(all)").any() else comparison.group.iloc[0]
+    mine = comparison[comparison.group == group]
+    cols = ["per_vehicle_tvv_g", "aggregate_tvv_g", "aggregate_fit_tvv_g",
+            "aggregate_published_tvv_g"]
+    return pd.DataFrame([mine[cols].sum(min_count=1).to_dict()])
+
+
 def column_name(path: str) -> str:
     """An override path as a column name: ``fuel.rvp_psi`` -> ``fuel__rvp_psi``."""
     return re.sub(r"[^A-Za-z0-9_]+", "__", path).strip("_")
@@ -185,7 +195,7 @@ def _shared_cluster(engine, workers, scheduler):
 
 def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | None = None,
                    workers: int | None = None, scheduler: str | None = None,
-                   figures: bool = False) -> SweepResult:
+                   figures: bool = True) -> SweepResult:
     """Run every point of a sweep and collect the results (see the module docstring)."""
     from fleetsim.runner import check_run_options, protected_paths, run
 
@@ -196,13 +206,14 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
     protect = [Path(sweep_path), *protected_paths(points[0][0])]
     check_target(out, force, protect)
     writer = RunWriter(out, force=force, scenario_sha256="", protect=protect)
-    rows = []
+    rows, fleet_rows = [], []
     try:
         context = _shared_cluster(engine, workers, scheduler) if engine == "dask" else nullcontext()
         with context as address:
             for i, (scenario, overrides) in enumerate(points):
+                # On Dask every point uses the sweep's one cluster: its address, no workers.
                 result = run(scenario, writer.tmp / "runs" / f"point-{i:03d}", engine=engine,
-                             figures=figures, workers=workers,
+                             figures=figures, workers=None if engine == "dask" else workers,
                              scheduler=address if engine == "dask" else None)
                 values = {column_name(k): v for k, v in overrides.items()}
                 daily = result.comparison.assign(point=i, **values)
@@ -213,12 +224,20 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
                                folder / "part-0.parquet")
                 summary = result.summary.assign(point=i, **values)
                 rows.append(summary)
+                fleet_rows.append(fleet_totals(result.comparison).assign(point=i, **values))
         summary = pd.concat(rows, ignore_index=True)
         lead = ["point", *[c for c in rows[0].columns if c not in result.summary.columns
                            and c != "point"]]
         summary = summary[lead + [c for c in summary.columns if c not in lead]]
         pq.write_table(pa.Table.from_pandas(summary, preserve_index=False),
                        writer.tmp / "summary.parquet")
+        if figures:
+            from fleetsim.plot import plot_sweep
+
+            (writer.tmp / "figures").mkdir()
+            plot_sweep(pd.concat(fleet_rows, ignore_index=True),
+                       [column_name(k) for k in points[0][1]],
+                       writer.tmp / "figures" / "sweep.png")
         path = writer.commit({"sweep": str(sweep_path), "points": len(points),
                               "engine": engine or "scenario's"})
     except BaseException as exc:

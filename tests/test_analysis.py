@@ -13,7 +13,12 @@ from fleetsim.analysis.fit import Objective, PathTarget, fit_hyperbola, rescale,
 from fleetsim.engine.timeline import build_timeline
 from fleetsim.io.moves_export import evaluate_expression, parse_expression
 from fleetsim.params import e77
-from fleetsim.params.hyperbola_sets import DELTA_TIER2, MOVES_T1, PUBLISHED_CURVES
+from fleetsim.params.hyperbola_sets import (
+    DELTA_PRE_ENHANCED,
+    DELTA_TIER2,
+    MOVES_T1,
+    PUBLISHED_CURVES,
+)
 from fleetsim.physics.hyperbola import Hyperbola
 from fleetsim.scenario import parse_scenario
 
@@ -50,9 +55,15 @@ def test_fits_beat_tables_6_to_8_below_200_g(nonideal):
         ours = norm[(norm.group == group) & (norm.kind == "free")].iloc[0]
         published = norm[(norm.group == group) & (norm.kind == "published")].iloc[0]
         assert published.curve_name == name
-        assert ours.rmse_below_200g <= published.rmse_below_200g
         assert ours.rmse_g <= published.rmse_g
-        assert ours.status == "ok"
+        assert ours.status == "ok" and ours.physical
+        if group == "tier2":
+            # Table 6 rises 1.10 g per g (unphysical); a physical curve pays for it below 200 g
+            # (README: 0.44 g before the constraint, 0.58 g with it, Table 6 0.45 g).
+            assert not published.physical and published.max_slope > 1.05
+            assert ours.rmse_below_200g <= published.rmse_below_200g + 0.15
+        else:
+            assert ours.rmse_below_200g <= published.rmse_below_200g
         slope1 = norm[(norm.group == group) & (norm.kind == "slope1")].iloc[0]
         assert slope1.slope == pytest.approx(1.0, abs=1e-12)
     # The published rows score the published sets themselves: the report's slope of Table 6.
@@ -84,7 +95,14 @@ def test_fitter_reports_negative_discriminant():
 
 def test_fitted_hyperbola_recovers_a_published_set():
     x = np.linspace(0, 500, 201)
-    fit = fit_hyperbola(x, MOVES_T1(x), capacity_g=137.5)
+    # MOVES T1 rises 1.108 g per g in the end: only a fit without the physical constraint
+    # (kept for comparisons) can recover it; with it, C = T1's 1.15 is held.
+    fit = fit_hyperbola(x, MOVES_T1(x), capacity_g=137.5, physical=False)
+    assert fit.score.max_abs_err_g < 0.05
+    assert fit.hyperbola.C == MOVES_T1.C
+    # Table 8 (MOVES T0) has asymptotic slope 1 and is physical: recovered under the constraint.
+    fit = fit_hyperbola(x, DELTA_PRE_ENHANCED(x), capacity_g=72.8, c=DELTA_PRE_ENHANCED.C)
+    assert fit.physical.ok and fit.hyperbola.C == 1.25
     assert fit.score.max_abs_err_g < 0.05
 
 

@@ -174,7 +174,7 @@ def test_export_has_moves_schema_keys_and_expressions(fleet_run):
     for expr, curve, leak in zip(back.tvvEquation, back.curve, back.leakEquation):
         for x in (0.0, 50.0, 137.5, 300.0):
             assert evaluate_expression(expr, x, "Xn") == pytest.approx(curve(x), abs=1e-9)
-        assert evaluate_expression(leak, 10.0, "TVG") in {10 * k for k in LEAK_SHARES.values()}
+        assert evaluate_expression(leak, 10.0, "TVGdaily") in {10 * k for k in LEAK_SHARES.values()}
     for col in ("backPurgeFactor", "averageCanisterCapacity", "leakFraction", "tankSize"):
         assert pd.api.types.is_float_dtype(table[col])
 

@@ -309,3 +309,44 @@ def test_figure_titles_zooms_and_legends_cover_nothing(bundled_runs, monkeypatch
                 inside = ((xy[:, 0] > zoom.x0) & (xy[:, 0] < zoom.x1)
                           & (xy[:, 1] > zoom.y0) & (xy[:, 1] < zoom.y1))
                 assert not inside.any(), (path, ax.get_title(), line.get_label())
+
+
+def _hyperbola_values(row, x):
+    """The hyperbola of a fits.parquet row at x, written out (MODEL.md §5), clamped at 0."""
+    a, b, c, d, e, f = (row[k] for k in "ABCDEF")
+    bxe = b * x + e
+    disc = np.maximum(bxe * bxe - 4 * c * (a * x * x + d * x + f), 0.0)
+    return np.maximum((-bxe + np.sqrt(disc)) / (2 * c), 0.0)
+
+
+def test_every_fit_of_every_bundled_scenario_is_physical_with_c_fixed(bundled_runs):
+    """Issue 21: over X from 0 to well past the group's largest TVG every fit starts at 0
+    (within 0.05 g), never decreases and never rises faster than X; its C is the group's
+    published set's, else 1.15; the published sets keep their shape and say what it does."""
+    from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
+    from fleetsim.scenario import load_scenario
+
+    for stem, target in bundled_runs.items():
+        fits = pd.read_parquet(target / "fits.parquet")
+        curves = pd.read_parquet(target / "curves.parquet")
+        groups = {g.name: g for g in load_scenario(SCENARIOS / f"{stem}.toml").groups}
+        default = load_scenario(SCENARIOS / f"{stem}.toml").aggregate.published_curve
+        for row in fits[fits.kind != "published"].to_dict("records"):
+            reach = curves[curves.group == row["group"]].tvg_g.max() if row["kind"] != (
+                "export") else curves.tvg_g.max()
+            x = np.linspace(0.0, 3.0 * reach, 3001)
+            y = _hyperbola_values(row, x)
+            assert y[0] <= 0.05, (stem, row["group"], y[0])
+            assert np.diff(y).min() >= -1e-9, (stem, row["group"])
+            assert (np.diff(y) / np.diff(x)).max() <= 1 + 1e-9, (stem, row["group"])
+            assert row["physical"] and row["tvv_at_0_g"] <= 0.05
+            if row["kind"] == "export":
+                continue
+            g = groups[row["group"]]
+            name = g.published_curve or default
+            published = PUBLISHED_CURVES.get(name) if name else None
+            assert row["C"] == (published.C if hasattr(published, "C") else 1.15), row
+        for row in fits[fits.kind == "published"].to_dict("records"):
+            x = np.linspace(0.0, row["physical_to_g"], 601)
+            y = np.asarray(PUBLISHED_CURVES[row["curve_name"]](x))
+            assert row["max_slope"] == pytest.approx((np.diff(y) / np.diff(x)).max(), rel=1e-9)

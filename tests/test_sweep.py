@@ -90,3 +90,21 @@ def test_a_sweep_over_the_cap_is_refused_at_once(tmp_path, capsys, grid, n):
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and f"{n:,} points" in err and "at most 1,000" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_sweep_on_a_local_dask_cluster_of_two_workers_gives_the_local_tables(tmp_path, capsys):
+    """`fleetsim sweep … --engine dask --workers 2` (no --scheduler) runs, and gives the local
+    sweep's tables exactly; every point has its figures, and the sweep its own."""
+    pytest.importorskip("dask.distributed")
+    path = small_sweep(tmp_path)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "l")]) == 0
+    assert main(["sweep", str(path), "--out", str(tmp_path / "d"), "--engine", "dask",
+                 "--workers", "2"]) == 0
+    capsys.readouterr()
+    for name in ("summary.parquet", "daily"):
+        pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "l" / name),
+                                      pd.read_parquet(tmp_path / "d" / name), check_exact=True)
+    for folder in (tmp_path / "l", tmp_path / "d"):
+        assert (folder / "figures" / "sweep.png").is_file()
+        for point in (folder / "runs").iterdir():
+            assert (point / "figures" / "daily_tvv_by_method.png").is_file(), point

@@ -7,9 +7,16 @@ re-simulation):
 
 * the ``weighted`` (IV.a) and ``normalized`` (VI) curves on the grid;
 * the per-vehicle method's daily TVV per vehicle (each vehicle's own daily rows);
-* the aggregate methods' daily TVV: the resample's own average vehicle and X path, on the
-  resample's weighted curve (``aggregate``), on a refit hyperbola (``aggregate-fit``, refit from
-  the point fit) and on the published set (``aggregate-published``).
+* the aggregate methods' daily TVV: the resample's own average vehicle, through the same
+  function as the estimate (``aggregate_daily``: its X path, one per soak start under
+  per-vehicle activity, and MOVES' leak blend for a MOVES model year), on the resample's
+  weighted curve (``aggregate``), on a refit hyperbola (``aggregate-fit``, refit from the point
+  fit with the run's C and physical constraint) and on the published set
+  (``aggregate-published``).
+
+The replicates are kept (:attr:`Bands.replicates`), so a MOVES fleet's and the whole fleet's
+bands come from the same resamples of every group, combined by the groups' shares (a stratified
+bootstrap: each group's vehicles are resampled within the group).
 
 The 5 % and 95 % quantiles of the N replicates are the band (percentile bootstrap). Draws come from
 ``SeedSequence(seed, spawn_key=(BOOTSTRAP_KEY, group))``: the same scenario gives the same bands.
@@ -53,10 +60,17 @@ class SortedThresholds:
 
 @dataclass
 class Bands:
-    """5–95 % bands of one group: ``curves[name]`` (2, n_grid); ``daily[method]`` (2, n_days)."""
+    """5–95 % bands of one group: ``curves[name]`` (2, n_grid); ``daily[method]`` (2, n_days);
+    ``replicates[method]`` (n_boot, n_days), the daily TVV of every resample."""
 
     curves: dict[str, np.ndarray]
     daily: dict[str, np.ndarray]
+    replicates: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
+
+
+def band(replicates: np.ndarray) -> np.ndarray:
+    """The (2, n) 5–95 % band of replicates (n_boot, n)."""
+    return np.percentile(np.asarray(replicates), np.asarray(QUANTILES), axis=0)
 
 
 def read_group(vehicle_files, daily_files, group: str, n_days: int):
@@ -69,13 +83,15 @@ def read_group(vehicle_files, daily_files, group: str, n_days: int):
 
 def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
                     daily_tvv: np.ndarray, grid: np.ndarray, average_capacity_g: float | None,
-                    paths, timeline, main_fit,
-                    fit_points: str, published=None, published_capacity_g: float | None = None
-                    ) -> Bands:
+                    paths, aggregate_daily, timeline, main_fit,
+                    fit_points: str, published=None, published_capacity_g: float | None = None,
+                    c: float | None = None) -> Bands:
     """Bands for one group (see the module docstring).
 
-    ``paths(vehicle)`` gives the aggregate's X path of an average vehicle (the run's convention);
-    ``average_capacity_g`` is the group's fixed K̄, or None to take each resample's mean.
+    ``paths(vehicle)`` gives the aggregate's X path of an average vehicle (the run's convention,
+    what a refit is fitted along); ``aggregate_daily(vehicle, curve)`` the aggregate method's
+    daily TVV, as the estimate computes it; ``average_capacity_g`` is the group's fixed K̄, or
+    None to take each resample's mean; ``c`` the fits' fixed C (default: the point fit's).
     """
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(BOOTSTRAP_KEY,
                                                                         group_index)))
@@ -87,11 +103,11 @@ def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
     daily_reps = {m: [] for m in ("per-vehicle", "aggregate", "aggregate-fit",
                                   "aggregate-published")}
     for _ in range(n_boot):
-        counts = np.bincount(rng.integers(0, n, n), minlength=n).astype(float)
-        wc = w * counts
-        total = wc.sum()
-        if total <= 0:
-            continue
+        total = 0.0
+        while total <= 0:  # a resample of only weightless vehicles is drawn again
+            counts = np.bincount(rng.integers(0, n, n), minlength=n).astype(float)
+            wc = w * counts
+            total = wc.sum()
 
         def mean(col, wc=wc, total=total):
             return float(np.dot(wc, columns[col]) / total)
@@ -107,22 +123,19 @@ def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
         def weighted_curve(x, wc=wc):
             return capacity.curve(np.asarray(x, dtype=float), wc)
 
-        def daily(curve, states=states):
-            return daily_vented(states, curve, timeline)
-
-        target = daily(weighted_curve)
-        daily_reps["aggregate"].append(target)
+        daily_reps["aggregate"].append(aggregate_daily(vehicle, weighted_curve))
         points = (curve_reps["weighted"] if fit_points == "weighted"
                   else curve_reps["normalized"])[-1]
+        target = daily_vented(states, weighted_curve, timeline)
         refit = fit_hyperbola(grid, points, capacity_g=k_bar, starts=[main_fit],
-                              max_nfev=300, path=PathTarget(states, timeline.step_day,
-                                                            timeline.n_days, target))
-        daily_reps["aggregate-fit"].append(daily(refit.hyperbola))
+                              max_nfev=300, c=main_fit.C if c is None else c,
+                              path=PathTarget(states, timeline.step_day, timeline.n_days,
+                                              target))
+        daily_reps["aggregate-fit"].append(aggregate_daily(vehicle, refit.hyperbola))
         if published is not None:
             pub_vehicle = dataclasses.replace(vehicle, average_capacity_g=published_capacity_g
                                               or k_bar)
-            daily_reps["aggregate-published"].append(daily(published, paths(pub_vehicle)))
-    q = np.asarray(QUANTILES)
-    return Bands(curves={k: np.percentile(np.array(v), q, axis=0) for k, v in curve_reps.items()},
-                 daily={k: np.percentile(np.array(v), q, axis=0)
-                        for k, v in daily_reps.items() if v})
+            daily_reps["aggregate-published"].append(aggregate_daily(pub_vehicle, published))
+    replicates = {k: np.array(v) for k, v in daily_reps.items() if v}
+    return Bands(curves={k: band(v) for k, v in curve_reps.items()},
+                 daily={k: band(v) for k, v in replicates.items()}, replicates=replicates)

@@ -2,11 +2,21 @@
 
 The report warns that a plain iterative fit is poor below 200 g TVG, so points there weigh more
 (:data:`BELOW_200_WEIGHT`), the solver starts from several good guesses (an algebraic conic fit
-and the published sets rescaled to the points' capacity) and keeps the best. The hyperbola is
-unchanged when all six coefficients are scaled together, so C is held at its starting value.
-A fit constrained to asymptotic slope 1 sets ``A = −(B + C)`` (then ``C·1² + B·1 + A = 0``).
+and the published sets rescaled to the points' capacity) and keeps the best.
+
+* **C is fixed before fitting.** The hyperbola is unchanged when all six coefficients are scaled
+  together, so a free C would let the same curve come out as different numbers on different
+  machines. C is the group's published set's where it names one, else :data:`DEFAULT_C` (MOVES
+  T1's 1.15); every start is rescaled to that C and the other five are fitted. A fit
+  constrained to asymptotic slope 1 sets ``A = −(B + C)`` (then ``C·1² + B·1 + A = 0``).
+* **Fits are physical.** Cumulative TVV can neither fall nor rise faster than cumulative TVG.
+  Over X from 0 to :data:`PHYSICAL_SPAN` times the largest TVG of the points, a fit must start
+  at 0 (within :data:`START_TOLERANCE_G`), never decrease and never rise faster than X (slope
+  ≤ 1, the asymptote's too). The constraint is part of the fit's residuals
+  (:class:`Objective`), weighted up until it holds (:func:`physical_check` is the test).
+
 The solver is given the residuals' Jacobian in closed form (:class:`Objective`), not finite
-differences: the same minima, in 15–38 % less time.
+differences.
 """
 
 from __future__ import annotations
@@ -28,6 +38,19 @@ from fleetsim.physics.hyperbola import Hyperbola
 
 BELOW_200_WEIGHT = 6.0
 LOW_TVG_LIMIT_G = 200.0
+#: C of fits whose group names no published set with one: MOVES T1's (MODEL.md §5).
+DEFAULT_C = 1.15
+#: The physical constraint holds over X from 0 to this many times the points' largest TVG.
+PHYSICAL_SPAN = 3.0
+#: Points of the grid the constraint is checked on (and fitted with).
+PHYSICAL_POINTS = 601
+#: A physical curve starts at 0 within this [g]; the fit aims a little inside it.
+START_TOLERANCE_G = 0.05
+#: Weight of the constraint's residuals, raised tenfold (at most :data:`PENALTY_STEPS` times)
+#: until a fit holds it.
+PENALTY_WEIGHT, PENALTY_STEPS = 1e3, 4
+#: Tolerances of :func:`physical_check`: rounding, not shape [g per step, g/g].
+FALL_TOLERANCE_G, SLOPE_TOLERANCE = 1e-9, 1e-9
 #: Published sets and the average capacity [g] of the curve each was fitted to: starting points.
 _SEEDS = ((DELTA_TIER2, AVERAGE_CAPACITY_G["tier2"]),
           (DELTA_ENHANCED_TIER1, AVERAGE_CAPACITY_G["tier1"]),
@@ -35,8 +58,9 @@ _SEEDS = ((DELTA_TIER2, AVERAGE_CAPACITY_G["tier2"]),
           (MOVES_T1, 137.5))
 
 
-#: Weight of the daily-increment residuals against the curve's (see :class:`PathTarget`).
-DAILY_WEIGHT = 0.1
+#: Weight of the daily-increment residuals against the curve's (see :class:`PathTarget`),
+#: raised tenfold at most :data:`DAILY_STEPS` times where a physical fit misses a day.
+DAILY_WEIGHT, DAILY_STEPS = 0.1, 2
 #: A day's TVV is "right" within 10 % or 0.05 g, whichever is larger (issue 9's criterion).
 DAILY_TOLERANCE_SHARE, DAILY_TOLERANCE_G = 0.10, 0.05
 
@@ -115,6 +139,7 @@ class FitResult:
     score: Score
     status: str
     slope_one: bool
+    physical: Physical | None = None
 
 
 def score(curve, tvg_g, tvv_g, path: PathTarget | None = None) -> Score:
@@ -136,6 +161,63 @@ def score(curve, tvg_g, tvv_g, path: PathTarget | None = None) -> Score:
                  max_abs_err_g=float(np.max(np.abs(err))), n_points=len(x),
                  negative_discriminant=neg, max_daily_err_g=daily_abs,
                  max_daily_rel_err=daily_rel)
+
+
+@dataclass(frozen=True)
+class Physical:
+    """What a curve does over X from 0 to ``x_max_g``: its value at 0, its least and largest
+    slope between neighbouring points of a fine grid, and its asymptotic slope."""
+
+    tvv_at_0_g: float
+    min_slope: float
+    max_slope: float
+    asymptotic_slope: float
+    x_max_g: float
+
+    @property
+    def ok(self) -> bool:
+        """Starts at 0, never decreases, never rises faster than X (the asymptote included)."""
+        return bool(self.tvv_at_0_g <= START_TOLERANCE_G and self.min_slope >= -SLOPE_TOLERANCE
+                    and self.max_slope <= 1.0 + SLOPE_TOLERANCE
+                    and not self.asymptotic_slope > 1.0 + SLOPE_TOLERANCE)
+
+    def describe(self) -> str:
+        return (f"TVV(0) = {self.tvv_at_0_g:.3g} g, slope {self.min_slope:.3g}…"
+                f"{self.max_slope:.3g} over 0–{self.x_max_g:.0f} g, asymptote "
+                f"{self.asymptotic_slope:.3g}")
+
+
+def physical_grid(x_max_g: float) -> np.ndarray:
+    """The X grid [g] the physical constraint is fitted and checked on: 0 to ``x_max_g``."""
+    return np.linspace(0.0, float(x_max_g), PHYSICAL_POINTS)
+
+
+def physical_check(curve, x_max_g: float) -> Physical:
+    """:class:`Physical` of ``curve`` over 0…``x_max_g`` (slopes from neighbouring points)."""
+    x = physical_grid(x_max_g)
+    y = np.asarray(curve(x), dtype=float)
+    slopes = np.diff(y) / np.diff(x)
+    return Physical(float(y[0]), float(slopes.min()), float(slopes.max()),
+                    float(getattr(curve, "slope", np.nan)), float(x_max_g))
+
+
+def fixed_c(published) -> float:
+    """The C a group's fits hold: its published set's, else :data:`DEFAULT_C` (MOVES T1's).
+    A blend of sets (MOVES' 1996–98 curves) has no one C, so it takes the default too."""
+    return published.C if isinstance(published, Hyperbola) else DEFAULT_C
+
+
+def with_c(h: Hyperbola, c: float) -> Hyperbola:
+    """The same curve with its six coefficients scaled so that C = ``c``."""
+    k = c / h.C
+    return Hyperbola(*(v * k for v in h.coefficients), name=h.name, source=h.source)
+
+
+def smooth_knee(x0_g: float) -> Hyperbola:
+    """A physical start: ``y·(y − (x − x0)) = k``, 0.03 g at X = 0, slope rising from 0 to 1
+    through the knee at ``x0_g`` (A = 0, B = −1, C = 1, D = 0, E = x0, F = −k; k = 0.03·x0)."""
+    x0 = max(float(x0_g), 1.0)
+    return Hyperbola(0.0, -1.0, 1.0, 0.0, x0, -0.03 * x0)
 
 
 def rescale(h: Hyperbola, factor: float) -> Hyperbola:
@@ -195,14 +277,65 @@ class Objective:
     """
 
     def __init__(self, tvg_g, tvv_g, c: float, slope_one: bool,
-                 path: PathTarget | None = None):
+                 path: PathTarget | None = None, physical: np.ndarray | None = None,
+                 penalty: float = PENALTY_WEIGHT, daily_weight: float = DAILY_WEIGHT):
         self.x, self.y = np.asarray(tvg_g, float), np.asarray(tvv_g, float)
         self.c, self.slope_one, self.path = float(c), slope_one, path
+        self.daily_weight = daily_weight
         self.weight = np.where(self.x < LOW_TVG_LIMIT_G, BELOW_200_WEIGHT, 1.0)
         self.y_scale = max(float(np.abs(self.y).max()), 1.0)
-        # The curve at the points and along the path: one evaluation for every residual.
-        self.points = self.x if path is None else np.concatenate([self.x, path.x])
+        self.grid = np.zeros(0) if physical is None else np.asarray(physical, float)
+        self.penalty = penalty / self.y_scale
+        # The curve at the points, along the path and on the physical grid: one evaluation
+        # for every residual.
+        self.n_path = 0 if path is None else len(path.x)
+        self.points = np.concatenate([self.x, path.x if path is not None else [], self.grid])
         self.tolerance = None if path is None else path.tolerance_g()
+
+    def _physical(self, values, d_values=None):
+        """The constraint's residuals (and their Jacobian, given the values' derivatives): how
+        far the curve starts above 0, falls, or rises faster than X on the grid, and how far
+        its asymptote is steeper than 1. Zero where the curve is physical."""
+        n_grid = len(self.grid)
+        if not n_grid:
+            return (np.zeros(0), None) if d_values is not None else np.zeros(0)
+        v = values[-n_grid:]
+        dx = np.diff(self.grid)
+        rise = np.diff(v)
+        # Aim a little inside the bounds, so that a fit on the edge still passes the check.
+        start = v[0] - 0.8 * START_TOLERANCE_G
+        fall = -rise
+        steep = rise - (1.0 - 1e-6) * dx
+        res = self.penalty * np.concatenate([[max(start, 0.0)], np.maximum(fall, 0.0),
+                                             np.maximum(steep, 0.0)])
+        if d_values is None:
+            return res
+        dv = d_values[-n_grid:]
+        d_rise = dv[1:] - dv[:-1]
+        jac = self.penalty * np.concatenate([
+            dv[:1] * (start > 0.0), -d_rise * (fall > 0.0)[:, None],
+            d_rise * (steep > 0.0)[:, None]])
+        return res, jac
+
+    def _asymptote(self, p, with_jacobian=False):
+        """Residual of an asymptotic slope above 1 (and its derivatives in A, B, D, E, F)."""
+        a, b, _, _, _ = _coefficients(p, self.c, self.slope_one)
+        c = self.c
+        disc = b * b - 4.0 * a * c
+        if not len(self.grid) or self.slope_one or disc <= 0.0:
+            return (np.zeros(1), np.zeros((1, 5))) if with_jacobian else np.zeros(1)
+        root = np.sqrt(disc)
+        m = (-b + root) / (2.0 * c)
+        over = m - (1.0 - 1e-6)
+        res = np.array([self.penalty * max(over, 0.0) * self.y_scale])
+        if not with_jacobian:
+            return res
+        jac = np.zeros((1, 5))
+        if over > 0.0:
+            jac[0, 0] = -1.0 / root  # dm/dA
+            jac[0, 1] = (-1.0 + b / root) / (2.0 * c)  # dm/dB
+            jac *= self.penalty * self.y_scale
+        return res, jac
 
     def _curve(self, p):
         a, b, d, e, f = _coefficients(p, self.c, self.slope_one)
@@ -218,8 +351,9 @@ class Objective:
         penalty = np.sqrt(np.maximum(-disc[:n], 0.0)) / (2 * abs(self.c))
         parts = [self.weight * (values[:n] - self.y) / self.y_scale, penalty / self.y_scale]
         if path is not None:
-            daily = path.daily_from(values[n:])
-            parts.append(DAILY_WEIGHT * (daily - path.daily_target_g) / self.tolerance)
+            daily = path.daily_from(values[n:n + self.n_path])
+            parts.append(self.daily_weight * (daily - path.daily_target_g) / self.tolerance)
+        parts += [self._physical(values), self._asymptote(p)]
         out = np.concatenate(parts)
         return out if np.all(np.isfinite(out)) else np.full(len(out), 1e6)
 
@@ -245,8 +379,13 @@ class Objective:
         d_penalty = d_disc[:n] * (d_root_neg / (2 * abs(c)))[:, None]
         parts = [d_values[:n] * (self.weight / self.y_scale)[:, None], d_penalty / self.y_scale]
         if path is not None:
-            parts.append(path.daily_jacobian(values[n:], d_values[n:])
-                         * (DAILY_WEIGHT / self.tolerance)[:, None])
+            m = n + self.n_path
+            parts.append(path.daily_jacobian(values[n:m], d_values[n:m])
+                         * (self.daily_weight / self.tolerance)[:, None])
+        _, d_physical = self._physical(values, d_values)
+        if d_physical is not None:
+            parts.append(d_physical)
+        parts.append(self._asymptote(p, with_jacobian=True)[1])
         out = np.concatenate(parts)
         if self.slope_one:  # A = −(B + C): d/dB gains −d/dA; the parameters are (B, D, E, F)
             out = np.column_stack([out[:, 1] - out[:, 0], out[:, 2:]])
@@ -254,10 +393,38 @@ class Objective:
         return out if np.all(np.isfinite(out)) else np.zeros_like(out)
 
 
+def _days_off(h: Hyperbola, path: PathTarget) -> float:
+    """The worst day's error along the path in units of its tolerance (<= 1: every day holds)."""
+    return float(np.max(np.abs(path.daily(h) - path.daily_target_g) / path.tolerance_g(),
+                        initial=0.0))
+
+
+def _hold_the_days(best, refit, path: PathTarget, x_max_g: float):
+    """Where the physical fit misses a day's TVV along the path by more than its tolerance,
+    weigh the days up (tenfold, :data:`DAILY_STEPS` times) and keep the first physical fit that
+    holds them, else the physical fit that misses least: MOVES walks the curve along that
+    path, so a day it gets right is worth a curve a little further from the points."""
+    off = _days_off(best[1], path)
+    weight = DAILY_WEIGHT
+    for _ in range(DAILY_STEPS):
+        if off <= 1.0:
+            break
+        weight *= 10.0
+        found = refit(best[1], weight)
+        if found is None or not physical_check(found[1], x_max_g).ok:
+            continue
+        found_off = _days_off(found[1], path)
+        if found_off < off:
+            best, off = found, found_off
+    return best
+
+
 def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | None = None,
                   name: str = "fit", path: PathTarget | None = None,
-                  starts: list[Hyperbola] | None = None, max_nfev: int = 4000) -> FitResult:
-    """Fit ``y = hyperbola(x)`` to TVG–TVV points.
+                  starts: list[Hyperbola] | None = None, max_nfev: int = 4000,
+                  c: float = DEFAULT_C, physical: bool = True,
+                  x_max_g: float | None = None) -> FitResult:
+    """Fit ``y = hyperbola(x)`` to TVG–TVV points, C fixed, the curve physical.
 
     Parameters
     ----------
@@ -279,13 +446,21 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
         the point fit).
     max_nfev : int
         Function evaluations per start.
+    c : float
+        The fixed C (module docstring): the group's published set's, else :data:`DEFAULT_C`.
+    physical : bool
+        Fit under the physical constraint (module docstring); False only for comparisons.
+    x_max_g : float, optional
+        The constraint's range ends here [g]; default :data:`PHYSICAL_SPAN` times the largest
+        of ``tvg_g`` and the path's X.
 
     Returns
     -------
     FitResult
-        The best hyperbola, its :class:`Score` and a status: ``ok``, or
-        ``negative-discriminant: …`` when the root's argument is negative at some fitted points
-        (those points use 0 under the root), or ``not-converged``.
+        The best hyperbola, its :class:`Score` and a status: ``ok``; ``negative-discriminant:
+        …`` when the root's argument is negative at some fitted points (those points use 0
+        under the root); ``not-converged``; or ``unphysical: …`` if no weight of the
+        constraint made the curve hold it.
 
     References
     ----------
@@ -302,17 +477,27 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
         conic = algebraic_conic(x, y)
         if conic is not None:
             starts.append(conic)
+        if physical:
+            starts += [smooth_knee(share * capacity_g) for share in (0.5, 0.75, 1.0)]
+    starts = [with_c(h, c) for h in starts]
+    if x_max_g is None:
+        reach = max(float(x.max()), float(path.x.max()) if path is not None and len(path.x)
+                    else 0.0)
+        x_max_g = PHYSICAL_SPAN * reach
+    grid = physical_grid(x_max_g) if physical else None
 
-    def solve(start: Hyperbola, with_path: bool, nfev: int):
+    def solve(start: Hyperbola, with_path: bool, nfev: int, penalty: float = PENALTY_WEIGHT,
+              daily_weight: float = DAILY_WEIGHT):
         """Least squares from one start: (cost, hyperbola, success), or None."""
         if slope_one:
             start = Hyperbola(-(start.B + start.C), start.B, start.C, start.D, start.E, start.F)
-        problem = Objective(x, y, start.C, slope_one, path if with_path else None)
+        problem = Objective(x, y, c, slope_one, path if with_path else None, grid, penalty,
+                            daily_weight)
         try:
             sol = least_squares(problem.residuals, _pack(start, slope_one),
                                 jac=problem.jacobian, method="trf", x_scale="jac",
                                 max_nfev=nfev)
-            h = _unpack(sol.x, start.C, slope_one)
+            h = _unpack(sol.x, c, slope_one)
         except (ValueError, FloatingPointError):  # FleetsimInputError is a ValueError too
             return None
         return float(np.sum(sol.fun ** 2)), h, sol.success
@@ -328,6 +513,21 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
         best = refined if refined is not None else best
     if best is None:
         raise ValueError("fit_hyperbola: no starting point converged")
+    def held(found, daily_weight: float = DAILY_WEIGHT):
+        """``found``, refitted with the constraint weighed up until it holds."""
+        penalty = PENALTY_WEIGHT
+        for _ in range(PENALTY_STEPS if physical else 0):
+            if found is None or physical_check(found[1], x_max_g).ok:
+                break
+            penalty *= 10.0  # the constraint weighed too little against the points
+            stronger = solve(found[1], path is not None, max_nfev, penalty, daily_weight)
+            found = stronger if stronger is not None else found
+        return found
+
+    best = held(best)
+    if path is not None and physical:
+        best = _hold_the_days(best, lambda start, weight: held(
+            solve(start, True, max_nfev, PENALTY_WEIGHT, weight), weight), path, x_max_g)
     _, h, success = best
     h = Hyperbola(*h.coefficients, name=name, source="fleetsim least-squares fit")
     s = score(h, x, y, path)
@@ -336,4 +536,7 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
         bad = x[h.negative_discriminant(x)]
         status = (f"negative-discriminant: {s.negative_discriminant} of {len(x)} points "
                   f"in [{bad.min():.1f}, {bad.max():.1f}] g")
-    return FitResult(h, s, status, slope_one)
+    check = physical_check(h, x_max_g)
+    if physical and not check.ok:
+        status = f"unphysical: {check.describe()}"
+    return FitResult(h, s, status, slope_one, check)

@@ -23,8 +23,8 @@ from fleetsim.aggregate import (
     vented,
 )
 from fleetsim.aggregate.moves import moves_states
-from fleetsim.analysis.bootstrap import Bands, bootstrap_group, read_group
-from fleetsim.analysis.comparison import compare
+from fleetsim.analysis.bootstrap import Bands, band, bootstrap_group, read_group
+from fleetsim.analysis.comparison import BAND_METHODS, METHOD_COLUMNS, compare
 from fleetsim.analysis.curves import (
     CURVE_COLUMNS,
     CurveColumns,
@@ -33,7 +33,15 @@ from fleetsim.analysis.curves import (
     group_curves,
     simulated_curve,
 )
-from fleetsim.analysis.fit import FitResult, PathTarget, fit_hyperbola, score
+from fleetsim.analysis.fit import (
+    FitResult,
+    PathTarget,
+    Physical,
+    fit_hyperbola,
+    fixed_c,
+    physical_check,
+    score,
+)
 from fleetsim.analysis.moves_coeffs import moves_rows
 from fleetsim.config import Scenario
 from fleetsim.engine.timeline import Timeline
@@ -45,12 +53,15 @@ FIT_POINTS = ("weighted", "normalized")
 PATHS = {"fleetsim": aggregate_states, "moves": moves_states}
 
 
-def _fit_row(group, points, kind, name, curve, s, status) -> dict:
+def _fit_row(group, points, kind, name, curve, s, status, physical: Physical) -> dict:
     coeffs = dict(zip("ABCDEF", getattr(curve, "coefficients", (np.nan,) * 6)))
     return {"group": group, "points": points, "kind": kind, "curve_name": name, **coeffs,
             "slope": float(curve.slope), "rmse_g": s.rmse_g, "rmse_below_200g": s.rmse_below_200g,
             "max_abs_err_g": s.max_abs_err_g, "max_daily_err_g": s.max_daily_err_g,
-            "max_daily_rel_err": s.max_daily_rel_err, "n_points": s.n_points, "status": status}
+            "max_daily_rel_err": s.max_daily_rel_err, "n_points": s.n_points, "status": status,
+            "tvv_at_0_g": physical.tvv_at_0_g, "min_slope": physical.min_slope,
+            "max_slope": physical.max_slope, "physical_to_g": physical.x_max_g,
+            "physical": physical.ok}
 
 
 def _hourly_rows(method, group, timeline: Timeline, values: dict, parked_share) -> dict:
@@ -64,17 +75,45 @@ def _hourly_rows(method, group, timeline: Timeline, values: dict, parked_share) 
                                  if timeline.humidity_pct is not None else np.full(n, np.nan))}
 
 
-def roll_up(comparison: pd.DataFrame, scenario: Scenario) -> pd.DataFrame:
-    """Add one row per day for each MOVES fleet: its model years' rows weighted by their shares
-    of the fleet (MOVES' age distribution as drawn), named for the fleet."""
-    parents = {}
+#: The group name of the whole fleet's rows: no user group can take it (names are letters,
+#: digits, '-' and '_').
+WHOLE_FLEET = "(all)"
+
+
+def combined_groups(scenario: Scenario) -> dict[str, dict[str, float]]:
+    """The rows that combine groups, with each member's share: every MOVES fleet (its model
+    years) and, for a scenario of several groups, the whole fleet (:data:`WHOLE_FLEET`). A
+    share is the member's weight over the members' total, so a combined row is the weighted
+    mean per vehicle of the vehicles it covers."""
+    out: dict[str, dict[str, float]] = {}
     for g in scenario.groups:
         if g.parent is not None:
-            parents.setdefault(g.parent, []).append(g)
+            out.setdefault(g.parent, {})[g.name] = g.weight
+    if len(scenario.groups) > 1:
+        out[WHOLE_FLEET] = {g.name: g.weight for g in scenario.groups}
+    return {name: {m: w / sum(members.values()) for m, w in members.items()}
+            for name, members in out.items()}
+
+
+def combined_bands(combined: dict, bands: dict[str, Bands]) -> dict[str, Bands]:
+    """Bands of the combined rows from the same resamples of every member (stratified)."""
+    out = {}
+    for name, share in combined.items():
+        if not all(m in bands for m in share):
+            continue
+        methods = set.intersection(*(set(bands[m].replicates) for m in share))
+        reps = {method: sum(w * bands[m].replicates[method] for m, w in share.items())
+                for method in methods}
+        out[name] = Bands(curves={}, daily={k: band(v) for k, v in reps.items()},
+                          replicates=reps)
+    return out
+
+
+def roll_up(comparison: pd.DataFrame, combined: dict, bands: dict) -> pd.DataFrame:
+    """Add one row per day for each combined group (:func:`combined_groups`): its members'
+    rows weighted by their shares; its bands from the combined resamples where there are."""
     rows = []
-    for parent, parts in parents.items():
-        total = sum(p.weight for p in parts)
-        share = {p.name: p.weight / total for p in parts}
+    for name, share in combined.items():
         mine = comparison[comparison.group.isin(share)]
         numeric = [c for c in mine.columns if c not in ("group", "day") and
                    pd.api.types.is_float_dtype(mine[c])]
@@ -83,11 +122,30 @@ def roll_up(comparison: pd.DataFrame, scenario: Scenario) -> pd.DataFrame:
         pv = out["per_vehicle_tvv_g"]
         out["rel_diff"] = np.where(pv > 0, out["diff_g"] / pv, np.nan)
         out["fit_rel_diff"] = np.where(pv > 0, out["fit_diff_g"] / pv, np.nan)
-        for c in [c for c in out.columns if c.endswith(("_p05_g", "_p95_g"))]:
-            out[c] = np.nan  # percentiles do not add up across model years
-        out.insert(0, "group", parent)
+        for method in BAND_METHODS:  # percentiles do not add up: combined resamples do
+            stem = METHOD_COLUMNS[method]
+            have = name in bands and method in bands[name].daily
+            for i, q in enumerate(("p05", "p95")):
+                out[f"{stem}_tvv_{q}_g"] = (bands[name].daily[method][i][out.day - 1]
+                                            if have else np.nan)
+        out.insert(0, "group", name)
         rows.append(out[comparison.columns])
     return pd.concat([comparison, *rows], ignore_index=True) if rows else comparison
+
+
+def whole_fleet_hourly(fleet_hourly: pd.DataFrame, share: dict[str, float]) -> pd.DataFrame:
+    """fleet_hourly rows of the whole fleet: every method's hourly means per vehicle, weighted
+    by the groups' shares (the clock's columns are the same in every group)."""
+    mine = fleet_hourly[fleet_hourly.group.isin(share)]
+    sums = ["tvg_g", "tvv_g", "backpurge_g", "load_g", "parked_share"]
+    weighted = mine[sums].mul(mine.group.map(share), axis=0)
+    keys = [mine["method"], mine["hour"]]
+    out = weighted.groupby(keys, sort=False).sum().reset_index()
+    first = mine.drop_duplicates(["method", "hour"]).set_index(["method", "hour"])
+    for col in ("day", "ambient_f", "tank_f", "rel_humidity_pct"):
+        out[col] = first.loc[list(zip(out["method"], out["hour"])), col].to_numpy()
+    out.insert(1, "group", WHOLE_FLEET)
+    return out[fleet_hourly.columns]
 
 
 def conventions(scenario: Scenario) -> tuple[str, ...]:
@@ -152,6 +210,34 @@ class _Context:
         return PATHS[convention](vehicle, self.timeline, pressure_inhg=self.pressure,
                                  initial_x_g=self.scenario.canister.initial_load_g)
 
+    def method_hourly(self, g, vehicle: AverageVehicle, curve, shares, convention: str,
+                      path: dict | None = None, soaks: dict | None = None) -> dict:
+        """The aggregate method's hourly values for one average vehicle on one curve: its X
+        path (one per soak start, weighted by the fleet's soak shares, under per-vehicle
+        activity) and, for a MOVES model year, MOVES' leak blend. The one function both the
+        estimate and every bootstrap resample call, so a band holds its estimate.
+        ``path``/``soaks`` pass paths already walked (they do not depend on the curve)."""
+        if shares is not None:
+            soak = soaks if soaks is not None else self.soak_paths(vehicle, shares,
+                                                                   (convention,))[convention]
+            values = mixed(soak, shares, curve)
+        else:
+            states = path if path is not None else self.path(convention, vehicle)
+            values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve),
+                      "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
+        if g.moves is not None:
+            # MOVES' average vehicle of a model year leaks as MOVES blends it:
+            # (1 − lf)·V(X) + lf·k·TVG.
+            lf, k = g.moves.leak_fraction, g.moves.leak_share
+            values["tvv_g"] = (1.0 - lf) * values["tvv_g"] + lf * k * values["tvg_g"]
+        return values
+
+    def method_daily(self, g, vehicle: AverageVehicle, curve, shares) -> np.ndarray:
+        """:meth:`method_hourly` under the run's own convention, summed by day [g]."""
+        values = self.method_hourly(g, vehicle, curve, shares, self.scenario.aggregate.convention)
+        return np.bincount(self.timeline.step_day, weights=values["tvv_g"],
+                           minlength=self.timeline.n_days)
+
     def soak_paths(self, vehicle: AverageVehicle, shares, conventions_) -> dict:
         if shares is None:
             return {}
@@ -171,6 +257,7 @@ class _GroupAnalysis:
     coeffs: dict | None = None
     summary: dict | None = None
     bands: Bands | None = None
+    main_fit: FitResult | None = None
 
 
 def average_vehicle(g, tot) -> AverageVehicle:
@@ -185,19 +272,24 @@ def _fit_group(ctx: _Context, g, grid, curves, targets, k_bar, published, publis
                out: _GroupAnalysis) -> dict[str, FitResult]:
     """The free and slope-1 fits of both curves, and the published set scored beside them."""
     fits: dict[str, FitResult] = {}
+    c = fixed_c(published)
     for points_name in FIT_POINTS:
         for slope_one in (False, True):
             fit = fit_hyperbola(grid, curves[points_name], slope_one=slope_one,
-                                capacity_g=k_bar, path=targets[points_name],
+                                capacity_g=k_bar, path=targets[points_name], c=c,
                                 name=f"fit{'-slope1' if slope_one else ''}-{points_name}")
             fits[fit.hyperbola.name] = fit
             out.fits.append(_fit_row(g.name, points_name, "slope1" if slope_one else "free",
-                                     fit.hyperbola.name, fit.hyperbola, fit.score, fit.status))
+                                     fit.hyperbola.name, fit.hyperbola, fit.score, fit.status,
+                                     fit.physical))
     if published is not None:
+        # The published sets keep their own shape; the row reports what it does.
+        reach = fits[f"fit-{FIT_POINTS[0]}"].physical.x_max_g
         for points_name in FIT_POINTS:
             out.fits.append(_fit_row(g.name, points_name, "published", published_name,
                                      published, score(published, grid, curves[points_name],
-                                                      targets[points_name]), "published"))
+                                                      targets[points_name]), "published",
+                                     physical_check(published, reach)))
     return fits
 
 
@@ -211,22 +303,15 @@ def _method_rows(ctx: _Context, g, paths, soaks, published_paths, published_soak
         if published is not None:
             methods["aggregate-published"] = (published_paths[convention], published)
         for method, (states, curve) in methods.items():
-            if shares is not None:
-                soak = (published_soaks if method == "aggregate-published" else soaks)
-                values = mixed(soak[convention], shares, curve)
-            else:
-                values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve),
-                          "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
-            if g.moves is not None:
-                # MOVES' average vehicle of a model year leaks as MOVES blends it:
-                # (1 − lf)·V(X) + lf·k·TVG.
-                lf, k = g.moves.leak_fraction, g.moves.leak_share
-                values["tvv_g"] = (1.0 - lf) * values["tvv_g"] + lf * k * values["tvg_g"]
+            soak = (published_soaks if method == "aggregate-published" else soaks)
+            values = ctx.method_hourly(g, None, curve, shares, convention, path=states,
+                                       soaks=soak.get(convention))
             out.hourly.append(_hourly_rows(method_name(method, convention, ctx.scenario),
                                            g.name, ctx.timeline, values, parked_share))
 
 
-def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap) -> Bands:
+def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
+               shares) -> Bands:
     scenario, timeline = ctx.scenario, ctx.timeline
     columns, daily_tvv = read_group(ctx.files("vehicles"), ctx.files("vehicle_daily"),
                                     g.name, timeline.n_days)
@@ -236,8 +321,9 @@ def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap) -
         columns=columns, daily_tvv=daily_tvv, grid=grid,
         average_capacity_g=g.average_capacity_g,
         paths=lambda v, convention=convention: ctx.path(convention, v),
+        aggregate_daily=lambda v, curve: ctx.method_daily(g, v, curve, shares),
         timeline=timeline, main_fit=main_fit.hyperbola, fit_points=scenario.analysis.fit_curve,
-        published=published, published_capacity_g=published_cap)
+        published=published, published_capacity_g=published_cap, c=fixed_c(published))
 
 
 def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
@@ -288,14 +374,14 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
                for name in FIT_POINTS}
     fits = _fit_group(ctx, g, grid, curves, targets, k_bar, published, published_name, out)
     main = scenario.analysis.fit_curve
-    main_fit = fits[f"fit-{main}"]
+    main_fit = out.main_fit = fits[f"fit-{main}"]
     curves["fit"] = main_fit.hyperbola(grid)
     curves["fit-slope1"] = fits[f"fit-slope1-{main}"].hyperbola(grid)
     if published is not None:
         curves["published"] = published(grid)
 
     if scenario.analysis.bootstrap:
-        out.bands = _bootstrap(ctx, gi, g, grid, main_fit, published, published_cap)
+        out.bands = _bootstrap(ctx, gi, g, grid, main_fit, published, published_cap, shares)
     for source, tvv in curves.items():
         band = out.bands.curves.get(source) if out.bands is not None else None
         out.curves.append(pd.DataFrame({
@@ -350,19 +436,66 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
     bands = {g.name: p.bands for g, p in zip(scenario.groups, parts) if p.bands is not None}
     fleet_hourly = pd.concat([pd.DataFrame(h) for p in parts for h in p.hourly],
                              ignore_index=True)
-    comparison = roll_up(compare(fleet_hourly, bands), scenario)
+    combined = combined_groups(scenario)
     drove = {g.name: tot.drove_share() for g, tot in zip(scenario.groups, totals)}
+    comparison = compare(fleet_hourly, bands)
     comparison["drove_share"] = [drove[g][d - 1] if drove.get(g) is not None else np.nan
                                  for g, d in zip(comparison["group"], comparison["day"])]
+    comparison = roll_up(comparison, combined, combined_bands(combined, bands))
+    if WHOLE_FLEET in combined:
+        fleet_hourly = pd.concat([fleet_hourly, whole_fleet_hourly(fleet_hourly,
+                                                                    combined[WHOLE_FLEET])],
+                                 ignore_index=True)
     summary = pd.DataFrame([p.summary for p in parts])
     sums = ["aggregate_tvv_g", "aggregate_fit_tvv_g", "aggregate_fleetsim_tvv_g"]
     totals_by_group = comparison.groupby("group", sort=False)[sums].sum(min_count=1)
+    fits = pd.DataFrame([f for p in parts for f in p.fits])
+    moves_coeffs = None
+    if any(g.moves is not None for g in scenario.groups):
+        path_of = _ConventionPath(ctx)
+        moves_coeffs, exported = moves_rows(
+            scenario, totals, curve_batches,
+            {g.name: p.main_fit for g, p in zip(scenario.groups, parts)}, path_of)
+        fits = mark_exported(fits, scenario, exported)
+    else:
+        fits = mark_exported(fits, scenario, [])
     return Report(
         fleet_hourly=fleet_hourly,
         curves=pd.concat([c for p in parts for c in p.curves], ignore_index=True),
-        fits=pd.DataFrame([f for p in parts for f in p.fits]),
-        comparison=comparison,
-        coeffs=[p.coeffs for p in parts],
-        moves_coeffs=(moves_rows(scenario, totals, curve_batches)
-                      if any(g.moves is not None for g in scenario.groups) else None),
+        fits=fits, comparison=comparison, coeffs=[p.coeffs for p in parts],
+        moves_coeffs=moves_coeffs,
         summary=summary.merge(totals_by_group.reset_index(), on="group", how="left"))
+
+
+class _ConventionPath:
+    """An average vehicle's X path under the run's own convention (for the export's fits)."""
+
+    def __init__(self, ctx: _Context):
+        self.ctx, self.timeline = ctx, ctx.timeline
+
+    def __call__(self, vehicle: AverageVehicle) -> dict:
+        return self.ctx.path(self.ctx.scenario.aggregate.convention, vehicle)
+
+
+def mark_exported(fits: pd.DataFrame, scenario: Scenario, exported) -> pd.DataFrame:
+    """fits.parquet's ``exported`` and ``model_year_group`` columns: which fit is the
+    ``tvvEquation`` of cumtvvcoeffs_moves.csv, and each row's MOVES modelYearGroupID (-1 where
+    the group is no MOVES model year). Pooled export fits become rows of their own."""
+    main = scenario.analysis.fit_curve
+    myg = {g.name: g.moves.model_year_group for g in scenario.groups if g.moves is not None}
+    fits = fits.assign(exported=False, model_year_group=fits["group"].map(myg).fillna(-1)
+                       .astype("int64"))
+    extra = []
+    for group, model_year_group, pooled in exported:
+        if pooled is None:
+            own = ((fits["group"] == group) & (fits["points"] == main)
+                   & (fits["kind"] == "free"))
+            fits.loc[own, "exported"] = True
+        else:
+            extra.append({**_fit_row(group, main, "export", pooled.hyperbola.name,
+                                     pooled.hyperbola, pooled.score, pooled.status,
+                                     pooled.physical),
+                          "exported": True, "model_year_group": model_year_group})
+    if extra:
+        fits = pd.concat([fits, pd.DataFrame(extra)], ignore_index=True)
+    return fits

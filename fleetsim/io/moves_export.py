@@ -104,7 +104,8 @@ def write_csv(path: Path, rows: list[dict], columns: list[str] | None = None) ->
     """Write rows of :data:`COLUMNS` (default); a :class:`Hyperbola` in ``tvvEquation`` is
     written as its MOVES expression."""
     with Path(path).open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=columns or [c[0] for c in COLUMNS])
+        # LF line ends: MariaDB's LOAD DATA splits lines at \n and keeps a \r in the last cell.
+        w = csv.DictWriter(f, fieldnames=columns or [c[0] for c in COLUMNS], lineterminator="\n")
         w.writeheader()
         for r in rows:
             if isinstance(r.get("tvvEquation"), Hyperbola):
@@ -124,7 +125,7 @@ MOVES_COLUMNS = (
     "averageCanisterCapacity", "tvvEquation", "leakEquation", "leakFraction", "tankSize",
     "tankFillFraction", "leakFractionIM")
 #: The variables of MOVES' expressions: cumulative equivalent TVG, and the day's TVG [g].
-X_NAME, TVG_NAME = "Xn", "TVG"
+X_NAME, TVG_NAME = "Xn", "TVGdaily"
 
 
 def leak_expression(share: float) -> str:

@@ -109,7 +109,8 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
     "fits": [
         ("group", STR, "-", "fleet group name"),
         ("points", STR, "-", "curve source the fit was scored on"),
-        ("kind", STR, "-", "free, slope1 (asymptotic slope fixed at 1) or published"),
+        ("kind", STR, "-", "free, slope1 (asymptotic slope fixed at 1), published, or export (a "
+                           "model-year group's pooled fit for cumtvvcoeffs_moves.csv)"),
         ("curve_name", STR, "-", "the published set's name, or fleetsim's fit label"),
         ("A", F64, "1", "hyperbola coefficient A (x² term)"),
         ("B", F64, "1", "hyperbola coefficient B (xy term)"),
@@ -126,7 +127,20 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("max_daily_rel_err", F64, "-", "the same relative to that daily TVV, over days of at "
                                         "least 0.05 g (NaN if none)"),
         ("n_points", I64, "-", "points scored"),
-        ("status", STR, "-", "ok, or negative-discriminant / not-converged with detail"),
+        ("status", STR, "-", "ok, or negative-discriminant / not-converged / unphysical with "
+                             "detail"),
+        ("tvv_at_0_g", F64, "g", "the curve's TVV at X = 0 (physical: within 0.05 g of 0)"),
+        ("min_slope", F64, "g/g", "least slope between neighbouring points of a 601-point grid "
+                                  "over X = 0 … physical_to_g (physical: >= 0)"),
+        ("max_slope", F64, "g/g", "largest such slope (physical: <= 1)"),
+        ("physical_to_g", F64, "g", "end of that grid: 3 × the largest TVG of the group's curve "
+                                    "and of the aggregate's X path"),
+        ("physical", pa.bool_(), "-", "starts at 0, never decreases, never rises faster than X "
+                                "(asymptote included) over that range; every fleetsim fit is"),
+        ("exported", pa.bool_(), "-", "this fit is the tvvEquation of cumtvvcoeffs_moves.csv "
+                                      "for its model-year group"),
+        ("model_year_group", I64, "-", "MOVES' modelYearGroupID of the group (-1: not a MOVES "
+                                       "model year)"),
     ],
     "shed_points": [
         ("tvg_g", F64, "g", "cumulative TVG over the record's warming steps (gaps closed)"),
