@@ -75,108 +75,10 @@ class _OneLineWarnings:
             print(f"fleetsim: warning: {text}", file=sys.stderr)
 
 
-def _fmt_table(df, floats: str = "{:,.2f}") -> str:
-    cols = list(df.columns)
-    cells = [[c for c in cols]]
-    for _, r in df.iterrows():
-        cells.append([floats.format(v) if isinstance(v, float) else str(v) for v in r])
-    widths = [max(len(row[i]) for row in cells) for i in range(len(cols))]
-    lines = ["  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(row, widths)))
-             for row in cells]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
-
-
-#: Values below this print as 0.00, so a percentage of them says nothing.
-DISPLAY_PRECISION_G = 0.005
-
-
-def _percent(diff, base) -> list:
-    return ["–" if abs(b) < DISPLAY_PRECISION_G else f"{100 * d / b:,.2f}"
-            for d, b in zip(diff, base)]
-
-
-def _model_year_table(comparison, parents) -> list[str]:
-    """Per model year and fleet, per vehicle per day: every vehicle, MOVES' own method on MOVES'
-    curves, the aggregate on fleetsim's fitted curves, and the difference."""
-    mean = comparison.groupby("group", sort=False)[
-        ["per_vehicle_tvv_g", "aggregate_published_tvv_g", "aggregate_fit_tvv_g"]].mean()
-    mean = mean.reset_index().rename(columns={
-        "group": "model year", "per_vehicle_tvv_g": "every vehicle",
-        "aggregate_published_tvv_g": "MOVES (its curves)", "aggregate_fit_tvv_g": "agg on fit"})
-    mean["MOVES vs every vehicle %"] = _percent(mean["MOVES (its curves)"] - mean["every vehicle"],
-                                               mean["every vehicle"])
-    order = [*[g for g in mean["model year"] if g not in parents], *parents]
-    mean = mean.set_index("model year").loc[order].reset_index()
-    return ["Per model year and for the fleet, TVV per vehicle per day [g]:", _fmt_table(mean), ""]
-
-
 def _count(n: int, noun: str) -> str:
-    """``1 group``, ``2 groups``, ``1,000 vehicles``."""
-    return f"{n:,} {noun}{'s' * (n != 1)}"
+    from fleetsim.summary_text import count
 
-
-def _summary_text(result) -> str:
-    s = result.summary.copy()
-    moves = result.manifest.get("aggregate_convention") == "moves"
-    table = s.rename(columns={"tvg_g": "TVG g/veh", "tvv_g": "TVV g/veh",
-                              "vented_share": "vented %", "aggregate_tvv_g": "aggregate TVV",
-                              "aggregate_fit_tvv_g": "agg-fit TVV"})
-    table = table.drop(columns=["aggregate_fleetsim_tvv_g"], errors="ignore")
-    table["vented %"] = table["vented %"] * 100
-    comparison = result.comparison
-    n_groups = len(s)
-    convention = " (MOVES5's convention)" if moves else ""
-    vehicles = _count(int(s['vehicles'].sum()), 'vehicle')
-    lines = [f"fleetsim run {result.scenario.name}: {vehicles} in {_count(n_groups, 'group')}, "
-             f"{result.manifest['park_hours']} park hours, engine {result.manifest['engine']}, "
-             f"{result.manifest['seconds']['total']:.1f} s",
-             "", "Per group (weighted mean per vehicle over the whole run):",
-             _fmt_table(table), "",
-             f"Daily TVV per vehicle [g]: every vehicle simulated vs the aggregate "
-             f"method{convention}:"]
-    parents = {g.parent for g in result.scenario.groups if g.parent}
-    if parents:
-        lines[-1:-1] = _model_year_table(comparison, parents)
-        comparison = comparison[comparison.group.isin(parents)]  # the fleets' daily rows
-        lines[-1] = (f"Daily TVV per vehicle [g] of each MOVES fleet (its model years weighted "
-                     f"by MOVES' age distribution): every vehicle vs the aggregate{convention}:")
-    cmp = comparison[["group", "day", "per_vehicle_tvv_g", "aggregate_tvv_g",
-                      "aggregate_fit_tvv_g"]].rename(columns={
-                          "per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
-                          "aggregate_fit_tvv_g": "aggregate-fit"})
-    cmp["agg vs pv %"] = _percent(comparison["diff_g"], comparison["per_vehicle_tvv_g"])
-    if comparison["drove_share"].notna().any():
-        cmp["drove %"] = (comparison["drove_share"] * 100).map("{:.1f}".format)
-    if comparison["per_vehicle_tvv_p05_g"].notna().any():
-        cmp["pv 5–95 %"] = [f"{a:.2f}–{b:.2f}" for a, b in zip(
-            comparison["per_vehicle_tvv_p05_g"], comparison["per_vehicle_tvv_p95_g"])]
-    lines += [_fmt_table(cmp), ""]
-    if moves:
-        by = comparison.groupby("group", sort=False)[
-            ["per_vehicle_tvv_g", "aggregate_fleetsim_tvv_g", "aggregate_tvv_g"]].sum()
-        split = by.reset_index().rename(columns={
-            "per_vehicle_tvv_g": "per-vehicle", "aggregate_fleetsim_tvv_g": "agg (fleetsim)",
-            "aggregate_tvv_g": "agg (MOVES)"})
-        split["from averaging"] = split["agg (fleetsim)"] - split["per-vehicle"]
-        split["from MOVES' conventions"] = split["agg (MOVES)"] - split["agg (fleetsim)"]
-        lines += ["Where the gap between MOVES and every vehicle comes from [g/veh over the run]: "
-                  "averaging the vehicles (fleetsim's own aggregate) and MOVES' conventions "
-                  "(TVG window, overnight cap, tail):", _fmt_table(split), ""]
-    points = result.scenario.analysis.fit_curve
-    fits = result.fits
-    fits = fits[fits.points == points][["group", "kind", "curve_name", "A", "B", "C", "D", "E",
-                                        "F", "slope", "rmse_g", "rmse_below_200g",
-                                        "max_abs_err_g", "max_daily_err_g"]]
-    lines += [f"Rotated-hyperbola fits to each group's {points} curve, beside the published set "
-              f"on the same points [g] (daily: worst daily TVV error along the aggregate's path):",
-              _fmt_table(fits.rename(columns={"curve_name": "curve", "rmse_g": "rmse",
-                                              "rmse_below_200g": "rmse<200g",
-                                              "max_abs_err_g": "max err",
-                                              "max_daily_err_g": "daily"}),
-                         floats="{:.4g}"),
-              "", f"Wrote {result.path}"]
-    return "\n".join(lines)
+    return count(n, noun)
 
 
 #: Set by :func:`console`: the command owns its process and its garbage collector.
@@ -212,7 +114,9 @@ def cmd_run(args) -> int:
         if plotter is not None:
             plotter.kill()
         raise
-    print(_summary_text(result))
+    from fleetsim.summary_text import summary_text
+
+    print(summary_text(result.path))
     return 0
 
 
@@ -256,6 +160,18 @@ def cmd_plot(args) -> int:
 
     for path in plot_run(args.run_dir):
         print(path)
+    return 0
+
+
+def cmd_show(args) -> int:
+    from fleetsim.errors import FleetsimInputError
+    from fleetsim.summary_text import show_text, summary_text
+
+    if not (Path(args.run_dir) / "manifest.json").is_file():
+        raise FleetsimInputError(f"RUN_DIR: {args.run_dir} is not a fleetsim run folder (no "
+                                 "manifest.json)")
+    what = "fits" if args.fits else "groups" if args.groups else None
+    print(show_text(args.run_dir, what) if what else summary_text(args.run_dir))
     return 0
 
 
@@ -327,6 +243,17 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plot", help="(re)draw the figures of a run folder")
     pl.add_argument("run_dir", help="a run folder written by fleetsim run")
     pl.set_defaults(func=cmd_plot)
+
+    sh = sub.add_parser("show", help="print a run folder's summary, or its tables",
+                        description="Print a run folder's summary (what `fleetsim run` "
+                                    "printed), every group's rows (--groups) or every fit "
+                                    "(--fits).")
+    sh.add_argument("run_dir", help="a run folder written by fleetsim run")
+    which = sh.add_mutually_exclusive_group()
+    which.add_argument("--groups", action="store_true",
+                       help="every group's totals over the run and its daily rows")
+    which.add_argument("--fits", action="store_true", help="every fit of the run")
+    sh.set_defaults(func=cmd_show)
 
     rc = sub.add_parser("reconstruct", help="SHED record -> TVG–TVV points and breakthrough",
                         description="Turn a SHED test record into TVG–TVV points, its 2 % "

@@ -329,6 +329,7 @@ def _manifest(scenario, opts: RunOptions, plan, timeline, t_sim, t_total) -> dic
         "chunk_size": opts.chunk_size,
         "hourly_vehicles": opts.hourly_vehicles,
         "vehicles": plan.n_vehicles,
+        "group_vehicles": {g.name: int(n) for g, n in zip(scenario.groups, plan.sizes)},
         "park_hours": timeline.n_steps,
         "days": timeline.n_days,
         "aggregate_convention": scenario.aggregate.convention,

@@ -350,3 +350,30 @@ def test_every_fit_of_every_bundled_scenario_is_physical_with_c_fixed(bundled_ru
             x = np.linspace(0.0, row["physical_to_g"], 601)
             y = np.asarray(PUBLISHED_CURVES[row["curve_name"]](x))
             assert row["max_slope"] == pytest.approx((np.diff(y) / np.diff(x)).max(), rel=1e-9)
+
+
+def test_the_summary_of_a_moves_fleet_fits_a_screen_and_show_prints_the_rest(tmp_path, capsys):
+    """Issue 22: at most about 60 lines (the AZ run printed 236), one name per method, and
+    `fleetsim show RUN --groups | --fits` for every group and every fit."""
+    from .test_moves_fleet import fleet_text
+
+    path = tmp_path / "mf.toml"
+    path.write_text(fleet_text(n=3000, days=2, env='moves_zone = { state = "AZ", month = 7 }')
+                    .replace("[fuel]", '[aggregate]\nconvention = "moves"\n[fuel]'))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-figures"]) == 0
+    out = capsys.readouterr().out
+    assert len(out.splitlines()) <= 60
+    for label in ("per-vehicle", "aggregate-fit", "aggregate-published", "aggregate-fleetsim"):
+        assert label in out
+    for old in ("agg-fit", "agg (MOVES)", "MOVES (its curves)", "agg on fit"):
+        assert old not in out
+    assert main(["show", str(tmp_path / "o"), "--groups"]) == 0
+    groups = capsys.readouterr().out
+    n_groups = len(fleetsim.load_scenario(path).groups)
+    assert sum(line.startswith("fleet/MY") for line in groups.splitlines()) >= n_groups
+    assert main(["show", str(tmp_path / "o"), "--fits"]) == 0
+    fits = capsys.readouterr().out
+    assert sum(" free " in line for line in fits.splitlines()) == n_groups
+    assert main(["show", str(tmp_path / "o")]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == out.splitlines()[0]
+    assert main(["show", str(tmp_path)]) == 2

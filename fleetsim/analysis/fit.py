@@ -322,7 +322,7 @@ class Objective:
         a, b, _, _, _ = _coefficients(p, self.c, self.slope_one)
         c = self.c
         disc = b * b - 4.0 * a * c
-        if not len(self.grid) or self.slope_one or disc <= 0.0:
+        if not len(self.grid) or disc <= 0.0:
             return (np.zeros(1), np.zeros((1, 5))) if with_jacobian else np.zeros(1)
         root = np.sqrt(disc)
         m = (-b + root) / (2.0 * c)

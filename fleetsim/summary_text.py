@@ -1,0 +1,203 @@
+"""The run's summary as text: what ``fleetsim run`` prints at the end and ``fleetsim show``
+prints of a run folder, read from the folder's small tables so both say the same.
+
+It fits a screen (about 60 lines at most): the fleet's daily TVV per vehicle by method, the
+split of the gap to MOVES' own method, the model years furthest from every vehicle, the fits
+where there are few, and where the files are. Everything else is in the Parquet files and
+``fleetsim show RUN --groups | --fits``. Methods keep their one name everywhere (columns,
+figures, docs): ``per-vehicle``, ``aggregate``, ``aggregate-fit``, ``aggregate-published``, and
+with ``-fleetsim`` the same under fleetsim's own convention in a run of MOVES' convention.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+#: Values below this print as 0.00, so a percentage of them says nothing.
+DISPLAY_PRECISION_G = 0.005
+#: Groups (or fit rows) printed one by one at most; beyond, the fleet rows and the worst few.
+MANY = 12
+WORST = 5
+WHOLE_FLEET = "(all)"
+METHODS = {"per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
+           "aggregate_fit_tvv_g": "aggregate-fit",
+           "aggregate_published_tvv_g": "aggregate-published"}
+
+
+def count(n: int, noun: str) -> str:
+    """``1 group``, ``2 groups``, ``1,000 vehicles``."""
+    return f"{n:,} {noun}{'s' * (n != 1)}"
+
+
+def fmt_table(df: pd.DataFrame, floats: str = "{:,.2f}") -> str:
+    cols = list(df.columns)
+    cells = [[str(c) for c in cols]]
+    for _, r in df.iterrows():
+        cells.append([floats.format(v) if isinstance(v, float) else str(v) for v in r])
+    widths = [max(len(row[i]) for row in cells) for i in range(len(cols))]
+    lines = ["  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(row, widths)))
+             for row in cells]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def percent(diff, base) -> list:
+    return ["–" if abs(b) < DISPLAY_PRECISION_G else f"{100 * d / b:,.2f}"
+            for d, b in zip(diff, base)]
+
+
+class RunFolder:
+    """A run folder's small tables, read once."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self.manifest = json.loads((self.path / "manifest.json").read_text(encoding="utf-8"))
+        self.comparison = pd.read_parquet(self.path / "comparison.parquet")
+        self.fits = pd.read_parquet(self.path / "fits.parquet")
+        self.hourly = pd.read_parquet(self.path / "fleet_hourly.parquet")
+        self.groups = self.manifest["scenario"]["groups"]
+        self.parents = list(dict.fromkeys(g["parent"] for g in self.groups if g.get("parent")))
+
+    @property
+    def moves(self) -> bool:
+        return self.manifest.get("aggregate_convention") == "moves"
+
+    def fleet_rows(self) -> list[str]:
+        """The rows that stand for the whole fleet: (all), else the MOVES fleets, else the
+        one group."""
+        names = set(self.comparison.group)
+        if WHOLE_FLEET in names and not (len(self.parents) == 1
+                                         and len(self.groups) > 1):
+            return [WHOLE_FLEET]
+        if self.parents:
+            return self.parents
+        return [self.groups[0]["name"]]
+
+    def group_totals(self) -> pd.DataFrame:
+        """Per group over the whole run: vehicles, TVG and TVV per vehicle, vented share, and
+        each aggregate method's TVV."""
+        pv = self.hourly[self.hourly.method == "per-vehicle"]
+        sums = pv.groupby("group", sort=False)[["tvg_g", "tvv_g"]].sum()
+        run = self.comparison.groupby("group", sort=False)[
+            [c for c in METHODS if c != "per_vehicle_tvv_g"]].sum(min_count=1)
+        rows = []
+        counts = self.manifest.get("group_vehicles", {})
+        for g in self.groups:
+            tvg, tvv = sums.loc[g["name"]]
+            rows.append({"group": g["name"], "vehicles": int(counts.get(g["name"],
+                                                                         g["vehicles"])),
+                         "TVG g/veh": float(tvg), "TVV g/veh": float(tvv),
+                         "vented %": 100 * float(tvv) / float(tvg) if tvg > 0 else float("nan"),
+                         **{METHODS[c]: float(run.loc[g["name"], c]) for c in run.columns
+                            if run[c].notna().any()}})
+        return pd.DataFrame(rows)
+
+
+def daily_table(comparison: pd.DataFrame, groups: list[str]) -> pd.DataFrame:
+    c = comparison[comparison.group.isin(groups)]
+    out = c[["group", "day"]].copy()
+    for col, name in METHODS.items():
+        if c[col].notna().any():
+            out[name] = c[col]
+    for name in ("aggregate", "aggregate-published"):
+        if name in out:
+            out[f"{name} vs per-vehicle %"] = percent(
+                c[METHODS_REVERSE[name]] - c["per_vehicle_tvv_g"], c["per_vehicle_tvv_g"])
+    if c["drove_share"].notna().any():
+        out["drove %"] = (c["drove_share"] * 100).map("{:.1f}".format)
+    if c["per_vehicle_tvv_p05_g"].notna().any():
+        out["per-vehicle 5–95 %"] = [f"{a:.2f}–{b:.2f}" for a, b in zip(
+            c["per_vehicle_tvv_p05_g"], c["per_vehicle_tvv_p95_g"])]
+    return out
+
+
+METHODS_REVERSE = {v: k for k, v in METHODS.items()}
+
+
+def gap_split(comparison: pd.DataFrame, groups: list[str]) -> pd.DataFrame:
+    """Over the run, per vehicle: every vehicle, the aggregate under fleetsim's convention and
+    under MOVES', and what each step adds: averaging the vehicles, then MOVES' conventions."""
+    by = comparison[comparison.group.isin(groups)].groupby("group", sort=False)[
+        ["per_vehicle_tvv_g", "aggregate_fleetsim_tvv_g", "aggregate_tvv_g"]].sum()
+    split = by.reset_index().rename(columns={
+        "per_vehicle_tvv_g": "per-vehicle", "aggregate_fleetsim_tvv_g": "aggregate-fleetsim",
+        "aggregate_tvv_g": "aggregate"})
+    split["from averaging"] = split["aggregate-fleetsim"] - split["per-vehicle"]
+    split["from MOVES' conventions"] = split["aggregate"] - split["aggregate-fleetsim"]
+    return split
+
+
+def worst_model_years(folder: RunFolder) -> pd.DataFrame:
+    """The model years whose MOVES method (aggregate-published: MOVES' curves) is furthest
+    from every vehicle, per vehicle per day over the run."""
+    c = folder.comparison
+    members = [g["name"] for g in folder.groups if g.get("parent")]
+    mean = c[c.group.isin(members)].groupby("group", sort=False)[
+        ["per_vehicle_tvv_g", "aggregate_published_tvv_g", "aggregate_fit_tvv_g"]].mean()
+    mean = mean.reset_index().rename(columns={
+        "group": "model year", **{k: v for k, v in METHODS.items()}})
+    diff = mean["aggregate-published"] - mean["per-vehicle"]
+    mean["aggregate-published vs per-vehicle %"] = percent(diff, mean["per-vehicle"])
+    order = diff.abs().sort_values(ascending=False).index[:WORST]
+    return mean.loc[order]
+
+
+def summary_text(path, seconds: float | None = None) -> str:
+    """The summary of the run folder at ``path`` (module docstring)."""
+    f = RunFolder(path)
+    m = f.manifest
+    convention = " (MOVES5's convention)" if f.moves else ""
+    seconds = m["seconds"]["total"] if seconds is None else seconds
+    n_vehicles = int(m.get("vehicles", sum(int(g["vehicles"]) for g in f.groups)))
+    lines = [f"fleetsim run {m['scenario_name']}: {count(n_vehicles, 'vehicle')} in "
+             f"{count(len(f.groups), 'group')}, {m['park_hours']} park hours, engine "
+             f"{m['engine']}, {seconds:.1f} s", ""]
+    user_groups = [g["name"] for g in f.groups]
+    if len(user_groups) <= MANY:
+        lines += ["Per group (weighted mean per vehicle over the whole run) [g]:",
+                  fmt_table(f.group_totals()), ""]
+    fleet = f.fleet_rows()
+    shown = fleet if len(user_groups) > MANY or f.parents else [*user_groups, *fleet]
+    shown = list(dict.fromkeys(shown))
+    lines += [f"Daily TVV per vehicle [g]: every vehicle simulated vs the aggregate "
+              f"method{convention}:", fmt_table(daily_table(f.comparison, shown)), ""]
+    if f.moves:
+        lines += ["Where the gap between MOVES and every vehicle comes from [g/veh over the "
+                  "run]: averaging the vehicles, then MOVES' conventions (TVG window, "
+                  "overnight cap, tail):", fmt_table(gap_split(f.comparison, fleet)), ""]
+    if f.parents:
+        lines += [f"The {WORST} model years furthest from every vehicle (TVV per vehicle per "
+                  "day [g]; all of them: fleetsim show RUN --groups):",
+                  fmt_table(worst_model_years(f)), ""]
+    fits = fits_table(f)
+    if len(fits) <= MANY:
+        points = m["scenario"]["analysis"]["fit_curve"]
+        lines += [f"Rotated-hyperbola fits to each group's {points} curve, beside the published "
+                  "set on the same points [g] (daily: worst daily TVV error along the "
+                  "aggregate's path):", fmt_table(fits, floats="{:.4g}"), ""]
+    lines += [f"Wrote {f.path} (fleetsim show {f.path} --groups | --fits for the tables not "
+              "shown)"]
+    return "\n".join(lines)
+
+
+def fits_table(f: RunFolder) -> pd.DataFrame:
+    points = f.manifest["scenario"]["analysis"]["fit_curve"]
+    fits = f.fits[(f.fits.points == points) & (f.fits.kind != "export")]
+    return fits[["group", "kind", "curve_name", "A", "B", "C", "D", "E", "F", "slope", "rmse_g",
+                 "rmse_below_200g", "max_abs_err_g", "max_daily_err_g"]].rename(columns={
+                     "curve_name": "curve", "rmse_g": "rmse", "rmse_below_200g": "rmse<200g",
+                     "max_abs_err_g": "max err", "max_daily_err_g": "daily"})
+
+
+def show_text(path, what: str) -> str:
+    """``fleetsim show RUN --groups`` (every group's run totals and daily rows) or ``--fits``
+    (every fit)."""
+    f = RunFolder(path)
+    if what == "fits":
+        return fmt_table(fits_table(f), floats="{:.4g}")
+    groups = list(dict.fromkeys([g["name"] for g in f.groups] + f.fleet_rows()))
+    return "\n".join([fmt_table(f.group_totals()), "",
+                      fmt_table(daily_table(f.comparison, groups))])
