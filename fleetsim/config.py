@@ -68,6 +68,7 @@ class Group:
     average_capacity_g: float | None = None  # K̄; default: the weighted mean canister_g
     published_capacity_g: float | None = None
     moves_fleet: tuple[int, int] | None = None  # (source_type, year) before expansion
+    population: float | None = None  # vehicles of the real fleet the group stands for
     moves: MovesKey | None = None  # what a model-year group of a MOVES fleet is
     parent: str | None = None  # the MOVES fleet group a model-year group came from
 

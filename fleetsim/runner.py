@@ -64,6 +64,7 @@ class RunResult:
     fits = property(lambda self: self.table("fits"))
     comparison = property(lambda self: self.table("comparison"))
     traces = property(lambda self: self.table("traces"))
+    totals = property(lambda self: self.table("totals"))
 
     @property
     def manifest(self) -> dict:

@@ -343,7 +343,7 @@ def _attribute(key: str, value, name: str) -> Attribute:
 
 
 #: Every key a [[groups]] table can take, and every top-level table of a scenario file.
-GROUP_KEYS = ("name", "weight", "vehicles", "table", "tank_canister_correlation",
+GROUP_KEYS = ("name", "weight", "vehicles", "population", "table", "tank_canister_correlation",
               "published_curve", "published_capacity_g", "average_capacity_g", "moves_fleet",
               *VEHICLE_ATTRIBUTES)
 TOP_KEYS = ("scenario", "environment", "fuel", "canister", "events", "activity", "groups",
@@ -402,6 +402,7 @@ def _group(t: _Table, base_dir: Path) -> Group:
                                      "(or give headspace_gal)")
     else:
         vehicles = 0  # counted when the table is read
+    population = t.number("population", None, low=0.0, low_open=True, high=1e12)
     t.finish()
     if table is not None:
         for attr, spec in attributes:
@@ -411,7 +412,7 @@ def _group(t: _Table, base_dir: Path) -> Group:
     return Group(name=name, weight=weight, vehicles=vehicles, attributes=tuple(attributes),
                  table=table, tank_canister_correlation=correlation, published_curve=published,
                  published_capacity_g=published_capacity, average_capacity_g=average_capacity,
-                 moves_fleet=moves_fleet)
+                 moves_fleet=moves_fleet, population=population)
 
 
 def _expand_moves_fleets(groups: tuple[Group, ...], seed: int) -> tuple[Group, ...]:

@@ -172,6 +172,17 @@ def summary_text(path, seconds: float | None = None) -> str:
         lines += [f"The {WORST} model years furthest from every vehicle (TVV per vehicle per "
                   "day [g]; all of them: fleetsim show RUN --groups):",
                   fmt_table(worst_model_years(f)), ""]
+    if (f.path / "totals.parquet").is_file():
+        totals = pd.read_parquet(f.path / "totals.parquet")
+        rows = totals[totals.group.isin(fleet)]
+        if len(rows):
+            table = rows[["group", "day", "population", *[c for c in rows.columns
+                                                         if c.endswith("_kg")
+                                                         and rows[c].notna().any()]]]
+            lines += ["Inventory of the real fleet [kg/day] (population × TVV per vehicle; "
+                      "every group: totals.parquet):",
+                      fmt_table(table.rename(columns=lambda c: c.replace("_tvv_kg", "")
+                                             .replace("_", "-"))), ""]
     fits = fits_table(f)
     if len(fits) <= MANY:
         points = m["scenario"]["analysis"]["fit_curve"]

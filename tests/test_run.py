@@ -1,6 +1,7 @@
 """Tier 3: whole runs through the CLI and the Python API; the run folder's guarantees."""
 
 import json
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -377,3 +378,39 @@ def test_the_summary_of_a_moves_fleet_fits_a_screen_and_show_prints_the_rest(tmp
     assert main(["show", str(tmp_path / "o")]) == 0
     assert capsys.readouterr().out.splitlines()[0] == out.splitlines()[0]
     assert main(["show", str(tmp_path)]) == 2
+
+
+def test_population_gives_inventory_totals_in_kg_per_day(tmp_path):
+    """Issue 22: totals = TVV per vehicle per day [g] × population / 1000, per group; the whole
+    fleet's row is the sum of its groups' (inventory adds up)."""
+    groups = textwrap.dedent("""
+        [[groups]]
+        name = "cars"
+        vehicles = 40
+        population = 250000
+        headspace_gal = 10.5
+        canister_g = { dist = "uniform", low = 40.0, high = 120.0 }
+        [[groups]]
+        name = "trucks"
+        vehicles = 30
+        weight = 0.5
+        population = 80000
+        headspace_gal = 18.0
+        canister_g = { dist = "uniform", low = 60.0, high = 160.0 }
+        """)
+    path = tmp_path / "p.toml"
+    path.write_text(scenario_text(groups, name="p", days=2))
+    r = fleetsim.run(fleetsim.load_scenario(path), tmp_path / "o", figures=False)
+    t, c = r.totals, r.comparison
+    for name, pop in (("cars", 250000), ("trucks", 80000)):
+        mine = t[t.group == name].set_index("day")
+        theirs = c[c.group == name].set_index("day")
+        np.testing.assert_allclose(mine.per_vehicle_tvv_kg, theirs.per_vehicle_tvv_g * pop / 1e3,
+                                   rtol=1e-12)
+        np.testing.assert_allclose(mine.aggregate_tvv_kg, theirs.aggregate_tvv_g * pop / 1e3,
+                                   rtol=1e-12)
+    whole = t[t.group == "(all)"].set_index("day")
+    parts = t[t.group.isin(["cars", "trucks"])].groupby("day")
+    np.testing.assert_allclose(whole.per_vehicle_tvv_kg, parts.per_vehicle_tvv_kg.sum(),
+                               rtol=1e-12)
+    assert (whole.population == 330000).all()

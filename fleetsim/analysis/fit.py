@@ -393,6 +393,17 @@ class Objective:
         return out if np.all(np.isfinite(out)) else np.zeros_like(out)
 
 
+def _settle_start(h: Hyperbola, x_max_g: float) -> Hyperbola:
+    """A fit whose root at X = 0 is a hair above 0 (F a hair below 0, E > 0) dips to its clamp
+    just after: rounding's shape, not the data's. F = 0 puts the root at 0 exactly, so the
+    curve starts at 0 and never falls; kept if the curve stays physical."""
+    if h.E > 0 and h.F < 0 and float(h(0.0)) <= START_TOLERANCE_G:
+        settled = Hyperbola(h.A, h.B, h.C, h.D, h.E, 0.0)
+        if physical_check(settled, x_max_g).ok:
+            return settled
+    return h
+
+
 def _days_off(h: Hyperbola, path: PathTarget) -> float:
     """The worst day's error along the path in units of its tolerance (<= 1: every day holds)."""
     return float(np.max(np.abs(path.daily(h) - path.daily_target_g) / path.tolerance_g(),
@@ -529,6 +540,8 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
         best = _hold_the_days(best, lambda start, weight: held(
             solve(start, True, max_nfev, PENALTY_WEIGHT, weight), weight), path, x_max_g)
     _, h, success = best
+    if physical:
+        h = _settle_start(h, x_max_g)
     h = Hyperbola(*h.coefficients, name=name, source="fleetsim least-squares fit")
     s = score(h, x, y, path)
     status = "ok" if success else "not-converged"

@@ -191,6 +191,7 @@ class Report:
     coeffs: list[dict]  # cumtvvcoeffs.csv, one row per group (tvvEquation: the Hyperbola)
     moves_coeffs: list[dict] | None  # cumtvvcoeffs_moves.csv, for runs with MOVES fleets
     summary: pd.DataFrame
+    totals: pd.DataFrame | None = None  # totals.parquet, for groups that give a population
 
 
 @dataclass
@@ -464,7 +465,37 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
         curves=pd.concat([c for p in parts for c in p.curves], ignore_index=True),
         fits=fits, comparison=comparison, coeffs=[p.coeffs for p in parts],
         moves_coeffs=moves_coeffs,
-        summary=summary.merge(totals_by_group.reset_index(), on="group", how="left"))
+        summary=summary.merge(totals_by_group.reset_index(), on="group", how="left"),
+        totals=inventory_totals(comparison, scenario, combined))
+
+
+#: comparison column -> totals column (per vehicle per day [g] -> the population's [kg/day]).
+TOTAL_COLUMNS = {"per_vehicle_tvv_g": "per_vehicle_tvv_kg", "aggregate_tvv_g": "aggregate_tvv_kg",
+                 "aggregate_fit_tvv_g": "aggregate_fit_tvv_kg",
+                 "aggregate_published_tvv_g": "aggregate_published_tvv_kg"}
+
+
+def inventory_totals(comparison: pd.DataFrame, scenario: Scenario,
+                     combined: dict) -> pd.DataFrame | None:
+    """Inventory totals [kg/day]: each group's daily TVV per vehicle × its population / 1000;
+    a combined row (a MOVES fleet, the whole fleet) is the sum of its members' totals, where
+    every member gives a population. None if no group gives one."""
+    population = {g.name: g.population for g in scenario.groups if g.population is not None}
+    if not population:
+        return None
+    mine = comparison[comparison.group.isin(population)]
+    out = mine[["group", "day"]].copy()
+    out["population"] = mine.group.map(population).astype(float)
+    for src, dst in TOTAL_COLUMNS.items():
+        out[dst] = mine[src] * out["population"] / 1000.0
+    rows = [out]
+    for name, share in combined.items():
+        if all(m in population for m in share):
+            part = out[out.group.isin(share)]
+            summed = part.drop(columns="group").groupby("day").sum(min_count=1).reset_index()
+            summed.insert(0, "group", name)
+            rows.append(summed[out.columns])
+    return pd.concat(rows, ignore_index=True)
 
 
 class _ConventionPath:

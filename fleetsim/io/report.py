@@ -22,6 +22,8 @@ def write_report(writer: RunWriter, report) -> None:
     writer.write("curves", report.curves)
     writer.write("fits", report.fits)
     writer.write("comparison", report.comparison)
+    if report.totals is not None:
+        writer.write("totals", report.totals)
     moves_export.write_csv(writer.path(moves_export.FILE_NAME), report.coeffs)
     if report.moves_coeffs is not None:
         moves_export.write_moves_csv(writer.path(moves_export.MOVES_FILE_NAME),

@@ -146,6 +146,19 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("tvg_g", F64, "g", "cumulative TVG over the record's warming steps (gaps closed)"),
         ("tvv_g", F64, "g", "cumulative breakthrough over the same steps"),
     ],
+    "totals": [
+        ("group", STR, "-", "fleet group name, a MOVES fleet, or (all) for the whole fleet"),
+        ("day", I32, "day", "day of the run, from 1"),
+        ("population", F64, "vehicles", "vehicles of the real fleet the row stands for "
+                                        "([[groups]] population; a MOVES fleet's split over its "
+                                        "model years by their draws; summed for combined rows)"),
+        ("per_vehicle_tvv_kg", F64, "kg/day", "every vehicle simulated: the day's TVV per "
+                                              "vehicle × population / 1000"),
+        ("aggregate_tvv_kg", F64, "kg/day", "the aggregate method, likewise"),
+        ("aggregate_fit_tvv_kg", F64, "kg/day", "the aggregate method on the fitted curve"),
+        ("aggregate_published_tvv_kg", F64, "kg/day", "the aggregate method on the published "
+                                                      "curve (NaN without one)"),
+    ],
     "comparison": [
         ("group", STR, "-", "fleet group name"),
         _DAY,

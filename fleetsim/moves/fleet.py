@@ -122,6 +122,8 @@ def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> 
         parts.append(dataclasses.replace(
             group, name=f"{group.name}/MY{k.model_year}", weight=group.weight * count /
             group.vehicles, vehicles=count, attributes=tuple(attributes.items()),
+            population=(group.population * count / group.vehicles
+                        if group.population is not None else None),
             published_curve=group.published_curve or CURVES[k.tvv_equation],
             published_capacity_g=(group.published_capacity_g
                                   or float(k.value("averageCanisterCapacity"))),
