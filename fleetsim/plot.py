@@ -35,11 +35,26 @@ METHOD_COLORS = {"per-vehicle": "tab:blue", "aggregate": "tab:orange",
 MAX_PANELS = 12
 
 
+WHOLE_FLEET = "(all)"
+
+
 def _spread(groups: list, limit: int = MAX_PANELS) -> list:
-    if len(groups) <= limit:
-        return groups
-    picks = np.unique(np.linspace(0, len(groups) - 1, limit).round().astype(int))
-    return [groups[i] for i in picks]
+    """The groups drawn: the whole fleet's first, then an even spread of the rest."""
+    first = [g for g in groups if g == WHOLE_FLEET]
+    rest = [g for g in groups if g != WHOLE_FLEET]
+    limit -= len(first)
+    if len(rest) <= limit:
+        return first + rest
+    picks = np.unique(np.linspace(0, len(rest) - 1, limit).round().astype(int))
+    return first + [rest[i] for i in picks]
+
+
+def _drawn_note(groups: list) -> str:
+    """Said in a figure's title when not every group has its panel."""
+    drawn = _spread(list(groups))
+    if len(drawn) == len(groups):
+        return ""
+    return f" ({len(drawn)} of {len(groups)} groups drawn, evenly spread; every group: the Parquet)"
 
 
 def _panels(groups, height: float):
@@ -189,9 +204,14 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
         table = daily[group].unstack("method")
         methods = [m for m in METHOD_COLORS if m in table]
         width = 0.8 / len(methods)
+        bands = _daily_bands(comparison, group, table.index)
         for i, m in enumerate(methods):
+            err = bands.get(m)
+            if err is not None:  # 5–95 % bootstrap band as an error bar on the estimate
+                err = np.clip(np.vstack([table[m] - err[0], err[1] - table[m]]), 0.0, None)
             ax.bar(table.index + (i - (len(methods) - 1) / 2) * width, table[m], width,
-                   color=METHOD_COLORS[m], label=m)
+                   color=METHOD_COLORS[m], label=m, yerr=err, capsize=2 if err is not None
+                   else 0, error_kw={"elinewidth": 0.8, "ecolor": "0.2"})
         positive = table[methods].to_numpy()
         positive = positive[positive > 0]
         if len(positive) and positive.max() > 20 * np.median(positive):
@@ -217,7 +237,25 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
         more = first_share.get_legend_handles_labels()
         handles, labels = handles + more[0], labels + more[1]
     _legend_below(first, handles, labels, ncol=3)
-    _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method")
+    groups = list(dict.fromkeys(comparison_hourly["group"]))
+    _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method"
+          + (", bars with their 5–95 % bootstrap bands" if comparison is not None and comparison[
+              "per_vehicle_tvv_p05_g"].notna().any() else "") + _drawn_note(groups))
+
+
+def _daily_bands(comparison, group, days) -> dict:
+    """method -> (2, n_days) 5–95 % band of a group's daily TVV, where the run has one."""
+    if comparison is None:
+        return {}
+    mine = comparison[comparison.group == group].set_index("day").reindex(days)
+    out = {}
+    for method, stem in (("per-vehicle", "per_vehicle"), ("aggregate", "aggregate"),
+                         ("aggregate-fit", "aggregate_fit"),
+                         ("aggregate-published", "aggregate_published")):
+        lo, hi = mine.get(f"{stem}_tvv_p05_g"), mine.get(f"{stem}_tvv_p95_g")
+        if lo is not None and lo.notna().all():
+            out[method] = np.vstack([lo.to_numpy(), hi.to_numpy()])
+    return out
 
 
 def plot_traces(traces: pd.DataFrame, path: Path, per_group: int = 8) -> None:

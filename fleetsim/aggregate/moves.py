@@ -68,7 +68,7 @@ def window_tvg(vehicle: AverageVehicle, temps_f: np.ndarray, start: int, peak: i
 
 
 def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: float,
-                 initial_x_g: float = 0.0) -> dict[str, np.ndarray]:
+                 initial_x_g: float = 0.0, windows: dict | None = None) -> dict[str, np.ndarray]:
     """MOVES' X path through the run's park steps (see the module docstring).
 
     Returns
@@ -82,6 +82,10 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
     References
     ----------
     .. [1] EPA MOVES5, MultidayTankVaporVentingCalculator.sql; shared/moves/README.md.
+
+    ``windows`` (optional) keeps each day's TVG window by (day, start hour) for calls with the
+    same vehicle and the same clock's days (the soak starts of one average vehicle): the
+    window does not depend on the soak, only on its day and first hour.
     """
     profiles = day_profiles(timeline)
     peaks = profiles.argmax(axis=1)  # the first hour of the day's highest temperature
@@ -93,8 +97,14 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
     k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
 
     def window(day: int, start: int) -> np.ndarray:
-        return np.cumsum(window_tvg(vehicle, profiles[day], start, int(peaks[day]),
-                                    pressure_inhg=pressure_inhg))
+        key = (day, start)
+        if windows is not None and key in windows:
+            return windows[key]
+        cum = np.cumsum(window_tvg(vehicle, profiles[day], start, int(peaks[day]),
+                                   pressure_inhg=pressure_inhg))
+        if windows is not None:
+            windows[key] = cum
+        return cum
 
     x = base = float(initial_x_g)
     tvg_cum, window_day, resumed = None, -1, False

@@ -42,8 +42,10 @@ LOW_TVG_LIMIT_G = 200.0
 DEFAULT_C = 1.15
 #: The physical constraint holds over X from 0 to this many times the points' largest TVG.
 PHYSICAL_SPAN = 3.0
-#: Points of the grid the constraint is checked on (and fitted with).
-PHYSICAL_POINTS = 601
+#: Points of the grid the constraint is checked on, and fitted with.
+PHYSICAL_POINTS, FIT_GRID_POINTS = 601, 201
+#: Evaluations each start gets before the best one is solved to convergence.
+SCREEN_NFEV = 60
 #: A physical curve starts at 0 within this [g]; the fit aims a little inside it.
 START_TOLERANCE_G = 0.05
 #: Weight of the constraint's residuals, raised tenfold (at most :data:`PENALTY_STEPS` times)
@@ -489,13 +491,15 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
         if conic is not None:
             starts.append(conic)
         if physical:
-            starts += [smooth_knee(share * capacity_g) for share in (0.5, 0.75, 1.0)]
+            starts.append(smooth_knee(capacity_g))
     starts = [with_c(h, c) for h in starts]
     if x_max_g is None:
         reach = max(float(x.max()), float(path.x.max()) if path is not None and len(path.x)
                     else 0.0)
         x_max_g = PHYSICAL_SPAN * reach
-    grid = physical_grid(x_max_g) if physical else None
+    # The constraint is fitted on a coarser grid than it is checked on (physical_check): a
+    # fit that slips between the points is weighed up until the fine check holds.
+    grid = np.linspace(0.0, float(x_max_g), FIT_GRID_POINTS) if physical else None
 
     def solve(start: Hyperbola, with_path: bool, nfev: int, penalty: float = PENALTY_WEIGHT,
               daily_weight: float = DAILY_WEIGHT):
@@ -513,14 +517,15 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
             return None
         return float(np.sum(sol.fun ** 2)), h, sol.success
 
-    # Every start on the points; then the best, refined on the points and the daily path.
+    # Every start on the points, briefly; then the best, to convergence, on the points and the
+    # daily path.
     best = None
     for start in starts:
-        found = solve(start, False, max_nfev)
+        found = solve(start, False, min(max_nfev, SCREEN_NFEV))
         if found is not None and (best is None or found[0] < best[0]):
             best = found
-    if best is not None and path is not None:
-        refined = solve(best[1], True, max_nfev)
+    if best is not None:
+        refined = solve(best[1], path is not None, max_nfev)
         best = refined if refined is not None else best
     if best is None:
         raise ValueError("fit_hyperbola: no starting point converged")

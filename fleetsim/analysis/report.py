@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -242,8 +243,9 @@ class _Context:
     def soak_paths(self, vehicle: AverageVehicle, shares, conventions_) -> dict:
         if shares is None:
             return {}
-        return {c: soak_paths(PATHS[c], vehicle, self.timeline, shares,
-                              pressure_inhg=self.pressure,
+        # One vehicle's soak starts share its days' MOVES windows (moves_states' cache).
+        return {c: soak_paths(partial(moves_states, windows={}) if c == "moves" else PATHS[c],
+                              vehicle, self.timeline, shares, pressure_inhg=self.pressure,
                               initial_x_g=self.scenario.canister.initial_load_g)
                 for c in conventions_}
 
