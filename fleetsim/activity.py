@@ -10,10 +10,15 @@ both apply the rule of :func:`fleetsim.physics.trips.trip_step_effects`.
   one vehicle, an unknown vehicle, a negative duration and a trip outside the run are errors
   naming the file, row and column.
 * **MOVES sample** (``source = "moves-sample"``): each vehicle-day is a day of MOVES' sample
-  vehicle-days (``fleetsim/moves/data``). Day 1, and a day after a driving day, the vehicle does
-  not start with probability F1 (the sample's share of vehicle-days with no trip, by weekday or
-  weekend); after k whole parked days it stays parked with the F of soak day k + 1 (0.86, 0.87,
-  0.91, 0.93; day 5 stands for 5 or more). A started day takes a started sample day of the same
+  vehicle-days (``fleetsim/moves/data``), and whether it starts follows MOVES' soak chain
+  (:class:`fleetsim.moves.sample_days.SoakChain`, by weekday or weekend): day 1 is drawn from
+  the chain's stationary shares (drove, or parked exactly 1, 2, 3, 4, 5+ days: MOVES' E), and
+  after it a car that drove stays parked with q = E1/(1 − F1) = 0.0203, one parked k days with
+  E(k+1)/E(k) (0.80, 0.60, 0.71), and with F5 = 0.93 from 4 days on. So on every day the share
+  not started is F1 (0.127) and the shares parked exactly 1…4 and 5+ days are MOVES' E. A
+  vehicle parked on day 1 for days before the run starts with the run's initial canister load
+  (no spin-up days are simulated yet: docs/conventions.md). A started day takes a started
+  sample day of the same
   dayID (drawn uniformly) with its key-on and key-off minutes. Draws come from
   ``SeedSequence(seed, spawn_key=(ACTIVITY_KEY, group, block))`` in blocks of the fleet's
   sampling block: a vehicle's days depend only on the seed, its group and its index.
@@ -33,7 +38,7 @@ from fleetsim.errors import FleetsimInputError, describe_cell, input_file
 from fleetsim.moves.sample_days import (
     moves_day_id,
     moves_sample,
-    soak_persistence,
+    soak_chain,
 )
 from fleetsim.physics.trips import trip_step
 from fleetsim.tables import check_csv_rows
@@ -60,7 +65,6 @@ def moves_sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
                        first_day: str) -> Trips:
     """Vehicles ``start..stop`` of group ``gi`` drive MOVES sample days (module docstring)."""
     sample = moves_sample()
-    persist = soak_persistence()
     u = block_draws(seed, (ACTIVITY_KEY, gi), start, stop,
                     lambda rng, n: rng.random((n, n_days, 2)))
     day_ids = moves_day_id(first_day, np.arange(n_days))
@@ -75,10 +79,14 @@ def moves_sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
     all_duration = np.concatenate([sample[i].duration_min for i in ids])
     kind = np.array([ids.index(int(x)) for x in day_ids], dtype=np.int64)
     n_started = np.array([len(sample[i].offsets) - 1 for i in ids], dtype=np.int64)
-    no_start = np.array([sample[i].no_start_share for i in ids])
+    chains = [soak_chain(i) for i in ids]
+    # stay[t, k]: P(parked today | parked exactly k days yesterday), k = 0 (drove) … 5 (5+);
+    # first[t]: the stationary shares of drove, parked 1 … 5+, cumulated (day 1's draw).
+    stay = np.array([[c.q, *c.stay] for c in chains])
+    first = np.cumsum([[1.0 - c.f[0], *c.e] for c in chains], axis=1)
     chosen = np.empty((stop - start, n_days), dtype=np.int64)
     counts = np.zeros(stop - start + 1, dtype=np.int64)
-    _choose_days(u, kind, n_started, day_base.astype(np.int64), no_start, persist,
+    _choose_days(u, kind, n_started, day_base.astype(np.int64), stay, first,
                  all_offsets.astype(np.int64), chosen, counts)
     offsets = np.cumsum(counts).astype(np.int64)
     a, duration = np.empty(offsets[-1]), np.empty(offsets[-1])
@@ -88,26 +96,32 @@ def moves_sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
 
 
 @numba.njit(cache=True, nogil=True)
-def _choose_days(u, kind, n_started, day_base, no_start, persist, all_offsets, chosen, counts):
-    """Each vehicle's days: start or stay parked (F1, then soak persistence), and which
-    started sample day; ``counts[v + 1]`` its number of trips."""
+def _choose_days(u, kind, n_started, day_base, stay, first, all_offsets, chosen, counts):
+    """Each vehicle's days along MOVES' soak chain (:class:`SoakChain`): day 1 drawn from the
+    stationary shares, then start or stay parked with the chain's probabilities; a started day
+    takes a started sample day of its type. ``counts[v + 1]`` is the vehicle's trips."""
     n, n_days = chosen.shape
     for v in range(n):
         parked_days = 0
         total = 0
         for d in range(n_days):
             t = kind[d]
-            stay = no_start[t] if parked_days == 0 else persist[min(parked_days,
-                                                                    persist.shape[0]) - 1]
-            if u[v, d, 0] >= stay:
+            if d == 0:  # the state of day 1: drove (0) or parked exactly 1 … 5+ days
+                k = 0
+                while k < first.shape[1] - 1 and u[v, 0, 0] >= first[t, k]:
+                    k += 1
+                parked = k > 0
+                parked_days = k
+            else:
+                parked = u[v, d, 0] < stay[t, min(parked_days, stay.shape[1] - 1)]
+                parked_days = min(parked_days + 1, 5) if parked else 0
+            if not parked:
                 pick = min(int(u[v, d, 1] * n_started[t]), n_started[t] - 1)
                 row = day_base[t] + pick
                 chosen[v, d] = row
                 total += all_offsets[row + 1] - all_offsets[row]
-                parked_days = 0
             else:
                 chosen[v, d] = -1
-                parked_days += 1
         counts[v + 1] = total
 
 

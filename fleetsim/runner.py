@@ -307,6 +307,15 @@ def _simulate(scenario, plan, timeline, writer, opts: RunOptions):
     return totals, kept
 
 
+def _soak_chain(scenario) -> dict | None:
+    """MOVES' soak chain by dayID (``source = "moves-sample"``; activity.py), for the manifest."""
+    if scenario.activity is None or scenario.activity.source != "moves-sample":
+        return None
+    from fleetsim.moves.sample_days import MOVES_WEEKDAY, MOVES_WEEKEND, soak_chain
+
+    return {str(d): soak_chain(d).as_dict() for d in (MOVES_WEEKDAY, MOVES_WEEKEND)}
+
+
 def _manifest(scenario, opts: RunOptions, plan, timeline, t_sim, t_total) -> dict:
     deps = {}
     for dist in ("simpy", "numpy", "pandas", "scipy", "pyarrow", "matplotlib", "numba",
@@ -338,6 +347,8 @@ def _manifest(scenario, opts: RunOptions, plan, timeline, t_sim, t_total) -> dic
         "activity": activity.describe(scenario),
         "purge_time_constant_min": (scenario.activity.purge_time_constant_min
                                     if scenario.activity else None),
+        "soak_chain": _soak_chain(scenario),
+        "soak_spin_up_days": 0 if _soak_chain(scenario) else None,
         "backpurge_rule": timeline.backpurge_rule,
         "backpurge_reference_drop_f": scenario.canister.backpurge_reference_drop_f,
         "backpurge_daily_drop_f": [round(float(v), 6) for v in timeline.day_drop_f],

@@ -21,12 +21,11 @@ import fleetsim
 from fleetsim.activity import (
     SOAK_WEIGHT_SCALE,
     Trips,
-    moves_sample,
     moves_sample_trips,
-    soak_persistence,
     step_events,
 )
 from fleetsim.cli import main
+from fleetsim.moves.sample_days import soak_chain
 from fleetsim.physics.vapor import tank_vapor_generated
 from fleetsim.scenario import parse_scenario
 
@@ -242,26 +241,59 @@ def test_day_of_is_floor_division(hour):
     assert _day_of(hour) == int(hour // 24.0)
 
 
-def test_soak_persistence_statistics():
-    n, days = 60_000, 5
-    trips = moves_sample_trips(99, 0, 0, n, days, "monday")
+#: MOVES' weekday soak shares (shared/moves/README.md, "The soak chain"; MODEL.md §8): the
+#: share parked on a day, and the shares parked exactly 1, 2, 3, 4 and 5+ days (E).
+WEEKDAY_F1 = 0.126675
+WEEKDAY_E = (0.017735, 0.014162, 0.008530, 0.006037, 0.080211)
+
+
+def _weekend_e():
+    """The weekend's E written out from its F values (dayID 2: F1 = 0.126801152, F2…F5 as on
+    weekdays): G(k) = F1·…·Fk, E_k = G(k) − G(k+1), E_5+ = G(5)."""
+    f = [0.126801152, 0.86, 0.87, 0.91, 0.93]
+    g = np.cumprod(f)
+    return f[0], (g[0] - g[1], g[1] - g[2], g[2] - g[3], g[3] - g[4], g[4])
+
+
+def _parked_days(started: np.ndarray) -> np.ndarray:
+    """(days, vehicles): whole days parked so far today (0 if it drove), 5 for 5 or more; a
+    car parked since the run's start counts from day 1 (its earlier days are unknown)."""
+    out = np.zeros(started.shape, dtype=int)
+    for d in range(started.shape[0]):
+        prev = out[d - 1] if d else np.zeros(started.shape[1], dtype=int)
+        out[d] = np.where(started[d], 0, np.minimum(prev + 1, 5))
+    return out
+
+
+def test_the_soak_chain_keeps_moves_shares_on_every_day():
+    """Issue 20: the share not started is F1 on every day (it grew 12.7, 22, 29, 35, 39 %), and
+    on days where the history is known the shares parked exactly 1…4 days are MOVES' E."""
+    n, days = 200_000, 12
+    trips = moves_sample_trips(5, 0, 0, n, days, "monday")
     started = step_events(trips, 24 * days, days, TAU).trips_started > 0
-    f1 = moves_sample()[5].no_start_share
-    assert f1 == pytest.approx(0.1267, abs=1e-4)
-    sigma = math.sqrt(f1 * (1 - f1) / n)
-    assert abs((~started[0]).mean() - f1) < 4 * sigma
-    persist = soak_persistence()
-    np.testing.assert_allclose(persist, [0.86, 0.87, 0.91, 0.93])
-    # Parked yesterday after driving the day before: stays parked with F of soak day 2.
-    one = started[0] & ~started[1]
-    stay = (~started[2][one]).mean()
-    assert abs(stay - 0.86) < 4 * math.sqrt(0.86 * 0.14 / one.sum())
-    two = ~started[0] & ~started[1]  # parked two whole days (day 1's F1, then F2)
-    stay2 = (~started[2][two]).mean()
-    assert abs(stay2 - 0.87) < 4 * math.sqrt(0.87 * 0.13 / two.sum())
-    # A started day takes a started sample day: about six trips.
-    per_started = trips.offsets[-1] / started.sum()
-    assert 5.0 < per_started < 6.5
+    parked = _parked_days(started)
+    we_f1, we_e = _weekend_e()
+    for d in range(days):
+        weekend = d % 7 in (5, 6)
+        f1, e = (we_f1, we_e) if weekend else (WEEKDAY_F1, WEEKDAY_E)
+        share = (~started[d]).mean()
+        assert abs(share - f1) < 4.5 * math.sqrt(f1 * (1 - f1) / n), (d, share)
+        if d >= 5:  # five days of history: parked exactly k days is visible for k <= 4
+            for k in range(1, 5):
+                got = (parked[d] == k).mean()
+                assert abs(got - e[k - 1]) < 4.5 * math.sqrt(e[k - 1] / n) + 2e-4, (d, k, got)
+
+
+def test_the_chain_is_moves_own_numbers():
+    chain = soak_chain(5)
+    np.testing.assert_allclose(chain.e, WEEKDAY_E, atol=2e-6)
+    assert chain.q == pytest.approx(0.017735 / (1 - 0.126675), rel=1e-4)  # 0.0203, not F1
+    np.testing.assert_allclose(chain.stay[:3], (0.7985, 0.6023, 0.7077), atol=1e-4)
+    assert chain.stay[3:] == (0.93, 0.93)
+    started_per_day = moves_sample_trips(3, 0, 0, 50_000, 3, "monday")
+    per_started = started_per_day.offsets[-1] / (
+        step_events(started_per_day, 72, 3, TAU).trips_started > 0).sum()
+    assert 5.0 < per_started < 6.5  # a started day takes a started sample day
 
 
 @pytest.mark.parametrize("rows, message", [

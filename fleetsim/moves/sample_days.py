@@ -1,4 +1,4 @@
-"""MOVES' sample vehicle-days (source type 21) and their soak persistence, as arrays.
+"""MOVES' sample vehicle-days (source type 21) and their soak chain, as arrays.
 
 ``fleetsim/moves/data/README.md`` says what the shipped tables keep; :mod:`fleetsim.activity`
 lays these days on a run's vehicles.
@@ -58,3 +58,36 @@ def soak_persistence() -> np.ndarray:
     table = moves_table("samplevehiclesoakingday.csv")
     weekday = table[table.dayID == MOVES_WEEKDAY].set_index("soakDayID")["F"]
     return weekday.loc[[2, 3, 4, 5]].to_numpy(dtype=float)
+
+
+@dataclass(frozen=True)
+class SoakChain:
+    """MOVES' soak shares of one day type as a daily Markov chain (shared/moves/README.md, "The
+    soak chain"; MODEL.md §8). States: drove today, or parked exactly 1, 2, 3, 4, 5+ days.
+
+    ``G(k) = F1·…·Fk`` is the share parked at least k whole days ending today; ``E_k = G(k) −
+    G(k+1)`` (k = 1…4) and ``E_5+ = G(5)`` are MOVES' shares parked exactly k days. The chain
+    whose stationary shares are those: a car that drove stays parked the next day with
+    ``q = E_1 / (1 − F1)`` (not F1, the share of the whole fleet parked on a day); parked k days
+    it stays with ``E_(k+1) / E_k`` (k = 1, 2, 3), and with F5 from 4 days on.
+    """
+
+    f: tuple[float, ...]  # F1 … F5
+    e: tuple[float, ...]  # E_1 … E_4, E_5+
+    q: float
+    stay: tuple[float, ...]  # after 1, 2, 3, 4 and 5+ parked days
+
+    def as_dict(self) -> dict:
+        return {"F": list(self.f), "E": list(self.e), "q": self.q, "stay": list(self.stay)}
+
+
+def soak_chain(day_id: int) -> SoakChain:
+    """The chain of MOVES dayID ``day_id`` (5 weekday, 2 weekend), from its F values."""
+    table = moves_table("samplevehiclesoakingday.csv")
+    f = table[table.dayID == day_id].set_index("soakDayID")["F"].loc[[1, 2, 3, 4, 5]]
+    f = tuple(float(v) for v in f)
+    g = np.cumprod(f)
+    e = (*(float(g[k] - g[k + 1]) for k in range(4)), float(g[4]))
+    q = e[0] / (1.0 - f[0])
+    stay = (e[1] / e[0], e[2] / e[1], e[3] / e[2], f[4], f[4])
+    return SoakChain(f, e, q, stay)
