@@ -45,21 +45,12 @@ def _on_sigterm(signum, frame):
     raise Terminated(signum)
 
 
-def _interrupted() -> bool:
-    return signal.getsignal(signal.SIGINT) == signal.SIG_IGN
-
-
 def _ignore_signals() -> None:
     for s in (signal.SIGINT, signal.SIGTERM):
         try:
             signal.signal(s, signal.SIG_IGN)
         except ValueError:  # not the main thread
             return
-
-
-def _one_line(text) -> str:
-    """A path or message as one line: control characters (a newline in a file name) escaped."""
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
 
 
 class _OneLineWarnings:
@@ -287,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     # Here, not at the top: importing this module loads no NumPy (see console()).
-    from fleetsim.errors import FleetsimInputError, FleetsimWarning
+    from fleetsim.errors import FleetsimInputError, FleetsimWarning, one_line
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -298,28 +289,30 @@ def main(argv=None) -> int:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread (main() called from a thread): leave it alone
         previous = None
+    interrupted = False
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", FleetsimWarning)
             warnings.showwarning = _OneLineWarnings()
             return args.func(args)
     except FleetsimInputError as exc:
-        print(f"fleetsim: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"fleetsim: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
         # The run has cleaned up (with further signals ignored); the process is ending, so a
         # third Ctrl-C must not turn this line into a traceback.
         _ignore_signals()
+        interrupted = True
         what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
         left = getattr(exc, "fleetsim_left", None)
-        done = (f"the partial output {_one_line(left)} could not be removed" if left else
+        done = (f"the partial output {one_line(left)} could not be removed" if left else
                 "the partial output was removed")
         print(f"fleetsim: {what}; {done} and any earlier run folder is untouched",
               file=sys.stderr)
         return 128 + (exc.signum if isinstance(exc, Terminated) else signal.SIGINT)
     except OSError as exc:  # the file system said no: name the path it refused
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"fleetsim: error: {_one_line(where)}{_one_line(exc.strerror or exc)}",
+        print(f"fleetsim: error: {one_line(where)}{one_line(exc.strerror or exc)}",
               file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 - a bug, but still no traceback for the user
@@ -331,7 +324,7 @@ def main(argv=None) -> int:
     finally:
         # After an interrupt the command is ending: its signals stay ignored (a late second
         # SIGTERM must not kill it between its last line and its exit status).
-        if previous is not None and not (_OWNS_PROCESS and _interrupted()):
+        if previous is not None and not (_OWNS_PROCESS and interrupted):
             signal.signal(signal.SIGTERM, previous)
 
 

@@ -14,6 +14,9 @@ from typing import Any
 
 #: Drive purge time constant τ [min] (load *= exp(−minutes/τ)); docs/conventions.md: its basis.
 DEFAULT_PURGE_TIME_CONSTANT_MIN = 20.0
+#: The group name of a run's whole-fleet rows: no user group can take it (names are letters,
+#: digits, '-' and '_').
+WHOLE_FLEET = "(all)"
 #: ``[activity] first_day``: the weekday of the run's day 1.
 WEEKDAYS = ("monday", "tuesday", "wednesday", "thursday", "friday", "saturday", "sunday")
 

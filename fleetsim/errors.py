@@ -133,6 +133,11 @@ def pd_na():
 RELATIVE_HINT = " (paths are relative to the scenario file)"
 
 
+def one_line(text) -> str:
+    """A path or message as one line: control characters (a newline in a file name) escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+
+
 def input_file(key: str, path, suffixes: tuple[str, ...] = (), *, written=None,
                hint: str = "") -> Path:
     """The path of a file the user gives, after checking that it is a readable regular file.
@@ -145,7 +150,7 @@ def input_file(key: str, path, suffixes: tuple[str, ...] = (), *, written=None,
     """
     path = Path(path)
     shown = written if written is not None else str(path)
-    shown = "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(shown))
+    shown = one_line(shown)
     if suffixes and path.suffix.lower() not in suffixes:
         raise FleetsimInputError(f"{key}: must be a {' or '.join(suffixes)} file, got {shown!r}")
     try:

@@ -15,6 +15,7 @@ import pandas as pd  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 from matplotlib import transforms  # noqa: E402
 
+from fleetsim.config import WHOLE_FLEET  # noqa: E402
 from fleetsim.errors import FleetsimInputError  # noqa: E402
 from fleetsim.io.folders import record_files  # noqa: E402
 
@@ -33,9 +34,6 @@ METHOD_COLORS = {"per-vehicle": "tab:blue", "aggregate": "tab:orange",
 #: At most this many group panels per figure (a MOVES fleet has ~40 model years): an even
 #: spread of the groups, so a figure stays readable and cheap.
 MAX_PANELS = 12
-
-
-WHOLE_FLEET = "(all)"
 
 
 def _spread(groups: list, limit: int = MAX_PANELS) -> list:

@@ -326,6 +326,7 @@ def _manifest(scenario, opts: RunOptions, plan, timeline, t_sim, t_total) -> dic
             deps[dist] = None
     resolved = dataclasses.asdict(scenario)
     resolved.pop("source_text")
+    chain = _soak_chain(scenario)
     return {
         "fleetsim_version": __version__,
         "python": platform.python_version(),
@@ -347,8 +348,8 @@ def _manifest(scenario, opts: RunOptions, plan, timeline, t_sim, t_total) -> dic
         "activity": activity.describe(scenario),
         "purge_time_constant_min": (scenario.activity.purge_time_constant_min
                                     if scenario.activity else None),
-        "soak_chain": _soak_chain(scenario),
-        "soak_spin_up_days": 0 if _soak_chain(scenario) else None,
+        "soak_chain": chain,
+        "soak_spin_up_days": 0 if chain else None,
         "backpurge_rule": timeline.backpurge_rule,
         "backpurge_reference_drop_f": scenario.canister.backpurge_reference_drop_f,
         "backpurge_daily_drop_f": [round(float(v), 6) for v in timeline.day_drop_f],

@@ -16,15 +16,17 @@ from pathlib import Path
 
 import pandas as pd
 
+from fleetsim.config import WHOLE_FLEET
+
 #: Values below this print as 0.00, so a percentage of them says nothing.
 DISPLAY_PRECISION_G = 0.005
 #: Groups (or fit rows) printed one by one at most; beyond, the fleet rows and the worst few.
 MANY = 12
 WORST = 5
-WHOLE_FLEET = "(all)"
 METHODS = {"per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
            "aggregate_fit_tvv_g": "aggregate-fit",
            "aggregate_published_tvv_g": "aggregate-published"}
+METHODS_REVERSE = {v: k for k, v in METHODS.items()}
 
 
 def count(n: int, noun: str) -> str:
@@ -112,9 +114,6 @@ def daily_table(comparison: pd.DataFrame, groups: list[str]) -> pd.DataFrame:
         out["per-vehicle 5–95 %"] = [f"{a:.2f}–{b:.2f}" for a, b in zip(
             c["per_vehicle_tvv_p05_g"], c["per_vehicle_tvv_p95_g"])]
     return out
-
-
-METHODS_REVERSE = {v: k for k, v in METHODS.items()}
 
 
 def gap_split(comparison: pd.DataFrame, groups: list[str]) -> pd.DataFrame:

@@ -36,6 +36,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from fleetsim.config import WHOLE_FLEET
 from fleetsim.errors import RELATIVE_HINT, FleetsimInputError, input_file
 from fleetsim.io.folders import note_left
 from fleetsim.io.writer import RunWriter, check_target
@@ -58,7 +59,7 @@ class SweepResult:
 def fleet_totals(comparison: pd.DataFrame) -> pd.DataFrame:
     """The fleet's TVV per vehicle over the run by method: its whole-fleet rows where it has
     several groups, else its one group's."""
-    group = "(all)" if (comparison.group == "(all)").any() else comparison.group.iloc[0]
+    group = WHOLE_FLEET if (comparison.group == WHOLE_FLEET).any() else comparison.group.iloc[0]
     mine = comparison[comparison.group == group]
     cols = ["per_vehicle_tvv_g", "aggregate_tvv_g", "aggregate_fit_tvv_g",
             "aggregate_published_tvv_g"]

@@ -37,11 +37,11 @@ def export_group_name(reg_class: int, model_year_group: int) -> str:
 
 
 def moves_rows(scenario, totals, curve_batches, group_fits: dict[str, FitResult],
-               path_of) -> tuple[list[dict], list[tuple[str, int, FitResult | None]]]:
+               path_of, timeline) -> tuple[list[dict], list[tuple[str, int, FitResult | None]]]:
     """The export's rows, and which fit each model-year group exports.
 
     ``group_fits`` are the groups' own fits of ``[analysis] fit_curve``; ``path_of(vehicle)``
-    gives an average vehicle's X path under the run's convention. Returns the rows
+    gives an average vehicle's X path under the run's convention, on ``timeline``. Returns the rows
     (``tvvEquation`` a :class:`~fleetsim.physics.hyperbola.Hyperbola`, ``leakEquation`` the
     leak share: :func:`fleetsim.io.moves_export.write_moves_csv` writes them) and, per
     (regClassID, modelYearGroupID), ``(group, model_year_group, pooled fit or None)``: None
@@ -57,7 +57,7 @@ def moves_rows(scenario, totals, curve_batches, group_fits: dict[str, FitResult]
             fit = group_fits[members[0][0].name]
             exported.append((members[0][0].name, myg, None))
         else:
-            fit = pooled_fit(scenario, members, curve_batches, path_of,
+            fit = pooled_fit(scenario, members, curve_batches, path_of, timeline,
                              export_group_name(reg, myg))
             exported.append((export_group_name(reg, myg), myg, fit))
         ages: dict[int, list] = {}
@@ -82,7 +82,7 @@ def _row(reg, myg, age_group, parts, fit: FitResult) -> dict:
     return row
 
 
-def pooled_fit(scenario, members, curve_batches, path_of, name: str) -> FitResult:
+def pooled_fit(scenario, members, curve_batches, path_of, timeline, name: str) -> FitResult:
     """The run's kind of fit of several groups' pooled curve (module docstring)."""
     weights = np.array([tot.weight_sum for _, tot in members])
 
@@ -101,7 +101,6 @@ def pooled_fit(scenario, members, curve_batches, path_of, name: str) -> FitResul
     which = scenario.analysis.fit_curve
     pooled = sum(w * group_curves(curve_batches(g.name), points, k_bar)[which]
                  for w, (g, _) in zip(weights, members)) / weights.sum()
-    timeline = path_of.timeline
     target = PathTarget(path, timeline.step_day, timeline.n_days,
                         daily_vented(path, TabulatedCurve(points, pooled), timeline))
     published = PUBLISHED_CURVES.get(members[0][0].published_curve or "")

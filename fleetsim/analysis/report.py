@@ -44,7 +44,7 @@ from fleetsim.analysis.fit import (
     score,
 )
 from fleetsim.analysis.moves_coeffs import moves_rows
-from fleetsim.config import Scenario
+from fleetsim.config import WHOLE_FLEET, Scenario
 from fleetsim.engine.timeline import Timeline
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
 from fleetsim.physics.curves import TabulatedCurve
@@ -74,11 +74,6 @@ def _hourly_rows(method, group, timeline: Timeline, values: dict, parked_share) 
             "tank_f": timeline.t_now_f, **values, "parked_share": parked_share,
             "rel_humidity_pct": (timeline.humidity_pct[timeline.step_hour]
                                  if timeline.humidity_pct is not None else np.full(n, np.nan))}
-
-
-#: The group name of the whole fleet's rows: no user group can take it (names are letters,
-#: digits, '-' and '_').
-WHOLE_FLEET = "(all)"
 
 
 def combined_groups(scenario: Scenario) -> dict[str, dict[str, float]]:
@@ -455,10 +450,11 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
     fits = pd.DataFrame([f for p in parts for f in p.fits])
     moves_coeffs = None
     if any(g.moves is not None for g in scenario.groups):
-        path_of = _ConventionPath(ctx)
+        convention = scenario.aggregate.convention
         moves_coeffs, exported = moves_rows(
             scenario, totals, curve_batches,
-            {g.name: p.main_fit for g, p in zip(scenario.groups, parts)}, path_of)
+            {g.name: p.main_fit for g, p in zip(scenario.groups, parts)},
+            lambda vehicle: ctx.path(convention, vehicle), timeline)
         fits = mark_exported(fits, scenario, exported)
     else:
         fits = mark_exported(fits, scenario, [])
@@ -498,16 +494,6 @@ def inventory_totals(comparison: pd.DataFrame, scenario: Scenario,
             summed.insert(0, "group", name)
             rows.append(summed[out.columns])
     return pd.concat(rows, ignore_index=True)
-
-
-class _ConventionPath:
-    """An average vehicle's X path under the run's own convention (for the export's fits)."""
-
-    def __init__(self, ctx: _Context):
-        self.ctx, self.timeline = ctx, ctx.timeline
-
-    def __call__(self, vehicle: AverageVehicle) -> dict:
-        return self.ctx.path(self.ctx.scenario.aggregate.convention, vehicle)
 
 
 def mark_exported(fits: pd.DataFrame, scenario: Scenario, exported) -> pd.DataFrame:

@@ -112,6 +112,11 @@ def not_a_run_folder(path: Path) -> str | None:
     return None
 
 
+def manifest_text(data: dict) -> str:
+    """``manifest.json`` as fleetsim writes it (commit and :func:`record_files` alike)."""
+    return json.dumps(data, indent=2, default=str) + "\n"
+
+
 def record_files(run_dir: Path, paths) -> None:
     """Enter ``paths`` (files inside ``run_dir``) with their sha256 and size in the run folder's
     manifest, replacing it atomically; a folder without a fleetsim manifest is left as it is."""
@@ -129,7 +134,7 @@ def record_files(run_dir: Path, paths) -> None:
         files[rel], sizes[rel] = sha256_file(Path(p)), Path(p).stat().st_size
     tmp = manifest.with_name(f".{MANIFEST}.{os.getpid()}-{uuid.uuid4().hex[:8]}")
     try:
-        tmp.write_text(json.dumps(data, indent=2, default=str) + "\n", encoding="utf-8")
+        tmp.write_text(manifest_text(data), encoding="utf-8")
         os.replace(tmp, manifest)
     finally:
         tmp.unlink(missing_ok=True)
@@ -334,9 +339,9 @@ class PartialFolder:
 
 
 def _write_marker(folder: Path, out: Path, token: str) -> None:
-    pid = int(folder.name.rsplit("-", 2)[1])
+    """The marker of a folder this process named ``.NAME.KIND-<its pid>-<token>``."""
     (folder / MARKER).write_text(json.dumps({
-        "fleetsim": "partial run folder", "target": str(_absolute(out)), "pid": pid,
+        "fleetsim": "partial run folder", "target": str(_absolute(out)), "pid": os.getpid(),
         "start_time": process_start_time(), "token": token}) + "\n", encoding="utf-8")
 
 

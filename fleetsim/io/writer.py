@@ -6,7 +6,6 @@ only if it is a fleetsim run folder (the rules live in :mod:`fleetsim.io.folders
 
 from __future__ import annotations
 
-import json
 import os
 import uuid
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -23,6 +22,7 @@ from fleetsim.io.folders import (
     check_target,
     hold_signals,
     make_parents,
+    manifest_text,
     move_into_place,
     remove_empty,
     sha256_file,
@@ -48,8 +48,7 @@ class RunWriter:
         self.force = force
         check_target(self.out_dir, force, protect)
         self.created = make_parents(self.out_dir.parent)
-        self.partial = None
-        self.partial_path = self.out_dir.parent / f".{self.out_dir.name}.partial"
+        self.partial = self.tmp = None
         try:
             self.partial = PartialFolder(self.out_dir)  # locked: no other run writes this target
             check_target(self.out_dir, force, protect)  # again, now that no run can change it
@@ -59,7 +58,7 @@ class RunWriter:
         except BaseException:
             self._release()
             raise
-        self.tmp = self.partial_path = self.partial.path
+        self.tmp = self.partial.path
         self.sha = scenario_sha256
         # The streamed tables belong to the I/O thread: it lays out their rows (when given a
         # function), converts, encodes and writes the row groups, closes the files and hashes
@@ -175,7 +174,7 @@ class RunWriter:
         # and size: --force may replace it only while every file is as written.
         manifest = {"fleetsim_version": __version__, **manifest, "row_counts": self.rows,
                     "files_sha256": files, "files_bytes": sizes}
-        (self.tmp / MANIFEST).write_text(json.dumps(manifest, indent=2, default=str) + "\n")
+        (self.tmp / MANIFEST).write_text(manifest_text(manifest))
         move_into_place(self.tmp, self.out_dir, self.force)
         self.created = []  # they hold the run now
         self._release()
@@ -197,9 +196,9 @@ class RunWriter:
         ``--out`` and the file being written, not the hidden partial folder."""
         where = ""
         name = getattr(exc, "filename", None)
-        if name:
+        if name and self.tmp is not None:
             try:
-                where = f" ({Path(name).relative_to(self.partial_path)})"
+                where = f" ({Path(name).relative_to(self.tmp)})"
             except ValueError:
                 where = ""
         reason = exc.strerror or (str(exc).splitlines() or [type(exc).__name__])[0]
