@@ -15,13 +15,13 @@ both apply the rule of :func:`fleetsim.physics.trips.trip_step_effects`.
   the chain's stationary shares (drove, or parked exactly 1, 2, 3, 4, 5+ days: MOVES' E), and
   after it a car that drove stays parked with q = E1/(1 − F1) = 0.0203, one parked k days with
   E(k+1)/E(k) (0.80, 0.60, 0.71), and with F5 = 0.93 from 4 days on. So on every day the share
-  not started is F1 (0.127) and the shares parked exactly 1…4 and 5+ days are MOVES' E. A
-  vehicle parked on day 1 for days before the run starts with the run's initial canister load
-  (no spin-up days are simulated yet: docs/conventions.md). A started day takes a started
-  sample day of the same
-  dayID (drawn uniformly) with its key-on and key-off minutes. Draws come from
-  ``SeedSequence(seed, spawn_key=(ACTIVITY_KEY, group, block))`` in blocks of the fleet's
-  sampling block: a vehicle's days depend only on the seed, its group and its index.
+  not started is F1 (0.127) and the shares parked exactly 1…4 and 5+ days are MOVES' E. The
+  chain starts ``spin_up_days`` before day 1 (docs/conventions.md, "Spin-up days"), so a
+  vehicle parked for days at day 1 was simulated parked on them. A started day takes a
+  started sample day of the same dayID (drawn uniformly) with its key-on and key-off minutes.
+  Draws come from ``SeedSequence(seed, spawn_key=(ACTIVITY_KEY, group, block))`` in blocks of
+  the fleet's sampling block: a vehicle's days depend only on the seed, its group and its
+  index.
 """
 
 from __future__ import annotations
@@ -62,12 +62,43 @@ class Trips:
 
 
 def moves_sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
-                       first_day: str) -> Trips:
-    """Vehicles ``start..stop`` of group ``gi`` drive MOVES sample days (module docstring)."""
+                       first_day: str, spin_up_days: int = 0) -> tuple[Trips, Trips]:
+    """Vehicles ``start..stop`` of group ``gi`` drive MOVES sample days (module docstring):
+    the trips of the ``spin_up_days`` before day 1 (hours from the spin-up's start) and those
+    of the run (hours from the run's start). The chain runs through both: its first day, the
+    spin-up's (or the run's), is drawn from the stationary shares. A spin-up trip still under
+    way at the run's start ends there (the run starts parked; its purge falls at the end of the
+    spin-up)."""
+    total = spin_up_days + n_days
+    trips = _sample_trips(seed, gi, start, stop, total,
+                          moves_day_id(first_day, np.arange(-spin_up_days, n_days)))
+    return split_trips(trips, 24.0 * spin_up_days)
+
+
+def split_trips(trips: Trips, hour: float) -> tuple[Trips, Trips]:
+    """The trips starting before ``hour`` (ended there at the latest) and those after it, on a
+    clock that starts at ``hour``."""
+    vehicle = np.repeat(np.arange(trips.n_vehicles), np.diff(trips.offsets))
+    before = trips.start_h < hour
+    parts = []
+    for mask, shift in ((before, 0.0), (~before, hour)):
+        counts = np.bincount(vehicle[mask], minlength=trips.n_vehicles)
+        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        start_h, end_h = trips.start_h[mask] - shift, trips.end_h[mask] - shift
+        duration = trips.duration_min[mask]
+        if shift == 0.0 and hour > 0:
+            late = end_h > hour
+            end_h = np.where(late, hour, end_h)
+            duration = np.where(late, (hour - start_h) * 60.0, duration)
+        parts.append(Trips(offsets, start_h, end_h, duration))
+    return parts[0], parts[1]
+
+
+def _sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
+                  day_ids: np.ndarray) -> Trips:
     sample = moves_sample()
     u = block_draws(seed, (ACTIVITY_KEY, gi), start, stop,
                     lambda rng, n: rng.random((n, n_days, 2)))
-    day_ids = moves_day_id(first_day, np.arange(n_days))
     ids = sorted(sample)
     # The sample's days of both types in one array: type t's started days are rows
     # day_base[t] .. of all_offsets, their trips slices of all_start / all_duration.
@@ -254,6 +285,8 @@ class StepEvents:
     soak_table: np.ndarray
     soak_total: float = 0.0  # Σ of the chunk's weights in the table's units (exact)
     drove_weight: np.ndarray | None = None  # (n_days,) weight with a trip that day, same units
+    #: moves-sample: the events of the spin-up days before day 1, on their own clock
+    spin_up: StepEvents | None = None
 
     @property
     def trivial(self) -> bool:
@@ -380,13 +413,21 @@ def chunk_events(scenario, trip_table: pd.DataFrame | None, chunk, timeline) -> 
     if activity is None:
         return None
     end = chunk.start + len(chunk)
+    spin_up = None
     if activity.source == "moves-sample":
-        trips = moves_sample_trips(scenario.seed, chunk.group_index, chunk.start, end,
-                                   timeline.n_days, activity.first_day)
+        spin_trips, trips = moves_sample_trips(scenario.seed, chunk.group_index, chunk.start,
+                                               end, timeline.n_days, activity.first_day,
+                                               activity.spin_up_days)
+        if activity.spin_up_days:
+            days = activity.spin_up_days
+            spin_up = step_events(spin_trips, 24 * days, days,
+                                  activity.purge_time_constant_min, chunk.weight)
     else:
         trips = table_trips(trip_table, chunk.group_index, chunk.start, end)
-    return step_events(trips, timeline.n_steps, timeline.n_days,
-                       activity.purge_time_constant_min, chunk.weight)
+    events = step_events(trips, timeline.n_steps, timeline.n_days,
+                         activity.purge_time_constant_min, chunk.weight)
+    events.spin_up = spin_up
+    return events
 
 
 def describe(scenario) -> str:

@@ -37,10 +37,26 @@ class MovesKey:
     leak_fraction: float
     leak_share: float
     row: tuple  # the cumTVVCoeffs row: (column, value) pairs, MOVES' 24 columns in order
+    #: (fuelTypeID, share of the model year's vehicles) from sampleVehiclePopulation
+    fuel_shares: tuple[tuple[int, float], ...] = ((1, 1.0),)
+    #: MOVES' gasoline terms: (regClassFraction of fuel type 1, that regClass's cumTVVCoeffs
+    #: row) for each regClass; the fractions sum to gasoline's share (MODEL.md §8)
+    gasoline_rows: tuple[tuple[float, tuple], ...] = ()
+    #: the vehicle attributes the group gave itself (they replace MOVES' values)
+    given: frozenset[str] = frozenset()
 
     def value(self, column: str):
         """One column of the cumTVVCoeffs row."""
         return dict(self.row)[column]
+
+    def moves_average(self, column: str) -> float:
+        """MOVES' stmyTVVCoeffs value of a column for gasoline: Σ regClassFraction × value."""
+        return float(sum(f * dict(row)[column] for f, row in self.gasoline_rows))
+
+    @property
+    def gasoline_share(self) -> float:
+        """MOVES' share of fuel type 1 (gasoline) in the model year (sampleVehiclePopulation)."""
+        return float(dict(self.fuel_shares).get(1, 0.0))
 
 
 @dataclass(frozen=True)
@@ -126,6 +142,8 @@ class Activity:
     source: str | None = None  # "moves-sample"
     first_day: str = "monday"
     purge_time_constant_min: float = DEFAULT_PURGE_TIME_CONSTANT_MIN
+    #: moves-sample: whole days simulated before day 1 and not reported (MODEL.md §8)
+    spin_up_days: int = 0
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ from fleetsim.errors import (
     describe_range,
     out_of_range,
 )
+from fleetsim.moves.fleet import FUEL_TYPES, VENTING_FUELS
 from fleetsim.scenario import VEHICLE_ATTRIBUTES, attribute_bounds, check_plausible
 from fleetsim.tables import check_csv_rows
 
@@ -89,6 +90,11 @@ class FleetChunk:
     backpurge_fraction: np.ndarray
     #: share of each warming hour's TVG a leaking vehicle vents directly (0: no leak)
     leak_share: np.ndarray | None = None
+    #: MOVES' fuelTypeID of each vehicle (MOVES fleets; None: every vehicle burns the fuel)
+    fuel_type_id: np.ndarray | None = None
+    #: canister load at the start of day 1 [g], set when the chunk is stepped (after its
+    #: spin-up days, where the activity has them)
+    initial_load_g: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.vehicle_id)
@@ -107,6 +113,23 @@ class FleetChunk:
     def leaks(self) -> np.ndarray:
         """Per-vehicle leak share (zeros when the group has no leaks)."""
         return self.leak_share if self.leak_share is not None else np.zeros(len(self))
+
+    @property
+    def vents(self) -> np.ndarray:
+        """True for a vehicle that burns the scenario's fuel and so generates vapor (gasoline
+        and E85 flex-fuel); False for diesel and electric vehicles (MODEL.md §8)."""
+        if self.fuel_type_id is None:
+            return np.ones(len(self), dtype=bool)
+        return np.isin(self.fuel_type_id, VENTING_FUELS)
+
+    @property
+    def fuel_type(self) -> np.ndarray:
+        """Each vehicle's fuel type by name (vehicles.parquet ``fuel_type``)."""
+        if self.fuel_type_id is None:
+            return np.full(len(self), FUEL_TYPES[1], dtype=object)
+        names = np.array([FUEL_TYPES.get(i, "") for i in range(max(FUEL_TYPES) + 1)],
+                         dtype=object)
+        return names[self.fuel_type_id]
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {f.name: getattr(self, f.name) for f in fields(self)
@@ -156,10 +179,12 @@ class FleetPlan:
         chunk = _assemble(self.scenario, group, gi, start, stop, values,
                           within * self.group_shares[gi], ids)
         if group.moves is not None:
-            from fleetsim.moves.fleet import leak_draws
+            from fleetsim.moves.fleet import fuel_draws, leak_draws
 
+            chunk.fuel_type_id = fuel_draws(self.scenario.seed, gi, start, stop,
+                                            group.moves.fuel_shares)
             leaking = leak_draws(self.scenario.seed, gi, start, stop, group.moves.leak_fraction)
-            chunk.leak_share = np.where(leaking, group.moves.leak_share, 0.0)
+            chunk.leak_share = np.where(leaking & chunk.vents, group.moves.leak_share, 0.0)
         return chunk
 
 

@@ -65,6 +65,7 @@ class RunResult:
     comparison = property(lambda self: self.table("comparison"))
     traces = property(lambda self: self.table("traces"))
     totals = property(lambda self: self.table("totals"))
+    average_vehicles = property(lambda self: self.table("average_vehicles"))
 
     @property
     def manifest(self) -> dict:
@@ -349,7 +350,7 @@ def _manifest(scenario, opts: RunOptions, plan, timeline, t_sim, t_total) -> dic
         "purge_time_constant_min": (scenario.activity.purge_time_constant_min
                                     if scenario.activity else None),
         "soak_chain": chain,
-        "soak_spin_up_days": 0 if chain else None,
+        "soak_spin_up_days": scenario.activity.spin_up_days if chain else None,
         "backpurge_rule": timeline.backpurge_rule,
         "backpurge_reference_drop_f": scenario.canister.backpurge_reference_drop_f,
         "backpurge_daily_drop_f": [round(float(v), 6) for v in timeline.day_drop_f],

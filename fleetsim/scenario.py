@@ -203,7 +203,11 @@ def attribute_bounds(name: str) -> dict:
 
 ENVIRONMENT_KEYS = ("ambient_f", "diurnal", "moves_zone", "pressure_inhg", "altitude",
                     "tank_temperature")
-ACTIVITY_KEYS = ("trips", "source", "first_day", "purge_time_constant_min")
+ACTIVITY_KEYS = ("trips", "source", "first_day", "purge_time_constant_min", "spin_up_days")
+#: moves-sample's default spin-up: a week, so a car parked five days and more (MOVES' last soak
+#: day) arrives with the load of the days it has been parked (MODEL.md §8).
+DEFAULT_SPIN_UP_DAYS = 7
+MAX_SPIN_UP_DAYS = 60
 
 
 def _environment(t: _Table) -> Environment:
@@ -233,7 +237,10 @@ def _environment(t: _Table) -> Environment:
         weather = zone_weather(state=z.raw("state"), county=z.raw("county"),
                                month=z.raw("month"), key=z.path)
         z.finish()
-        ambient, humidity, zone_label = (weather.temperature_f, weather.relative_humidity_pct,
+        # MOVES' clock (MODEL.md §8): instant t carries hourID ((t − 1) mod 24) + 1, so the
+        # profile starts at instant 0 with hourID 24 and step t is hourID t's hour.
+        ambient, humidity, zone_label = (on_moves_clock(weather.temperature_f),
+                                         on_moves_clock(weather.relative_humidity_pct),
                                          weather.label)
     elif t.has("ambient_f"):
         values = t.raw("ambient_f")
@@ -255,6 +262,12 @@ def _environment(t: _Table) -> Environment:
     t.finish()
     return Environment(pressure_inhg=pressure, ambient_f=ambient, tank_temperature=model,
                        relative_humidity_pct=humidity, moves_zone=zone_label)
+
+
+def on_moves_clock(values_by_hour_id: tuple[float, ...]) -> tuple[float, ...]:
+    """A zone's 24 values by hourID 1..24 laid on the run's instants 0..23: instant 0 takes
+    hourID 24, instant k (k = 1..23) hourID k (MODEL.md §8, MOVES' clock)."""
+    return (values_by_hour_id[-1], *values_by_hour_id[:-1])
 
 
 def diurnal_profile(min_f: float, max_f: float, shape: str) -> tuple[float, ...]:
@@ -447,9 +460,14 @@ def _activity(t: _Table, base_dir: Path) -> Activity:
     first_day = t.string("first_day", "monday", choices=WEEKDAYS)
     tau = t.number("purge_time_constant_min", DEFAULT_PURGE_TIME_CONSTANT_MIN, low=0.0,
                    low_open=True, high=100_000.0)
+    if t.has("spin_up_days") and source is None:
+        raise FleetsimInputError(f"{t.key('spin_up_days')}: only with source = 'moves-sample' "
+                                 "(a trip table gives the days it has)")
+    spin_up = t.integer("spin_up_days", DEFAULT_SPIN_UP_DAYS if source else 0, low=0,
+                        high=MAX_SPIN_UP_DAYS)
     t.finish()
     return Activity(trips=trips, source=source, first_day=first_day,
-                    purge_time_constant_min=tau)
+                    purge_time_constant_min=tau, spin_up_days=spin_up)
 
 
 def parse_scenario(text: str, base_dir: Path = Path(".")) -> Scenario:

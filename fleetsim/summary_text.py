@@ -118,15 +118,25 @@ def daily_table(comparison: pd.DataFrame, groups: list[str]) -> pd.DataFrame:
 
 def gap_split(comparison: pd.DataFrame, groups: list[str]) -> pd.DataFrame:
     """Over the run, per vehicle: every vehicle, the aggregate under fleetsim's convention and
-    under MOVES', and what each step adds: averaging the vehicles, then MOVES' conventions."""
+    under MOVES', and what each step adds, in order: leakers' canisters (fleetsim's leakers
+    load (1 − k)·TVG into them, MOVES' do not), averaging the vehicles, MOVES' algorithm (TVG
+    window, overnight cap, tail), MOVES' scaling of the average vehicle by gasoline's share.
+    The steps add up from per-vehicle to aggregate."""
     by = comparison[comparison.group.isin(groups)].groupby("group", sort=False)[
-        ["per_vehicle_tvv_g", "aggregate_fleetsim_tvv_g", "aggregate_tvv_g"]].sum()
+        ["per_vehicle_tvv_g", "aggregate_fleetsim_tvv_g", "aggregate_tvv_g",
+         "leak_canister_tvv_g", "moves_scaling_tvv_g"]].sum()
+    leak, scaling = by.pop("leak_canister_tvv_g"), by.pop("moves_scaling_tvv_g")
     split = by.reset_index().rename(columns={
         "per_vehicle_tvv_g": "per-vehicle", "aggregate_fleetsim_tvv_g": "aggregate-fleetsim",
         "aggregate_tvv_g": "aggregate"})
-    split["from averaging"] = split["aggregate-fleetsim"] - split["per-vehicle"]
-    split["from MOVES' conventions"] = split["aggregate"] - split["aggregate-fleetsim"]
-    return split
+    split["leakers' canisters"] = -leak.to_numpy()
+    split["averaging"] = (split["aggregate-fleetsim"] - split["per-vehicle"]
+                          - split["leakers' canisters"])
+    split["MOVES' scaling"] = scaling.to_numpy()
+    split["MOVES' algorithm"] = (split["aggregate"] - split["aggregate-fleetsim"]
+                                 - split["MOVES' scaling"])
+    return split[["group", "per-vehicle", "leakers' canisters", "averaging", "aggregate-fleetsim",
+                  "MOVES' algorithm", "MOVES' scaling", "aggregate"]]
 
 
 def worst_model_years(folder: RunFolder) -> pd.DataFrame:
@@ -165,8 +175,10 @@ def summary_text(path, seconds: float | None = None) -> str:
               f"method{convention}:", fmt_table(daily_table(f.comparison, shown)), ""]
     if f.moves:
         lines += ["Where the gap between MOVES and every vehicle comes from [g/veh over the "
-                  "run]: averaging the vehicles, then MOVES' conventions (TVG window, "
-                  "overnight cap, tail):", fmt_table(gap_split(f.comparison, fleet)), ""]
+                  "run], step by step: leakers' canisters (fleetsim's load (1 − k)·TVG, "
+                  "MOVES' do not), averaging the vehicles, MOVES' algorithm (TVG window, "
+                  "overnight cap, tail), MOVES' scaling by gasoline's share:",
+                  fmt_table(gap_split(f.comparison, fleet)), ""]
     if f.parents:
         lines += [f"The {WORST} model years furthest from every vehicle (TVV per vehicle per "
                   "day [g]; all of them: fleetsim show RUN --groups):",

@@ -171,11 +171,14 @@ def test_moves_sample_is_chunk_and_engine_invariant(tmp_path):
 
 
 def test_mass_balance_with_activity(tmp_path):
-    d = sampled(tmp_path).vehicle_daily
+    r = sampled(tmp_path)
+    d = r.vehicle_daily
     by = d.groupby("vehicle_id")
     last = d.loc[by["day"].idxmax()].set_index("vehicle_id")
+    start = r.vehicles.set_index("vehicle_id").initial_load_g
+    assert (start > 0).mean() > 0.5  # the spin-up days loaded the canisters
     rhs = by.tvv_g.sum() + by.backpurge_g.sum() + by.drive_purge_g.sum() + last.load_end_g
-    np.testing.assert_allclose(by.tvg_g.sum(), rhs, rtol=1e-10)
+    np.testing.assert_allclose(by.tvg_g.sum() + start, rhs, rtol=1e-10)
     assert d.drive_purge_g.sum() > 0 and d.trips.sum() > 0
 
 
@@ -269,7 +272,7 @@ def test_the_soak_chain_keeps_moves_shares_on_every_day():
     """Issue 20: the share not started is F1 on every day (it grew 12.7, 22, 29, 35, 39 %), and
     on days where the history is known the shares parked exactly 1…4 days are MOVES' E."""
     n, days = 200_000, 12
-    trips = moves_sample_trips(5, 0, 0, n, days, "monday")
+    _, trips = moves_sample_trips(5, 0, 0, n, days, "monday")
     started = step_events(trips, 24 * days, days, TAU).trips_started > 0
     parked = _parked_days(started)
     we_f1, we_e = _weekend_e()
@@ -290,10 +293,45 @@ def test_the_chain_is_moves_own_numbers():
     assert chain.q == pytest.approx(0.017735 / (1 - 0.126675), rel=1e-4)  # 0.0203, not F1
     np.testing.assert_allclose(chain.stay[:3], (0.7985, 0.6023, 0.7077), atol=1e-4)
     assert chain.stay[3:] == (0.93, 0.93)
-    started_per_day = moves_sample_trips(3, 0, 0, 50_000, 3, "monday")
+    _, started_per_day = moves_sample_trips(3, 0, 0, 50_000, 3, "monday")
     per_started = started_per_day.offsets[-1] / (
         step_events(started_per_day, 72, 3, TAU).trips_started > 0).sum()
     assert 5.0 < per_started < 6.5  # a started day takes a started sample day
+
+
+def test_spin_up_days_make_day_one_stationary():
+    """With a week of spin-up days the history of day 1 is known: the shares parked exactly
+    1…4 days are MOVES' E from day 1 on (shared/moves/README.md's numbers, written out), and
+    the chain carries on from the spin-up into the run."""
+    n, spin, days = 200_000, 7, 3  # spin-up Tue … Mon, run Tue … Thu: weekdays at day 1
+    before, trips = moves_sample_trips(5, 0, 0, n, days, "tuesday", spin)
+    assert before.start_h.max() < 24 * spin and trips.start_h.min() >= 0
+    started = np.concatenate([step_events(before, 24 * spin, spin, TAU).trips_started > 0,
+                              step_events(trips, 24 * days, days, TAU).trips_started > 0])
+    parked = _parked_days(started)
+    for d in range(spin, spin + days):
+        assert abs((~started[d]).mean() - WEEKDAY_F1) < 4.5 * math.sqrt(
+            WEEKDAY_F1 * (1 - WEEKDAY_F1) / n)
+        for k in range(1, 5):
+            got = (parked[d] == k).mean()
+            e = WEEKDAY_E[k - 1]
+            assert abs(got - e) < 4.5 * math.sqrt(e / n) + 2e-4, (d, k, got)
+
+
+def test_spin_up_loads_the_canisters_of_cars_parked_for_days(tmp_path):
+    """A car parked on day 1 arrives with the load of the days it was parked (spin-up): with
+    spin_up_days = 0 every car starts from canister.initial_load_g (0 here)."""
+    warm = sampled(tmp_path, n=2000, days=1, name="warm")
+    cold = sampled(tmp_path, n=2000, days=1, name="cold", extra="spin_up_days = 0\n")
+    assert (cold.vehicles.initial_load_g == 0).all()
+    v = warm.vehicles.set_index("vehicle_id")
+    day1 = warm.vehicle_daily.set_index("vehicle_id")
+    parked = day1.trips == 0  # not started on day 1: parked since before it
+    assert parked.mean() == pytest.approx(0.127, abs=0.03)
+    assert (v.initial_load_g[parked] > 0).mean() > 0.95
+    assert warm.manifest["soak_spin_up_days"] == 7 and cold.manifest["soak_spin_up_days"] == 0
+    # Loaded canisters break through sooner: day 1 vents more than from empty canisters.
+    assert warm.vehicle_daily.tvv_g.sum() > cold.vehicle_daily.tvv_g.sum()
 
 
 @pytest.mark.parametrize("rows, message", [

@@ -46,3 +46,38 @@ def test_clamp_at_average_capacity_before_backpurge():
         0.0, np.asarray(x) - 30.0), tl, pressure_inhg=29.069)
     assert out["load_g"][23] == pytest.approx(30.0 * 0.65)
     assert out["tvv_g"][:24].sum() == pytest.approx(g - 30.0)
+
+
+@pytest.mark.parametrize("env", [
+    'diurnal = { min_f = 65.0, max_f = 105.0, shape = "sine" }',
+    'moves_zone = { state = "AZ", month = 7 }\ntank_temperature = "moves-cold-soak"',
+    'moves_zone = { county = "17031", month = 8 }',
+])
+@pytest.mark.parametrize("convention", ["fleetsim", "moves"])
+def test_batched_soak_paths_are_the_one_by_one_paths(env, convention):
+    """Every soak start in one pass (aggregate/average.BATCHED) gives the bytes of walking
+    each soak on its own timeline, the definition (soak_paths' loop)."""
+    import dataclasses
+
+    from fleetsim.aggregate import aggregate_states
+    from fleetsim.aggregate.moves import moves_states
+
+    path = {"fleetsim": aggregate_states, "moves": moves_states}[convention]
+    tl = build_timeline(parse_scenario(scenario_text(days=4, environment=env)))
+    vehicle = AverageVehicle(11.46, 60.0, 0.238, 9.0, 10.0)
+    rng = np.random.default_rng(3)
+    starts = np.unique(np.concatenate([[0, 1, 23, 24, 47, tl.n_steps - 1],
+                                       rng.integers(0, tl.n_steps, 20)]))
+    shares = np.zeros((tl.n_steps, tl.n_steps))
+    shares[:, starts] = 1.0
+    from fleetsim.aggregate import soak_paths
+
+    batched = soak_paths(path, vehicle, tl, shares, pressure_inhg=29.92, initial_x_g=7.5)
+    assert sorted(batched) == list(starts)
+    for k0 in starts:
+        soak = dataclasses.replace(tl, segments=(("park", int(k0), tl.n_steps),))
+        one = path(vehicle, soak, pressure_inhg=29.92, initial_x_g=7.5 if k0 == 0 else 0.0)
+        assert set(one) == set(batched[k0])
+        for key, values in one.items():
+            np.testing.assert_array_equal(batched[k0][key], values, err_msg=f"{k0} {key}")
+    assert any(p["load_g"].max() > 10 for p in batched.values())  # not vacuous

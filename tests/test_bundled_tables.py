@@ -16,7 +16,7 @@ needs_shared = pytest.mark.skipif(not SHARED_MOVES.is_dir(),
                                   reason=f"no source tables at {SHARED_MOVES} (a bare clone)")
 
 UNCHANGED = ["cumtvvcoeffs.csv", "samplevehicleday.csv", "samplevehiclesoakingday.csv",
-             "sourcetypeagedistribution.csv", "zonemonthhour.csv"]
+             "sourcetypeagedistribution.csv", "zonemonthhour.csv", "samplevehiclepopulation.csv"]
 
 
 @needs_shared

@@ -20,7 +20,7 @@ from fleetsim.engine.timeline import build_timeline
 from fleetsim.errors import FleetsimInputError
 from fleetsim.params import hyperbola_sets as sets
 from fleetsim.physics.vapor import tank_vapor_generated
-from fleetsim.scenario import parse_scenario
+from fleetsim.scenario import diurnal_profile, on_moves_clock, parse_scenario
 
 from .conftest import MOVES_DIR, SCENARIOS, scenario_text
 
@@ -162,14 +162,14 @@ def moves_by_hand(temps, vehicle: AverageVehicle, curve, days: int):
 
 
 def test_moves_worked_case_x_by_day():
-    tl = timeline_of(HOT, 5)  # only the clock matters; the vehicle below sets the physics
-    s = parse_scenario(scenario_text(
-        days=5, environment='diurnal = { min_f = 72.0, max_f = 96.0, shape = "sine" }',
-        fuel="rvp_psi = 9.0\nethanol_pct = 10.0", canister="backpurge_fraction = 0.238"))
-    tl = build_timeline(s)
+    # The worked case's premise: the profile's minimum is hourID 1 (MODEL.md §6). On MOVES'
+    # clock hourID h is instant h (instant 0 takes hourID 24), so the 72-96 °F sine whose
+    # first value is its minimum is laid on the clock as a zone's hourIDs are.
+    sine = diurnal_profile(72.0, 96.0, "sine")
+    tl = timeline_of(list(on_moves_clock(sine)), 5)
     states = moves_states(AverageVehicle(19.1 * 0.6, 137.5, 0.238, 9.0, 10.0), tl,
                           pressure_inhg=29.069)
-    ends = states["load_g"][22::24]  # clock hour 23 = hourID 24 of days 1..5
+    ends = states["load_g"][23::24]  # clock hour 24·d = hourID 24 of days 1..5
     assert ends == pytest.approx(MOVES_X, abs=0.006)
 
 
@@ -178,14 +178,15 @@ def test_moves_convention_against_a_hand_calculation(zone, month):
     temps = zone_profile(zone, month)
     days = 4
     groups = '[[groups]]\nname = "g"\nvehicles = 1\nheadspace_gal = 11.46\ncanister_g = 60.0\n'
-    tl = timeline_of(temps, days, groups=groups)
+    tl = timeline_of(list(on_moves_clock(temps)), days, groups=groups)
     vehicle = AverageVehicle(11.46, 60.0, 0.238, 10.0, 0.0)
     states = moves_states(vehicle, tl, pressure_inhg=29.069)
     tvv = vented(states, sets.MOVES_T1)
     x_hand, tvv_hand = moves_by_hand(temps, vehicle, sets.MOVES_T1, days)
-    # The step ending at clock hour t is soak day t // 24 + 1, hourID t % 24 + 1.
+    # MOVES' clock (MODEL.md §8): the step (t − 1, t] is soak day (t − 1) // 24 + 1 and
+    # hourID (t − 1) % 24 + 1.
     for k, t in enumerate(tl.step_hour):
-        n, h = divmod(int(t), 24)
+        n, h = divmod(int(t) - 1, 24)
         assert states["load_g"][k] == pytest.approx(x_hand[n, h], rel=1e-12, abs=1e-12)
         assert tvv[k] == pytest.approx(tvv_hand[n, h], rel=1e-12, abs=1e-12)
     assert states["tvg_g"].sum() > 1.0  # vapor is generated: the comparison is not vacuous
@@ -193,10 +194,11 @@ def test_moves_convention_against_a_hand_calculation(zone, month):
 
 def test_moves_cold_soak_repeats_the_one_day_profile():
     temps = zone_profile(40000, 7)
-    tl = timeline_of(temps, 3, env_extra='\ntank_temperature = "moves-cold-soak"')
+    tl = timeline_of(list(on_moves_clock(temps)), 3,
+                     env_extra='\ntank_temperature = "moves-cold-soak"')
     vehicle = AverageVehicle(11.46, 60.0, 0.238, 10.0, 0.0)
     states = moves_states(vehicle, tl, pressure_inhg=29.069)
-    day_tvg = [states["tvg_g"][(tl.step_hour // 24) == d].sum() for d in (1, 2)]
+    day_tvg = [states["tvg_g"][tl.step_day == d].sum() for d in (1, 2)]
     assert day_tvg[0] == pytest.approx(day_tvg[1], rel=1e-12)
 
 
@@ -220,9 +222,11 @@ def test_convention_moves_through_a_run(tmp_path):
             "aggregate-published-fleetsim", "aggregate-fit-fleetsim"} <= methods
     c = r.comparison
     assert c.aggregate_fleetsim_tvv_g.notna().all()
-    # The MOVES method differs from fleetsim's own only by MOVES' conventions (here the tail).
+    # The MOVES method differs from fleetsim's own only by MOVES' conventions: the tail, and
+    # its clock (the sine's minimum is instant 0 = hourID 24, so MOVES' day counts its TVG from
+    # hourID 1, 0.41 °F up: 25.48 -> 25.23 g/day of TVG, and each day's TVV a few % less).
     assert not np.allclose(c.aggregate_tvv_g, c.aggregate_fleetsim_tvv_g)
-    np.testing.assert_allclose(c.aggregate_tvv_g, c.aggregate_fleetsim_tvv_g, rtol=0.02,
+    np.testing.assert_allclose(c.aggregate_tvv_g, c.aggregate_fleetsim_tvv_g, rtol=0.08,
                                atol=1e-3)
     assert r.manifest["aggregate_convention"] == "moves"
 

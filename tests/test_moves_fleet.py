@@ -92,8 +92,10 @@ def test_leak_shares_per_age_group_within_sampling_error():
     by_group: dict[int, list] = {}
     for gi, g in enumerate(s.groups):
         chunk = plan.build(gi, 0, g.vehicles)
+        # Only a vehicle that burns the fuel leaks (diesel and electric ones vent nothing).
+        assert not (chunk.leaks[~chunk.vents] > 0).any()
         by_group.setdefault(g.moves.age_group, []).append(
-            (g.vehicles, int((chunk.leaks > 0).sum()), g.moves.leak_fraction))
+            (int(chunk.vents.sum()), int((chunk.leaks > 0).sum()), g.moves.leak_fraction))
     for age_group, parts in by_group.items():
         n = sum(p[0] for p in parts)
         expected = sum(p[0] * p[2] for p in parts) / n
@@ -156,8 +158,10 @@ def test_weather_profiles_are_the_tables(zone, month, env):
     s = parse_scenario(fleet_text(n=10, env=env))
     z = shared("zonemonthhour.csv")
     rows = z[(z.zoneID == zone) & (z.monthID == month)].sort_values("hourID")
-    assert s.environment.ambient_f == tuple(rows.temperature)
-    assert s.environment.relative_humidity_pct == tuple(rows.relHumidity)
+    # On MOVES' clock (MODEL.md §8) instant 0 takes hourID 24 and instant k hourID k.
+    t, rh = list(rows.temperature), list(rows.relHumidity)
+    assert s.environment.ambient_f == tuple([t[23], *t[:23]])
+    assert s.environment.relative_humidity_pct == tuple([rh[23], *rh[:23]])
 
 
 def test_export_has_moves_schema_keys_and_expressions(fleet_run):

@@ -55,6 +55,9 @@ def test_mass_balance_per_vehicle_in_every_bundled_run(bundled_runs):
         by = d.groupby(["group", "vehicle_id"])
         lhs = by["tvg_g"].sum()
         last = d.loc[by["day"].idxmax()].set_index(["group", "vehicle_id"])
+        start = pd.read_parquet(target / "vehicles.parquet").set_index(
+            ["group", "vehicle_id"])["initial_load_g"].reindex(lhs.index)
+        lhs = lhs + start  # the canister's load at day 1 (after any spin-up days)
         rhs = (by["tvv_g"].sum() + by["backpurge_g"].sum() + by["drive_purge_g"].sum()
                + last["load_end_g"])
         np.testing.assert_allclose(lhs, rhs, rtol=1e-9, err_msg=name)

@@ -30,6 +30,8 @@ class AverageVehicle:
     backpurge_fraction: float
     rvp_psi: float
     ethanol_pct: float
+    tank_gal: float = float("nan")  # for MOVES' averaging of tank and fill (NaN: not known)
+    fill_fraction: float = float("nan")
 
 
 def aggregate_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: float,
@@ -82,17 +84,23 @@ def daily_vented(states: dict[str, np.ndarray], curve: Curve, timeline: Timeline
                        minlength=timeline.n_days)
 
 
-def vented(states: dict[str, np.ndarray], curve: Curve) -> np.ndarray:
+def vented(states: dict[str, np.ndarray], curve: Curve,
+           leak: tuple[float, float] | None = None) -> np.ndarray:
     """TVV of each step: the curve's increase over the warming steps, ``curve(X') − curve(X)``.
 
     States from :func:`fleetsim.aggregate.moves.moves_states` say which steps are warming and
     which take a share of the day's peak-hour TVV (MOVES' tail); fleetsim's own path warms
-    where it generates vapor and has no tail.
+    where it generates vapor and has no tail. ``leak = (lf, k)`` blends MOVES' leakers in,
+    ``(1 − lf)·TVV + lf·k·TVG``, before the tail takes its share of the peak hour (MOVES
+    multiplies the blended peak hour; MODEL.md §8).
     """
     warming = warming_steps(states)
     tvv = np.zeros(len(warming))
     tvv[warming] = np.maximum(0.0, np.asarray(curve(states["load_g"][warming]))
                               - np.asarray(curve(states["x_start_g"][warming])))
+    if leak is not None:
+        lf, k = leak
+        tvv = (1.0 - lf) * tvv + lf * k * states["tvg_g"]
     tail_of = states.get("tail_of")
     if tail_of is not None:
         tail = tail_of >= 0
@@ -156,23 +164,63 @@ def soak_paths(path, vehicle: AverageVehicle, timeline: Timeline, shares: np.nda
     (MOVES' soak day 1), the soak since the run's start from the initial load. ``path`` is the
     convention's path function (:func:`aggregate_states` or MOVES' ``moves_states``).
     """
+    starts = np.flatnonzero(shares.sum(axis=0) > 0)
+    many = BATCHED.get(getattr(path, "func", path))
+    if many is not None:  # every soak start in one pass over the steps (the same numbers)
+        return many(vehicle, timeline, starts, pressure_inhg=pressure_inhg,
+                    initial_x_g=initial_x_g)
     out = {}
-    for k0 in np.flatnonzero(shares.sum(axis=0) > 0):
+    for k0 in starts:
         soak = dataclasses.replace(timeline, segments=(("park", int(k0), timeline.n_steps),))
         out[int(k0)] = path(vehicle, soak, pressure_inhg=pressure_inhg,
                             initial_x_g=initial_x_g if k0 == 0 else 0.0)
     return out
 
 
-def mixed(paths: dict[int, dict], shares: np.ndarray, curve: Curve) -> dict[str, np.ndarray]:
+def aggregate_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.ndarray, *,
+                          pressure_inhg: float, initial_x_g: float = 0.0) -> dict[int, dict]:
+    """:func:`aggregate_states` of one park from each step of ``starts`` to the run's end (X
+    from ``initial_x_g`` for the soak since step 0, else 0), all soaks in one pass over the
+    steps: the same operations in the same order on each soak's X, so the same numbers."""
+    tvg = np.atleast_1d(tank_vapor_generated(
+        vehicle.rvp_psi, timeline.t_prev_f, timeline.t_now_f, headspace_gal=vehicle.headspace_gal,
+        ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg))
+    starts = np.asarray(starts, dtype=np.int64)
+    m, n = len(starts), timeline.n_steps
+    out = {k: np.zeros((m, n)) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
+    x = np.where(starts == 0, float(initial_x_g), 0.0)
+    k_bar = vehicle.average_capacity_g
+    t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
+    for k in range(n):
+        act = starts <= k
+        out["x_start_g"][act, k] = x[act]
+        if t_now[k] > t_prev[k]:
+            out["tvg_g"][act, k] = tvg[k]
+            x[act] += tvg[k]
+        elif t_now[k] < t_prev[k]:
+            held = np.minimum(x[act], k_bar)
+            retained = float(backpurge_factor(vehicle.backpurge_fraction, t_prev[k] - t_now[k],
+                                              timeline.reference_drop_f[k]))
+            out["backpurge_g"][act, k] = held * (1.0 - retained)
+            x[act] = held * retained
+        out["load_g"][act, k] = x[act]
+    return {int(k0): {key: v[i] for key, v in out.items()} for i, k0 in enumerate(starts)}
+
+
+#: Path functions -> their batched form over soak starts (aggregate/moves.py adds its own).
+BATCHED: dict = {aggregate_states: aggregate_states_many}
+
+
+def mixed(paths: dict[int, dict], shares: np.ndarray, curve: Curve,
+          leak: tuple[float, float] | None = None) -> dict[str, np.ndarray]:
     """Fleet means per vehicle of the soak paths weighted by their shares; ``load_g`` is the
-    mean X of the parked vehicles."""
+    mean X of the parked vehicles; ``leak`` as :func:`vented`."""
     n = shares.shape[0]
     out = {k: np.zeros(n) for k in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}
     parked = np.zeros(n)
     for k0, states in paths.items():
         share = shares[:, k0]
-        out["tvv_g"] += share * vented(states, curve)
+        out["tvv_g"] += share * vented(states, curve, leak)
         for key in ("tvg_g", "backpurge_g", "load_g"):
             out[key] += share * states[key]
         parked += share

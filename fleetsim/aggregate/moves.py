@@ -3,8 +3,9 @@
 ``[aggregate] convention = "moves"`` runs this instead of fleetsim's hour-by-hour path
 (:mod:`fleetsim.aggregate`). MOVES' rules, from MOVES5's SQL as ``shared/moves/README.md`` gives it:
 
-* Hour mapping: profile value k is MOVES hourID k + 1; the park step ending at clock hour t is
-  soak day ``t // 24 + 1``, hourID ``t % 24 + 1`` (the run starts at day 1, hourID 1).
+* MOVES' clock (MODEL.md §8): the park step (t − 1, t] is soak day ``(t − 1) // 24 + 1`` and
+  hourID ``(t − 1) % 24 + 1``; the temperature at instant t is that hourID's (instant 0 takes
+  hourID 24). The run starts at day 1, hourID 1. :attr:`Timeline.moves_hour_id` is the rule.
 * Each day's tank temperatures are its own 24 hourly values (``moves-cold-soak``: MOVES' one-day
   recurrence, started afresh every day, as MOVES repeats one profile).
 * TVG is cumulative from hourID 1 up to the day's peak hour only: ``cum(H) = S̄·WR(T₁ → T_H)``
@@ -22,9 +23,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from fleetsim.aggregate.average import AverageVehicle
+from fleetsim.aggregate.average import BATCHED, AverageVehicle
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.physics import tank_temperature
 from fleetsim.physics.vapor import tank_vapor_generated
@@ -34,18 +37,26 @@ TAIL_FACTORS = (0.02, 0.01, 0.004, 0.0005)
 
 
 def day_profiles(timeline: Timeline) -> np.ndarray:
-    """Tank temperature [°F] of each soak day at hourIDs 1..24, shape (n_days + 1, 24).
+    """Tank temperature [°F] of each soak day at hourIDs 1..24, shape (n_days, 24).
 
-    ``ambient``: the clock's own hourly values. ``moves-cold-soak``: MOVES' one-day recurrence
-    run on each day's 24 ambient values (and the next day's first, for the last quarter hours),
-    from that day's hourID 1, as MOVES does with its single day.
+    Day d's hourID h is instant 24·d + h. ``ambient``: the clock's own hourly values.
+    ``moves-cold-soak``: MOVES' one-day recurrence run on each day's 24 ambient values (and the
+    next day's hourID 1, for the last quarter hours), started afresh at that day's hourID 1, as
+    MOVES does with its single day.
     """
-    n = timeline.n_days + 1  # the last step is the next day's hourID 1
+    n = timeline.n_days
     ambient = timeline.ambient_days_f
     if timeline.tank_model != "moves-cold-soak":
-        return timeline.tank_days_f[: 24 * n].reshape(n, 24)
-    return np.stack([tank_temperature.moves_cold_soak(ambient[24 * d: 24 * d + 25])[:24]
+        return timeline.tank_days_f[1: 24 * n + 1].reshape(n, 24)
+    return np.stack([tank_temperature.moves_cold_soak(ambient[24 * d + 1: 24 * d + 26])[:24]
                      for d in range(n)])
+
+
+def step_tank_f(timeline: Timeline) -> np.ndarray:
+    """The tank temperature [°F] MOVES' convention uses at the end of each park step (its
+    per-day profiles, :func:`day_profiles`), for fleet_hourly's aggregate rows."""
+    day, h = np.divmod(timeline.step_hour - 1, 24)
+    return day_profiles(timeline)[day, h]
 
 
 def window_tvg(vehicle: AverageVehicle, temps_f: np.ndarray, start: int, peak: int, *,
@@ -114,11 +125,12 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
             resumed = True
             continue
         for k in range(segment[1], segment[2]):
-            day, h = divmod(int(timeline.step_hour[k]), 24)
+            day, h = divmod(int(timeline.step_hour[k]) - 1, 24)
             out["x_start_g"][k] = x
             if resumed or tvg_cum is None:
-                # The run's start, or the park after a drive: MOVES' soak day 1 from hour I.
-                base, start = x, max(0, int(timeline.step_hour[k]) - 1 - 24 * day)
+                # The run's start, or the park after a drive: MOVES' soak day 1 from hour I,
+                # the hourID of the instant the park began (hourID 1 from midnight on).
+                base, start = x, max(0, h - 1)
                 tvg_cum, window_day, resumed = window(day, start), day, False
             elif day != window_day:
                 held = min(x, k_bar)  # the cap applies to the load carried overnight
@@ -132,9 +144,70 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
             out["warming"][k] = profiles[day][h] > before
     step_of_hour = {int(t): k for k, t in enumerate(timeline.step_hour)}
     for k, t in enumerate(timeline.step_hour):
-        day, h = divmod(int(t), 24)
+        day, h = divmod(int(t) - 1, 24)
         j = h - int(peaks[day])
-        peak_step = step_of_hour.get(24 * day + int(peaks[day]))
+        peak_step = step_of_hour.get(24 * day + int(peaks[day]) + 1)
         if 1 <= j <= len(TAIL_FACTORS) and peak_step is not None:
             out["tail_of"][k], out["tail_factor"][k] = peak_step, TAIL_FACTORS[j - 1]
     return out
+
+
+def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.ndarray, *,
+                      pressure_inhg: float, initial_x_g: float = 0.0) -> dict[int, dict]:
+    """:func:`moves_states` of one park from each step of ``starts`` to the run's end, all in
+    one pass over the steps (X from ``initial_x_g`` for the soak since step 0, else 0).
+
+    A soak's first day takes the TVG window from the hour its park began, every later day
+    the day's window from hourID 1, which all soaks share; the same operations in the same
+    order on each soak's X as :func:`moves_states`, so the same numbers.
+    """
+    profiles = day_profiles(timeline)
+    peaks = profiles.argmax(axis=1)
+    starts = np.asarray(starts, dtype=np.int64)
+    m, n = len(starts), timeline.n_steps
+    out = {k: np.zeros((m, n)) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
+    warming = np.zeros((m, n), dtype=bool)
+    k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
+    windows: dict = {}
+
+    def window(day: int, start: int) -> np.ndarray:
+        if (day, start) not in windows:
+            windows[day, start] = np.cumsum(window_tvg(vehicle, profiles[day], start,
+                                                       int(peaks[day]),
+                                                       pressure_inhg=pressure_inhg))
+        return windows[day, start]
+
+    x = np.where(starts == 0, float(initial_x_g), 0.0)
+    base = np.zeros(m)
+    cum = np.zeros((m, 24))  # each soak's current day window
+    window_day = np.full(m, -1)
+    for k in range(n):
+        day, h = divmod(int(timeline.step_hour[k]) - 1, 24)
+        act = starts <= k
+        out["x_start_g"][act, k] = x[act]
+        first = starts == k
+        if first.any():  # the soak's start: MOVES' soak day 1 from the hour it began
+            base[first] = x[first]
+            cum[first] = window(day, max(0, h - 1))
+            window_day[first] = day
+        later = act & ~first & (window_day != day)
+        if later.any():
+            held = np.minimum(x[later], k_bar)  # the cap applies to the load carried overnight
+            out["backpurge_g"][later, k] = held * bp
+            base[later] = held * (1.0 - bp)
+            cum[later] = window(day, 0)
+            window_day[later] = day
+        out["tvg_g"][act, k] = cum[act, h] - (cum[act, h - 1] if h else 0.0)
+        x[act] = base[act] + cum[act, h]
+        out["load_g"][act, k] = x[act]
+        before = profiles[day][h - 1] if h else profiles[day - 1][23]
+        warming[act, k] = profiles[day][h] > before
+    # The tail is the clock's, not a soak's: every soak path has the same (moves_states).
+    one = moves_states(vehicle, dataclasses.replace(timeline, segments=()),
+                       pressure_inhg=pressure_inhg)
+    return {int(k0): {**{key: v[i] for key, v in out.items()}, "warming": warming[i],
+                      "tail_of": one["tail_of"], "tail_factor": one["tail_factor"]}
+            for i, k0 in enumerate(starts)}
+
+
+BATCHED[moves_states] = moves_states_many

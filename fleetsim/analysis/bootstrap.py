@@ -31,13 +31,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from fleetsim.aggregate import AverageVehicle, daily_vented
-from fleetsim.analysis.curves import group_batches
+from fleetsim.analysis.curves import VENTS, group_batches, venting_weights
 from fleetsim.analysis.fit import PathTarget, fit_hyperbola
 
 BOOTSTRAP_KEY = 0xB007  # spawn-key namespace: never collides with the fleet's (group, block)
 QUANTILES = (5.0, 95.0)
 _COLUMNS = ["weight", "effective_capacity_g", "capacity_fraction", "canister_g",
-            "headspace_gal", "backpurge_fraction", "rvp_psi", "ethanol_pct"]
+            "headspace_gal", "backpurge_fraction", "rvp_psi", "ethanol_pct", "tank_gal",
+            "fill_fraction", VENTS]
 
 
 class SortedThresholds:
@@ -89,13 +90,15 @@ def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
     """Bands for one group (see the module docstring).
 
     ``paths(vehicle)`` gives the aggregate's X path of an average vehicle (the run's convention,
-    what a refit is fitted along); ``aggregate_daily(vehicle, curve)`` the aggregate method's
-    daily TVV, as the estimate computes it; ``average_capacity_g`` is the group's fixed K̄, or
-    None to take each resample's mean; ``c`` the fits' fixed C (default: the point fit's).
+    what a refit is fitted along); ``aggregate_daily(vehicle, curve, venting_share)`` the
+    aggregate method's daily TVV, as the estimate computes it (the resample's means and curves
+    are over its vehicles that burn the fuel, ``venting_share`` of its weight);
+    ``average_capacity_g`` is the group's fixed K̄, or None to take each resample's mean;
+    ``c`` the fits' fixed C (default: the point fit's).
     """
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(BOOTSTRAP_KEY,
                                                                         group_index)))
-    w = columns["weight"]
+    w, vents = columns["weight"], columns[VENTS]
     n = len(w)
     capacity = SortedThresholds(columns["effective_capacity_g"])
     fraction = SortedThresholds(columns["capacity_fraction"])
@@ -109,21 +112,29 @@ def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
             wc = w * counts
             total = wc.sum()
 
-        def mean(col, wc=wc, total=total):
-            return float(np.dot(wc, columns[col]) / total)
+        wv = wc if vents.all() else venting_weights(wc, vents)
+        venting_share = float(np.where(vents, wc, 0.0).sum() / total)
+
+        def mean(col, wv=wv):
+            known = np.isfinite(columns[col])
+            w_known = np.where(known, wv, 0.0)
+            if w_known.sum() <= 0:
+                return float("nan")
+            return float(np.dot(w_known, np.where(known, columns[col], 0.0)) / w_known.sum())
 
         k_bar = average_capacity_g or mean("canister_g")
         vehicle = AverageVehicle(mean("headspace_gal"), k_bar, mean("backpurge_fraction"),
-                                 mean("rvp_psi"), mean("ethanol_pct"))
-        curve_reps["weighted"].append(capacity.curve(grid, wc))
-        curve_reps["normalized"].append(fraction.curve(grid, wc, k_bar) * k_bar)
+                                 mean("rvp_psi"), mean("ethanol_pct"), mean("tank_gal"),
+                                 mean("fill_fraction"))
+        curve_reps["weighted"].append(capacity.curve(grid, wv))
+        curve_reps["normalized"].append(fraction.curve(grid, wv, k_bar) * k_bar)
         daily_reps["per-vehicle"].append(wc @ daily_tvv / total)
         states = paths(vehicle)
 
-        def weighted_curve(x, wc=wc):
-            return capacity.curve(np.asarray(x, dtype=float), wc)
+        def weighted_curve(x, wv=wv):
+            return capacity.curve(np.asarray(x, dtype=float), wv)
 
-        daily_reps["aggregate"].append(aggregate_daily(vehicle, weighted_curve))
+        daily_reps["aggregate"].append(aggregate_daily(vehicle, weighted_curve, venting_share))
         points = (curve_reps["weighted"] if fit_points == "weighted"
                   else curve_reps["normalized"])[-1]
         target = daily_vented(states, weighted_curve, timeline)
@@ -131,11 +142,13 @@ def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
                               max_nfev=300, c=main_fit.C if c is None else c,
                               path=PathTarget(states, timeline.step_day, timeline.n_days,
                                               target))
-        daily_reps["aggregate-fit"].append(aggregate_daily(vehicle, refit.hyperbola))
+        daily_reps["aggregate-fit"].append(aggregate_daily(vehicle, refit.hyperbola,
+                                                           venting_share))
         if published is not None:
             pub_vehicle = dataclasses.replace(vehicle, average_capacity_g=published_capacity_g
                                               or k_bar)
-            daily_reps["aggregate-published"].append(aggregate_daily(pub_vehicle, published))
+            daily_reps["aggregate-published"].append(aggregate_daily(pub_vehicle, published,
+                                                                     venting_share))
     replicates = {k: np.array(v) for k, v in daily_reps.items() if v}
     return Bands(curves={k: band(v) for k, v in curve_reps.items()},
                  daily={k: band(v) for k, v in replicates.items()}, replicates=replicates)

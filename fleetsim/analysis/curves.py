@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from fleetsim.moves.fleet import FUEL_TYPES, VENTING_FUELS
 from fleetsim.physics.curves import (
     normalized_curve_from_sums,
     threshold_sums,
@@ -84,18 +86,38 @@ def _joined(parts: list[dict]) -> dict:
 def group_batches(vehicle_files, group: str, columns: list[str], rows: int = BATCH_ROWS):
     """The group's rows of a table's Parquet file(s) in batches of exactly ``rows`` vehicles
     counted from the group's first (:func:`rebatch`), however the files were cut."""
+    stored = [FUEL_COLUMN if c == VENTS else c for c in columns]
+
     def read():
         for path in vehicle_files:
             for batch in pq.ParquetFile(path).iter_batches(batch_size=rows,
-                                                           columns=["group", *columns]):
+                                                           columns=["group", *stored]):
                 batch = batch.filter(pc.equal(batch.column("group"), group))
-                yield {c: batch.column(c).to_numpy() for c in columns}
+                yield {c: (vents_of(batch.column(FUEL_COLUMN)) if c == VENTS
+                           else batch.column(c).to_numpy()) for c in columns}
 
     return rebatch(read(), rows)
 
 
+#: A vehicle that burns the scenario's fuel (FleetChunk.vents), read back from ``fuel_type``.
+VENTS, FUEL_COLUMN = "vents", "fuel_type"
+#: fuel_type names that generate vapor (gasoline and E85 flex-fuel; MODEL.md §8).
+VENTING_NAMES = tuple(FUEL_TYPES[f] for f in VENTING_FUELS)
 #: The vehicle columns the fleet curves need.
-CURVE_COLUMNS = ["weight", "effective_capacity_g", "capacity_fraction"]
+CURVE_COLUMNS = ["weight", "effective_capacity_g", "capacity_fraction", VENTS]
+
+
+def vents_of(fuel_type) -> np.ndarray:
+    """True where a fuel_type column (Arrow) names a fuel that generates vapor."""
+    return pc.is_in(fuel_type, value_set=pa.array(VENTING_NAMES)).to_numpy(zero_copy_only=False)
+
+
+def venting_weights(weight: np.ndarray, vents: np.ndarray) -> np.ndarray:
+    """The weights the fleet's curves and average vehicle take: the vehicles that burn the
+    fuel (MODEL.md §8), or every vehicle where none does (a group of diesel and electric
+    vehicles only, whose aggregate is then weighted by its venting share, 0)."""
+    masked = np.where(vents, weight, 0.0)
+    return masked if masked.sum() > 0 else weight
 #: Fleets of at most this many vehicles keep CURVE_COLUMNS in memory as they are stepped (24
 #: bytes a vehicle: 100 MB at most); larger ones read them back from vehicles.parquet.
 KEEP_VEHICLES = 1 << 22
@@ -129,13 +151,27 @@ def group_curves(batches, points_g, average_capacity_g: float):
     with the fleet. The normalized curve converts back with K̄ [g].
     """
     points = np.asarray(points_g, dtype=float)
-    sums = np.zeros((4, len(points)))
-    total = 0.0
+    # Over the vehicles that burn the fuel; over all of them too where some do not, for the
+    # group none of whose vehicles does (venting_weights).
+    sums = {True: np.zeros((4, len(points))), False: np.zeros((4, len(points)))}
+    total = {True: 0.0, False: 0.0}
+
+    def part(batch, w):
+        return np.vstack([*threshold_sums(points, batch["effective_capacity_g"], w),
+                          *threshold_sums(points / average_capacity_g,
+                                          batch["capacity_fraction"], w)])
+
     for batch in batches:
-        w = batch["weight"]
-        sums[0:2] += threshold_sums(points, batch["effective_capacity_g"], w)
-        sums[2:4] += threshold_sums(points / average_capacity_g, batch["capacity_fraction"], w)
-        total += float(w.sum())
+        w, vents = batch["weight"], batch[VENTS]
+        masked = w if vents.all() else np.where(vents, w, 0.0)
+        mine = part(batch, masked)
+        sums[True] += mine
+        sums[False] += mine if masked is w else part(batch, w)
+        total[True] += float(masked.sum())
+        total[False] += float(w.sum())
+    if total[True] <= 0:  # no vehicle burns the fuel: the curves of all of them
+        sums[True], total[True] = sums[False], total[False]
+    sums, total = sums[True], total[True]
     return {"weighted": weighted_curve_from_sums(points, sums[0], sums[1], total),
             "normalized": normalized_curve_from_sums(points, sums[2], sums[3], total,
                                                      average_capacity_g)}

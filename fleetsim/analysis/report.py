@@ -23,7 +23,8 @@ from fleetsim.aggregate import (
     soak_paths,
     vented,
 )
-from fleetsim.aggregate.moves import moves_states
+from fleetsim.aggregate.conventions import Weighting, convention_vehicle, weighting
+from fleetsim.aggregate.moves import moves_states, step_tank_f
 from fleetsim.analysis.bootstrap import Bands, band, bootstrap_group, read_group
 from fleetsim.analysis.comparison import BAND_METHODS, METHOD_COLUMNS, compare
 from fleetsim.analysis.curves import (
@@ -45,7 +46,7 @@ from fleetsim.analysis.fit import (
 )
 from fleetsim.analysis.moves_coeffs import moves_rows
 from fleetsim.config import WHOLE_FLEET, Scenario
-from fleetsim.engine.timeline import Timeline
+from fleetsim.engine.timeline import Timeline, spin_up_timeline
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
 from fleetsim.physics.curves import TabulatedCurve
 
@@ -65,13 +66,18 @@ def _fit_row(group, points, kind, name, curve, s, status, physical: Physical) ->
             "physical": physical.ok}
 
 
-def _hourly_rows(method, group, timeline: Timeline, values: dict, parked_share) -> dict:
+def _hourly_rows(method, group, timeline: Timeline, values: dict, parked_share,
+                 tank_f: np.ndarray | None = None) -> dict:
+    """fleet_hourly rows of one method; ``tank_f`` is the tank temperature the method used
+    (default: the per-vehicle clock's)."""
     n = timeline.n_steps
     return {"method": [method] * n, "group": [group] * n,
             "hour": timeline.step_hour.astype(np.int32),
             "day": (timeline.step_day + 1).astype(np.int32),
+            "moves_hour_id": timeline.moves_hour_id,
             "ambient_f": timeline.ambient_f[timeline.step_hour],
-            "tank_f": timeline.t_now_f, **values, "parked_share": parked_share,
+            "tank_f": timeline.t_now_f if tank_f is None else tank_f, **values,
+            "parked_share": parked_share,
             "rel_humidity_pct": (timeline.humidity_pct[timeline.step_hour]
                                  if timeline.humidity_pct is not None else np.full(n, np.nan))}
 
@@ -138,7 +144,7 @@ def whole_fleet_hourly(fleet_hourly: pd.DataFrame, share: dict[str, float]) -> p
     keys = [mine["method"], mine["hour"]]
     out = weighted.groupby(keys, sort=False).sum().reset_index()
     first = mine.drop_duplicates(["method", "hour"]).set_index(["method", "hour"])
-    for col in ("day", "ambient_f", "tank_f", "rel_humidity_pct"):
+    for col in ("day", "moves_hour_id", "ambient_f", "tank_f", "rel_humidity_pct"):
         out[col] = first.loc[list(zip(out["method"], out["hour"])), col].to_numpy()
     out.insert(1, "group", WHOLE_FLEET)
     return out[fleet_hourly.columns]
@@ -170,6 +176,7 @@ def traces_table(scenario: Scenario, timeline: Timeline, totals) -> pd.DataFrame
             "group": g.name,
             "hour": np.tile(timeline.step_hour, n_tr).astype(np.int32),
             "day": np.tile(timeline.step_day + 1, n_tr).astype(np.int32),
+            "moves_hour_id": np.tile(timeline.moves_hour_id, n_tr),
             **{f: tot.trace(f).ravel() for f in ("tvg_g", "tvv_g", "load_g")},
             **{f: np.repeat(tot.trace(f), timeline.n_steps)
                for f in ("capacity_fraction", "effective_capacity_g")}}))
@@ -188,6 +195,7 @@ class Report:
     moves_coeffs: list[dict] | None  # cumtvvcoeffs_moves.csv, for runs with MOVES fleets
     summary: pd.DataFrame
     totals: pd.DataFrame | None = None  # totals.parquet, for groups that give a population
+    average_vehicles: pd.DataFrame | None = None  # average_vehicles.parquet
 
 
 @dataclass
@@ -198,6 +206,9 @@ class _Context:
     timeline: Timeline
     files: Callable[[str], list]  # table name -> its finished file(s)
     curve_batches: Callable[[str], object]  # group name -> its curve columns
+    spin_timeline: Timeline | None = None  # [activity] spin_up_days' clock
+    spin_shares: dict = field(default_factory=dict)  # group -> its spin-up soak shares
+    _spin_x: dict = field(default_factory=dict)
 
     @property
     def pressure(self) -> float:
@@ -208,41 +219,72 @@ class _Context:
                                  initial_x_g=self.scenario.canister.initial_load_g)
 
     def method_hourly(self, g, vehicle: AverageVehicle, curve, shares, convention: str,
-                      path: dict | None = None, soaks: dict | None = None) -> dict:
-        """The aggregate method's hourly values for one average vehicle on one curve: its X
-        path (one per soak start, weighted by the fleet's soak shares, under per-vehicle
-        activity) and, for a MOVES model year, MOVES' leak blend. The one function both the
-        estimate and every bootstrap resample call, so a band holds its estimate.
-        ``path``/``soaks`` pass paths already walked (they do not depend on the curve)."""
+                      weights: Weighting, path: dict | None = None,
+                      soaks: dict | None = None) -> dict:
+        """The aggregate method's hourly values for the convention's average vehicle on one
+        curve: its X path (one per soak start, weighted by the fleet's soak shares, under
+        per-vehicle activity), MOVES' leak blend for a MOVES model year, and the flows
+        weighted by the share of the group the vehicle stands for (``weights``,
+        :mod:`fleetsim.aggregate.conventions`). The one function both the estimate and every
+        bootstrap resample call, so a band holds its estimate. ``path``/``soaks`` pass paths
+        already walked (they do not depend on the curve)."""
         if shares is not None:
-            soak = soaks if soaks is not None else self.soak_paths(vehicle, shares,
-                                                                   (convention,))[convention]
-            values = mixed(soak, shares, curve)
+            soak = soaks if soaks is not None else self.soak_paths(
+                {convention: vehicle}, shares, g.name)[convention]
+            values = mixed(soak, shares, curve, weights.leak)
         else:
             states = path if path is not None else self.path(convention, vehicle)
-            values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve),
+            values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve, weights.leak),
                       "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
-        if g.moves is not None:
-            # MOVES' average vehicle of a model year leaks as MOVES blends it:
-            # (1 − lf)·V(X) + lf·k·TVG.
-            lf, k = g.moves.leak_fraction, g.moves.leak_share
-            values["tvv_g"] = (1.0 - lf) * values["tvv_g"] + lf * k * values["tvg_g"]
+        if weights.share != 1.0:  # X (load_g) stays the average vehicle's own
+            for key in ("tvg_g", "tvv_g", "backpurge_g"):
+                values[key] = values[key] * weights.share
         return values
 
-    def method_daily(self, g, vehicle: AverageVehicle, curve, shares) -> np.ndarray:
+    def method_daily(self, g, vehicle: AverageVehicle, curve, shares,
+                     weights: Weighting) -> np.ndarray:
         """:meth:`method_hourly` under the run's own convention, summed by day [g]."""
-        values = self.method_hourly(g, vehicle, curve, shares, self.scenario.aggregate.convention)
+        values = self.method_hourly(g, vehicle, curve, shares, self.scenario.aggregate.convention,
+                                    weights)
         return np.bincount(self.timeline.step_day, weights=values["tvv_g"],
                            minlength=self.timeline.n_days)
 
-    def soak_paths(self, vehicle: AverageVehicle, shares, conventions_) -> dict:
+    def soak_paths(self, vehicles: dict[str, AverageVehicle], shares,
+                   group: str | None = None) -> dict:
+        """Each convention's soak paths of its own average vehicle (``vehicles``); the soak
+        since the run's start starts from the X its spin-up days leave (:meth:`spin_up_x`)."""
         if shares is None:
             return {}
+        return {c: soak_paths(self._path_function(c), vehicle, self.timeline, shares,
+                              pressure_inhg=self.pressure,
+                              initial_x_g=self.spin_up_x(c, vehicle, group))
+                for c, vehicle in vehicles.items()}
+
+    @staticmethod
+    def _path_function(convention: str):
         # One vehicle's soak starts share its days' MOVES windows (moves_states' cache).
-        return {c: soak_paths(partial(moves_states, windows={}) if c == "moves" else PATHS[c],
-                              vehicle, self.timeline, shares, pressure_inhg=self.pressure,
-                              initial_x_g=self.scenario.canister.initial_load_g)
-                for c in conventions_}
+        return partial(moves_states, windows={}) if convention == "moves" else PATHS[convention]
+
+    def spin_up_x(self, convention: str, vehicle: AverageVehicle, group: str | None) -> float:
+        """X [g] of the vehicles parked at the end of the group's spin-up days (MODEL.md §8):
+        the average vehicle walked from each of their soak starts through the spin-up clock,
+        weighted by their shares. The run's initial load without spin-up days. Kept per
+        vehicle, so a bootstrap resample's vehicle takes its own."""
+        initial = self.scenario.canister.initial_load_g
+        spin = self.spin_shares.get(group)
+        if spin is None or self.spin_timeline is None:
+            return initial
+        key = (convention, vehicle, group)
+        if key not in self._spin_x:
+            last = np.zeros_like(spin)
+            last[-1] = spin[-1]  # only the soaks still under way at the spin-up's end
+            paths = soak_paths(self._path_function(convention), vehicle, self.spin_timeline,
+                               last, pressure_inhg=self.pressure, initial_x_g=initial)
+            total = float(spin[-1].sum())
+            self._spin_x[key] = (sum(float(spin[-1, k0]) * p["load_g"][-1]
+                                     for k0, p in paths.items()) / total
+                                 if total > 0 else initial)
+        return self._spin_x[key]
 
 
 @dataclass
@@ -256,14 +298,31 @@ class _GroupAnalysis:
     summary: dict | None = None
     bands: Bands | None = None
     main_fit: FitResult | None = None
+    average_vehicles: list = field(default_factory=list)  # average_vehicles.parquet rows
+    split: dict = field(default_factory=dict)  # comparison's split columns, per day
 
 
 def average_vehicle(g, tot) -> AverageVehicle:
-    """The aggregate method's average vehicle of a group (report IV.b): weighted means."""
+    """The aggregate method's average vehicle of a group (report IV.b): weighted means over
+    the vehicles that burn the scenario's fuel (fleetsim's convention, unscaled)."""
     return AverageVehicle(headspace_gal=tot.mean("headspace_gal"),
                           average_capacity_g=g.average_capacity_g or tot.mean("canister_g"),
                           backpurge_fraction=tot.mean("backpurge_fraction"),
-                          rvp_psi=tot.mean("rvp_psi"), ethanol_pct=tot.mean("ethanol_pct"))
+                          rvp_psi=tot.mean("rvp_psi"), ethanol_pct=tot.mean("ethanol_pct"),
+                          tank_gal=tot.mean("tank_gal"), fill_fraction=tot.mean("fill_fraction"))
+
+
+def given_attributes(g) -> frozenset[str]:
+    return g.moves.given if g.moves is not None else frozenset()
+
+
+def average_vehicle_row(g, convention: str, v: AverageVehicle, weights: Weighting) -> dict:
+    """One row of average_vehicles.parquet: the vehicle a convention walks for a group."""
+    return {"group": g.name, "model_year": g.moves.model_year if g.moves is not None else -1,
+            "convention": convention, "tank_gal": v.tank_gal, "fill_fraction": v.fill_fraction,
+            "headspace_gal": v.headspace_gal, "canister_g": v.average_capacity_g,
+            "backpurge_fraction": v.backpurge_fraction, "leak_fraction": weights.leak_fraction,
+            "gasoline_share": weights.share}
 
 
 def _fit_group(ctx: _Context, g, grid, curves, targets, k_bar, published, published_name,
@@ -292,9 +351,12 @@ def _fit_group(ctx: _Context, g, grid, curves, targets, k_bar, published, publis
 
 
 def _method_rows(ctx: _Context, g, paths, soaks, published_paths, published_soaks, shares,
-                 tabulated, main_fit, published, parked_share, out: _GroupAnalysis) -> None:
+                 tabulated, main_fit, published, parked_share, weights: dict[str, Weighting],
+                 out: _GroupAnalysis) -> None:
     """The aggregate method on the weighted curve, on its fit, and on a published set, under
     each convention the run computes: fleet_hourly rows."""
+    # MOVES' convention resets the tank temperature every day: its rows say so.
+    tank_f = {"moves": step_tank_f(ctx.timeline)} if "moves" in paths else {}
     for convention, path in paths.items():
         methods = {"aggregate": (path, tabulated["weighted"]),
                    "aggregate-fit": (path, main_fit.hyperbola)}
@@ -302,10 +364,11 @@ def _method_rows(ctx: _Context, g, paths, soaks, published_paths, published_soak
             methods["aggregate-published"] = (published_paths[convention], published)
         for method, (states, curve) in methods.items():
             soak = (published_soaks if method == "aggregate-published" else soaks)
-            values = ctx.method_hourly(g, None, curve, shares, convention, path=states,
-                                       soaks=soak.get(convention))
+            values = ctx.method_hourly(g, None, curve, shares, convention, weights[convention],
+                                       path=states, soaks=soak.get(convention))
             out.hourly.append(_hourly_rows(method_name(method, convention, ctx.scenario),
-                                           g.name, ctx.timeline, values, parked_share))
+                                           g.name, ctx.timeline, values, parked_share,
+                                           tank_f=tank_f.get(convention)))
 
 
 def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
@@ -314,12 +377,18 @@ def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
     columns, daily_tvv = read_group(ctx.files("vehicles"), ctx.files("vehicle_daily"),
                                     g.name, timeline.n_days)
     convention = scenario.aggregate.convention
+    given = given_attributes(g)
+
+    def mine(v):  # a resample's means, as the run's convention walks them
+        return convention_vehicle(convention, g.moves, v, given)
+
     return bootstrap_group(
         seed=scenario.seed, group_index=gi, n_boot=scenario.analysis.bootstrap,
         columns=columns, daily_tvv=daily_tvv, grid=grid,
         average_capacity_g=g.average_capacity_g,
-        paths=lambda v, convention=convention: ctx.path(convention, v),
-        aggregate_daily=lambda v, curve: ctx.method_daily(g, v, curve, shares),
+        paths=lambda v: ctx.path(convention, mine(v)),
+        aggregate_daily=lambda v, curve, venting_share: ctx.method_daily(
+            g, mine(v), curve, shares, weighting(convention, g.moves, venting_share)),
         timeline=timeline, main_fit=main_fit.hyperbola, fit_points=scenario.analysis.fit_curve,
         published=published, published_capacity_g=published_cap, c=fixed_c(published))
 
@@ -333,26 +402,41 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
     parked_share = tot.parked_share
     out.hourly.append(_hourly_rows("per-vehicle", g.name, timeline, per_vehicle, parked_share))
 
-    # The average vehicle of the aggregate method: its X path does not depend on the curve.
+    # The average vehicle of the aggregate method under each convention
+    # (aggregate/conventions.py): its X path does not depend on the curve.
     avg = average_vehicle(g, tot)
     k_bar = avg.average_capacity_g
-    paths = {c: ctx.path(c, avg) for c in conventions(scenario)}
+    given = given_attributes(g)
+    vehicles = {c: convention_vehicle(c, g.moves, avg, given) for c in conventions(scenario)}
+    weights = {c: weighting(c, g.moves, tot.venting_share) for c in vehicles}
+    out.average_vehicles = [average_vehicle_row(g, c, v, weights[c])
+                            for c, v in vehicles.items()]
+    paths = {c: ctx.path(c, v) for c, v in vehicles.items()}
     # Per-vehicle activity: one average vehicle per soak, weighted by the fleet's shares.
     shares = tot.soak_shares()
-    soaks = ctx.soak_paths(avg, shares, paths)
+    soaks = ctx.soak_paths(vehicles, shares, g.name)
     published_name = g.published_curve or scenario.aggregate.published_curve
     published = PUBLISHED_CURVES[published_name] if published_name else None
     published_cap = g.published_capacity_g or scenario.aggregate.published_capacity_g
     published_paths, published_soaks = {}, {}
     if published is not None:
-        vehicle = dataclasses.replace(avg, average_capacity_g=published_cap or k_bar)
-        published_paths = {c: ctx.path(c, vehicle) for c in paths}
-        published_soaks = ctx.soak_paths(vehicle, shares, paths)
+        on_published = dataclasses.replace(avg, average_capacity_g=published_cap or k_bar)
+        published_vehicles = {c: convention_vehicle(c, g.moves, on_published, given)
+                              for c in vehicles}
+        published_paths = {c: ctx.path(c, v) for c, v in published_vehicles.items()}
+        published_soaks = ctx.soak_paths(published_vehicles, shares, g.name)
 
     # Curves of the group (report IV.a and VI) on the grid and on every aggregate X path.
     grid = curve_grid(tot.max_effective_capacity_g, scenario.analysis.curve_max_tvg_g,
                       scenario.analysis.curve_points)
+    # MOVES' algorithm walked by fleetsim's unscaled vehicle, for the split of the gap.
+    unscaled = {}
+    if "moves" in vehicles and vehicles["moves"] is not avg:
+        unscaled = {"path": ctx.path("moves", avg),
+                    "soaks": ctx.soak_paths({"moves": avg}, shares, g.name).get("moves")}
     every_path = [*paths.values(), *(p for c in soaks.values() for p in c.values())]
+    if unscaled:
+        every_path += [unscaled["path"], *(unscaled["soaks"] or {}).values()]
     points = np.concatenate([grid, *(p[k] for p in every_path
                                      for k in ("x_start_g", "load_g"))])
     at_points = group_curves(ctx.curve_batches(g.name), points, k_bar)
@@ -389,7 +473,9 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
             "tvv_p95_g": band[1] if band is not None else np.nan}))
 
     _method_rows(ctx, g, paths, soaks, published_paths, published_soaks, shares, tabulated,
-                 main_fit, published, parked_share, out)
+                 main_fit, published, parked_share, weights, out)
+    out.split = _split_parts(ctx, g, tot, unscaled, paths, soaks, shares,
+                             tabulated["weighted"], weights)
     out.coeffs = coeffs_row(
         g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,
         average_canister_capacity_g=k_bar, tank_gal=tot.mean("tank_gal"),
@@ -399,6 +485,32 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
     tvv = float(per_vehicle["tvv_g"].sum())
     out.summary = {"group": g.name, "vehicles": tot.n_vehicles, "tvg_g": tvg, "tvv_g": tvv,
                    "vented_share": tvv / tvg if tvg > 0 else np.nan}
+    return out
+
+
+def _split_parts(ctx: _Context, g, tot, unscaled, paths, soaks, shares, curve,
+                 weights) -> dict[str, np.ndarray]:
+    """Two parts of the gap between every vehicle and MOVES, per day [g/veh]: what leakers
+    vent beyond k·TVG (``leak_canister_tvv_g``: fleetsim's leakers load the rest into their
+    canisters; MOVES' blend does not), and what MOVES' scaling of a model year's average
+    vehicle makes (``moves_scaling_tvv_g``: the aggregate under MOVES' convention less MOVES'
+    algorithm walked by fleetsim's unscaled vehicle, weighted once)."""
+    n_days = ctx.timeline.n_days
+    out = {"leak_canister_tvv_g": tot.leak_canister_tvv(n_days),
+           "moves_scaling_tvv_g": np.full(n_days, np.nan)}
+    if "moves" not in paths:
+        return out
+    if not unscaled:  # not a MOVES model year: nothing is scaled
+        out["moves_scaling_tvv_g"] = np.zeros(n_days)
+        return out
+    own = ctx.method_hourly(g, None, curve, shares, "moves",
+                            weighting("fleetsim", g.moves, tot.venting_share),
+                            path=unscaled["path"], soaks=unscaled["soaks"])
+    theirs = ctx.method_hourly(g, None, curve, shares, "moves", weights["moves"],
+                               path=paths["moves"], soaks=soaks.get("moves"))
+    day = ctx.timeline.step_day
+    out["moves_scaling_tvv_g"] = np.bincount(day, weights=theirs["tvv_g"] - own["tvv_g"],
+                                             minlength=n_days)
     return out
 
 
@@ -428,7 +540,8 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
         return kept if kept is not None else group_batches(files("vehicles"), group,
                                                            CURVE_COLUMNS)
 
-    ctx = _Context(scenario, timeline, files, curve_batches)
+    ctx = _Context(scenario, timeline, files, curve_batches, spin_up_timeline(scenario),
+                   {g.name: tot.spin_up_soak_shares() for g, tot in zip(scenario.groups, totals)})
     parts = [analyse_group(ctx, gi, g, tot)
              for gi, (g, tot) in enumerate(zip(scenario.groups, totals))]
     bands = {g.name: p.bands for g, p in zip(scenario.groups, parts) if p.bands is not None}
@@ -439,6 +552,10 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
     comparison = compare(fleet_hourly, bands)
     comparison["drove_share"] = [drove[g][d - 1] if drove.get(g) is not None else np.nan
                                  for g, d in zip(comparison["group"], comparison["day"])]
+    split = {g.name: p.split for g, p in zip(scenario.groups, parts)}
+    for col in SPLIT_COLUMNS:
+        comparison[col] = [split[g][col][d - 1] if g in split else np.nan
+                           for g, d in zip(comparison["group"], comparison["day"])]
     comparison = roll_up(comparison, combined, combined_bands(combined, bands))
     if WHOLE_FLEET in combined:
         fleet_hourly = pd.concat([fleet_hourly, whole_fleet_hourly(fleet_hourly,
@@ -464,8 +581,12 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
         fits=fits, comparison=comparison, coeffs=[p.coeffs for p in parts],
         moves_coeffs=moves_coeffs,
         summary=summary.merge(totals_by_group.reset_index(), on="group", how="left"),
-        totals=inventory_totals(comparison, scenario, combined))
+        totals=inventory_totals(comparison, scenario, combined),
+        average_vehicles=pd.DataFrame([r for p in parts for r in p.average_vehicles]))
 
+
+#: The comparison's columns that split the gap between every vehicle and MOVES.
+SPLIT_COLUMNS = ("leak_canister_tvv_g", "moves_scaling_tvv_g")
 
 #: comparison column -> totals column (per vehicle per day [g] -> the population's [kg/day]).
 TOTAL_COLUMNS = {"per_vehicle_tvv_g": "per_vehicle_tvv_kg", "aggregate_tvv_g": "aggregate_tvv_kg",

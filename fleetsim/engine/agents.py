@@ -222,7 +222,7 @@ def hour_clock(env: simpy.Environment, timeline: Timeline) -> list[simpy.Event]:
 
 
 def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
-              initial_load_g: float, trace_vehicles: int = 0,
+              initial_load_g: float | np.ndarray, trace_vehicles: int = 0,
               on_hour: HourCallback | None = None,
               events: StepEvents | None = None) -> ChunkResult:
     """Simulate one chunk with one SimPy process per vehicle; same contract as vectorized."""
@@ -232,7 +232,8 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     env = simpy.Environment()
     purges = events.purges_by_vehicle() if events is not None else [None] * n
     hours = Hours(chunk, timeline, pressure_inhg)
-    agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, initial_load_g,
+    initial = np.broadcast_to(np.asarray(initial_load_g, dtype=float), (n,))
+    agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, float(initial[i]),
                            events, purges[i], hours) for i in range(n)]
     strikes = hour_clock(env, timeline)
     for agent in agents:
@@ -254,7 +255,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     # Days on which nothing happened (inside a long drive) keep the previous day's load.
     for agent in agents:
         column = res.daily["load_end_g"][:, agent.i]
-        forward_fill_days(column, agent.written, initial_load_g)
+        forward_fill_days(column, agent.written, float(initial[agent.i]))
     for name in HOURLY_FIELDS:
         block_sums(chunk.weight * hourly[name], out=res.hourly[name])
     parked = events.parked if events is not None else np.ones((n_steps, n))

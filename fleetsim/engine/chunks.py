@@ -5,12 +5,14 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
+
 from fleetsim import activity
 from fleetsim.activity import StepEvents
 from fleetsim.config import Scenario
 from fleetsim.engine import agents, vectorized
 from fleetsim.engine.results import ChunkResult
-from fleetsim.engine.timeline import Timeline
+from fleetsim.engine.timeline import Timeline, spin_up_timeline
 from fleetsim.fleet import FleetChunk, FleetPlan
 
 STEPPERS = {"vectorized": vectorized.run_chunk, "agents": agents.run_chunk}
@@ -50,11 +52,29 @@ def prepared_chunks(scenario: Scenario, plan: FleetPlan, timeline: Timeline, chu
 
 def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine: str,
                on_hour=None, events: StepEvents | None = None) -> ChunkResult:
-    """Run one chunk of vehicles through the chosen stepper."""
+    """Run one chunk of vehicles through the chosen stepper (after its spin-up days, where
+    the activity has them: each vehicle then starts day 1 with its own load)."""
+    initial = np.full(len(chunk), scenario.canister.initial_load_g)
+    if events is not None and events.spin_up is not None:
+        initial = spin_up_loads(scenario, chunk, engine, events.spin_up)
+    chunk.initial_load_g = initial  # vehicles.parquet records it
+    return _step(scenario, chunk, timeline, engine, initial, on_hour, events,
+                 scenario.output.trace_vehicles)
+
+
+def spin_up_loads(scenario: Scenario, chunk: FleetChunk, engine: str,
+                  spin_up: StepEvents) -> np.ndarray:
+    """Each vehicle's canister load [g] at the end of its spin-up days (not reported)."""
+    res = _step(scenario, chunk, spin_up_timeline(scenario), engine,
+                scenario.canister.initial_load_g, None, spin_up, 0)
+    return res.daily["load_end_g"][-1].copy()
+
+
+def _step(scenario, chunk, timeline, engine, initial_load_g, on_hour, events, trace_vehicles):
     # A chunk whose vehicles all stay parked runs the parked path: the same numbers, exactly.
     return STEPPERS[engine](chunk, timeline, pressure_inhg=scenario.environment.pressure_inhg,
-                            initial_load_g=scenario.canister.initial_load_g,
-                            trace_vehicles=scenario.output.trace_vehicles, on_hour=on_hour,
+                            initial_load_g=initial_load_g, trace_vehicles=trace_vehicles,
+                            on_hour=on_hour,
                             events=None if events is None or events.trivial else events)
 
 

@@ -95,7 +95,8 @@ def trace_count(chunk_start: int, n: int, trace_vehicles: int) -> int:
     return max(0, min(n, trace_vehicles - chunk_start))
 
 
-def forward_fill_days(load_end: np.ndarray, written: np.ndarray, initial_load_g: float) -> None:
+def forward_fill_days(load_end: np.ndarray, written: np.ndarray,
+                      initial_load_g: float | np.ndarray) -> None:
     """Days on which nothing happened keep the load of the day before (in place)."""
     last = None
     for d in range(load_end.shape[0]):

@@ -14,9 +14,13 @@ import numpy as np
 from fleetsim.engine.results import HOURLY_FIELDS, ChunkResult, block_sums
 from fleetsim.fleet import FleetChunk
 
-#: Vehicle attributes whose weighted means the aggregate method and the MOVES export need.
+#: Vehicle attributes whose weighted means the aggregate method and the MOVES export need:
+#: means over the vehicles that burn the scenario's fuel (MODEL.md §8: the average vehicle is
+#: a gasoline one), where the attribute is known.
 MEAN_COLUMNS = ("tank_gal", "fill_fraction", "headspace_gal", "canister_g", "rvp_psi",
                 "ethanol_pct", "backpurge_fraction", "leaking")
+#: The weighted share of a group's vehicles that burn the scenario's fuel (``mean("vents")``).
+VENTING_SHARE = "vents"
 
 
 @dataclass
@@ -33,15 +37,20 @@ class ChunkSummary:
     soak_table: np.ndarray | None = None  # activity: StepEvents.soak_table (exact integers)
     drove: np.ndarray | None = None  # activity: weight of vehicles with a trip, per day (2^-50)
     soak_total: float = 0.0  # activity: Σ of the chunk's weights in the tables' units
+    #: (sums, known) of MEAN_COLUMNS over every vehicle, where some do not burn the fuel
+    every: dict = field(default_factory=dict)
+    leak_excess: np.ndarray | None = None  # (n_days, n_blocks) w·(leakers' TVV − k·TVG)
+    spin_soak_table: np.ndarray | None = None  # the spin-up days' soak_table (activity)
 
 
 def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
     w = chunk.weight
     sums, known = {}, {}
     all_known = None  # block sums of w, shared by the columns known for every vehicle
+    vents = chunk.vents
     for col in MEAN_COLUMNS:
         values = getattr(chunk, col)
-        ok = np.isfinite(values)
+        ok = np.isfinite(values) & vents
         if ok.all():  # the usual case: the same sums without masking
             if all_known is None:
                 all_known = block_sums(w)
@@ -49,6 +58,22 @@ def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
         else:
             sums[col] = block_sums(np.where(ok, w * values, 0.0))
             known[col] = block_sums(np.where(ok, w, 0.0))
+    every = {}  # the same over every vehicle, for a group none of whose vehicles vents
+    if not vents.all():
+        for col in MEAN_COLUMNS:
+            values = getattr(chunk, col)
+            ok = np.isfinite(values)
+            every[col] = (block_sums(np.where(ok, w * values, 0.0)),
+                          block_sums(np.where(ok, w, 0.0)))
+    leak_excess = None
+    if chunk.leak_share is not None and (chunk.leak_share > 0).any():
+        # What a leaker vents beyond k·TVG: the breakthrough of the (1 − k)·TVG its canister
+        # takes in fleetsim's model and not in MOVES' blend (MODEL.md §8, Leakers).
+        leaks = chunk.leak_share
+        excess = np.where(leaks > 0, res.daily["tvv_g"] - leaks * res.daily["tvg_g"], 0.0)
+        leak_excess = np.stack([block_sums(w * day) for day in excess])
+    sums[VENTING_SHARE] = block_sums(np.where(vents, w, 0.0))
+    known[VENTING_SHARE] = all_known if all_known is not None else block_sums(w)
     n_trace = res.traces["load_g"].shape[0]
     traces = {**res.traces, "vehicle_id": chunk.vehicle_id[:n_trace], "weight": w[:n_trace],
               "capacity_fraction": chunk.capacity_fraction[:n_trace],
@@ -57,7 +82,10 @@ def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
                         known, float(chunk.effective_capacity_g.max()), traces,
                         events.soak_table if events is not None else None,
                         events.drove_weight if events is not None else None,
-                        events.soak_total if events is not None else 0.0)
+                        events.soak_total if events is not None else 0.0, every,
+                        leak_excess,
+                        events.spin_up.soak_table if events is not None
+                        and events.spin_up is not None else None)
 
 
 @dataclass
@@ -90,9 +118,28 @@ class GroupTotals:
         return {f: self._blocks(lambda p, f=f: p.hourly[f]).sum(axis=1) for f in HOURLY_FIELDS}
 
     def mean(self, col: str) -> float:
-        """Weighted mean of a vehicle attribute over the vehicles where it is known."""
+        """Weighted mean of a vehicle attribute over the vehicles that burn the scenario's
+        fuel where it is known (over every vehicle for a group none of whose vehicles does);
+        ``mean(VENTING_SHARE)`` is the weighted share of those vehicles."""
         w = float(self._blocks(lambda p: p.known[col]).sum())
+        if w <= 0 and col != VENTING_SHARE and any(p.every for p in self.parts):
+            w = float(self._blocks(lambda p: p.every[col][1] if p.every else p.known[col]).sum())
+            total = self._blocks(lambda p: p.every[col][0] if p.every else p.sums[col]).sum()
+            return float(total) / w if w > 0 else float("nan")
         return float(self._blocks(lambda p: p.sums[col]).sum()) / w if w > 0 else float("nan")
+
+    def leak_canister_tvv(self, n_days: int) -> np.ndarray:
+        """Per day, the weighted mean per vehicle of what leakers vent beyond k·TVG [g]."""
+        parts = [p for p in self._ordered() if p.leak_excess is not None]
+        if not parts:
+            return np.zeros(n_days)
+        return np.concatenate([p.leak_excess for p in parts], axis=1).sum(axis=1) \
+            / self.weight_sum
+
+    @property
+    def venting_share(self) -> float:
+        """Weighted share of the group's vehicles that burn the scenario's fuel (MODEL.md §8)."""
+        return self.mean(VENTING_SHARE)
 
     @property
     def parked_share(self) -> np.ndarray:
@@ -106,6 +153,13 @@ class GroupTotals:
         if not tables:
             return None
         # Over the group's total in the same units, so a fleet parked throughout has share 1.
+        return np.sum(tables, axis=0) / sum(p.soak_total for p in self.parts)
+
+    def spin_up_soak_shares(self) -> np.ndarray | None:
+        """:meth:`soak_shares` of the spin-up days before day 1 (None without them)."""
+        tables = [p.spin_soak_table for p in self.parts if p.spin_soak_table is not None]
+        if not tables:
+            return None
         return np.sum(tables, axis=0) / sum(p.soak_total for p in self.parts)
 
     def drove_share(self) -> np.ndarray | None:

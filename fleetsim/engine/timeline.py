@@ -14,11 +14,12 @@ or not a vehicle is parked in it) or the scenario's fixed reference (rule ``drop
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from fleetsim.config import Scenario
+from fleetsim.config import Event, Scenario
 from fleetsim.physics import canister, tank_temperature
 
 
@@ -60,6 +61,12 @@ class Timeline:
         return self.tank_f[self.step_hour]
 
     @property
+    def moves_hour_id(self) -> np.ndarray:
+        """MOVES' hourID (1..24) of each park step (t − 1, t]: ``(t − 1) mod 24 + 1``, the hour
+        from h − 1 to h o'clock of its day (MODEL.md §8, MOVES' clock)."""
+        return ((self.step_hour - 1) % 24 + 1).astype(np.int32)
+
+    @property
     def day_last_step(self) -> np.ndarray:
         """True at the last park step of each day."""
         nxt = np.append(self.step_day[1:], -1)
@@ -77,8 +84,8 @@ def build_timeline(scenario: Scenario) -> Timeline:
     n_days = max(1, -(-n_clock // 24))
     # The clock is laid over whole days, so the last day's D_d sees the day's whole profile;
     # the cold-soak model looks only backwards, so the extra hours change no earlier value.
-    # One day more than the run: MOVES' convention maps the last step (clock hour 24·n) to the
-    # next day's hourID 1.
+    # One day more than the run: MOVES' per-day tank temperatures of the last day run on into
+    # the next day's hourID 1 (aggregate/moves.day_profiles).
     ambient_days = profile[np.arange(24 * (n_days + 1) + 1) % len(profile)]
     if scenario.environment.tank_temperature == "moves-cold-soak":
         tank_days = tank_temperature.moves_cold_soak(ambient_days)
@@ -110,6 +117,23 @@ def build_timeline(scenario: Scenario) -> Timeline:
                     backpurge_rule=rule, day_drop_f=day_drop, ambient_days_f=ambient_days,
                     tank_days_f=tank_days, tank_model=scenario.environment.tank_temperature,
                     humidity_pct=_repeat(scenario.environment.relative_humidity_pct, n_clock))
+
+
+def spin_up_timeline(scenario: Scenario) -> Timeline | None:
+    """The clock of ``[activity] spin_up_days`` (MODEL.md §8): that many whole days of one park
+    on the first day's profile, ending where the run's clock starts (instant 0 of the run is
+    the spin-up's last instant). None without a spin-up."""
+    activity = scenario.activity
+    days = activity.spin_up_days if activity is not None else 0
+    if not days:
+        return None
+    env = scenario.environment
+    first_day = dataclasses.replace(
+        env, ambient_f=tuple(env.ambient_f[:24]),
+        relative_humidity_pct=(tuple(env.relative_humidity_pct[:24])
+                               if env.relative_humidity_pct is not None else None))
+    return build_timeline(dataclasses.replace(scenario, environment=first_day,
+                                              events=(Event("park", 24 * days),)))
 
 
 def _repeat(profile, n_clock: int) -> np.ndarray | None:

@@ -51,14 +51,21 @@ def unit_tvg_by_fuel(chunk: FleetChunk, timeline: Timeline, pressure_inhg: float
         Row of ``per_gal`` for each vehicle.
     """
     fuels, fuel_index = distinct_rows(chunk.rvp_psi, chunk.ethanol_pct)
-    per_gal = tank_vapor_generated(fuels[:, :1], timeline.t_prev_f[None, :],
-                                   timeline.t_now_f[None, :], ethanol_pct=fuels[:, 1:],
-                                   pressure_inhg=pressure_inhg)
-    return np.atleast_2d(per_gal), fuel_index.ravel()
+    per_gal = np.atleast_2d(tank_vapor_generated(
+        fuels[:, :1], timeline.t_prev_f[None, :], timeline.t_now_f[None, :],
+        ethanol_pct=fuels[:, 1:], pressure_inhg=pressure_inhg))
+    fuel_index = fuel_index.ravel()
+    vents = chunk.vents
+    if not vents.all():
+        # Diesel and electric vehicles (MODEL.md §8): a "fuel" of their own that generates
+        # nothing, so both steppers give them 0 g without a branch of their own.
+        per_gal = np.vstack([per_gal, np.zeros((1, per_gal.shape[1]))])
+        fuel_index = np.where(vents, fuel_index, len(fuels))
+    return per_gal, fuel_index
 
 
 def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
-              initial_load_g: float, trace_vehicles: int = 0,
+              initial_load_g: float | np.ndarray, trace_vehicles: int = 0,
               on_hour: HourCallback | None = None,
               events: StepEvents | None = None) -> ChunkResult:
     """Simulate one chunk of vehicles through the timeline; see :class:`ChunkResult`.
@@ -83,7 +90,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
     day, day_end = timeline.step_day, timeline.day_last_step
 
-    load = np.full(n, initial_load_g)
+    load = np.array(np.broadcast_to(np.asarray(initial_load_g, dtype=float), (n,)))
     masked = events is not None
     # None when nothing leaks: the kernels are then compiled without the leak arithmetic.
     leak = chunk.leak_share if chunk.leak_share is not None and chunk.leak_share.any() else None

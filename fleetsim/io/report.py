@@ -16,14 +16,15 @@ def write_traces(writer: RunWriter, traces) -> None:
 
 
 def write_report(writer: RunWriter, report) -> None:
-    """fleet_hourly, curves, fits, comparison, cumtvvcoeffs.csv and, for runs with MOVES
-    fleets, cumtvvcoeffs_moves.csv."""
+    """fleet_hourly, curves, fits, comparison, average_vehicles, cumtvvcoeffs.csv and, for runs
+    with MOVES fleets, cumtvvcoeffs_moves.csv."""
     writer.write("fleet_hourly", report.fleet_hourly)
     writer.write("curves", report.curves)
     writer.write("fits", report.fits)
     writer.write("comparison", report.comparison)
     if report.totals is not None:
         writer.write("totals", report.totals)
+    writer.write("average_vehicles", report.average_vehicles)
     moves_export.write_csv(writer.path(moves_export.FILE_NAME), report.coeffs)
     if report.moves_coeffs is not None:
         moves_export.write_moves_csv(writer.path(moves_export.MOVES_FILE_NAME),

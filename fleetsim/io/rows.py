@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 
 from fleetsim import activity as activity_mod
 from fleetsim.activity import StepEvents
@@ -14,6 +15,7 @@ from fleetsim.engine.timeline import Timeline
 from fleetsim.fleet import FleetChunk
 from fleetsim.io.schema import constant_text
 from fleetsim.io.writer import RunWriter, write_part
+from fleetsim.moves.fleet import FUEL_TYPES
 
 _VEHICLE_COLUMNS = ("weight", "tank_gal", "fill_fraction", "headspace_gal", "canister_g",
                     "capacity_fraction", "rvp_psi", "ethanol_pct", "backpurge_fraction")
@@ -46,18 +48,31 @@ class HourlyVehicleSink:
             "group": constant_text(self.chunk.group, n * len(ks)),
             "hour": np.repeat(self.timeline.step_hour[ks], n).astype(np.int32),
             "day": np.repeat(self.timeline.step_day[ks] + 1, n).astype(np.int32),
+            "moves_hour_id": np.repeat(self.timeline.moves_hour_id[ks], n),
             "tvg_g": cols[0], "tvv_g": cols[1], "backpurge_g": cols[2], "load_g": cols[3],
         })
         self.buffer, self.rows = [], 0
 
 
 def moves_columns(chunk: FleetChunk, moves) -> dict:
-    """model_year, age, leaking and tvv_equation of a MOVES fleet's vehicles (else empty)."""
+    """model_year, age, leaking, tvv_equation and fuel_type of a MOVES fleet's vehicles (else
+    empty, and gasoline)."""
     n = len(chunk)
     return {"model_year": np.full(n, moves.model_year if moves else -1, dtype=np.int32),
             "age": np.full(n, moves.age if moves else -1, dtype=np.int32),
             "leaking": chunk.leaks > 0,
-            "tvv_equation": constant_text(moves.tvv_equation if moves else "", n)}
+            "tvv_equation": constant_text(moves.tvv_equation if moves else "", n),
+            "fuel_type": fuel_type_column(chunk)}
+
+
+def fuel_type_column(chunk: FleetChunk) -> pa.Array:
+    """Each vehicle's fuel type by name, laid out from its MOVES fuelTypeID (no n objects)."""
+    if chunk.fuel_type_id is None:
+        return constant_text(FUEL_TYPES[1], len(chunk))
+    codes = sorted(FUEL_TYPES)
+    index = np.searchsorted(codes, chunk.fuel_type_id).astype(np.int32)
+    return pa.DictionaryArray.from_arrays(
+        pa.array(index), pa.array([FUEL_TYPES[c] for c in codes])).cast(pa.string())
 
 
 def chunk_tables(chunk: FleetChunk, res: ChunkResult, n_days: int,
@@ -73,6 +88,8 @@ def vehicle_rows(chunk: FleetChunk, activity: str = "fleet-events", moves=None) 
     return {"vehicle_id": chunk.vehicle_id, "group": constant_text(chunk.group, n),
             **{c: getattr(chunk, c) for c in _VEHICLE_COLUMNS},
             "effective_capacity_g": chunk.effective_capacity_g,
+            "initial_load_g": (chunk.initial_load_g if chunk.initial_load_g is not None
+                               else np.full(n, np.nan)),
             "activity": constant_text(activity, n),
             **moves_columns(chunk, moves)}
 

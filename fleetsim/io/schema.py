@@ -24,6 +24,9 @@ _VEHICLE_KEYS = [
 ]
 _DAY = ("day", I32, "day", "day of the run, from 1; day d covers clock hours 24(d-1)+1 .. 24d")
 _HOUR = ("hour", I32, "h", "global clock hour at the end of the park step (from 1)")
+_HOUR_ID = ("moves_hour_id", I32, "-", "MOVES' hourID of the step, ((hour − 1) mod 24) + 1: the "
+                                       "hour from hourID − 1 to hourID o'clock of its day "
+                                       "(MODEL.md §8)")
 
 TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
     "vehicles": _VEHICLE_KEYS + [
@@ -34,6 +37,10 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("canister_g", F64, "g", "theoretical canister capacity K (butane working capacity)"),
         ("capacity_fraction", F64, "-", "real-world fraction f of K; K_eff = f·K"),
         ("effective_capacity_g", F64, "g", "f·K, where breakthrough starts"),
+        ("initial_load_g", F64, "g", "canister load at the start of day 1: canister."
+                                     "initial_load_g, or what the vehicle's [activity] "
+                                     "spin_up_days left (mass balance: Σ TVG + initial = "
+                                     "Σ TVV + backpurge + drive purge + final load)"),
         ("rvp_psi", F64, "psi", "fuel Reid vapor pressure"),
         ("ethanol_pct", F64, "%", "fuel ethanol content by volume"),
         ("backpurge_fraction", F64, "-", "load share backpurged by a full diurnal cooling leg"),
@@ -46,6 +53,10 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
                                      "leakFraction)"),
         ("tvv_equation", STR, "-", "moves_fleet: its MOVES TVV equation label, T0…T5 (empty "
                                    "otherwise)"),
+        ("fuel_type", STR, "-", "gasoline, diesel, e85 (flex-fuel: burns the scenario's fuel) "
+                                "or electric; a moves_fleet vehicle draws it from "
+                                "sampleVehiclePopulation, every other vehicle is gasoline. "
+                                "Diesel and electric vehicles generate and vent 0 g"),
     ],
     "vehicle_daily": _VEHICLE_KEYS + [
         _DAY,
@@ -59,7 +70,7 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
                                   "counts on its start day)"),
     ],
     "vehicle_hourly": _VEHICLE_KEYS + [
-        _HOUR, _DAY,
+        _HOUR, _DAY, _HOUR_ID,
         ("tvg_g", F64, "g", "tank vapor generated in the hour"),
         ("tvv_g", F64, "g", "tank vapor vented in the hour"),
         ("backpurge_g", F64, "g", "vapor backpurged in the hour"),
@@ -67,7 +78,7 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
                             "after the hour"),
     ],
     "traces": _VEHICLE_KEYS + [
-        _HOUR, _DAY,
+        _HOUR, _DAY, _HOUR_ID,
         ("tvg_g", F64, "g", "tank vapor generated in the hour (traced sample of the group)"),
         ("tvv_g", F64, "g", "tank vapor vented in the hour"),
         ("load_g", F64, "g", "canister load after the hour"),
@@ -81,9 +92,11 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
                              "aggregate-published-fleetsim are the same under fleetsim's "
                              "convention"),
         ("group", STR, "-", "fleet group name"),
-        _HOUR, _DAY,
+        _HOUR, _DAY, _HOUR_ID,
         ("ambient_f", F64, "°F", "ambient temperature at the end of the hour"),
-        ("tank_f", F64, "°F", "tank temperature at the end of the hour"),
+        ("tank_f", F64, "°F", "tank temperature at the end of the hour: the clock's, or for "
+                              "the aggregate rows under MOVES' convention MOVES' own (each "
+                              "day's profile started afresh at hourID 1)"),
         ("tvg_g", F64, "g", "weighted mean per vehicle: tank vapor generated in the hour"),
         ("tvv_g", F64, "g", "weighted mean per vehicle: tank vapor vented in the hour"),
         ("backpurge_g", F64, "g", "weighted mean per vehicle: vapor backpurged in the hour "
@@ -159,6 +172,25 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("aggregate_published_tvv_kg", F64, "kg/day", "the aggregate method on the published "
                                                       "curve (NaN without one)"),
     ],
+    "average_vehicles": [
+        ("group", STR, "-", "fleet group name"),
+        ("model_year", I32, "-", "the MOVES model year the group is (-1 otherwise)"),
+        ("convention", STR, "-", "fleetsim (means over the vehicles that burn the fuel, "
+                                 "unscaled) or moves (MOVES' stmyTVVCoeffs: every value of a "
+                                 "MOVES model year scaled by gasoline's share)"),
+        ("tank_gal", F64, "gal", "tank size (NaN where only headspace is known)"),
+        ("fill_fraction", F64, "-", "tank fill fraction"),
+        ("headspace_gal", F64, "gal", "headspace the method's TVG is computed with (moves: the "
+                                      "scaled tank × (1 − the scaled fill))"),
+        ("canister_g", F64, "g", "average canister capacity K̄ the method caps X at"),
+        ("backpurge_fraction", F64, "-", "backpurge fraction of a full cooling leg"),
+        ("leak_fraction", F64, "-", "share lf of MOVES' leak blend (0 for groups that are not "
+                                    "MOVES model years)"),
+        ("gasoline_share", F64, "-", "share of the group the vented mass is weighted by: "
+                                     "fleetsim, the weighted share of its vehicles that burn "
+                                     "the fuel (gasoline and E85); moves, MOVES' share of fuel "
+                                     "type 1 (sampleVehiclePopulation)"),
+    ],
     "comparison": [
         ("group", STR, "-", "fleet group name"),
         _DAY,
@@ -177,6 +209,16 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("fit_rel_diff", F64, "-", "(aggregate-fit − per-vehicle) / per-vehicle"),
         ("drove_share", F64, "-", "[activity]: weighted share of the group's vehicles with a "
                                   "trip that day (NaN with fleet-wide events)"),
+        ("leak_canister_tvv_g", F64, "g", "per-vehicle: what leakers vent beyond k·TVG, weighted "
+                                          "mean per vehicle (fleetsim's leaker loads (1 − k)·TVG "
+                                          "into its canister; MOVES' blend vents k·TVG and "
+                                          "nothing else); 0 without leakers"),
+        ("moves_scaling_tvv_g", F64, "g", "convention = 'moves': the aggregate less MOVES' "
+                                          "algorithm walked by fleetsim's unscaled average "
+                                          "vehicle, the part MOVES' scaling of a model year's "
+                                          "average vehicle by gasoline's share makes (0 for "
+                                          "groups that are not MOVES model years; NaN under "
+                                          "fleetsim's convention)"),
         *[(f"{stem}_tvv_{q}_g", F64, "g",
            f"{'5th' if q == 'p05' else '95th'} percentile of {stem} daily TVV over the "
            "[analysis] bootstrap resamples of vehicles (NaN without bootstrap)")
@@ -190,7 +232,8 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
 #: plainly: trying a dictionary on millions of distinct floats doubled the write time.
 DICTIONARY_COLUMNS = frozenset({"group", "day", "hour", "method", "source", "points", "kind",
                                 "curve_name", "status", "activity", "tvv_equation",
-                                "model_year", "age", "leaking"})
+                                "model_year", "age", "leaking", "fuel_type", "moves_hour_id",
+                                "convention"})
 
 
 def dictionary_columns(arrow_schema: pa.Schema) -> list[str]:

@@ -12,6 +12,11 @@ curve, with K̄ = averageCanisterCapacity. Any attribute the group gives overrid
 2004+) Table 4, enhanced / Tier 1 (T2–T5, 1996–2003) and pre-enhanced (T0) Table 5 (as the
 report's section VI does). A vehicle leaks with its key's leakFraction (a Bernoulli draw): a
 leaker loses the share k of its leak label of every warming hour's TVG straight to the air.
+
+Each vehicle draws its fuel type from sampleVehiclePopulation (stmyFraction of the source type
+and model year, summed by fuelTypeID; MODEL.md §8): gasoline and E85 flex-fuel vehicles burn
+the scenario's fuel; diesel and electric vehicles generate and vent no gasoline vapor (they
+stay in the fleet's per-vehicle means as vehicles with 0 g) and do not leak.
 """
 
 from __future__ import annotations
@@ -39,6 +44,11 @@ AGE_GROUPS = ((3, 0, 3), (405, 4, 5), (607, 6, 7), (809, 8, 9), (1014, 10, 14), 
               (2099, 20, 200))
 FLEET_KEY = 0xF1EE7  # spawn-key namespace of the model-year draws
 LEAK_KEY = 0x1EA4  # spawn-key namespace of the leak draws
+FUEL_KEY = 0xF0E1  # spawn-key namespace of the fuel-type draws
+#: MOVES' fuelTypeID -> fleetsim's name (vehicles.parquet ``fuel_type``).
+FUEL_TYPES = {1: "gasoline", 2: "diesel", 5: "e85", 9: "electric"}
+#: The fuel types that burn the scenario's gasoline blend and so generate vapor.
+VENTING_FUELS = (1, 5)
 
 
 def cum_tvv_coeffs() -> pd.DataFrame:
@@ -47,6 +57,32 @@ def cum_tvv_coeffs() -> pd.DataFrame:
 
 def age_distribution() -> pd.DataFrame:
     return moves_table("sourcetypeagedistribution.csv")
+
+
+def sample_vehicle_population() -> pd.DataFrame:
+    return moves_table("samplevehiclepopulation.csv")
+
+
+def fuel_shares(source_type: int, model_year: int) -> tuple[tuple[int, float], ...]:
+    """(fuelTypeID, share) of a source type's vehicles of one model year: stmyFraction summed
+    over engine technologies and regClasses, every fuel type of :data:`FUEL_TYPES`."""
+    p = sample_vehicle_population()
+    rows = p[(p.sourceTypeID == source_type) & (p.modelYearID == model_year)]
+    if rows.empty:
+        raise FleetsimInputError(f"moves_fleet: no sampleVehiclePopulation rows for source type "
+                                 f"{source_type}, model year {model_year}")
+    by_fuel = rows.groupby("fuelTypeID").stmyFraction.sum()
+    return tuple((f, float(by_fuel.get(f, 0.0))) for f in FUEL_TYPES)
+
+
+def gasoline_reg_class_fractions(source_type: int, model_year: int) -> dict[int, float]:
+    """regClassFraction of fuel type 1 by regClass (stmyFraction summed over engine
+    technologies), as MOVES' regClassFractionOfSTMY: they sum to gasoline's share, not 1."""
+    p = sample_vehicle_population()
+    rows = p[(p.sourceTypeID == source_type) & (p.modelYearID == model_year)
+             & (p.fuelTypeID == 1)]
+    return {int(r): float(f) for r, f in rows.groupby("regClassID").stmyFraction.sum().items()
+            if f > 0}
 
 
 def model_year_group_contains(group_id: int, model_year: int) -> bool:
@@ -60,20 +96,29 @@ def age_group_of(age: int) -> int:
     return next(g for g, lo, hi in AGE_GROUPS if lo <= age <= hi)
 
 
-def moves_key(source_type: int, year: int, age: int) -> MovesKey:
-    """The cumTVVCoeffs row of a source type's vehicles of one age in a calendar year."""
+def coeffs_row(reg: int, model_year: int, age_group: int) -> pd.Series:
+    """The cumTVVCoeffs row (polProcess 112) of a regClass, model year and age group."""
     table = cum_tvv_coeffs()
-    reg, my, ag = REG_CLASS[source_type], year - age, age_group_of(age)
-    rows = table[(table.regClassID == reg) & (table.ageGroupID == ag)
+    rows = table[(table.regClassID == reg) & (table.ageGroupID == age_group)
                  & (table.polProcessID == POL_PROCESS)]
-    rows = rows[[model_year_group_contains(int(g), my) for g in rows.modelYearGroupID]]
+    rows = rows[[model_year_group_contains(int(g), model_year) for g in rows.modelYearGroupID]]
     if rows.empty:
         raise FleetsimInputError(f"moves_fleet: no cumTVVCoeffs row for regClass {reg}, model "
-                                 f"year {my}, age group {ag}")
-    r = rows.iloc[0]
+                                 f"year {model_year}, age group {age_group}")
+    return rows.iloc[0]
+
+
+def moves_key(source_type: int, year: int, age: int) -> MovesKey:
+    """The cumTVVCoeffs row of a source type's vehicles of one age in a calendar year, with
+    the model year's fuel shares and MOVES' gasoline regClass terms."""
+    reg, my, ag = REG_CLASS[source_type], year - age, age_group_of(age)
+    r = coeffs_row(reg, my, ag)
+    gasoline = tuple((f, tuple(coeffs_row(rc, my, ag).items()))
+                     for rc, f in gasoline_reg_class_fractions(source_type, my).items())
     return MovesKey(source_type, year, my, age, reg, int(r.modelYearGroupID), ag,
                     str(r.tvvEquation), str(r.leakEquation), float(r.leakFraction),
-                    LEAK_SHARES[str(r.leakEquation)], tuple(r.items()))
+                    LEAK_SHARES[str(r.leakEquation)], tuple(r.items()),
+                    fuel_shares(source_type, my), gasoline)
 
 
 def model_year_counts(source_type: int, year: int, vehicles: int, seed: int, gi: int,
@@ -127,8 +172,19 @@ def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> 
             published_curve=group.published_curve or CURVES[k.tvv_equation],
             published_capacity_g=(group.published_capacity_g
                                   or float(k.value("averageCanisterCapacity"))),
-            moves=k, parent=group.name))
+            moves=dataclasses.replace(k, given=frozenset(given)), parent=group.name))
     return parts
+
+
+def fuel_draws(seed: int, gi: int, start: int, stop: int,
+               shares: tuple[tuple[int, float], ...]) -> np.ndarray:
+    """The fuelTypeID of vehicles ``start..stop`` of a model-year group (by block; a uniform
+    draw against the cumulative shares, in :data:`FUEL_TYPES` order)."""
+    ids = np.array([f for f, _ in shares], dtype=np.int8)
+    cum = np.cumsum([s for _, s in shares])
+    u = block_draws(seed, (FUEL_KEY, gi), start, stop, lambda rng, n: rng.random(n))
+    # u · total: shares that sum to 1 within rounding still cover every draw.
+    return ids[np.minimum(np.searchsorted(cum, u * cum[-1], side="right"), len(ids) - 1)]
 
 
 def leak_draws(seed: int, gi: int, start: int, stop: int, leak_fraction: float) -> np.ndarray:

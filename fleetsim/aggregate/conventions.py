@@ -1,0 +1,77 @@
+"""Which average vehicle each convention walks, and how its vented mass is weighted.
+
+MODEL.md §8 ("MOVES' average vehicle", "Fuel types"):
+
+* ``fleetsim``: the weighted means over the group's vehicles that burn the scenario's fuel
+  (gasoline and E85 flex-fuel; diesel and electric vehicles generate no vapor), unscaled; the
+  method's hourly TVG, TVV and backpurge are weighted by those vehicles' share of the group
+  once, so they are means per vehicle of the whole group as the per-vehicle method's are.
+* ``moves``, for a model year of a MOVES fleet: MOVES' stmyTVVCoeffs, Σ regClassFraction ×
+  cumTVVCoeffs value with the regClass fractions of fuel type 1 (they sum to gasoline's share
+  s, not to 1). So capacity, tank size, fill fraction, backpurge and leak fraction are each
+  scaled by s (the headspace is the scaled tank times one minus the scaled fill), and the
+  vented mass is then weighted by s once more. MOVES' own fuel type 5 (E85) row is a second
+  average vehicle, scaled by E85's share and weighted by it again: this convention leaves it
+  out, as its vented mass is of the order of the square of a share of a few per cent.
+  A value the group gives itself (``canister_g = …``) replaces MOVES' table value, scaled
+  by s the same way. Groups that are not MOVES model years keep fleetsim's vehicle.
+
+The leak blend ``(1 − lf)·V(X) + lf·k·TVG`` of a MOVES model year takes the convention's lf;
+under ``moves`` it is applied to the peak hour before the four tail hours take their share.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from fleetsim.aggregate.average import AverageVehicle
+from fleetsim.config import MovesKey
+
+#: The vehicle attributes MOVES averages, with their cumTVVCoeffs columns.
+MOVES_COLUMNS = {"tank_gal": "tankSize", "fill_fraction": "tankFillFraction",
+                 "backpurge_fraction": "backPurgeFactor"}
+
+
+@dataclass(frozen=True)
+class Weighting:
+    """How a convention turns its average vehicle's path into the group's means per vehicle:
+    flows × ``share``; MOVES' leak blend with ``leak_fraction`` and ``leak_share`` (k)."""
+
+    share: float
+    leak_fraction: float = 0.0
+    leak_share: float = 0.0
+
+    @property
+    def leak(self) -> tuple[float, float] | None:
+        return (self.leak_fraction, self.leak_share) if self.leak_fraction > 0 else None
+
+
+def convention_vehicle(convention: str, moves: MovesKey | None, vehicle: AverageVehicle,
+                       given: frozenset[str] = frozenset()) -> AverageVehicle:
+    """The average vehicle ``convention`` walks (module docstring). ``vehicle`` holds the
+    unscaled means over the vehicles that burn the fuel, its ``average_capacity_g`` the K̄ the
+    method uses; ``given`` names the attributes the group set itself."""
+    if convention != "moves" or moves is None:
+        return vehicle
+    s = moves.gasoline_share
+    values = {name: (s * getattr(vehicle, name) if name in given
+                     else moves.moves_average(column))
+              for name, column in MOVES_COLUMNS.items()}
+    if "headspace_gal" in given:  # no tank and fill of MOVES' to scale: the headspace itself
+        headspace = s * vehicle.headspace_gal
+    else:
+        headspace = values["tank_gal"] * (1.0 - values["fill_fraction"])
+    return dataclasses.replace(vehicle, headspace_gal=headspace,
+                               average_capacity_g=s * vehicle.average_capacity_g, **values)
+
+
+def weighting(convention: str, moves: MovesKey | None, venting_share: float) -> Weighting:
+    """The convention's :class:`Weighting` of a group whose vehicles that burn the fuel are
+    ``venting_share`` of its weight (module docstring)."""
+    if moves is None:
+        return Weighting(venting_share)
+    if convention == "moves":
+        return Weighting(moves.gasoline_share, moves.moves_average("leakFraction"),
+                         moves.leak_share)
+    return Weighting(venting_share, moves.leak_fraction, moves.leak_share)
