@@ -282,6 +282,8 @@ class StepEvents:
     drive_min: np.ndarray  # (n_days, n) minutes of the trips started on the day
     #: soak_table[k, k0]: weight (units of 2^-50 of the fleet) of the vehicles parked in step k
     #: whose soak began at step k0, after their last trip (k0 = 0: parked since the start).
+    #: With spin-up days, k0 counts the steps of spin-up and run together (24·S + the run's):
+    #: the soaks under way at the run's start begin in the spin-up.
     soak_table: np.ndarray
     soak_total: float = 0.0  # Σ of the chunk's weights in the table's units (exact)
     drove_weight: np.ndarray | None = None  # (n_days,) weight with a trip that day, same units
@@ -413,21 +415,41 @@ def chunk_events(scenario, trip_table: pd.DataFrame | None, chunk, timeline) -> 
     if activity is None:
         return None
     end = chunk.start + len(chunk)
-    spin_up = None
+    tau = activity.purge_time_constant_min
     if activity.source == "moves-sample":
         spin_trips, trips = moves_sample_trips(scenario.seed, chunk.group_index, chunk.start,
                                                end, timeline.n_days, activity.first_day,
                                                activity.spin_up_days)
-        if activity.spin_up_days:
-            days = activity.spin_up_days
-            spin_up = step_events(spin_trips, 24 * days, days,
-                                  activity.purge_time_constant_min, chunk.weight)
     else:
         trips = table_trips(trip_table, chunk.group_index, chunk.start, end)
-    events = step_events(trips, timeline.n_steps, timeline.n_days,
-                         activity.purge_time_constant_min, chunk.weight)
-    events.spin_up = spin_up
+    events = step_events(trips, timeline.n_steps, timeline.n_days, tau, chunk.weight)
+    days = activity.spin_up_days
+    if activity.source == "moves-sample" and days:
+        events.spin_up = step_events(spin_trips, 24 * days, days, tau, chunk.weight)
+        # The aggregate's soak starts on the clock of spin-up and run together (the soak since
+        # the run's start split by when each car last drove): the run's rows of that table.
+        both = step_events(join_trips(spin_trips, trips, 24.0 * days),
+                           24 * days + timeline.n_steps, days + timeline.n_days, tau,
+                           chunk.weight)
+        events.soak_table = both.soak_table[24 * days:]
     return events
+
+
+def join_trips(first: Trips, then: Trips, hour: float) -> Trips:
+    """Each vehicle's trips of ``first`` followed by those of ``then`` moved ``hour`` on."""
+    n = first.n_vehicles
+    vehicle = np.concatenate([np.repeat(np.arange(n), np.diff(first.offsets)),
+                              np.repeat(np.arange(n), np.diff(then.offsets))])
+    order = np.argsort(vehicle, kind="stable")  # vehicle by vehicle, first's trips first
+    counts = np.diff(first.offsets) + np.diff(then.offsets)
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+
+    def joined(a, b):
+        return np.concatenate([a, b])[order]
+
+    return Trips(offsets, joined(first.start_h, then.start_h + hour),
+                 joined(first.end_h, then.end_h + hour),
+                 joined(first.duration_min, then.duration_min))
 
 
 def describe(scenario) -> str:

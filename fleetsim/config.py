@@ -159,6 +159,9 @@ class Analysis:
     curve_points: int = 201
     fit_curve: str = "weighted"  # the curve whose fit drives aggregate-fit and the MOVES export
     bootstrap: int = 0  # resamples of vehicles for 5–95 % bands (analysis/bootstrap.py)
+    #: False: no hyperbola fits (no aggregate-fit method, no fits rows, no cumtvvcoeffs*.csv),
+    #: for runs that need only the daily comparison
+    fits: bool = True
 
 
 @dataclass(frozen=True)

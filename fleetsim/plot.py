@@ -301,29 +301,44 @@ def _read(run_dir: Path, name: str, reader=_read_parquet, **options) -> pd.DataF
 
 
 def plot_model_years(comparison: pd.DataFrame, path: Path) -> bool:
-    """Per model year of each MOVES fleet: every vehicle simulated against MOVES' own method on
-    MOVES' curves and the aggregate on the fitted curves (TVV per vehicle per day)."""
+    """Per model year of each MOVES fleet, the run's last day (a multiday soak's fullest):
+    every vehicle simulated against MOVES' own method on MOVES' curves and the aggregate on
+    the fitted curves (TVV per vehicle), with their 5–95 % bootstrap bands as error bars
+    where the run has them."""
     mine = comparison[comparison.group.str.contains("/MY", regex=False)]
     if mine.empty:
         return False
-    mean = mine.groupby("group", sort=False)[["per_vehicle_tvv_g", "aggregate_published_tvv_g",
-                                              "aggregate_fit_tvv_g"]].mean()
-    fleets = sorted({g.split("/MY")[0] for g in mean.index})
+    last = int(mine.day.max())
+    day = mine[mine.day == last].set_index("group")
+    fleets = sorted({g.split("/MY")[0] for g in day.index})
     fig, axes = plt.subplots(len(fleets), 1, figsize=(9.0, 3.6 * len(fleets)), squeeze=False)
+    series = (("per_vehicle", "o-", "tab:blue", "every vehicle simulated"),
+              ("aggregate_published", "s--", "0.3", "MOVES' method on MOVES' curves"),
+              ("aggregate_fit", "^:", "tab:red", "aggregate on fleetsim's fitted curves"))
     for ax, fleet in zip(axes[:, 0], fleets):
-        part = mean[[g.startswith(f"{fleet}/MY") for g in mean.index]]
-        years = [int(g.split("/MY")[1]) for g in part.index]
-        ax.plot(years, part.per_vehicle_tvv_g, "o-", color="tab:blue", ms=3,
-                label="every vehicle simulated")
-        ax.plot(years, part.aggregate_published_tvv_g, "s--", color="0.3", ms=3,
-                label="MOVES' method on MOVES' curves")
-        ax.plot(years, part.aggregate_fit_tvv_g, "^:", color="tab:red", ms=3,
-                label="aggregate on fleetsim's fitted curves")
-        ax.set_title(f"{fleet}: TVV by model year", loc="left")
+        part = day[[g.startswith(f"{fleet}/MY") for g in day.index]]
+        years = np.array([int(g.split("/MY")[1]) for g in part.index])
+        order = np.argsort(years)
+        banded = False
+        for stem, style, colour, label in series:
+            y = part[f"{stem}_tvv_g"].to_numpy()[order]
+            if not np.isfinite(y).any():
+                continue  # aggregate-fit with [analysis] fits = false
+            lo_col, hi_col = f"{stem}_tvv_p05_g", f"{stem}_tvv_p95_g"
+            if lo_col in part and part[lo_col].notna().any():
+                lo, hi = part[lo_col].to_numpy()[order], part[hi_col].to_numpy()[order]
+                ax.errorbar(years[order], y, yerr=[np.maximum(y - lo, 0), np.maximum(hi - y, 0)],
+                            fmt=style, color=colour, ms=3, capsize=2, lw=1, label=label)
+                banded = True
+            else:
+                ax.plot(years[order], y, style, color=colour, ms=3, label=label)
+        bands = ", bars: 5–95 % bootstrap bands" if banded else ""
+        ax.set_title(f"{fleet}: TVV by model year on day {last}{bands}", loc="left",
+                     fontsize=10)
         ax.set_xlabel("model year")
-        ax.set_ylabel("TVV per vehicle [g/day]")
+        ax.set_ylabel(f"TVV per vehicle on day {last} [g]")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=8)
     _save(fig, path)
     return True
 
@@ -355,21 +370,25 @@ def _fig_traces(t: dict, path: Path) -> bool:
 
 
 def _capacity(t: dict) -> dict:
-    coeffs = t["cumtvvcoeffs"]
-    return dict(zip(coeffs["group"], coeffs["averageCanisterCapacity"]))
+    """Each group's K̄ [g]: its average vehicle's under fleetsim's convention (the one the
+    normalized curve converts back with)."""
+    av = t["average_vehicles"]
+    own = av[av.convention == "fleetsim"]
+    return dict(zip(own["group"], own["canister_g"]))
 
 
 #: Every figure of a run: its file name (``figures/NAME.png``), the small tables it reads, and
 #: the function that draws it (False: nothing to draw for this run).
 FIGURES = {
-    "tvg_tvv_curves": (("curves", "fits", "cumtvvcoeffs"), _fig_curves),
-    "normalized_curves": (("curves", "traces", "cumtvvcoeffs"), _fig_normalized),
+    "tvg_tvv_curves": (("curves", "fits", "average_vehicles"), _fig_curves),
+    "normalized_curves": (("curves", "traces", "average_vehicles"), _fig_normalized),
     "daily_tvv_by_method": (("fleet_hourly", "comparison"), _fig_daily),
     "load_traces": (("traces",), _fig_traces),
     "model_years": (("comparison",), lambda t, path: plot_model_years(t["comparison"], path)),
 }
 _TABLE_FILES = {"curves": "curves.parquet", "fits": "fits.parquet",
-                "cumtvvcoeffs": "cumtvvcoeffs.csv", "fleet_hourly": "fleet_hourly.parquet",
+                "average_vehicles": "average_vehicles.parquet",
+                "fleet_hourly": "fleet_hourly.parquet",
                 "comparison": "comparison.parquet", "traces": "traces.parquet"}
 
 
@@ -377,7 +396,7 @@ def plot_run(run_dir, names=None) -> list[Path]:
     """Draw the figures of a run folder into ``run_dir/figures``; return the files.
 
     ``names`` picks some of :data:`FIGURES` (default: all). Reads only the small tables
-    (curves, fits, fleet_hourly, comparison, traces, cumtvvcoeffs), never the per-vehicle
+    (curves, fits, fleet_hourly, comparison, traces, average_vehicles), never the per-vehicle
     files, so its memory does not grow with the fleet; all are read before anything is written,
     so a folder that is not a run gets no ``figures/``.
     """

@@ -534,7 +534,8 @@ def _analysis(an: _Table) -> Analysis:
                         curve_points=an.integer("curve_points", 201, low=10, high=100_000),
                         fit_curve=an.string("fit_curve", "weighted",
                                             choices=("weighted", "normalized")),
-                        bootstrap=an.integer("bootstrap", 0, low=0, high=10_000))
+                        bootstrap=an.integer("bootstrap", 0, low=0, high=10_000),
+                        fits=an.boolean("fits", True))
     if analysis.bootstrap == 1:
         raise FleetsimInputError("analysis.bootstrap: 0 (off) or at least 2 resamples "
                                  "(200 gives steady 5–95 % bands), got 1")

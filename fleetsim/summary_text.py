@@ -129,7 +129,7 @@ def gap_split(comparison: pd.DataFrame, groups: list[str]) -> pd.DataFrame:
     split = by.reset_index().rename(columns={
         "per_vehicle_tvv_g": "per-vehicle", "aggregate_fleetsim_tvv_g": "aggregate-fleetsim",
         "aggregate_tvv_g": "aggregate"})
-    split["leakers' canisters"] = -leak.to_numpy()
+    split["leakers' canisters"] = 0.0 - leak.to_numpy()  # 0, not -0, without leakers
     split["averaging"] = (split["aggregate-fleetsim"] - split["per-vehicle"]
                           - split["leakers' canisters"])
     split["MOVES' scaling"] = scaling.to_numpy()
@@ -195,7 +195,7 @@ def summary_text(path, seconds: float | None = None) -> str:
                       fmt_table(table.rename(columns=lambda c: c.replace("_tvv_kg", "")
                                              .replace("_", "-"))), ""]
     fits = fits_table(f)
-    if len(fits) <= MANY:
+    if 0 < len(fits) <= MANY:
         points = m["scenario"]["analysis"]["fit_curve"]
         lines += [f"Rotated-hyperbola fits to each group's {points} curve, beside the published "
                   "set on the same points [g] (daily: worst daily TVV error along the "

@@ -330,8 +330,10 @@ def test_spin_up_loads_the_canisters_of_cars_parked_for_days(tmp_path):
     assert parked.mean() == pytest.approx(0.127, abs=0.03)
     assert (v.initial_load_g[parked] > 0).mean() > 0.95
     assert warm.manifest["soak_spin_up_days"] == 7 and cold.manifest["soak_spin_up_days"] == 0
-    # Loaded canisters break through sooner: day 1 vents more than from empty canisters.
+    # Loaded canisters break through sooner: day 1 vents more than from empty canisters, and
+    # the aggregate's soaks under way at day 1 began in the spin-up too.
     assert warm.vehicle_daily.tvv_g.sum() > cold.vehicle_daily.tvv_g.sum()
+    assert warm.comparison.aggregate_tvv_g.iloc[0] > 2 * cold.comparison.aggregate_tvv_g.iloc[0]
 
 
 @pytest.mark.parametrize("rows, message", [

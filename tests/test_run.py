@@ -15,6 +15,8 @@ from hypothesis import strategies as st
 import fleetsim
 from fleetsim.cli import main
 from fleetsim.io.schema import TABLES, constant_text
+from fleetsim.scenario import parse_scenario
+from fleetsim.summary_text import summary_text
 
 from .conftest import SCENARIOS, scenario_text
 
@@ -417,3 +419,25 @@ def test_population_gives_inventory_totals_in_kg_per_day(tmp_path):
     np.testing.assert_allclose(whole.per_vehicle_tvv_kg, parts.per_vehicle_tvv_kg.sum(),
                                rtol=1e-12)
     assert (whole.population == 330000).all()
+
+
+def test_fits_false_skips_the_fits_and_keeps_every_other_number(tmp_path):
+    """Issue 22: [analysis] fits = false, for runs that need only the daily comparison."""
+    from .test_moves_fleet import fleet_text
+
+    text = fleet_text(n=1500, days=2, env='moves_zone = { state = "AZ", month = 7 }',
+                      extra='[aggregate]\nconvention = "moves"\n')
+    with_fits = fleetsim.run(parse_scenario(text), tmp_path / "a", figures=False)
+    without = fleetsim.run(parse_scenario(text + "[analysis]\nfits = false\n"), tmp_path / "b",
+                           figures=True)
+    assert len(without.fits) == 0 and len(with_fits.fits) > 0
+    assert not (without.path / "cumtvvcoeffs.csv").exists()
+    assert not (without.path / "cumtvvcoeffs_moves.csv").exists()
+    assert (with_fits.path / "cumtvvcoeffs_moves.csv").exists()
+    a, b = with_fits.comparison, without.comparison
+    assert b.aggregate_fit_tvv_g.isna().all() and a.aggregate_fit_tvv_g.notna().all()
+    for col in ("per_vehicle_tvv_g", "aggregate_tvv_g", "aggregate_published_tvv_g",
+                "aggregate_fleetsim_tvv_g", "moves_scaling_tvv_g"):
+        np.testing.assert_array_equal(a[col], b[col], err_msg=col)
+    assert (without.path / "figures" / "tvg_tvv_curves.png").is_file()
+    assert "fleetsim run" in summary_text(without.path)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -508,6 +509,33 @@ def test_a_live_partial_refuses_a_second_run_into_its_target(tmp_path, capsys):
     finally:
         live.remove()
     assert leftovers(tmp_path) == []
+
+
+def test_of_two_live_partials_the_first_marked_goes_on_so_both_never_refuse(tmp_path):
+    """Two runs started together each see the other's live partial: the one marked first goes
+    on and the other refuses (under load both used to refuse). The younger partial is made by
+    hand here, marked a second later, its lock held as its run would hold it."""
+    from fleetsim.errors import FleetsimInputError
+    from fleetsim.io.folders import MARKER, PartialFolder, _lock_folder
+
+    out = tmp_path / "run"
+    younger = tmp_path / f".run.partial-{os.getpid()}-feedbeef"
+    younger.mkdir()
+    fd = _lock_folder(younger)
+    (younger / MARKER).write_text(json.dumps({
+        "fleetsim": "partial run folder", "target": str(out), "pid": os.getpid(),
+        "start_time": None, "token": "feedbeef", "created_ns": time.time_ns() + 10**9}))
+    try:
+        first = PartialFolder(out)  # marked before the younger one: it goes on
+        try:
+            with pytest.raises(FleetsimInputError, match="another run"):
+                PartialFolder(out)  # marked after both: it refuses
+        finally:
+            first.remove()
+        assert younger.is_dir()  # a live partial is never touched
+    finally:
+        os.close(fd)
+        shutil.rmtree(younger)
 
 
 def test_no_lock_file_is_made_and_a_users_lock_file_or_link_is_untouched(tmp_path):

@@ -129,7 +129,6 @@ def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
         curve_reps["weighted"].append(capacity.curve(grid, wv))
         curve_reps["normalized"].append(fraction.curve(grid, wv, k_bar) * k_bar)
         daily_reps["per-vehicle"].append(wc @ daily_tvv / total)
-        states = paths(vehicle)
 
         def weighted_curve(x, wv=wv):
             return capacity.curve(np.asarray(x, dtype=float), wv)
@@ -137,13 +136,15 @@ def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
         daily_reps["aggregate"].append(aggregate_daily(vehicle, weighted_curve, venting_share))
         points = (curve_reps["weighted"] if fit_points == "weighted"
                   else curve_reps["normalized"])[-1]
-        target = daily_vented(states, weighted_curve, timeline)
-        refit = fit_hyperbola(grid, points, capacity_g=k_bar, starts=[main_fit],
-                              max_nfev=300, c=main_fit.C if c is None else c,
-                              path=PathTarget(states, timeline.step_day, timeline.n_days,
-                                              target))
-        daily_reps["aggregate-fit"].append(aggregate_daily(vehicle, refit.hyperbola,
-                                                           venting_share))
+        if main_fit is not None:  # none with [analysis] fits = false
+            states = paths(vehicle)
+            target = daily_vented(states, weighted_curve, timeline)
+            refit = fit_hyperbola(grid, points, capacity_g=k_bar, starts=[main_fit],
+                                  max_nfev=300, c=main_fit.C if c is None else c,
+                                  path=PathTarget(states, timeline.step_day, timeline.n_days,
+                                                  target))
+            daily_reps["aggregate-fit"].append(aggregate_daily(vehicle, refit.hyperbola,
+                                                               venting_share))
         if published is not None:
             pub_vehicle = dataclasses.replace(vehicle, average_capacity_g=published_capacity_g
                                               or k_bar)

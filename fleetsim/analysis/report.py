@@ -46,7 +46,7 @@ from fleetsim.analysis.fit import (
 )
 from fleetsim.analysis.moves_coeffs import moves_rows
 from fleetsim.config import WHOLE_FLEET, Scenario
-from fleetsim.engine.timeline import Timeline, spin_up_timeline
+from fleetsim.engine.timeline import Timeline, soak_timeline
 from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
 from fleetsim.physics.curves import TabulatedCurve
 
@@ -189,7 +189,7 @@ class Report:
 
     fleet_hourly: pd.DataFrame
     curves: pd.DataFrame
-    fits: pd.DataFrame
+    fits: pd.DataFrame | None  # None with [analysis] fits = false
     comparison: pd.DataFrame
     coeffs: list[dict]  # cumtvvcoeffs.csv, one row per group (tvvEquation: the Hyperbola)
     moves_coeffs: list[dict] | None  # cumtvvcoeffs_moves.csv, for runs with MOVES fleets
@@ -206,9 +206,7 @@ class _Context:
     timeline: Timeline
     files: Callable[[str], list]  # table name -> its finished file(s)
     curve_batches: Callable[[str], object]  # group name -> its curve columns
-    spin_timeline: Timeline | None = None  # [activity] spin_up_days' clock
-    spin_shares: dict = field(default_factory=dict)  # group -> its spin-up soak shares
-    _spin_x: dict = field(default_factory=dict)
+    soak_timeline: Timeline | None = None  # spin-up and run together (soak_timeline)
 
     @property
     def pressure(self) -> float:
@@ -230,7 +228,7 @@ class _Context:
         already walked (they do not depend on the curve)."""
         if shares is not None:
             soak = soaks if soaks is not None else self.soak_paths(
-                {convention: vehicle}, shares, g.name)[convention]
+                {convention: vehicle}, shares)[convention]
             values = mixed(soak, shares, curve, weights.leak)
         else:
             states = path if path is not None else self.path(convention, vehicle)
@@ -249,42 +247,35 @@ class _Context:
         return np.bincount(self.timeline.step_day, weights=values["tvv_g"],
                            minlength=self.timeline.n_days)
 
-    def soak_paths(self, vehicles: dict[str, AverageVehicle], shares,
-                   group: str | None = None) -> dict:
-        """Each convention's soak paths of its own average vehicle (``vehicles``); the soak
-        since the run's start starts from the X its spin-up days leave (:meth:`spin_up_x`)."""
+    def soak_paths(self, vehicles: dict[str, AverageVehicle], shares) -> dict:
+        """Each convention's soak paths of its own average vehicle (``vehicles``). With spin-up
+        days the soaks are walked on the clock of spin-up and run together (a soak under way at
+        the run's start began in the spin-up, :func:`soak_timeline`) and cut to the run."""
         if shares is None:
             return {}
-        return {c: soak_paths(self._path_function(c), vehicle, self.timeline, shares,
-                              pressure_inhg=self.pressure,
-                              initial_x_g=self.spin_up_x(c, vehicle, group))
-                for c, vehicle in vehicles.items()}
+        timeline = self.soak_timeline or self.timeline
+        offset = timeline.n_steps - self.timeline.n_steps
+        out = {}
+        for c, vehicle in vehicles.items():
+            paths = soak_paths(self._path_function(c), vehicle, timeline, shares,
+                               pressure_inhg=self.pressure,
+                               initial_x_g=self.scenario.canister.initial_load_g)
+            out[c] = {k0: run_part(p, offset) for k0, p in paths.items()} if offset else paths
+        return out
 
     @staticmethod
     def _path_function(convention: str):
         # One vehicle's soak starts share its days' MOVES windows (moves_states' cache).
         return partial(moves_states, windows={}) if convention == "moves" else PATHS[convention]
 
-    def spin_up_x(self, convention: str, vehicle: AverageVehicle, group: str | None) -> float:
-        """X [g] of the vehicles parked at the end of the group's spin-up days (MODEL.md §8):
-        the average vehicle walked from each of their soak starts through the spin-up clock,
-        weighted by their shares. The run's initial load without spin-up days. Kept per
-        vehicle, so a bootstrap resample's vehicle takes its own."""
-        initial = self.scenario.canister.initial_load_g
-        spin = self.spin_shares.get(group)
-        if spin is None or self.spin_timeline is None:
-            return initial
-        key = (convention, vehicle, group)
-        if key not in self._spin_x:
-            last = np.zeros_like(spin)
-            last[-1] = spin[-1]  # only the soaks still under way at the spin-up's end
-            paths = soak_paths(self._path_function(convention), vehicle, self.spin_timeline,
-                               last, pressure_inhg=self.pressure, initial_x_g=initial)
-            total = float(spin[-1].sum())
-            self._spin_x[key] = (sum(float(spin[-1, k0]) * p["load_g"][-1]
-                                     for k0, p in paths.items()) / total
-                                 if total > 0 else initial)
-        return self._spin_x[key]
+
+def run_part(states: dict[str, np.ndarray], offset: int) -> dict[str, np.ndarray]:
+    """A path on the spin-up-and-run clock cut to the run's steps (``tail_of`` renumbered)."""
+    out = {key: values[offset:] for key, values in states.items()}
+    if "tail_of" in out:
+        tail = out["tail_of"]
+        out["tail_of"] = np.where(tail >= offset, tail - offset, -1)
+    return out
 
 
 @dataclass
@@ -358,8 +349,9 @@ def _method_rows(ctx: _Context, g, paths, soaks, published_paths, published_soak
     # MOVES' convention resets the tank temperature every day: its rows say so.
     tank_f = {"moves": step_tank_f(ctx.timeline)} if "moves" in paths else {}
     for convention, path in paths.items():
-        methods = {"aggregate": (path, tabulated["weighted"]),
-                   "aggregate-fit": (path, main_fit.hyperbola)}
+        methods = {"aggregate": (path, tabulated["weighted"])}
+        if main_fit is not None:
+            methods["aggregate-fit"] = (path, main_fit.hyperbola)
         if published is not None:
             methods["aggregate-published"] = (published_paths[convention], published)
         for method, (states, curve) in methods.items():
@@ -389,7 +381,8 @@ def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
         paths=lambda v: ctx.path(convention, mine(v)),
         aggregate_daily=lambda v, curve, venting_share: ctx.method_daily(
             g, mine(v), curve, shares, weighting(convention, g.moves, venting_share)),
-        timeline=timeline, main_fit=main_fit.hyperbola, fit_points=scenario.analysis.fit_curve,
+        timeline=timeline, main_fit=main_fit.hyperbola if main_fit is not None else None,
+        fit_points=scenario.analysis.fit_curve,
         published=published, published_capacity_g=published_cap, c=fixed_c(published))
 
 
@@ -414,7 +407,7 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
     paths = {c: ctx.path(c, v) for c, v in vehicles.items()}
     # Per-vehicle activity: one average vehicle per soak, weighted by the fleet's shares.
     shares = tot.soak_shares()
-    soaks = ctx.soak_paths(vehicles, shares, g.name)
+    soaks = ctx.soak_paths(vehicles, shares)
     published_name = g.published_curve or scenario.aggregate.published_curve
     published = PUBLISHED_CURVES[published_name] if published_name else None
     published_cap = g.published_capacity_g or scenario.aggregate.published_capacity_g
@@ -424,7 +417,7 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
         published_vehicles = {c: convention_vehicle(c, g.moves, on_published, given)
                               for c in vehicles}
         published_paths = {c: ctx.path(c, v) for c, v in published_vehicles.items()}
-        published_soaks = ctx.soak_paths(published_vehicles, shares, g.name)
+        published_soaks = ctx.soak_paths(published_vehicles, shares)
 
     # Curves of the group (report IV.a and VI) on the grid and on every aggregate X path.
     grid = curve_grid(tot.max_effective_capacity_g, scenario.analysis.curve_max_tvg_g,
@@ -433,7 +426,7 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
     unscaled = {}
     if "moves" in vehicles and vehicles["moves"] is not avg:
         unscaled = {"path": ctx.path("moves", avg),
-                    "soaks": ctx.soak_paths({"moves": avg}, shares, g.name).get("moves")}
+                    "soaks": ctx.soak_paths({"moves": avg}, shares).get("moves")}
     every_path = [*paths.values(), *(p for c in soaks.values() for p in c.values())]
     if unscaled:
         every_path += [unscaled["path"], *(unscaled["soaks"] or {}).values()]
@@ -454,11 +447,13 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
     targets = {name: PathTarget(main_path, timeline.step_day, timeline.n_days,
                                 daily_vented(main_path, tabulated[name], timeline))
                for name in FIT_POINTS}
-    fits = _fit_group(ctx, g, grid, curves, targets, k_bar, published, published_name, out)
     main = scenario.analysis.fit_curve
-    main_fit = out.main_fit = fits[f"fit-{main}"]
-    curves["fit"] = main_fit.hyperbola(grid)
-    curves["fit-slope1"] = fits[f"fit-slope1-{main}"].hyperbola(grid)
+    main_fit = None
+    if scenario.analysis.fits:
+        fits = _fit_group(ctx, g, grid, curves, targets, k_bar, published, published_name, out)
+        main_fit = out.main_fit = fits[f"fit-{main}"]
+        curves["fit"] = main_fit.hyperbola(grid)
+        curves["fit-slope1"] = fits[f"fit-slope1-{main}"].hyperbola(grid)
     if published is not None:
         curves["published"] = published(grid)
 
@@ -476,11 +471,12 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
                  main_fit, published, parked_share, weights, out)
     out.split = _split_parts(ctx, g, tot, unscaled, paths, soaks, shares,
                              tabulated["weighted"], weights)
-    out.coeffs = coeffs_row(
-        g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,
-        average_canister_capacity_g=k_bar, tank_gal=tot.mean("tank_gal"),
-        fill_fraction=tot.mean("fill_fraction"), headspace_gal=avg.headspace_gal,
-        backpurge_fraction=avg.backpurge_fraction)
+    if main_fit is not None:
+        out.coeffs = coeffs_row(
+            g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,
+            average_canister_capacity_g=k_bar, tank_gal=tot.mean("tank_gal"),
+            fill_fraction=tot.mean("fill_fraction"), headspace_gal=avg.headspace_gal,
+            backpurge_fraction=avg.backpurge_fraction)
     tvg = float(per_vehicle["tvg_g"].sum())
     tvv = float(per_vehicle["tvv_g"].sum())
     out.summary = {"group": g.name, "vehicles": tot.n_vehicles, "tvg_g": tvg, "tvv_g": tvv,
@@ -540,8 +536,7 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
         return kept if kept is not None else group_batches(files("vehicles"), group,
                                                            CURVE_COLUMNS)
 
-    ctx = _Context(scenario, timeline, files, curve_batches, spin_up_timeline(scenario),
-                   {g.name: tot.spin_up_soak_shares() for g, tot in zip(scenario.groups, totals)})
+    ctx = _Context(scenario, timeline, files, curve_batches, soak_timeline(scenario))
     parts = [analyse_group(ctx, gi, g, tot)
              for gi, (g, tot) in enumerate(zip(scenario.groups, totals))]
     bands = {g.name: p.bands for g, p in zip(scenario.groups, parts) if p.bands is not None}
@@ -566,7 +561,9 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
     totals_by_group = comparison.groupby("group", sort=False)[sums].sum(min_count=1)
     fits = pd.DataFrame([f for p in parts for f in p.fits])
     moves_coeffs = None
-    if any(g.moves is not None for g in scenario.groups):
+    if not scenario.analysis.fits:
+        fits = None  # [analysis] fits = false: no fits, no cumtvvcoeffs*.csv
+    elif any(g.moves is not None for g in scenario.groups):
         convention = scenario.aggregate.convention
         moves_coeffs, exported = moves_rows(
             scenario, totals, curve_batches,
@@ -578,7 +575,8 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
     return Report(
         fleet_hourly=fleet_hourly,
         curves=pd.concat([c for p in parts for c in p.curves], ignore_index=True),
-        fits=fits, comparison=comparison, coeffs=[p.coeffs for p in parts],
+        fits=fits, comparison=comparison,
+        coeffs=[p.coeffs for p in parts if p.coeffs is not None],
         moves_coeffs=moves_coeffs,
         summary=summary.merge(totals_by_group.reset_index(), on="group", how="left"),
         totals=inventory_totals(comparison, scenario, combined),

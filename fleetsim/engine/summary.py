@@ -40,7 +40,6 @@ class ChunkSummary:
     #: (sums, known) of MEAN_COLUMNS over every vehicle, where some do not burn the fuel
     every: dict = field(default_factory=dict)
     leak_excess: np.ndarray | None = None  # (n_days, n_blocks) w·(leakers' TVV − k·TVG)
-    spin_soak_table: np.ndarray | None = None  # the spin-up days' soak_table (activity)
 
 
 def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
@@ -83,9 +82,7 @@ def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
                         events.soak_table if events is not None else None,
                         events.drove_weight if events is not None else None,
                         events.soak_total if events is not None else 0.0, every,
-                        leak_excess,
-                        events.spin_up.soak_table if events is not None
-                        and events.spin_up is not None else None)
+                        leak_excess)
 
 
 @dataclass
@@ -148,18 +145,12 @@ class GroupTotals:
 
     def soak_shares(self) -> np.ndarray | None:
         """share[k, k0]: the weighted share of the group's vehicles parked in step k whose soak
-        began at step k0 (activity runs; None otherwise). Integer sums: any order, same bytes."""
+        began at step k0 (activity runs; None otherwise; with spin-up days k0 counts the
+        spin-up's steps first). Integer sums: any order, same bytes."""
         tables = [p.soak_table for p in self.parts if p.soak_table is not None]
         if not tables:
             return None
         # Over the group's total in the same units, so a fleet parked throughout has share 1.
-        return np.sum(tables, axis=0) / sum(p.soak_total for p in self.parts)
-
-    def spin_up_soak_shares(self) -> np.ndarray | None:
-        """:meth:`soak_shares` of the spin-up days before day 1 (None without them)."""
-        tables = [p.spin_soak_table for p in self.parts if p.spin_soak_table is not None]
-        if not tables:
-            return None
         return np.sum(tables, axis=0) / sum(p.soak_total for p in self.parts)
 
     def drove_share(self) -> np.ndarray | None:

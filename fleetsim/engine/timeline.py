@@ -136,6 +136,29 @@ def spin_up_timeline(scenario: Scenario) -> Timeline | None:
                                               events=(Event("park", 24 * days),)))
 
 
+def soak_timeline(scenario: Scenario) -> Timeline | None:
+    """The clock of the spin-up days and the run together, for the aggregate's soak paths
+    (their soaks under way at the run's start began in the spin-up): 24·S steps of the first
+    day's profile, then the run's events on its own profile. None without a spin-up."""
+    activity = scenario.activity
+    days = activity.spin_up_days if activity is not None else 0
+    if not days:
+        return None
+    env = scenario.environment
+    run_days = max(1, -(-sum(e.hours for e in scenario.events) // 24)) + 1
+    reps = -(-24 * run_days // len(env.ambient_f))
+
+    def laid(values):
+        return tuple(values[:24]) * days + tuple(values) * reps
+
+    both = dataclasses.replace(
+        env, ambient_f=laid(env.ambient_f),
+        relative_humidity_pct=(laid(env.relative_humidity_pct)
+                               if env.relative_humidity_pct is not None else None))
+    return build_timeline(dataclasses.replace(
+        scenario, environment=both, events=(Event("park", 24 * days), *scenario.events)))
+
+
 def _repeat(profile, n_clock: int) -> np.ndarray | None:
     if profile is None:
         return None

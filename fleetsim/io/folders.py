@@ -37,6 +37,7 @@ import re
 import shutil
 import signal
 import threading
+import time
 import uuid
 from pathlib import Path
 
@@ -240,6 +241,19 @@ def _absolute(out: Path) -> Path:
     return Path(out).parent.resolve() / Path(out).name
 
 
+def _order(folder: Path) -> tuple[int, str]:
+    """When this process marked its own partial ``folder``, and its token (the tie-break)."""
+    try:
+        data = json.loads((folder / MARKER).read_text(encoding="utf-8"))
+        return int(data["created_ns"]), str(data["token"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0, ""
+
+
+def _started_first(mine: tuple[int, str], other: tuple[int, str]) -> bool:
+    return mine < other
+
+
 def _lock_folder(folder: Path) -> int | None:
     """An fd holding an exclusive ``flock`` on ``folder`` (no links followed), or None if another
     process holds it."""
@@ -291,6 +305,12 @@ def sweep_leftovers(out: Path, mine: Path | None = None) -> list[Path]:
         except OSError:
             continue
         if fd is None:  # its run is alive (this process's own partial is handled by its writer)
+            if mine is not None and _started_first(_order(mine), (
+                    data.get("created_ns", 0), m["token"])):
+                # Of two runs started together the first-marked one goes on (the other refuses
+                # when it sees it), so two live runs never both refuse; a run that went on
+                # beside a younger one still meets it at the commit, which never overwrites.
+                continue
             raise FleetsimInputError(f"--out: {out} is being written by another run "
                                      f"(pid {pid})")
         try:
@@ -305,8 +325,9 @@ class PartialFolder:
     """The folder a run writes into, beside its target, locked and marked as fleetsim's own.
 
     Created, locked (``flock`` on the folder itself) and marked before anything is written in
-    it; then any other partial of the same target is checked: a live one refuses this run (of two
-    runs started together, at least one refuses), a dead one is removed.
+    it; then any other partial of the same target is checked: a live one marked before this one
+    refuses this run (of two runs started together exactly the first-marked goes on, or both
+    do and the commit, which never overwrites, refuses the second), a dead one is removed.
     """
 
     def __init__(self, out: Path):
@@ -342,7 +363,8 @@ def _write_marker(folder: Path, out: Path, token: str) -> None:
     """The marker of a folder this process named ``.NAME.KIND-<its pid>-<token>``."""
     (folder / MARKER).write_text(json.dumps({
         "fleetsim": "partial run folder", "target": str(_absolute(out)), "pid": os.getpid(),
-        "start_time": process_start_time(), "token": token}) + "\n", encoding="utf-8")
+        "start_time": process_start_time(), "token": token,
+        "created_ns": time.time_ns()}) + "\n", encoding="utf-8")
 
 
 def _renameat2(src: Path, dst: Path, flags: int) -> None:

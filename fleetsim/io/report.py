@@ -20,12 +20,16 @@ def write_report(writer: RunWriter, report) -> None:
     with MOVES fleets, cumtvvcoeffs_moves.csv."""
     writer.write("fleet_hourly", report.fleet_hourly)
     writer.write("curves", report.curves)
-    writer.write("fits", report.fits)
+    if report.fits is not None:
+        writer.write("fits", report.fits)
+    else:
+        writer.write_empty("fits")
     writer.write("comparison", report.comparison)
     if report.totals is not None:
         writer.write("totals", report.totals)
     writer.write("average_vehicles", report.average_vehicles)
-    moves_export.write_csv(writer.path(moves_export.FILE_NAME), report.coeffs)
+    if report.coeffs:  # none with [analysis] fits = false
+        moves_export.write_csv(writer.path(moves_export.FILE_NAME), report.coeffs)
     if report.moves_coeffs is not None:
         moves_export.write_moves_csv(writer.path(moves_export.MOVES_FILE_NAME),
                                      report.moves_coeffs)
