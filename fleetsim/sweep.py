@@ -40,6 +40,7 @@ from fleetsim.config import WHOLE_FLEET
 from fleetsim.errors import RELATIVE_HINT, FleetsimInputError, input_file
 from fleetsim.io.folders import note_left
 from fleetsim.io.writer import RunWriter, check_target
+from fleetsim.moves.fleet import is_model_year_group
 from fleetsim.scenario import NAME_PATTERN, _Table, read_toml, scenario_from_data
 
 _STEP = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
@@ -51,9 +52,14 @@ class SweepResult:
     summary: pd.DataFrame
 
     def describe(self) -> str:
+        """The sweep's table, a row per point and group; a MOVES fleet's model years are left
+        to summary.parquet, so a sweep of MOVES fleets fits a screen."""
         cols = [c for c in self.summary.columns if c not in ("aggregate_fit_tvv_g",)]
-        table = self.summary[cols].to_string(index=False, float_format=lambda v: f"{v:,.3f}")
-        return f"{table}\n\nWrote {self.path}"
+        rows = self.summary[~self.summary.group.map(is_model_year_group)]
+        note = ("\n(each MOVES fleet's model years: summary.parquet)"
+                if len(rows) < len(self.summary) else "")
+        table = rows[cols].to_string(index=False, float_format=lambda v: f"{v:,.3f}")
+        return f"{table}{note}\n\nWrote {self.path}"
 
 
 def fleet_totals(comparison: pd.DataFrame) -> pd.DataFrame:

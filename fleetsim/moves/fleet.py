@@ -22,6 +22,7 @@ stay in the fleet's per-vehicle means as vehicles with 0 g) and do not leak.
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pandas as pd
@@ -149,6 +150,16 @@ def e77_fractions(tvv_equation: str) -> tuple[float, ...]:
     return tuple(t.capacity_fraction for t in tests)
 
 
+def model_year_group_name(fleet: str, model_year: int) -> str:
+    """The name of a MOVES fleet's model-year group: ``NAME/MYyyyy``."""
+    return f"{fleet}/MY{model_year}"
+
+
+def is_model_year_group(name: str) -> bool:
+    """True for a name :func:`model_year_group_name` makes."""
+    return re.fullmatch(r".+/MY\d{4}", name) is not None
+
+
 def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> list:
     """The group's model-year groups (``NAME/MYyyyy``), MOVES' values under its own."""
     given = dict(group.attributes)
@@ -165,8 +176,9 @@ def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> 
             attributes.pop("fill_fraction")
         attributes.update(given)
         parts.append(dataclasses.replace(
-            group, name=f"{group.name}/MY{k.model_year}", weight=group.weight * count /
-            group.vehicles, vehicles=count, attributes=tuple(attributes.items()),
+            group, name=model_year_group_name(group.name, k.model_year),
+            weight=group.weight * count / group.vehicles, vehicles=count,
+            attributes=tuple(attributes.items()),
             population=(group.population * count / group.vehicles
                         if group.population is not None else None),
             published_curve=group.published_curve or CURVES[k.tvv_equation],
