@@ -50,16 +50,28 @@ _STEP = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 class SweepResult:
     path: Path
     summary: pd.DataFrame
+    fleet: pd.DataFrame | None = None  # per point: the fleet's TVV by method (fleet_totals)
 
     def describe(self) -> str:
-        """The sweep's table, a row per point and group; a MOVES fleet's model years are left
-        to summary.parquet, so a sweep of MOVES fleets fits a screen."""
+        """The sweep's table: a row per point and group, or, for fleets of MOVES model years,
+        a row per point of the fleet's TVV per vehicle over the run by method (its model years
+        are in summary.parquet), so the table fits a screen."""
+        fmt = {"index": False, "float_format": lambda v: f"{v:,.3f}"}
+        if self.fleet is not None and self.summary.group.map(is_model_year_group).any():
+            fleet = self.fleet.dropna(axis=1, how="all").rename(columns=FLEET_COLUMNS)
+            lead = ["point", *[c for c in fleet.columns
+                               if c not in FLEET_COLUMNS.values() and c != "point"]]
+            table = fleet[lead + [c for c in fleet.columns if c not in lead]].to_string(**fmt)
+            return (f"The fleet's TVV per vehicle over the run [g] (each model year: "
+                    f"summary.parquet):\n{table}\n\nWrote {self.path}")
         cols = [c for c in self.summary.columns if c not in ("aggregate_fit_tvv_g",)]
-        rows = self.summary[~self.summary.group.map(is_model_year_group)]
-        note = ("\n(each MOVES fleet's model years: summary.parquet)"
-                if len(rows) < len(self.summary) else "")
-        table = rows[cols].to_string(index=False, float_format=lambda v: f"{v:,.3f}")
-        return f"{table}{note}\n\nWrote {self.path}"
+        return f"{self.summary[cols].to_string(**fmt)}\n\nWrote {self.path}"
+
+
+#: fleet_totals' columns by the method names of the summary.
+FLEET_COLUMNS = {"per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
+                 "aggregate_fit_tvv_g": "aggregate-fit",
+                 "aggregate_published_tvv_g": "aggregate-published"}
 
 
 def fleet_totals(comparison: pd.DataFrame) -> pd.DataFrame:
@@ -252,4 +264,4 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
         if isinstance(exc, OSError):
             raise writer.os_error(exc) from None
         raise
-    return SweepResult(path, summary)
+    return SweepResult(path, summary, pd.concat(fleet_rows, ignore_index=True))

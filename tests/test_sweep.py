@@ -1,6 +1,7 @@
 """Tier 3–4: sweeps locally and on Dask, their partitioned dataset, and bad sweep files."""
 
 import textwrap
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -108,3 +109,23 @@ def test_sweep_on_a_local_dask_cluster_of_two_workers_gives_the_local_tables(tmp
         assert (folder / "figures" / "sweep.png").is_file()
         for point in (folder / "runs").iterdir():
             assert (point / "figures" / "daily_tvv_by_method.png").is_file(), point
+
+
+def test_a_sweep_of_moves_fleets_prints_a_row_per_point():
+    """Issue 22: the sweep's table fits a screen: a MOVES fleet's 41 model years per point stay
+    in summary.parquet, the table shows the fleet's TVV by method, a row a point."""
+    from fleetsim.sweep import SweepResult
+
+    summary = pd.DataFrame({"point": [0] * 41 + [1] * 41,
+                            "group": [f"cars/MY{1980 + k}" for k in range(41)] * 2,
+                            "tvv_g": 1.0})
+    fleet = pd.DataFrame({"per_vehicle_tvv_g": [7.4, 1.0], "aggregate_tvv_g": [5.8, 0.8],
+                          "aggregate_fit_tvv_g": [float("nan")] * 2,
+                          "aggregate_published_tvv_g": [5.7, 0.7], "point": [0, 1],
+                          "environment__moves_zone__state": ["AZ", "AK"]})
+    text = SweepResult(Path("out"), summary, fleet).describe()
+    lines = text.splitlines()
+    assert len(lines) == 1 + 1 + 2 + 2  # title, header, two points, blank, "Wrote"
+    assert "per-vehicle" in lines[1] and "aggregate-published" in lines[1]
+    assert "aggregate-fit" not in lines[1]  # no fits in this sweep: the column is dropped
+    assert "MY19" not in text
