@@ -26,7 +26,7 @@ from fleetsim.errors import (
     describe_range,
     out_of_range,
 )
-from fleetsim.moves.fleet import FUEL_TYPES, VENTING_FUELS
+from fleetsim.moves.fleet import VENTING_FUELS
 from fleetsim.scenario import VEHICLE_ATTRIBUTES, attribute_bounds, check_plausible
 from fleetsim.tables import check_csv_rows
 
@@ -121,15 +121,6 @@ class FleetChunk:
         if self.fuel_type_id is None:
             return np.ones(len(self), dtype=bool)
         return np.isin(self.fuel_type_id, VENTING_FUELS)
-
-    @property
-    def fuel_type(self) -> np.ndarray:
-        """Each vehicle's fuel type by name (vehicles.parquet ``fuel_type``)."""
-        if self.fuel_type_id is None:
-            return np.full(len(self), FUEL_TYPES[1], dtype=object)
-        names = np.array([FUEL_TYPES.get(i, "") for i in range(max(FUEL_TYPES) + 1)],
-                         dtype=object)
-        return names[self.fuel_type_id]
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {f.name: getattr(self, f.name) for f in fields(self)

@@ -47,14 +47,14 @@ class Weighting:
         return (self.leak_fraction, self.leak_share) if self.leak_fraction > 0 else None
 
 
-def convention_vehicle(convention: str, moves: MovesKey | None, vehicle: AverageVehicle,
-                       given: frozenset[str] = frozenset()) -> AverageVehicle:
+def convention_vehicle(convention: str, moves: MovesKey | None,
+                       vehicle: AverageVehicle) -> AverageVehicle:
     """The average vehicle ``convention`` walks (module docstring). ``vehicle`` holds the
     unscaled means over the vehicles that burn the fuel, its ``average_capacity_g`` the K̄ the
-    method uses; ``given`` names the attributes the group set itself."""
+    method uses; ``moves.given`` names the attributes the group set itself."""
     if convention != "moves" or moves is None:
         return vehicle
-    s = moves.gasoline_share
+    s, given = moves.gasoline_share, moves.given
     values = {name: (s * getattr(vehicle, name) if name in given
                      else moves.moves_average(column))
               for name, column in MOVES_COLUMNS.items()}

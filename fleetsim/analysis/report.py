@@ -303,10 +303,6 @@ def average_vehicle(g, tot) -> AverageVehicle:
                           tank_gal=tot.mean("tank_gal"), fill_fraction=tot.mean("fill_fraction"))
 
 
-def given_attributes(g) -> frozenset[str]:
-    return g.moves.given if g.moves is not None else frozenset()
-
-
 def average_vehicle_row(g, convention: str, v: AverageVehicle, weights: Weighting) -> dict:
     """One row of average_vehicles.parquet: the vehicle a convention walks for a group."""
     return {"group": g.name, "model_year": g.moves.model_year if g.moves is not None else -1,
@@ -343,11 +339,13 @@ def _fit_group(ctx: _Context, g, grid, curves, targets, k_bar, published, publis
 
 def _method_rows(ctx: _Context, g, paths, soaks, published_paths, published_soaks, shares,
                  tabulated, main_fit, published, parked_share, weights: dict[str, Weighting],
-                 out: _GroupAnalysis) -> None:
+                 out: _GroupAnalysis) -> dict[tuple[str, str], dict]:
     """The aggregate method on the weighted curve, on its fit, and on a published set, under
-    each convention the run computes: fleet_hourly rows."""
+    each convention the run computes: fleet_hourly rows. Returns each (method, convention)'s
+    hourly values."""
     # MOVES' convention resets the tank temperature every day: its rows say so.
     tank_f = {"moves": step_tank_f(ctx.timeline)} if "moves" in paths else {}
+    computed = {}
     for convention, path in paths.items():
         methods = {"aggregate": (path, tabulated["weighted"])}
         if main_fit is not None:
@@ -358,9 +356,11 @@ def _method_rows(ctx: _Context, g, paths, soaks, published_paths, published_soak
             soak = (published_soaks if method == "aggregate-published" else soaks)
             values = ctx.method_hourly(g, None, curve, shares, convention, weights[convention],
                                        path=states, soaks=soak.get(convention))
+            computed[method, convention] = values
             out.hourly.append(_hourly_rows(method_name(method, convention, ctx.scenario),
                                            g.name, ctx.timeline, values, parked_share,
                                            tank_f=tank_f.get(convention)))
+    return computed
 
 
 def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
@@ -369,10 +369,8 @@ def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
     columns, daily_tvv = read_group(ctx.files("vehicles"), ctx.files("vehicle_daily"),
                                     g.name, timeline.n_days)
     convention = scenario.aggregate.convention
-    given = given_attributes(g)
-
     def mine(v):  # a resample's means, as the run's convention walks them
-        return convention_vehicle(convention, g.moves, v, given)
+        return convention_vehicle(convention, g.moves, v)
 
     return bootstrap_group(
         seed=scenario.seed, group_index=gi, n_boot=scenario.analysis.bootstrap,
@@ -399,8 +397,7 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
     # (aggregate/conventions.py): its X path does not depend on the curve.
     avg = average_vehicle(g, tot)
     k_bar = avg.average_capacity_g
-    given = given_attributes(g)
-    vehicles = {c: convention_vehicle(c, g.moves, avg, given) for c in conventions(scenario)}
+    vehicles = {c: convention_vehicle(c, g.moves, avg) for c in conventions(scenario)}
     weights = {c: weighting(c, g.moves, tot.venting_share) for c in vehicles}
     out.average_vehicles = [average_vehicle_row(g, c, v, weights[c])
                             for c, v in vehicles.items()]
@@ -414,7 +411,7 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
     published_paths, published_soaks = {}, {}
     if published is not None:
         on_published = dataclasses.replace(avg, average_capacity_g=published_cap or k_bar)
-        published_vehicles = {c: convention_vehicle(c, g.moves, on_published, given)
+        published_vehicles = {c: convention_vehicle(c, g.moves, on_published)
                               for c in vehicles}
         published_paths = {c: ctx.path(c, v) for c, v in published_vehicles.items()}
         published_soaks = ctx.soak_paths(published_vehicles, shares)
@@ -467,10 +464,10 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
             "tvv_p05_g": band[0] if band is not None else np.nan,
             "tvv_p95_g": band[1] if band is not None else np.nan}))
 
-    _method_rows(ctx, g, paths, soaks, published_paths, published_soaks, shares, tabulated,
-                 main_fit, published, parked_share, weights, out)
-    out.split = _split_parts(ctx, g, tot, unscaled, paths, soaks, shares,
-                             tabulated["weighted"], weights)
+    methods = _method_rows(ctx, g, paths, soaks, published_paths, published_soaks, shares,
+                           tabulated, main_fit, published, parked_share, weights, out)
+    out.split = _split_parts(ctx, g, tot, unscaled, methods.get(("aggregate", "moves")),
+                             shares, tabulated["weighted"])
     if main_fit is not None:
         out.coeffs = coeffs_row(
             g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,
@@ -484,17 +481,18 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
     return out
 
 
-def _split_parts(ctx: _Context, g, tot, unscaled, paths, soaks, shares, curve,
-                 weights) -> dict[str, np.ndarray]:
+def _split_parts(ctx: _Context, g, tot, unscaled, aggregate_moves: dict | None, shares,
+                 curve) -> dict[str, np.ndarray]:
     """Two parts of the gap between every vehicle and MOVES, per day [g/veh]: what leakers
     vent beyond k·TVG (``leak_canister_tvv_g``: fleetsim's leakers load the rest into their
     canisters; MOVES' blend does not), and what MOVES' scaling of a model year's average
     vehicle makes (``moves_scaling_tvv_g``: the aggregate under MOVES' convention less MOVES'
-    algorithm walked by fleetsim's unscaled vehicle, weighted once)."""
+    algorithm walked by fleetsim's unscaled vehicle, weighted once). ``aggregate_moves`` is the
+    aggregate's hourly values under MOVES' convention, as its fleet_hourly rows have them."""
     n_days = ctx.timeline.n_days
     out = {"leak_canister_tvv_g": tot.leak_canister_tvv(n_days),
            "moves_scaling_tvv_g": np.full(n_days, np.nan)}
-    if "moves" not in paths:
+    if aggregate_moves is None:
         return out
     if not unscaled:  # not a MOVES model year: nothing is scaled
         out["moves_scaling_tvv_g"] = np.zeros(n_days)
@@ -502,10 +500,8 @@ def _split_parts(ctx: _Context, g, tot, unscaled, paths, soaks, shares, curve,
     own = ctx.method_hourly(g, None, curve, shares, "moves",
                             weighting("fleetsim", g.moves, tot.venting_share),
                             path=unscaled["path"], soaks=unscaled["soaks"])
-    theirs = ctx.method_hourly(g, None, curve, shares, "moves", weights["moves"],
-                               path=paths["moves"], soaks=soaks.get("moves"))
     day = ctx.timeline.step_day
-    out["moves_scaling_tvv_g"] = np.bincount(day, weights=theirs["tvv_g"] - own["tvv_g"],
+    out["moves_scaling_tvv_g"] = np.bincount(day, weights=aggregate_moves["tvv_g"] - own["tvv_g"],
                                              minlength=n_days)
     return out
 

@@ -55,15 +55,11 @@ def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
                 all_known = block_sums(w)
             sums[col], known[col] = block_sums(w * values), all_known
         else:
-            sums[col] = block_sums(np.where(ok, w * values, 0.0))
-            known[col] = block_sums(np.where(ok, w, 0.0))
+            sums[col], known[col] = _known_sums(w, values, ok)
     every = {}  # the same over every vehicle, for a group none of whose vehicles vents
     if not vents.all():
-        for col in MEAN_COLUMNS:
-            values = getattr(chunk, col)
-            ok = np.isfinite(values)
-            every[col] = (block_sums(np.where(ok, w * values, 0.0)),
-                          block_sums(np.where(ok, w, 0.0)))
+        every = {col: _known_sums(w, getattr(chunk, col), np.isfinite(getattr(chunk, col)))
+                 for col in MEAN_COLUMNS}
     leak_excess = None
     if chunk.leak_share is not None and (chunk.leak_share > 0).any():
         # What a leaker vents beyond k·TVG: the breakthrough of the (1 − k)·TVG its canister
@@ -83,6 +79,11 @@ def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
                         events.drove_weight if events is not None else None,
                         events.soak_total if events is not None else 0.0, every,
                         leak_excess)
+
+
+def _known_sums(w: np.ndarray, values: np.ndarray, ok: np.ndarray) -> tuple:
+    """Block sums of w·value and of w over the vehicles where ``ok``."""
+    return block_sums(np.where(ok, w * values, 0.0)), block_sums(np.where(ok, w, 0.0))
 
 
 @dataclass

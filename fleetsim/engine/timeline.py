@@ -123,40 +123,34 @@ def spin_up_timeline(scenario: Scenario) -> Timeline | None:
     """The clock of ``[activity] spin_up_days`` (MODEL.md §8): that many whole days of one park
     on the first day's profile, ending where the run's clock starts (instant 0 of the run is
     the spin-up's last instant). None without a spin-up."""
-    activity = scenario.activity
-    days = activity.spin_up_days if activity is not None else 0
-    if not days:
-        return None
-    env = scenario.environment
-    first_day = dataclasses.replace(
-        env, ambient_f=tuple(env.ambient_f[:24]),
-        relative_humidity_pct=(tuple(env.relative_humidity_pct[:24])
-                               if env.relative_humidity_pct is not None else None))
-    return build_timeline(dataclasses.replace(scenario, environment=first_day,
-                                              events=(Event("park", 24 * days),)))
+    return _with_spin_up(scenario, run=False)
 
 
 def soak_timeline(scenario: Scenario) -> Timeline | None:
     """The clock of the spin-up days and the run together, for the aggregate's soak paths
     (their soaks under way at the run's start began in the spin-up): 24·S steps of the first
     day's profile, then the run's events on its own profile. None without a spin-up."""
+    return _with_spin_up(scenario, run=True)
+
+
+def _with_spin_up(scenario: Scenario, *, run: bool) -> Timeline | None:
     activity = scenario.activity
     days = activity.spin_up_days if activity is not None else 0
     if not days:
         return None
     env = scenario.environment
+    # The run's profile laid after the spin-up's days often enough to cover the run, so the
+    # clock never wraps back into the spin-up's days.
     run_days = max(1, -(-sum(e.hours for e in scenario.events) // 24)) + 1
-    reps = -(-24 * run_days // len(env.ambient_f))
+    reps = -(-24 * run_days // len(env.ambient_f)) if run else 0
 
     def laid(values):
-        return tuple(values[:24]) * days + tuple(values) * reps
+        return tuple(values[:24]) * days + tuple(values) * reps if values is not None else None
 
-    both = dataclasses.replace(
-        env, ambient_f=laid(env.ambient_f),
-        relative_humidity_pct=(laid(env.relative_humidity_pct)
-                               if env.relative_humidity_pct is not None else None))
-    return build_timeline(dataclasses.replace(
-        scenario, environment=both, events=(Event("park", 24 * days), *scenario.events)))
+    both = dataclasses.replace(env, ambient_f=laid(env.ambient_f),
+                               relative_humidity_pct=laid(env.relative_humidity_pct))
+    events = (Event("park", 24 * days), *(scenario.events if run else ()))
+    return build_timeline(dataclasses.replace(scenario, environment=both, events=events))
 
 
 def _repeat(profile, n_clock: int) -> np.ndarray | None:
