@@ -36,9 +36,10 @@ from fleetsim.analysis.fit import PathTarget, fit_hyperbola
 
 BOOTSTRAP_KEY = 0xB007  # spawn-key namespace: never collides with the fleet's (group, block)
 QUANTILES = (5.0, 95.0)
-_COLUMNS = ["weight", "effective_capacity_g", "capacity_fraction", "canister_g",
-            "headspace_gal", "backpurge_fraction", "rvp_psi", "ethanol_pct", "tank_gal",
-            "fill_fraction", VENTS]
+#: The attributes a resample's average vehicle averages.
+_MEANS = ["canister_g", "headspace_gal", "backpurge_fraction", "rvp_psi", "ethanol_pct",
+          "tank_gal", "fill_fraction"]
+_COLUMNS = ["weight", "effective_capacity_g", "capacity_fraction", *_MEANS, VENTS]
 
 
 class SortedThresholds:
@@ -105,6 +106,10 @@ def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
     curve_reps = {"weighted": [], "normalized": []}
     daily_reps = {m: [] for m in ("per-vehicle", "aggregate", "aggregate-fit",
                                   "aggregate-published")}
+    all_vent = bool(vents.all())
+    # Where each attribute is known, and its values with 0 elsewhere: the same every resample.
+    known = {c: np.isfinite(columns[c]) for c in _MEANS}
+    filled = {c: np.where(known[c], columns[c], 0.0) for c in _MEANS}
     for _ in range(n_boot):
         total = 0.0
         while total <= 0:  # a resample of only weightless vehicles is drawn again
@@ -112,15 +117,14 @@ def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
             wc = w * counts
             total = wc.sum()
 
-        wv = wc if vents.all() else venting_weights(wc, vents)
+        wv = wc if all_vent else venting_weights(wc, vents)
         venting_share = float(np.where(vents, wc, 0.0).sum() / total)
 
         def mean(col, wv=wv):
-            known = np.isfinite(columns[col])
-            w_known = np.where(known, wv, 0.0)
+            w_known = np.where(known[col], wv, 0.0)
             if w_known.sum() <= 0:
                 return float("nan")
-            return float(np.dot(w_known, np.where(known, columns[col], 0.0)) / w_known.sum())
+            return float(np.dot(w_known, filled[col]) / w_known.sum())
 
         k_bar = average_capacity_g or mean("canister_g")
         vehicle = AverageVehicle(mean("headspace_gal"), k_bar, mean("backpurge_fraction"),
