@@ -122,12 +122,13 @@ _PATH = _moves_path()
 @given(curve=st.sampled_from(sorted(n for n, c in PUBLISHED_CURVES.items()
                                     if isinstance(c, Hyperbola))), stretch=st.floats(0.4, 2.5),
        nudge=st.lists(st.floats(-0.05, 0.05), min_size=6, max_size=6),
-       slope_one=st.booleans(), with_path=st.booleans())
+       slope_one=st.booleans(), with_path=st.booleans(), with_grid=st.booleans())
 # The knee of MOVES' T1 stretched by 1.1 falls within 1e-14 g of the grid point x = 170 g:
 # a kink at the point itself, which central differences alone took for a smooth row (CI).
-@example(curve="moves-t1", stretch=1.1, nudge=[0.0] * 6, slope_one=True, with_path=False)
+@example(curve="moves-t1", stretch=1.1, nudge=[0.0] * 6, slope_one=True, with_path=False,
+         with_grid=False)
 def test_fit_jacobian_is_the_derivative_of_its_residuals(curve, stretch, nudge, slope_one,
-                                                         with_path):
+                                                         with_path, with_grid):
     """The analytic Jacobian the fits use against central differences of the residuals, at a
     published set stretched and nudged (points around its knee, some below zero TVV and some
     with a negative discriminant). Only the rows where the function is smooth at the point are
@@ -139,7 +140,8 @@ def test_fit_jacobian_is_the_derivative_of_its_residuals(curve, stretch, nudge, 
     except ValueError:  # the nudge made it another conic
         assume(False)
     x = np.linspace(0.0, 600.0, 121)
-    problem = Objective(x, MOVES_T1(x), h.C, slope_one, _PATH if with_path else None)
+    problem = Objective(x, MOVES_T1(x), h.C, slope_one, _PATH if with_path else None,
+                        np.linspace(0.0, 1800.0, 61) if with_grid else None)
     p = (np.array([h.B, h.D, h.E, h.F]) if slope_one
          else np.array([h.A, h.B, h.D, h.E, h.F]))
     assume(np.all(problem.residuals(p) != 1e6))  # a finite curve

@@ -44,8 +44,9 @@ DEFAULT_C = 1.15
 PHYSICAL_SPAN = 3.0
 #: Points of the grid the constraint is checked on, and fitted with.
 PHYSICAL_POINTS, FIT_GRID_POINTS = 601, 201
-#: Evaluations each start gets before the best one is solved to convergence.
-SCREEN_NFEV = 60
+#: Levenberg–Marquardt steps every start gets (all at once, :func:`screen`) before the best
+#: one is solved to convergence.
+SCREEN_STEPS = 15
 #: A physical curve starts at 0 within this [g]; the fit aims a little inside it.
 START_TOLERANCE_G = 0.05
 #: Weight of the constraint's residuals, raised tenfold (at most :data:`PENALTY_STEPS` times)
@@ -87,35 +88,32 @@ class PathTarget:
         position[steps] = np.arange(len(steps))
         tail_of = states.get("tail_of", np.full(len(warming), -1))
         tails = np.flatnonzero((tail_of >= 0) & (position[np.maximum(tail_of, 0)] >= 0))
-        # A tail hour replaces its own TVV by a share of the peak hour's (MOVES' rule).
-        self.tail_source = position[tail_of[tails]]
-        self.tail_own = position[tails]
-        self.tail_factor = states["tail_factor"][tails] if len(tails) else np.zeros(0)
-        self.tail_day = self.step_day[tails]
+        # Each warming step's TVV summed by day, a tail hour taking its share of the peak
+        # hour's instead of its own (MOVES' rule): a linear map, laid out once as a matrix
+        # (days × warming steps) so that a stack of curves costs one product.
+        by_day = np.zeros((n_days, len(steps)))
+        np.add.at(by_day, (self.day, np.arange(len(steps))), 1.0)
+        if len(tails):
+            source, own, day = position[tail_of[tails]], position[tails], self.step_day[tails]
+            np.add.at(by_day, (day, source), states["tail_factor"][tails])
+            np.add.at(by_day, (day[own >= 0], own[own >= 0]), -1.0)
+        self.by_day = by_day
 
     def daily_from(self, values_at_x: np.ndarray) -> np.ndarray:
-        """Daily TVV [g] given the curve's values at :attr:`x` (start points, then ends)."""
+        """Daily TVV [g] given the curve's values at :attr:`x` (start points, then ends; the
+        last axis, so a stack of curves gives a stack of days)."""
         m = len(self.day)
-        return self._by_day(np.maximum(0.0, values_at_x[m:] - values_at_x[:m]))
+        return np.maximum(0.0, values_at_x[..., m:] - values_at_x[..., :m]) @ self.by_day.T
 
     def daily_jacobian(self, values_at_x: np.ndarray, d_values: np.ndarray) -> np.ndarray:
-        """Derivatives of :meth:`daily_from` [g per unit]: one column per column of
-        ``d_values``, the derivatives of ``values_at_x`` (rows as in :attr:`x`). A step whose
-        TVV is clamped at 0 contributes nothing, as in the function itself."""
+        """Derivatives of :meth:`daily_from` [g per unit] for a stack of curves (starts ×
+        points, and starts × points × parameters for ``d_values``): starts × days ×
+        parameters. A step whose TVV is clamped at 0 contributes nothing, as in the function
+        itself."""
         m = len(self.day)
-        rising = (values_at_x[m:] - values_at_x[:m]) > 0.0
-        d_tvv = (d_values[m:] - d_values[:m]) * rising[:, None]
-        return np.column_stack([self._by_day(d_tvv[:, j]) for j in range(d_tvv.shape[1])])
-
-    def _by_day(self, tvv: np.ndarray) -> np.ndarray:
-        """Each warming step's TVV (or its derivative: the map is linear) summed by day, a tail
-        hour taking its share of the peak hour's instead of its own."""
-        out = np.bincount(self.day, weights=tvv, minlength=self.n_days)
-        if len(self.tail_day):
-            own = np.where(self.tail_own >= 0, tvv[np.maximum(self.tail_own, 0)], 0.0)
-            out += np.bincount(self.tail_day, weights=self.tail_factor * tvv[self.tail_source]
-                               - own, minlength=self.n_days)
-        return out
+        rising = (values_at_x[:, m:] - values_at_x[:, :m]) > 0.0
+        d_tvv = (d_values[:, m:] - d_values[:, :m]) * rising[..., None]
+        return np.einsum("dm,kmp->kdp", self.by_day, d_tvv)
 
     def daily(self, curve) -> np.ndarray:
         return self.daily_from(np.asarray(curve(self.x), dtype=float))
@@ -175,13 +173,19 @@ class Physical:
     max_slope: float
     asymptotic_slope: float
     x_max_g: float
+    #: The least of the root's argument over the range (exact: it is a quadratic in X); below
+    #: 0 the root vanishes somewhere and the curve meets it with a vertical tangent, a rise
+    #: faster than X that a grid can step over. NaN for a curve that is no hyperbola.
+    min_discriminant: float = float("nan")
 
     @property
     def ok(self) -> bool:
-        """Starts at 0, never decreases, never rises faster than X (the asymptote included)."""
+        """Starts at 0, never decreases, never rises faster than X (the asymptote included),
+        and its root is real over the whole range."""
         return bool(self.tvv_at_0_g <= START_TOLERANCE_G and self.min_slope >= -SLOPE_TOLERANCE
                     and self.max_slope <= 1.0 + SLOPE_TOLERANCE
-                    and not self.asymptotic_slope > 1.0 + SLOPE_TOLERANCE)
+                    and not self.asymptotic_slope > 1.0 + SLOPE_TOLERANCE
+                    and not self.min_discriminant < 0.0)
 
     def describe(self) -> str:
         return (f"TVV(0) = {self.tvv_at_0_g:.3g} g, slope {self.min_slope:.3g}…"
@@ -199,8 +203,27 @@ def physical_check(curve, x_max_g: float) -> Physical:
     x = physical_grid(x_max_g)
     y = np.asarray(curve(x), dtype=float)
     slopes = np.diff(y) / np.diff(x)
+    lowest = np.nan
+    if isinstance(curve, Hyperbola):
+        a, b, c, d, e, f = (np.array([[v]]) for v in curve.coefficients)
+        lowest = float(lowest_discriminant(a, b, c, d, e, f, float(x_max_g))[1][0, 0])
     return Physical(float(y[0]), float(slopes.min()), float(slopes.max()),
-                    float(getattr(curve, "slope", np.nan)), float(x_max_g))
+                    float(getattr(curve, "slope", np.nan)), float(x_max_g), lowest)
+
+
+def lowest_discriminant(a, b, c, d, e, f, x_max_g: float):
+    """Where over 0…``x_max_g`` the root's argument (B·x + E)² − 4C(A·x² + D·x + F), a
+    quadratic α·x² + β·x + γ, is least, and its value there: (x*, q*), elementwise over the
+    coefficients' arrays. The vertex where it lies inside and the parabola opens upwards,
+    else the lower end."""
+    alpha, beta, gamma = b * b - 4.0 * a * c, 2.0 * b * e - 4.0 * c * d, e * e - 4.0 * c * f
+    at_end = alpha * x_max_g * x_max_g + beta * x_max_g + gamma
+    x = np.where(at_end < gamma, x_max_g, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        vertex = np.where(alpha > 0.0, -beta / (2.0 * alpha), -1.0)
+    inside = (vertex > 0.0) & (vertex < x_max_g)
+    x = np.where(inside, vertex, x)
+    return x, alpha * x * x + beta * x + gamma
 
 
 def fixed_c(published) -> float:
@@ -276,6 +299,11 @@ class Objective:
     clamped and flat); with a ``path``, each day's TVV error along it in units of its tolerance,
     times :data:`DAILY_WEIGHT`. The parameters are (A, B, D, E, F), or (B, D, E, F) with
     ``slope_one`` (A = −(B + C)); C is held (the conic is unchanged by scaling all six).
+
+    :meth:`residuals_many` and :meth:`jacobian_many` take a stack of parameter vectors (one
+    row a start) and are the one implementation: :meth:`residuals` and :meth:`jacobian`, what
+    the scipy solver calls, are their one-row case, and :func:`screen` steps every start at
+    once with them.
     """
 
     def __init__(self, tvg_g, tvv_g, c: float, slope_one: bool,
@@ -295,104 +323,178 @@ class Objective:
         self.tolerance = None if path is None else path.tolerance_g()
 
     def _physical(self, values, d_values=None):
-        """The constraint's residuals (and their Jacobian, given the values' derivatives): how
-        far the curve starts above 0, falls, or rises faster than X on the grid, and how far
-        its asymptote is steeper than 1. Zero where the curve is physical."""
+        """The constraint's residuals (and their Jacobian, given the values' derivatives), one
+        row a start: how far the curve starts above 0, falls, or rises faster than X on the
+        grid. Zero where the curve is physical."""
         n_grid = len(self.grid)
         if not n_grid:
-            return (np.zeros(0), None) if d_values is not None else np.zeros(0)
-        v = values[-n_grid:]
+            empty = np.zeros((len(values), 0))
+            return (empty, None) if d_values is not None else empty
+        v = values[:, -n_grid:]
         dx = np.diff(self.grid)
-        rise = np.diff(v)
+        rise = np.diff(v, axis=1)
         # Aim a little inside the bounds, so that a fit on the edge still passes the check.
-        start = v[0] - 0.8 * START_TOLERANCE_G
+        start = v[:, :1] - 0.8 * START_TOLERANCE_G
         fall = -rise
         steep = rise - (1.0 - 1e-6) * dx
-        res = self.penalty * np.concatenate([[max(start, 0.0)], np.maximum(fall, 0.0),
-                                             np.maximum(steep, 0.0)])
+        res = self.penalty * np.concatenate([np.maximum(start, 0.0), np.maximum(fall, 0.0),
+                                             np.maximum(steep, 0.0)], axis=1)
         if d_values is None:
             return res
-        dv = d_values[-n_grid:]
-        d_rise = dv[1:] - dv[:-1]
+        dv = d_values[:, -n_grid:]
+        d_rise = dv[:, 1:] - dv[:, :-1]
         jac = self.penalty * np.concatenate([
-            dv[:1] * (start > 0.0), -d_rise * (fall > 0.0)[:, None],
-            d_rise * (steep > 0.0)[:, None]])
+            dv[:, :1] * (start > 0.0)[..., None], -d_rise * (fall > 0.0)[..., None],
+            d_rise * (steep > 0.0)[..., None]], axis=1)
         return res, jac
 
-    def _asymptote(self, p, with_jacobian=False):
-        """Residual of an asymptotic slope above 1 (and its derivatives in A, B, D, E, F)."""
-        a, b, _, _, _ = _coefficients(p, self.c, self.slope_one)
-        c = self.c
+    def _asymptote(self, a, b, with_jacobian=False):
+        """Residual of an asymptotic slope above 1 (and its derivatives in A, B, D, E, F), one
+        row a start; ``a``, ``b`` are columns."""
+        c, k = self.c, len(a)
         disc = b * b - 4.0 * a * c
-        if not len(self.grid) or disc <= 0.0:
-            return (np.zeros(1), np.zeros((1, 5))) if with_jacobian else np.zeros(1)
-        root = np.sqrt(disc)
-        m = (-b + root) / (2.0 * c)
-        over = m - (1.0 - 1e-6)
-        res = np.array([self.penalty * max(over, 0.0) * self.y_scale])
-        if not with_jacobian:
-            return res
-        jac = np.zeros((1, 5))
-        if over > 0.0:
-            jac[0, 0] = -1.0 / root  # dm/dA
-            jac[0, 1] = (-1.0 + b / root) / (2.0 * c)  # dm/dB
-            jac *= self.penalty * self.y_scale
-        return res, jac
+        res, jac = np.zeros((k, 1)), np.zeros((k, 1, 5))
+        live = (disc > 0.0) & bool(len(self.grid))
+        if live.any():
+            root = np.sqrt(np.where(live, disc, 1.0))
+            over = (-b + root) / (2.0 * c) - (1.0 - 1e-6)
+            steep = live & (over > 0.0)
+            res = np.where(steep, self.penalty * over * self.y_scale, 0.0)
+            scale = np.where(steep, self.penalty * self.y_scale, 0.0)
+            jac[:, 0, 0] = (scale * -1.0 / root)[:, 0]  # dm/dA
+            jac[:, 0, 1] = (scale * (-1.0 + b / root) / (2.0 * c))[:, 0]  # dm/dB
+        return (res, jac) if with_jacobian else res
+
+    def _real_root(self, coefficients, with_jacobian=False):
+        """Residual of a root's argument below 0 anywhere over the grid's range (exact, at its
+        least: :func:`lowest_discriminant`), in grams of the root, and its derivatives in A, B,
+        D, E, F: those of the argument at that X, which is where it is least (its own
+        derivative in X is 0 at the vertex, and an end does not move)."""
+        k = len(coefficients[0])
+        res, jac = np.zeros((k, 1)), np.zeros((k, 1, 5))
+        if len(self.grid):
+            a, b, d, e, f = coefficients
+            c = self.c
+            x, q = lowest_discriminant(a, b, c, d, e, f, float(self.grid[-1]))
+            below = q < 0.0
+            root = np.sqrt(np.where(below, -q, 0.0))
+            res = self.penalty * root / (2.0 * c)
+            if with_jacobian and below.any():
+                bxe = b * x + e
+                d_q = np.concatenate([-4.0 * c * x * x, 2.0 * bxe * x, -4.0 * c * x, 2.0 * bxe,
+                                      np.full_like(x, -4.0 * c)], axis=1)
+                scale = np.where(below, -self.penalty / (4.0 * c * np.where(below, root, 1.0)),
+                                 0.0)
+                jac[:, 0, :] = d_q * scale
+        return (res, jac) if with_jacobian else res
 
     def _curve(self, p):
-        a, b, d, e, f = _coefficients(p, self.c, self.slope_one)
-        x, c = self.points, self.c
+        """The curve at :attr:`points` for each row of ``p``: B·x + E, the root's argument, the
+        raw root and the value clamped at 0 (rows: starts), and the columns A, B, D, E, F."""
+        p = np.asarray(p, float)
+        if self.slope_one:
+            b, d, e, f = (p[:, j:j + 1] for j in range(4))
+            a = -(b + self.c)
+        else:
+            a, b, d, e, f = (p[:, j:j + 1] for j in range(5))
+        x, c = self.points[None, :], self.c
         bxe = b * x + e
         disc = bxe * bxe - 4.0 * c * (a * x * x + d * x + f)
         raw = (-bxe + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * c)
-        return bxe, disc, raw, np.maximum(raw, 0.0)
+        return bxe, disc, raw, np.maximum(raw, 0.0), (a, b, d, e, f)
 
-    def residuals(self, p) -> np.ndarray:
+    def residuals_many(self, p) -> np.ndarray:
+        """The residuals of every row of ``p`` (one row a start, non-finite rows 1e6)."""
         n, path = len(self.x), self.path
-        _, disc, _, values = self._curve(p)
-        penalty = np.sqrt(np.maximum(-disc[:n], 0.0)) / (2 * abs(self.c))
-        parts = [self.weight * (values[:n] - self.y) / self.y_scale, penalty / self.y_scale]
+        _, disc, _, values, coefficients = self._curve(p)
+        penalty = np.sqrt(np.maximum(-disc[:, :n], 0.0)) / (2 * abs(self.c))
+        parts = [self.weight * (values[:, :n] - self.y) / self.y_scale, penalty / self.y_scale]
         if path is not None:
-            daily = path.daily_from(values[n:n + self.n_path])
+            daily = path.daily_from(values[:, n:n + self.n_path])
             parts.append(self.daily_weight * (daily - path.daily_target_g) / self.tolerance)
-        parts += [self._physical(values), self._asymptote(p)]
-        out = np.concatenate(parts)
-        return out if np.all(np.isfinite(out)) else np.full(len(out), 1e6)
+        parts += [self._physical(values), self._asymptote(*coefficients[:2]),
+                  self._real_root(coefficients)]
+        out = np.concatenate(parts, axis=1)
+        out[~np.all(np.isfinite(out), axis=1)] = 1e6
+        return out
 
-    def jacobian(self, p) -> np.ndarray:
-        """d residuals / d p from the root's derivatives: one evaluation, where a finite
-        difference costs one per parameter.
-        Where the root, the value or a day's TVV is clamped, its derivative is 0, as the
-        function is flat there."""
-        n, path, c, x = len(self.x), self.path, self.c, self.points
-        bxe, disc, raw, values = self._curve(p)
-        positive, negative = disc > 0.0, disc[:n] < 0.0
+    def jacobian_many(self, p) -> np.ndarray:
+        """d residuals / d p of every row of ``p`` (starts × residuals × parameters), from the
+        root's derivatives: one evaluation, where a finite difference costs one per
+        parameter. Where the root, the value or a day's TVV is clamped, its derivative is 0,
+        as the function is flat there."""
+        n, path, c, x = len(self.x), self.path, self.c, self.points[None, :]
+        bxe, disc, raw, values, coefficients = self._curve(p)
+        positive, negative = disc > 0.0, disc[:, :n] < 0.0
         # d disc / d(A, B, D, E, F); d raw = (−d bxe + d disc / (2 √disc)) / (2C).
-        d_disc = np.column_stack([-4.0 * c * x * x, 2.0 * bxe * x, -4.0 * c * x, 2.0 * bxe,
-                                  np.full_like(x, -4.0 * c)])
-        d_bxe = np.zeros_like(d_disc)
-        d_bxe[:, 1], d_bxe[:, 3] = x, 1.0
-        half_inv_root = np.zeros_like(x)
-        half_inv_root[positive] = 0.5 / np.sqrt(disc[positive])
-        d_values = (-d_bxe + d_disc * half_inv_root[:, None]) / (2.0 * c) * (raw > 0.0)[:, None]
+        d_disc = np.stack(np.broadcast_arrays(-4.0 * c * x * x, 2.0 * bxe * x, -4.0 * c * x,
+                                              2.0 * bxe, np.full_like(x, -4.0 * c)), axis=-1)
+        d_bxe = np.zeros(d_disc.shape[1:])
+        d_bxe[:, 1], d_bxe[:, 3] = x[0], 1.0
+        half_inv_root = 0.5 / np.sqrt(np.where(positive, disc, 1.0)) * positive
+        d_values = ((-d_bxe + d_disc * half_inv_root[..., None]) / (2.0 * c)
+                    * (raw > 0.0)[..., None])
         # penalty = √(−disc) / (2|C|): d penalty = −d disc / (2 √(−disc)) / (2|C|).
-        d_root_neg = np.zeros(n)
-        d_root_neg[negative] = -0.5 / np.sqrt(-disc[:n][negative])
-        d_penalty = d_disc[:n] * (d_root_neg / (2 * abs(c)))[:, None]
-        parts = [d_values[:n] * (self.weight / self.y_scale)[:, None], d_penalty / self.y_scale]
+        d_root_neg = -0.5 / np.sqrt(np.where(negative, -disc[:, :n], 1.0)) * negative
+        d_penalty = d_disc[:, :n] * (d_root_neg / (2 * abs(c)))[..., None]
+        parts = [d_values[:, :n] * (self.weight / self.y_scale)[:, None],
+                 d_penalty / self.y_scale]
         if path is not None:
             m = n + self.n_path
-            parts.append(path.daily_jacobian(values[n:m], d_values[n:m])
+            parts.append(path.daily_jacobian(values[:, n:m], d_values[:, n:m])
                          * (self.daily_weight / self.tolerance)[:, None])
         _, d_physical = self._physical(values, d_values)
         if d_physical is not None:
             parts.append(d_physical)
-        parts.append(self._asymptote(p, with_jacobian=True)[1])
-        out = np.concatenate(parts)
+        parts.append(self._asymptote(*coefficients[:2], with_jacobian=True)[1])
+        parts.append(self._real_root(coefficients, with_jacobian=True)[1])
+        out = np.concatenate(parts, axis=1)
         if self.slope_one:  # A = −(B + C): d/dB gains −d/dA; the parameters are (B, D, E, F)
-            out = np.column_stack([out[:, 1] - out[:, 0], out[:, 2:]])
+            out = np.concatenate([out[..., 1:2] - out[..., 0:1], out[..., 2:]], axis=-1)
         # Where the residuals are the constant 1e6 (a non-finite curve), so is the function.
-        return out if np.all(np.isfinite(out)) else np.zeros_like(out)
+        out[~np.all(np.isfinite(out), axis=(1, 2))] = 0.0
+        return out
+
+    def residuals(self, p) -> np.ndarray:
+        """The residuals at one parameter vector (the scipy solver's function)."""
+        return self.residuals_many(np.asarray(p, float)[None, :])[0]
+
+    def jacobian(self, p) -> np.ndarray:
+        """Their Jacobian at one parameter vector (residuals × parameters)."""
+        return self.jacobian_many(np.asarray(p, float)[None, :])[0]
+
+
+def screen(problem: Objective, starts: np.ndarray, steps: int = SCREEN_STEPS):
+    """Levenberg–Marquardt steps from every start at once (one row of ``starts`` each): the
+    screening of :func:`fit_hyperbola`, whose only job is to tell which start lies in the best
+    basin before one of them is solved to convergence. Each step solves the damped normal
+    equations of every start together (Marquardt's scaling by the diagonal of JᵀJ, as
+    ``x_scale='jac'`` does), keeps a step only where it lowers that start's cost, and damps
+    that start more (×2) or less (×1/3) accordingly. Returns the last accepted parameters
+    and their costs (sum of squared residuals)."""
+    p = np.array(starts, dtype=float)
+    r = problem.residuals_many(p)
+    cost = (r * r).sum(axis=1)
+    damping = np.full(len(p), 1e-3)
+    eye = np.eye(p.shape[1])
+    for _ in range(steps):
+        jac = problem.jacobian_many(p)
+        jac_t = jac.transpose(0, 2, 1)
+        grad = (jac_t @ r[..., None])[..., 0]
+        normal = jac_t @ jac
+        scale = np.maximum(np.diagonal(normal, axis1=1, axis2=2), 1e-12)
+        lhs = normal + (damping[:, None] * scale)[:, :, None] * eye
+        try:
+            step = np.linalg.solve(lhs, -grad[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            step = np.array([np.linalg.lstsq(m, -g, rcond=None)[0] for m, g in zip(lhs, grad)])
+        trial = p + step
+        r_trial = problem.residuals_many(trial)
+        cost_trial = (r_trial * r_trial).sum(axis=1)
+        better = cost_trial < cost
+        p[better], r[better], cost[better] = trial[better], r_trial[better], cost_trial[better]
+        damping = np.where(better, damping / 3.0, damping * 2.0)
+    return p, cost
 
 
 def _settle_start(h: Hyperbola, x_max_g: float) -> Hyperbola:
@@ -501,15 +603,18 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
     # fit that slips between the points is weighed up until the fine check holds.
     grid = np.linspace(0.0, float(x_max_g), FIT_GRID_POINTS) if physical else None
 
+    def on_c(start: Hyperbola) -> Hyperbola:
+        """The start as the fit's parameters see it (slope 1: A = −(B + C))."""
+        return Hyperbola(-(start.B + start.C), start.B, start.C, start.D, start.E,
+                         start.F) if slope_one else start
+
     def solve(start: Hyperbola, with_path: bool, nfev: int, penalty: float = PENALTY_WEIGHT,
               daily_weight: float = DAILY_WEIGHT):
         """Least squares from one start: (cost, hyperbola, success), or None."""
-        if slope_one:
-            start = Hyperbola(-(start.B + start.C), start.B, start.C, start.D, start.E, start.F)
         problem = Objective(x, y, c, slope_one, path if with_path else None, grid, penalty,
                             daily_weight)
         try:
-            sol = least_squares(problem.residuals, _pack(start, slope_one),
+            sol = least_squares(problem.residuals, _pack(on_c(start), slope_one),
                                 jac=problem.jacobian, method="trf", x_scale="jac",
                                 max_nfev=nfev)
             h = _unpack(sol.x, c, slope_one)
@@ -517,18 +622,20 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
             return None
         return float(np.sum(sol.fun ** 2)), h, sol.success
 
-    # Every start on the points, briefly; then the best, to convergence, on the points and the
-    # daily path.
+    # Every start on the points, briefly and all at once; then the best, to convergence, on
+    # the points and the daily path.
+    screened, costs = screen(Objective(x, y, c, slope_one, None, grid),
+                             np.array([_pack(on_c(h), slope_one) for h in starts]))
     best = None
-    for start in starts:
-        found = solve(start, False, min(max_nfev, SCREEN_NFEV))
-        if found is not None and (best is None or found[0] < best[0]):
-            best = found
-    if best is not None:
-        refined = solve(best[1], path is not None, max_nfev)
-        best = refined if refined is not None else best
+    for k in np.argsort(costs, kind="stable"):
+        try:
+            best = (float(costs[k]), _unpack(screened[k], c, slope_one), False)
+            break
+        except ValueError:  # not a conic the curve can be (C is held, so this is rare)
+            continue
     if best is None:
         raise ValueError("fit_hyperbola: no starting point converged")
+    best = solve(best[1], path is not None, max_nfev) or best
     def held(found, daily_weight: float = DAILY_WEIGHT):
         """``found``, refitted with the constraint weighed up until it holds."""
         penalty = PENALTY_WEIGHT
