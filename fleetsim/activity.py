@@ -65,32 +65,38 @@ def moves_sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
                        first_day: str, spin_up_days: int = 0) -> tuple[Trips, Trips]:
     """Vehicles ``start..stop`` of group ``gi`` drive MOVES sample days (module docstring):
     the trips of the ``spin_up_days`` before day 1 (hours from the spin-up's start) and those
-    of the run (hours from the run's start). The chain runs through both: its first day, the
-    spin-up's (or the run's), is drawn from the stationary shares. A spin-up trip still under
-    way at the run's start ends there (the run starts parked; its purge falls at the end of the
-    spin-up)."""
-    total = spin_up_days + n_days
-    trips = _sample_trips(seed, gi, start, stop, total,
-                          moves_day_id(first_day, np.arange(-spin_up_days, n_days)))
+    of the run (hours from the run's start); :func:`spin_up_and_run_trips` split at day 1."""
+    trips = spin_up_and_run_trips(seed, gi, start, stop, n_days, first_day, spin_up_days)
     return split_trips(trips, 24.0 * spin_up_days)
 
 
+def spin_up_and_run_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
+                          first_day: str, spin_up_days: int = 0) -> Trips:
+    """The MOVES sample days of the spin-up and the run, on one clock from the spin-up's start
+    [h]. The chain runs through both: its first day, the spin-up's (or the run's), is drawn
+    from the stationary shares. A spin-up trip still under way at the run's start ends there
+    (the run starts parked; its purge falls in the spin-up's last step)."""
+    trips = _sample_trips(seed, gi, start, stop, spin_up_days + n_days,
+                          moves_day_id(first_day, np.arange(-spin_up_days, n_days)))
+    hour = 24.0 * spin_up_days
+    late = (trips.start_h < hour) & (trips.end_h > hour)
+    if late.any():
+        trips = Trips(trips.offsets, trips.start_h, np.where(late, hour, trips.end_h),
+                      np.where(late, (hour - trips.start_h) * 60.0, trips.duration_min))
+    return trips
+
+
 def split_trips(trips: Trips, hour: float) -> tuple[Trips, Trips]:
-    """The trips starting before ``hour`` (ended there at the latest) and those after it, on a
-    clock that starts at ``hour``."""
+    """The trips starting before ``hour`` (which end there at the latest) and those after it,
+    on a clock that starts at ``hour``."""
     vehicle = np.repeat(np.arange(trips.n_vehicles), np.diff(trips.offsets))
     before = trips.start_h < hour
     parts = []
     for mask, shift in ((before, 0.0), (~before, hour)):
         counts = np.bincount(vehicle[mask], minlength=trips.n_vehicles)
         offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        start_h, end_h = trips.start_h[mask] - shift, trips.end_h[mask] - shift
-        duration = trips.duration_min[mask]
-        if shift == 0.0 and hour > 0:
-            late = end_h > hour
-            end_h = np.where(late, hour, end_h)
-            duration = np.where(late, (hour - start_h) * 60.0, duration)
-        parts.append(Trips(offsets, start_h, end_h, duration))
+        parts.append(Trips(offsets, trips.start_h[mask] - shift, trips.end_h[mask] - shift,
+                           trips.duration_min[mask]))
     return parts[0], parts[1]
 
 
@@ -416,40 +422,40 @@ def chunk_events(scenario, trip_table: pd.DataFrame | None, chunk, timeline) -> 
         return None
     end = chunk.start + len(chunk)
     tau = activity.purge_time_constant_min
-    if activity.source == "moves-sample":
-        spin_trips, trips = moves_sample_trips(scenario.seed, chunk.group_index, chunk.start,
-                                               end, timeline.n_days, activity.first_day,
-                                               activity.spin_up_days)
-    else:
+    if activity.source != "moves-sample":
         trips = table_trips(trip_table, chunk.group_index, chunk.start, end)
-    events = step_events(trips, timeline.n_steps, timeline.n_days, tau, chunk.weight)
+        return step_events(trips, timeline.n_steps, timeline.n_days, tau, chunk.weight)
     days = activity.spin_up_days
-    if activity.source == "moves-sample" and days:
-        events.spin_up = step_events(spin_trips, 24 * days, days, tau, chunk.weight)
-        # The aggregate's soak starts on the clock of spin-up and run together (the soak since
-        # the run's start split by when each car last drove): the run's rows of that table.
-        both = step_events(join_trips(spin_trips, trips, 24.0 * days),
-                           24 * days + timeline.n_steps, days + timeline.n_days, tau,
-                           chunk.weight)
-        events.soak_table = both.soak_table[24 * days:]
+    trips = spin_up_and_run_trips(scenario.seed, chunk.group_index, chunk.start, end,
+                                  timeline.n_days, activity.first_day, days)
+    both = step_events(trips, 24 * days + timeline.n_steps, days + timeline.n_days, tau,
+                       chunk.weight)
+    if not days:
+        return both
+    spin_up, events = split_events(both, 24 * days, days)
+    events.spin_up = spin_up
     return events
 
 
-def join_trips(first: Trips, then: Trips, hour: float) -> Trips:
-    """Each vehicle's trips of ``first`` followed by those of ``then`` moved ``hour`` on."""
-    n = first.n_vehicles
-    vehicle = np.concatenate([np.repeat(np.arange(n), np.diff(first.offsets)),
-                              np.repeat(np.arange(n), np.diff(then.offsets))])
-    order = np.argsort(vehicle, kind="stable")  # vehicle by vehicle, first's trips first
-    counts = np.diff(first.offsets) + np.diff(then.offsets)
-    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+def split_events(both: StepEvents, steps: int, days: int) -> tuple[StepEvents, StepEvents]:
+    """Events laid on the clock of spin-up and run together, cut into the spin-up's first
+    ``steps`` steps (``days`` days) and the run's: what laying each part on its own clock
+    gives, since no trip crosses the cut (:func:`spin_up_and_run_trips`) and the run's purges
+    are those after it. The run keeps the table of soak starts of both (the soaks under way at
+    the run's start began in the spin-up); the spin-up's is its own corner of it."""
+    cut = both.purge_offsets[steps]
 
-    def joined(a, b):
-        return np.concatenate([a, b])[order]
+    def part(rows: slice, day_rows: slice, purges: slice, offsets, table) -> StepEvents:
+        return StepEvents(both.parked[rows], offsets, both.purge_vehicle[purges],
+                          both.purge_retained[purges], both.trips_started[day_rows],
+                          both.drive_min[day_rows], table, both.soak_total,
+                          both.drove_weight[day_rows])
 
-    return Trips(offsets, joined(first.start_h, then.start_h + hour),
-                 joined(first.end_h, then.end_h + hour),
-                 joined(first.duration_min, then.duration_min))
+    first = part(slice(None, steps), slice(None, days), slice(None, cut),
+                 both.purge_offsets[:steps + 1], both.soak_table[:steps, :steps])
+    then = part(slice(steps, None), slice(days, None), slice(cut, None),
+                both.purge_offsets[steps:] - cut, both.soak_table[steps:])
+    return first, then
 
 
 def describe(scenario) -> str:

@@ -22,6 +22,9 @@ from fleetsim.activity import (
     SOAK_WEIGHT_SCALE,
     Trips,
     moves_sample_trips,
+    spin_up_and_run_trips,
+    split_events,
+    split_trips,
     step_events,
 )
 from fleetsim.cli import main
@@ -370,3 +373,32 @@ def test_activity_is_recorded(tmp_path):
     assert set(r.vehicles.activity) == {"moves-sample (first day friday)"}
     assert r.manifest["purge_time_constant_min"] == 20.0
     assert r.comparison.drove_share.between(0, 1).all()
+
+
+@pytest.mark.parametrize("spin, days", [(7, 5), (2, 1)])
+def test_events_of_spin_up_and_run_laid_once_are_each_part_laid_alone(spin, days):
+    """The run lays MOVES sample days of spin-up and run on one clock and cuts them at day 1
+    (split_events); laying the spin-up's trips and the run's trips each on its own clock
+    (split_trips, then step_events twice) gives the same arrays, exactly. The run keeps the
+    soak-start table of the joined clock, whose spin-up corner is the spin-up's own table."""
+    n = 3000
+    weight = np.random.default_rng(1).random(n) / n
+    trips = spin_up_and_run_trips(11, 0, 0, n, days, "friday", spin)
+    first, then = split_events(step_events(trips, 24 * (spin + days), spin + days, TAU, weight),
+                               24 * spin, spin)
+    before, after = split_trips(trips, 24.0 * spin)
+    assert before.end_h.max() <= 24.0 * spin  # the trips under way at midnight end there
+    alone = (step_events(before, 24 * spin, spin, TAU, weight),
+             step_events(after, 24 * days, days, TAU, weight))
+    for cut, own in zip((first, then), alone):
+        for name in ("parked", "purge_offsets", "purge_vehicle", "purge_retained",
+                     "trips_started", "drive_min", "drove_weight"):
+            np.testing.assert_array_equal(getattr(cut, name), getattr(own, name), err_msg=name)
+        assert cut.soak_total == own.soak_total
+    np.testing.assert_array_equal(first.soak_table, alone[0].soak_table)
+    # The run's own table, soaks since its start, is the joined one's with every soak begun
+    # before day 1 taken as begun at it.
+    joined = then.soak_table
+    np.testing.assert_array_equal(
+        np.column_stack([joined[:, :24 * spin + 1].sum(axis=1), joined[:, 24 * spin + 1:]]),
+        alone[1].soak_table)
