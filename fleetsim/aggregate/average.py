@@ -92,10 +92,12 @@ def vented(states: dict[str, np.ndarray], curve: Curve,
     which take a share of the day's peak-hour TVV (MOVES' tail); fleetsim's own path warms
     where it generates vapor and has no tail. ``leak = (lf, k)`` blends MOVES' leakers in,
     ``(1 − lf)·TVV + lf·k·TVG``, before the tail takes its share of the peak hour (MOVES
-    multiplies the blended peak hour; MODEL.md §8).
+    multiplies the blended peak hour; MODEL.md §8). States may be stacked (one row a path,
+    steps along the last axis; the tail, the clock's, is the same for every row): the curve is
+    then called once for all of them.
     """
     warming = warming_steps(states)
-    tvv = np.zeros(len(warming))
+    tvv = np.zeros(warming.shape)
     tvv[warming] = np.maximum(0.0, np.asarray(curve(states["load_g"][warming]))
                               - np.asarray(curve(states["x_start_g"][warming])))
     if leak is not None:
@@ -104,7 +106,7 @@ def vented(states: dict[str, np.ndarray], curve: Curve,
     tail_of = states.get("tail_of")
     if tail_of is not None:
         tail = tail_of >= 0
-        tvv[tail] = tvv[tail_of[tail]] * states["tail_factor"][tail]
+        tvv[..., tail] = tvv[..., tail_of[tail]] * states["tail_factor"][tail]
     return tvv
 
 
@@ -214,15 +216,23 @@ BATCHED: dict = {aggregate_states: aggregate_states_many}
 def mixed(paths: dict[int, dict], shares: np.ndarray, curve: Curve,
           leak: tuple[float, float] | None = None) -> dict[str, np.ndarray]:
     """Fleet means per vehicle of the soak paths weighted by their shares; ``load_g`` is the
-    mean X of the parked vehicles; ``leak`` as :func:`vented`."""
+    mean X of the parked vehicles; ``leak`` as :func:`vented`. The paths are stacked and vented
+    at once; the weighted sums run over them in order (a reduction down the stack's rows adds
+    row after row)."""
     n = shares.shape[0]
-    out = {k: np.zeros(n) for k in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}
-    parked = np.zeros(n)
-    for k0, states in paths.items():
-        share = shares[:, k0]
-        out["tvv_g"] += share * vented(states, curve, leak)
-        for key in ("tvg_g", "backpurge_g", "load_g"):
-            out[key] += share * states[key]
-        parked += share
+    if not paths:
+        return {k: np.zeros(n) for k in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}
+    starts = list(paths)
+    share = np.ascontiguousarray(shares[:, starts].T)
+    first = paths[starts[0]]
+    stacked = {key: np.stack([paths[k0][key] for k0 in starts]) for key in first
+               if key not in ("tail_of", "tail_factor")}
+    for key in ("tail_of", "tail_factor"):  # the clock's: the same for every soak
+        if key in first:
+            stacked[key] = first[key]
+    out = {"tvv_g": (share * vented(stacked, curve, leak)).sum(axis=0)}
+    for key in ("tvg_g", "backpurge_g", "load_g"):
+        out[key] = (share * stacked[key]).sum(axis=0)
+    parked = share.sum(axis=0)
     out["load_g"] = np.divide(out["load_g"], parked, out=np.zeros(n), where=parked > 0)
     return out

@@ -59,27 +59,36 @@ def step_tank_f(timeline: Timeline) -> np.ndarray:
     return day_profiles(timeline)[day, h]
 
 
-def window_tvg(vehicle: AverageVehicle, temps_f: np.ndarray, start: int, peak: int, *,
-               pressure_inhg: float) -> np.ndarray:
-    """MOVES' hourly TVG increments [g] of one day, counted from hour index ``start``.
+def day_windows(vehicle: AverageVehicle, profiles: np.ndarray, *,
+                pressure_inhg: float) -> np.ndarray:
+    """MOVES' cumulative TVG [g] of every day from every first hour: ``out[d, s, h]`` is
+    TVG(s+1..h) of day ``d`` counted from hour index ``s`` (MOVES' soak day 1 parked since
+    hourID s + 1; s = 0 for a day that starts parked), for the day's tank temperatures
+    ``profiles[d]`` (:func:`day_profiles`).
 
-    ``cum(h) = S̄·WR(T[start] → T[h])`` for ``start < h <= peak`` where ``T[h] > T[start]``,
-    ``cum(peak)`` after the peak, 0 before; increments ``max(0, cum(h) − cum(h − 1))``.
+    ``cum(h) = S̄·WR(T[s] → T[h])`` for ``s < h <= peak`` where ``T[h] > T[s]``, ``cum(peak)``
+    after the peak, 0 before; the increments ``max(0, cum(h) − cum(h − 1))`` summed. Every
+    (day, first hour) in one evaluation of the vapor equation.
     """
-    cum = np.zeros(24)
-    hours = np.arange(start + 1, peak + 1)
-    if len(hours):
-        cum[hours] = np.atleast_1d(tank_vapor_generated(
-            vehicle.rvp_psi, np.full(len(hours), temps_f[start]), temps_f[hours],
-            headspace_gal=vehicle.headspace_gal, ethanol_pct=vehicle.ethanol_pct,
-            pressure_inhg=pressure_inhg))
-    if peak + 1 < 24 and peak >= start:
-        cum[peak + 1:] = cum[peak]
-    return np.maximum(0.0, np.diff(cum, prepend=0.0))
+    n_days = len(profiles)
+    peaks = profiles.argmax(axis=1)  # the first hour of the day's highest temperature
+    hour = np.arange(24)
+    start = hour[:, None]
+    # Hours counted from each first hour s: s < h <= the day's peak; after it, the peak's.
+    counted = (hour[None, None, :] > start[None]) & (hour[None, None, :] <= peaks[:, None, None])
+    through = np.minimum(hour[None, None, :], peaks[:, None, None])
+    t_from = np.broadcast_to(profiles[:, :, None], (n_days, 24, 24))
+    t_to = np.take_along_axis(profiles[:, None, :], np.broadcast_to(
+        through, (n_days, 24, 24)).reshape(n_days, 1, -1), axis=2).reshape(n_days, 24, 24)
+    after = (hour[None, None, :] > peaks[:, None, None]) & (peaks[:, None, None] > start[None])
+    cum = np.where(counted | after, np.asarray(tank_vapor_generated(
+        vehicle.rvp_psi, t_from, t_to, headspace_gal=vehicle.headspace_gal,
+        ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg)), 0.0)
+    return np.cumsum(np.maximum(0.0, np.diff(cum, axis=2, prepend=0.0)), axis=2)
 
 
 def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: float,
-                 initial_x_g: float = 0.0, windows: dict | None = None) -> dict[str, np.ndarray]:
+                 initial_x_g: float = 0.0) -> dict[str, np.ndarray]:
     """MOVES' X path through the run's park steps (see the module docstring).
 
     Returns
@@ -93,30 +102,16 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
     References
     ----------
     .. [1] EPA MOVES5, MultidayTankVaporVentingCalculator.sql; shared/moves/README.md.
-
-    ``windows`` (optional) keeps each day's TVG window by (day, start hour) for calls with the
-    same vehicle and the same clock's days (the soak starts of one average vehicle): the
-    window does not depend on the soak, only on its day and first hour.
     """
     profiles = day_profiles(timeline)
     peaks = profiles.argmax(axis=1)  # the first hour of the day's highest temperature
+    windows = day_windows(vehicle, profiles, pressure_inhg=pressure_inhg)
     n = timeline.n_steps
     out = {k: np.zeros(n) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g",
                                     "tail_factor")}
     out["warming"] = np.zeros(n, dtype=bool)
     out["tail_of"] = np.full(n, -1)
     k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
-
-    def window(day: int, start: int) -> np.ndarray:
-        key = (day, start)
-        if windows is not None and key in windows:
-            return windows[key]
-        cum = np.cumsum(window_tvg(vehicle, profiles[day], start, int(peaks[day]),
-                                   pressure_inhg=pressure_inhg))
-        if windows is not None:
-            windows[key] = cum
-        return cum
-
     x = base = float(initial_x_g)
     tvg_cum, window_day, resumed = None, -1, False
     for segment in timeline.segments:
@@ -131,12 +126,12 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
                 # The run's start, or the park after a drive: MOVES' soak day 1 from hour I,
                 # the hourID of the instant the park began (hourID 1 from midnight on).
                 base, start = x, max(0, h - 1)
-                tvg_cum, window_day, resumed = window(day, start), day, False
+                tvg_cum, window_day, resumed = windows[day, start], day, False
             elif day != window_day:
                 held = min(x, k_bar)  # the cap applies to the load carried overnight
                 out["backpurge_g"][k] = held * bp
                 base = held * (1.0 - bp)
-                tvg_cum, window_day = window(day, 0), day
+                tvg_cum, window_day = windows[day, 0], day
             out["tvg_g"][k] = tvg_cum[h] - (tvg_cum[h - 1] if h else 0.0)
             x = base + tvg_cum[h]
             out["load_g"][k] = x
@@ -162,21 +157,12 @@ def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.nd
     order on each soak's X as :func:`moves_states`, so the same numbers.
     """
     profiles = day_profiles(timeline)
-    peaks = profiles.argmax(axis=1)
+    windows = day_windows(vehicle, profiles, pressure_inhg=pressure_inhg)
     starts = np.asarray(starts, dtype=np.int64)
     m, n = len(starts), timeline.n_steps
     out = {k: np.zeros((m, n)) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
     warming = np.zeros((m, n), dtype=bool)
     k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
-    windows: dict = {}
-
-    def window(day: int, start: int) -> np.ndarray:
-        if (day, start) not in windows:
-            windows[day, start] = np.cumsum(window_tvg(vehicle, profiles[day], start,
-                                                       int(peaks[day]),
-                                                       pressure_inhg=pressure_inhg))
-        return windows[day, start]
-
     x = np.where(starts == 0, float(initial_x_g), 0.0)
     base = np.zeros(m)
     cum = np.zeros((m, 24))  # each soak's current day window
@@ -188,14 +174,14 @@ def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.nd
         first = starts == k
         if first.any():  # the soak's start: MOVES' soak day 1 from the hour it began
             base[first] = x[first]
-            cum[first] = window(day, max(0, h - 1))
+            cum[first] = windows[day, max(0, h - 1)]
             window_day[first] = day
         later = act & ~first & (window_day != day)
         if later.any():
             held = np.minimum(x[later], k_bar)  # the cap applies to the load carried overnight
             out["backpurge_g"][later, k] = held * bp
             base[later] = held * (1.0 - bp)
-            cum[later] = window(day, 0)
+            cum[later] = windows[day, 0]
             window_day[later] = day
         out["tvg_g"][act, k] = cum[act, h] - (cum[act, h - 1] if h else 0.0)
         x[act] = base[act] + cum[act, h]

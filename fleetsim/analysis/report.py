@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -257,16 +256,11 @@ class _Context:
         offset = timeline.n_steps - self.timeline.n_steps
         out = {}
         for c, vehicle in vehicles.items():
-            paths = soak_paths(self._path_function(c), vehicle, timeline, shares,
+            paths = soak_paths(PATHS[c], vehicle, timeline, shares,
                                pressure_inhg=self.pressure,
                                initial_x_g=self.scenario.canister.initial_load_g)
             out[c] = {k0: run_part(p, offset) for k0, p in paths.items()} if offset else paths
         return out
-
-    @staticmethod
-    def _path_function(convention: str):
-        # One vehicle's soak starts share its days' MOVES windows (moves_states' cache).
-        return partial(moves_states, windows={}) if convention == "moves" else PATHS[convention]
 
 
 def run_part(states: dict[str, np.ndarray], offset: int) -> dict[str, np.ndarray]:
