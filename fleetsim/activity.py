@@ -76,14 +76,9 @@ def spin_up_and_run_trips(seed: int, gi: int, start: int, stop: int, n_days: int
     [h]. The chain runs through both: its first day, the spin-up's (or the run's), is drawn
     from the stationary shares. A spin-up trip still under way at the run's start ends there
     (the run starts parked; its purge falls in the spin-up's last step)."""
-    trips = _sample_trips(seed, gi, start, stop, spin_up_days + n_days,
-                          moves_day_id(first_day, np.arange(-spin_up_days, n_days)))
-    hour = 24.0 * spin_up_days
-    late = (trips.start_h < hour) & (trips.end_h > hour)
-    if late.any():
-        trips = Trips(trips.offsets, trips.start_h, np.where(late, hour, trips.end_h),
-                      np.where(late, (hour - trips.start_h) * 60.0, trips.duration_min))
-    return trips
+    return _sample_trips(seed, gi, start, stop, spin_up_days + n_days,
+                         moves_day_id(first_day, np.arange(-spin_up_days, n_days)),
+                         24.0 * spin_up_days)
 
 
 def split_trips(trips: Trips, hour: float) -> tuple[Trips, Trips]:
@@ -101,7 +96,8 @@ def split_trips(trips: Trips, hour: float) -> tuple[Trips, Trips]:
 
 
 def _sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
-                  day_ids: np.ndarray) -> Trips:
+                  day_ids: np.ndarray, cut_h: float) -> Trips:
+    """The chosen sample days' trips; one under way at hour ``cut_h`` ends there."""
     sample = moves_sample()
     u = block_draws(seed, (ACTIVITY_KEY, gi), start, stop,
                     lambda rng, n: rng.random((n, n_days, 2)))
@@ -126,10 +122,10 @@ def _sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
     _choose_days(u, kind, n_started, day_base.astype(np.int64), stay, first,
                  all_offsets.astype(np.int64), chosen, counts)
     offsets = np.cumsum(counts).astype(np.int64)
-    a, duration = np.empty(offsets[-1]), np.empty(offsets[-1])
-    _copy_trips(chosen, all_offsets.astype(np.int64), all_start, all_duration, offsets, a,
-                duration)
-    return Trips(offsets, a, a + duration / 60.0, duration)
+    a, b, duration = np.empty(offsets[-1]), np.empty(offsets[-1]), np.empty(offsets[-1])
+    _copy_trips(chosen, all_offsets.astype(np.int64), all_start, all_duration, offsets,
+                float(cut_h), a, b, duration)
+    return Trips(offsets, a, b, duration)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -163,8 +159,11 @@ def _choose_days(u, kind, n_started, day_base, stay, first, all_offsets, chosen,
 
 
 @numba.njit(cache=True, nogil=True)
-def _copy_trips(chosen, all_offsets, all_start, all_duration, offsets, start_h, duration):
-    """The chosen days' trips, vehicle by vehicle, days in order: a = 24·d + key-on/60."""
+def _copy_trips(chosen, all_offsets, all_start, all_duration, offsets, cut_h, start_h, end_h,
+                duration):
+    """The chosen days' trips, vehicle by vehicle, days in order: a = 24·d + key-on/60,
+    b = a + minutes/60; a trip under way at ``cut_h`` ends there (b = cut_h, its minutes
+    (cut_h − a)·60)."""
     n, n_days = chosen.shape
     for v in range(n):
         j = offsets[v]
@@ -173,8 +172,12 @@ def _copy_trips(chosen, all_offsets, all_start, all_duration, offsets, start_h, 
             if row < 0:
                 continue
             for s in range(all_offsets[row], all_offsets[row + 1]):
-                start_h[j] = 24.0 * d + all_start[s] / 60.0
-                duration[j] = all_duration[s]
+                a = 24.0 * d + all_start[s] / 60.0
+                minutes = all_duration[s]
+                b = a + minutes / 60.0
+                if a < cut_h < b:
+                    b, minutes = cut_h, (cut_h - a) * 60.0
+                start_h[j], end_h[j], duration[j] = a, b, minutes
                 j += 1
 
 

@@ -110,8 +110,8 @@ class PlotProcess:
 #: the child forks and each process draws one set, so both cores draw. A run asks for the load
 #: traces first (:data:`EARLY_FIGURES`), then for the rest, which the sets split about evenly:
 #: each set takes about half the time of all of them (benchmarks/README.md).
-SPLIT = (("tvg_tvv_curves", "load_traces"),
-         ("normalized_curves", "daily_tvv_by_method", "model_years"))
+SPLIT = (("tvg_tvv_curves", "load_traces", "model_years"),
+         ("normalized_curves", "daily_tvv_by_method"))
 FIGURE_NAMES = tuple(n for names in SPLIT for n in names)
 #: Drawn from the traces alone, which a run writes before its analysis.
 EARLY_FIGURES = ("load_traces",)

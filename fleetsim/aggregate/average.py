@@ -12,6 +12,7 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from fleetsim.engine.timeline import Drive, Timeline
@@ -190,23 +191,38 @@ def aggregate_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: n
     starts = np.asarray(starts, dtype=np.int64)
     m, n = len(starts), timeline.n_steps
     out = {k: np.zeros((m, n)) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
-    x = np.where(starts == 0, float(initial_x_g), 0.0)
-    k_bar = vehicle.average_capacity_g
     t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
-    for k in range(n):
-        act = starts <= k
-        out["x_start_g"][act, k] = x[act]
-        if t_now[k] > t_prev[k]:
-            out["tvg_g"][act, k] = tvg[k]
-            x[act] += tvg[k]
-        elif t_now[k] < t_prev[k]:
-            held = np.minimum(x[act], k_bar)
-            retained = float(backpurge_factor(vehicle.backpurge_fraction, t_prev[k] - t_now[k],
-                                              timeline.reference_drop_f[k]))
-            out["backpurge_g"][act, k] = held * (1.0 - retained)
-            x[act] = held * retained
-        out["load_g"][act, k] = x[act]
+    # Each cooling step's retained share, computed as aggregate_states computes it (one step at
+    # a time), so the walk below gives its numbers exactly.
+    retained = np.ones(n)
+    for k in np.flatnonzero(t_now < t_prev):
+        retained[k] = float(backpurge_factor(vehicle.backpurge_fraction, t_prev[k] - t_now[k],
+                                             timeline.reference_drop_f[k]))
+    _walk_soaks(starts, np.sign(t_now - t_prev).astype(np.int64), tvg, retained,
+                float(initial_x_g), float(vehicle.average_capacity_g), out["x_start_g"],
+                out["tvg_g"], out["backpurge_g"], out["load_g"])
     return {int(k0): {key: v[i] for key, v in out.items()} for i, k0 in enumerate(starts)}
+
+
+@numba.njit(cache=True, nogil=True)
+def _walk_soaks(starts, warms, tvg, retained, initial_x_g, k_bar, x_start, tvg_out, backpurge,
+                load):
+    """:func:`aggregate_states_many`'s walk, soak by soak (rows), step by step: a warming step
+    (``warms`` 1) adds its TVG, a cooling one (−1) caps X at K̄ and keeps ``retained`` of it."""
+    n = warms.shape[0]
+    for i in range(starts.shape[0]):
+        k0 = starts[i]
+        x = initial_x_g if k0 == 0 else 0.0
+        for k in range(k0, n):
+            x_start[i, k] = x
+            if warms[k] > 0:
+                tvg_out[i, k] = tvg[k]
+                x += tvg[k]
+            elif warms[k] < 0:
+                held = min(x, k_bar)
+                backpurge[i, k] = held * (1.0 - retained[k])
+                x = held * retained[k]
+            load[i, k] = x
 
 
 #: Path functions -> their batched form over soak starts (aggregate/moves.py adds its own).

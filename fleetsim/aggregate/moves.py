@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numba
 import numpy as np
 
 from fleetsim.aggregate.average import BATCHED, AverageVehicle
@@ -163,37 +164,46 @@ def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.nd
     out = {k: np.zeros((m, n)) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
     warming = np.zeros((m, n), dtype=bool)
     k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
-    x = np.where(starts == 0, float(initial_x_g), 0.0)
-    base = np.zeros(m)
-    cum = np.zeros((m, 24))  # each soak's current day window
-    window_day = np.full(m, -1)
-    for k in range(n):
-        day, h = divmod(int(timeline.step_hour[k]) - 1, 24)
-        act = starts <= k
-        out["x_start_g"][act, k] = x[act]
-        first = starts == k
-        if first.any():  # the soak's start: MOVES' soak day 1 from the hour it began
-            base[first] = x[first]
-            cum[first] = windows[day, max(0, h - 1)]
-            window_day[first] = day
-        later = act & ~first & (window_day != day)
-        if later.any():
-            held = np.minimum(x[later], k_bar)  # the cap applies to the load carried overnight
-            out["backpurge_g"][later, k] = held * bp
-            base[later] = held * (1.0 - bp)
-            cum[later] = windows[day, 0]
-            window_day[later] = day
-        out["tvg_g"][act, k] = cum[act, h] - (cum[act, h - 1] if h else 0.0)
-        x[act] = base[act] + cum[act, h]
-        out["load_g"][act, k] = x[act]
-        before = profiles[day][h - 1] if h else profiles[day - 1][23]
-        warming[act, k] = profiles[day][h] > before
+    day, h = np.divmod(timeline.step_hour.astype(np.int64) - 1, 24)
+    # The hour before hourID 1 is the previous day's hour 24 (day 1's: the clock's last day's,
+    # as moves_states reads it).
+    before = np.where(h > 0, profiles[day, np.maximum(h - 1, 0)], profiles[day - 1, 23])
+    _walk_soaks(starts, day, h, windows, profiles[day, h] > before, float(initial_x_g),
+                float(k_bar), float(bp), out["x_start_g"], out["tvg_g"], out["backpurge_g"],
+                out["load_g"], warming)
     # The tail is the clock's, not a soak's: every soak path has the same (moves_states).
     one = moves_states(vehicle, dataclasses.replace(timeline, segments=()),
                        pressure_inhg=pressure_inhg)
     return {int(k0): {**{key: v[i] for key, v in out.items()}, "warming": warming[i],
                       "tail_of": one["tail_of"], "tail_factor": one["tail_factor"]}
             for i, k0 in enumerate(starts)}
+
+
+@numba.njit(cache=True, nogil=True)
+def _walk_soaks(starts, day, h, windows, warm, initial_x_g, k_bar, bp, x_start, tvg, backpurge,
+                load, warming):
+    """:func:`moves_states_many`'s walk, soak by soak (rows), step by step: MOVES' soak day 1
+    from the hour the park began, each later day its window from hourID 1 after the overnight
+    cap and backpurge. The operations of :func:`moves_states`, in its order."""
+    n = day.shape[0]
+    for i in range(starts.shape[0]):
+        k0 = starts[i]
+        x = initial_x_g if k0 == 0 else 0.0
+        base, window_day, first_hour = 0.0, -1, 0
+        for k in range(k0, n):
+            d, hour = day[k], h[k]
+            x_start[i, k] = x
+            if k == k0:
+                base, window_day, first_hour = x, d, max(0, hour - 1)
+            elif window_day != d:
+                held = min(x, k_bar)  # the cap applies to the load carried overnight
+                backpurge[i, k] = held * bp
+                base, window_day, first_hour = held * (1.0 - bp), d, 0
+            cum = windows[window_day, first_hour]
+            tvg[i, k] = cum[hour] - (cum[hour - 1] if hour else 0.0)
+            x = base + cum[hour]
+            load[i, k] = x
+            warming[i, k] = warm[k]
 
 
 BATCHED[moves_states] = moves_states_many
