@@ -26,18 +26,14 @@ import sys
 import warnings
 from pathlib import Path
 
-from fleetsim.threads import ONE_THREAD
+from fleetsim.process import child_environment as process_environment
 
 
 def child_environment() -> dict:
-    """The figure process's environment: this one, with no BLAS threads and no jemalloc purging
-    thread (pyarrow's allocator starts one at load), so that the child stays single-threaded
-    until it draws and may fork (:func:`_can_fork`); and this same fleetsim on its path."""
-    env = dict(os.environ, **ONE_THREAD, MPLBACKEND="Agg",
-               JE_ARROW_MALLOC_CONF="background_thread:false")
-    root = str(Path(__file__).resolve().parent.parent)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
-    return env
+    """The figure process's environment (:func:`fleetsim.process.child_environment`): no BLAS
+    threads and no jemalloc purging thread, so that the child stays single-threaded until it
+    draws and may fork (:func:`_can_fork`), and matplotlib's file backend."""
+    return process_environment(MPLBACKEND="Agg")
 
 
 class PlotProcess:

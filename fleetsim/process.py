@@ -8,6 +8,8 @@ Three switches, each restored on the way out (so a caller from Python keeps its 
   ``agents`` stepper);
 * :func:`plain_pages`: NumPy's transparent-huge-page advice off while a run fills its arrays.
 
+And :func:`child_environment`, the environment of the worker processes a run starts.
+
 The figure process lives in :mod:`fleetsim.plot_process` and the native thread pools' settings in
 :mod:`fleetsim.threads`. This module loads no NumPy until :func:`plain_pages` is entered. What
 each switch measured is in ``benchmarks/README.md``.
@@ -16,7 +18,23 @@ each switch measured is in ``benchmarks/README.md``.
 from __future__ import annotations
 
 import gc
+import os
 from contextlib import contextmanager
+from pathlib import Path
+
+from fleetsim.threads import ONE_THREAD
+
+
+def child_environment(**extra: str) -> dict:
+    """The environment of a worker process fleetsim starts (the figures', the fits'): this
+    one, with no BLAS threads and no jemalloc purging thread (pyarrow's allocator starts one at
+    load), so that the child stays single-threaded, and this same fleetsim on its path;
+    ``extra`` on top."""
+    env = dict(os.environ, **ONE_THREAD, JE_ARROW_MALLOC_CONF="background_thread:false",
+               **extra)
+    root = str(Path(__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+    return env
 
 
 @contextmanager

@@ -655,7 +655,8 @@ def test_force_refuses_a_run_folder_whose_files_were_edited(tmp_path, capsys, ed
     target = out / "cumtvvcoeffs.csv"
     text = target.read_bytes()
     target.write_bytes({"append": text + b"# my note\n",
-                        "same-size": text[:-2] + b"9\n",
+                        # another last character, whatever the file's was
+                        "same-size": text[:-2] + (b"8\n" if text[-2:] == b"9\n" else b"9\n"),
                         "truncate": text[:10]}[edit])
     before = tree(out)
     assert main(["run", str(scenario), "--out", str(out), "--force", "--no-figures"]) == 2

@@ -8,7 +8,7 @@ are the same bytes however the run was cut.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,11 +38,11 @@ from fleetsim.analysis.fit import (
     FitResult,
     PathTarget,
     Physical,
-    fit_hyperbola,
     fixed_c,
     physical_check,
     score,
 )
+from fleetsim.analysis.fit_pool import fit_pool
 from fleetsim.analysis.moves_coeffs import moves_rows
 from fleetsim.config import WHOLE_FLEET, Scenario
 from fleetsim.engine.timeline import Timeline, soak_timeline
@@ -306,20 +306,27 @@ def average_vehicle_row(g, convention: str, v: AverageVehicle, weights: Weightin
             "gasoline_share": weights.share}
 
 
-def _fit_group(ctx: _Context, g, grid, curves, targets, k_bar, published, published_name,
-               out: _GroupAnalysis) -> dict[str, FitResult]:
-    """The free and slope-1 fits of both curves, and the published set scored beside them."""
-    fits: dict[str, FitResult] = {}
+#: A group's fits: (name, the curve fitted, slope 1), in the order of fits.parquet's rows.
+GROUP_FITS = tuple((f"fit{'-slope1' if slope_one else ''}-{points}", points, slope_one)
+                   for points in FIT_POINTS for slope_one in (False, True))
+
+
+def _fit_requests(grid, curves, targets, k_bar, published) -> dict[str, dict]:
+    """The free and slope-1 fits of both curves: each fit's name and the arguments of its
+    :func:`~fleetsim.analysis.fit.fit_hyperbola` (computed where :mod:`.fit_pool` says)."""
     c = fixed_c(published)
-    for points_name in FIT_POINTS:
-        for slope_one in (False, True):
-            fit = fit_hyperbola(grid, curves[points_name], slope_one=slope_one,
-                                capacity_g=k_bar, path=targets[points_name], c=c,
-                                name=f"fit{'-slope1' if slope_one else ''}-{points_name}")
-            fits[fit.hyperbola.name] = fit
-            out.fits.append(_fit_row(g.name, points_name, "slope1" if slope_one else "free",
-                                     fit.hyperbola.name, fit.hyperbola, fit.score, fit.status,
-                                     fit.physical))
+    return {name: dict(tvg_g=grid, tvv_g=curves[points], slope_one=slope_one, capacity_g=k_bar,
+                       path=targets[points], c=c, name=name)
+            for name, points, slope_one in GROUP_FITS}
+
+
+def _fit_rows(g, fits: dict[str, FitResult], grid, curves, targets, published, published_name,
+              out: _GroupAnalysis) -> None:
+    """fits.parquet's rows of a group: its fits, and the published set scored beside them."""
+    for name, points, slope_one in GROUP_FITS:
+        fit = fits[name]
+        out.fits.append(_fit_row(g.name, points, "slope1" if slope_one else "free", name,
+                                 fit.hyperbola, fit.score, fit.status, fit.physical))
     if published is not None:
         # The published sets keep their own shape; the row reports what it does.
         reach = fits[f"fit-{FIT_POINTS[0]}"].physical.x_max_g
@@ -328,7 +335,6 @@ def _fit_group(ctx: _Context, g, grid, curves, targets, k_bar, published, publis
                                      published, score(published, grid, curves[points_name],
                                                       targets[points_name]), "published",
                                      physical_check(published, reach)))
-    return fits
 
 
 def _method_rows(ctx: _Context, g, paths, soaks, published_paths, published_soaks, shares,
@@ -378,9 +384,13 @@ def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
         published=published, published_capacity_g=published_cap, c=fixed_c(published))
 
 
-def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
+def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _GroupAnalysis]:
     """One group: its per-vehicle rows, average vehicle and paths, curves, fits, bootstrap
-    bands, aggregate methods, export row and summary."""
+    bands, aggregate methods, export row and summary.
+
+    A generator in two halves: it yields the arguments of its fits by name (none with
+    ``[analysis] fits = false``), is sent their results, and returns the group's analysis
+    (:func:`analyse` sends them from :mod:`.fit_pool`)."""
     scenario, timeline = ctx.scenario, ctx.timeline
     out = _GroupAnalysis()
     per_vehicle = {f: v / tot.weight_sum for f, v in tot.hourly.items()}
@@ -423,9 +433,12 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
         every_path += [unscaled["path"], *(unscaled["soaks"] or {}).values()]
     points = np.concatenate([grid, *(p[k] for p in every_path
                                      for k in ("x_start_g", "load_g"))])
+    # Each distinct X once (the soak paths repeat most of theirs): a curve's value at a point
+    # does not depend on which other points are asked for.
+    points, where = np.unique(points, return_inverse=True)
     at_points = group_curves(ctx.curve_batches(g.name), points, k_bar)
     tabulated = {name: TabulatedCurve(points, at_points[name]) for name in FIT_POINTS}
-    curves = {name: values[: len(grid)] for name, values in at_points.items()}
+    curves = {name: values[where[: len(grid)]] for name, values in at_points.items()}
     tr_w = tot.trace("weight")
     share = 1.0
     if len(tr_w):
@@ -440,8 +453,12 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> _GroupAnalysis:
                for name in FIT_POINTS}
     main = scenario.analysis.fit_curve
     main_fit = None
+    # The fits are computed while the next groups are analysed (fit_pool): this group goes on
+    # when the caller sends them back (analyse).
+    fits = yield (_fit_requests(grid, curves, targets, k_bar, published)
+                  if scenario.analysis.fits else {})
     if scenario.analysis.fits:
-        fits = _fit_group(ctx, g, grid, curves, targets, k_bar, published, published_name, out)
+        _fit_rows(g, fits, grid, curves, targets, published, published_name, out)
         main_fit = out.main_fit = fits[f"fit-{main}"]
         curves["fit"] = main_fit.hyperbola(grid)
         curves["fit-slope1"] = fits[f"fit-slope1-{main}"].hyperbola(grid)
@@ -513,6 +530,15 @@ def coeffs_row(group: str, h, *, points: str, rmse_g: float, average_canister_ca
             "backPurgeFactor": backpurge_fraction, "fit_points": points, "rmse_g": rmse_g}
 
 
+def _finish(group: Generator, fits: dict[str, FitResult]) -> _GroupAnalysis:
+    """The second half of :func:`analyse_group`, given its fits."""
+    try:
+        group.send(fits)
+    except StopIteration as done:
+        return done.value
+    raise RuntimeError("analyse_group: asked for its fits twice")
+
+
 def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str], list],
             curve_columns: CurveColumns | None = None) -> Report:
     """fleet_hourly, curves, fits, comparison, the MOVES export rows and the run's summary.
@@ -527,8 +553,21 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
                                                            CURVE_COLUMNS)
 
     ctx = _Context(scenario, timeline, files, curve_batches, soak_timeline(scenario))
-    parts = [analyse_group(ctx, gi, g, tot)
-             for gi, (g, tot) in enumerate(zip(scenario.groups, totals))]
+    pool = fit_pool(len(GROUP_FITS) * len(scenario.groups) if scenario.analysis.fits else 0)
+    try:
+        # Every group's first half, its fits submitted as soon as it asks; then the second
+        # halves in order, each waiting for its own fits only.
+        halves = []
+        for gi, (g, tot) in enumerate(zip(scenario.groups, totals)):
+            group = analyse_group(ctx, gi, g, tot)
+            asked = next(group)
+            halves.append((group, {name: pool.submit(**arguments)
+                                   for name, arguments in asked.items()}))
+        parts = [_finish(group, pool.results(futures)) for group, futures in halves]
+    except BaseException:
+        pool.kill()
+        raise
+    pool.close()
     bands = {g.name: p.bands for g, p in zip(scenario.groups, parts) if p.bands is not None}
     fleet_hourly = pd.concat([pd.DataFrame(h) for p in parts for h in p.hourly],
                              ignore_index=True)

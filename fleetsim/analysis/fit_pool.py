@@ -1,0 +1,203 @@
+"""The fits of a run's groups on the other core (issue 22: the analysis as fast as the run).
+
+A MOVES fleet has dozens of groups (41 model years of cars), each with four fits, which were
+most of the analysis' time; the rest of a group's analysis (its curves, soak paths, aggregate
+rows) runs here. :func:`fit_pool` hands the fits to one child process while this one goes on
+with the next group, and a fit's :class:`~concurrent.futures.Future` is waited for only where
+its value is needed; what the child has not started by then, this process fits itself. The
+child runs :func:`fleetsim.analysis.fit.fit_hyperbola` on the same inputs, so its results are
+the same bytes as fitting here (a test).
+
+The child is a fresh interpreter (``python -m fleetsim.analysis.fit_pool``), as the figure
+process is: not a fork of this process, whose threads (the Parquet writer's) a fork would copy
+mid-lock, and not :mod:`multiprocessing`, whose children import the caller's ``__main__`` again
+(a user's script without a ``__main__`` guard would run twice). The protocol is pickles on the
+child's standard input and output, one request (a fit's arguments) and one answer (``("ok",
+FitResult)`` or ``("error", exception)``) at a time. The child ignores Ctrl-C (the terminal
+sends it to the whole process group; the run decides) and exits when its input closes.
+
+Small runs fit here (:class:`InlineFits`): the child costs about half a second of the other
+core to start, more than a few fits take.
+"""
+
+from __future__ import annotations
+
+import collections
+import os
+import pickle
+import signal
+import subprocess
+import sys
+import threading
+from concurrent.futures import Future, wait
+
+from fleetsim.analysis.fit import fit_hyperbola
+from fleetsim.process import child_environment
+
+#: Runs with at least this many fits send them to a child process.
+POOL_MIN_FITS = 16
+
+
+class InlineFits:
+    """Fits computed here, when submitted."""
+
+    def submit(self, **arguments) -> Future:
+        future: Future = Future()
+        future.set_result(fit_hyperbola(**arguments))
+        return future
+
+    def results(self, futures: dict[str, Future]) -> dict:
+        return {name: future.result() for name, future in futures.items()}
+
+    def close(self) -> None:
+        pass
+
+    kill = close
+
+
+class FitPool:
+    """Fits computed by one child process and, where this process waits for a fit, here.
+
+    Fits wait in :attr:`queued` until the child has fewer than :data:`IN_FLIGHT` unanswered;
+    when the run needs a fit still queued it computes it itself, and while it waits for one
+    the child is computing it takes the last queued (the furthest from the child's turn), so
+    neither core idles while fits are left."""
+
+    #: Requests the child holds at once: the one it fits and the next, already in its pipe.
+    IN_FLIGHT = 2
+
+    def __init__(self):
+        self.proc = subprocess.Popen([sys.executable, "-m", "fleetsim.analysis.fit_pool"],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.DEVNULL, env=child_environment())
+        self.changed = threading.Condition()
+        self.queued: collections.deque[tuple[Future, dict]] = collections.deque()
+        self.sent: collections.deque[Future] = collections.deque()
+        self.closing = False
+        # One thread writes the requests and one reads the answers, so that the run never
+        # waits on a full pipe.
+        self.threads = [threading.Thread(target=work, name=f"fleetsim-fits-{work.__name__}",
+                                         daemon=True) for work in (self._write, self._read)]
+        for thread in self.threads:
+            thread.start()
+
+    def submit(self, **arguments) -> Future:
+        future: Future = Future()
+        with self.changed:
+            self.queued.append((future, arguments))
+            self.changed.notify_all()
+        return future
+
+    def results(self, futures: dict[str, Future]) -> dict:
+        """Each named fit's result: computed here where the child has not been sent it."""
+        for future in futures.values():
+            while not future.done():
+                with self.changed:
+                    mine = next((q for q in self.queued if q[0] is future), None) or (
+                        self.queued[-1] if self.queued else None)
+                    if mine is not None:
+                        self.queued.remove(mine)
+                if mine is None:  # the child is computing it
+                    wait([future])
+                else:
+                    _fit_into(*mine)
+        return {name: future.result() for name, future in futures.items()}
+
+    def _write(self) -> None:
+        """Send the queued fits as the child takes them; close its input once closing."""
+        try:
+            while True:
+                with self.changed:
+                    self.changed.wait_for(lambda: self.closing or (
+                        self.queued and len(self.sent) < self.IN_FLIGHT))
+                    if self.closing:
+                        break
+                    future, arguments = self.queued.popleft()
+                    self.sent.append(future)
+                pickle.dump(arguments, self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                self.proc.stdin.flush()
+        except OSError:  # the child died: the reader fails what is left
+            pass
+        try:
+            self.proc.stdin.close()
+        except OSError:
+            pass
+
+    def _read(self) -> None:
+        """Answer each sent fit in turn; when the child's output ends, fail what is left."""
+        try:
+            while True:
+                status, value = pickle.load(self.proc.stdout)
+                with self.changed:
+                    future = self.sent.popleft()
+                    self.changed.notify_all()
+                if status == "ok":
+                    future.set_result(value)
+                else:
+                    future.set_exception(value)
+        except (EOFError, OSError, pickle.UnpicklingError):
+            pass
+        with self.changed:
+            left = [*self.sent, *(f for f, _ in self.queued)]
+            self.sent.clear()
+            self.queued.clear()
+            self.changed.notify_all()
+        for future in left:
+            future.set_exception(RuntimeError(
+                f"the fit process exited (status {self.proc.poll()}) before answering"))
+
+    def close(self) -> None:
+        """Every fit answered: let the child exit, and wait for it."""
+        with self.changed:
+            self.closing = True
+            self.changed.notify_all()
+        self.proc.wait()
+        for thread in self.threads:
+            thread.join()
+        self.proc.stdout.close()
+
+    def kill(self) -> None:
+        """The run is being abandoned: stop the child at once, its fits unanswered."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.close()
+
+
+def _fit_into(future: Future, arguments: dict) -> None:
+    try:
+        future.set_result(fit_hyperbola(**arguments))
+    except Exception as exc:  # noqa: BLE001 - raised where the fit's result is read
+        future.set_exception(exc)
+
+
+def fit_pool(n_fits: int) -> InlineFits | FitPool:
+    """Where ``n_fits`` fits are computed: a child process where there are enough of them and
+    a second core to run it, else here."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return FitPool() if n_fits >= POOL_MIN_FITS and (cores or 1) > 1 else InlineFits()
+
+
+def serve() -> int:
+    """The child's side: answer each request on standard input until it closes."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    requests, answers = sys.stdin.buffer, sys.stdout.buffer
+    sys.stdout = sys.stderr  # nothing printed while fitting may corrupt the answers
+    while True:
+        try:
+            arguments = pickle.load(requests)
+        except EOFError:
+            return 0
+        try:
+            answer = ("ok", fit_hyperbola(**arguments))
+        except Exception as exc:  # noqa: BLE001 - raised in the run, where the fit was asked
+            answer = ("error", exc)
+        try:
+            pickle.dump(answer, answers, protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            pickle.dump(("error", RuntimeError(f"{type(answer[1]).__name__}: {answer[1]}")),
+                        answers, protocol=pickle.HIGHEST_PROTOCOL)
+        answers.flush()
+
+
+if __name__ == "__main__":
+    sys.exit(serve())

@@ -1,0 +1,87 @@
+"""The fits on a second process (fleetsim.analysis.fit_pool): the same bytes as fitting in the
+run's own process, errors raised where the fit is read, and an abandoned run leaves no child."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import fleetsim
+import fleetsim.analysis.report
+from fleetsim.analysis import fit_pool
+from fleetsim.analysis.fit import fit_hyperbola
+from fleetsim.scenario import parse_scenario
+
+from .conftest import SCENARIOS
+
+
+def _arguments(k: int) -> dict:
+    x = np.linspace(0.0, 400.0 + 10 * k, 101)
+    y = np.maximum(0.0, x[:, None] - np.array([60.0, 90.0 + k, 150.0])[None, :]).mean(axis=1)
+    return {"tvg_g": x, "tvv_g": y, "slope_one": bool(k % 2), "name": f"f{k}"}
+
+
+def test_the_child_and_this_process_give_the_same_fits():
+    """Fits answered by the child, and those this process takes over while it waits, equal
+    fit_hyperbola called here, coefficient for coefficient and score for score."""
+    pool = fit_pool.FitPool()
+    try:
+        futures = {f"f{k}": pool.submit(**_arguments(k)) for k in range(8)}
+        got = pool.results(futures)
+    finally:
+        pool.close()
+    for k in range(8):
+        here = fit_hyperbola(**_arguments(k))
+        assert got[f"f{k}"].hyperbola.coefficients == here.hyperbola.coefficients
+        # (NaN where a score has no path: assert_equal takes NaN for NaN)
+        np.testing.assert_equal(dataclasses.astuple(got[f"f{k}"].score),
+                                dataclasses.astuple(here.score))
+        assert got[f"f{k}"].status == here.status
+    assert pool.proc.returncode == 0
+
+
+def test_a_fit_that_fails_in_the_child_raises_where_it_is_read():
+    pool = fit_pool.FitPool()
+    try:
+        bad = pool.submit(tvg_g=[0.0, 1.0], tvv_g=[0.0, 0.0])
+        good = pool.submit(**_arguments(0))
+        with pytest.raises(ValueError, match="need at least 6 points"):
+            pool.results({"bad": bad})
+        assert pool.results({"good": good})["good"].status == "ok"
+    finally:
+        pool.close()
+
+
+def test_kill_stops_the_child_with_fits_unanswered():
+    pool = fit_pool.FitPool()
+    for k in range(40):
+        pool.submit(**_arguments(k))
+    pool.kill()
+    assert pool.proc.poll() is not None
+    assert not any(t.is_alive() for t in pool.threads)
+
+
+def test_a_run_fits_the_same_on_the_child_as_here(monkeypatch, tmp_path):
+    """mixed-cars-pickups' fits (every file but the manifest) with the fits on the child and
+    all in this process: the same bytes."""
+    text = (SCENARIOS / "mixed-cars-pickups.toml").read_text()
+    scenario = parse_scenario(text, SCENARIOS)
+    out, chosen, real = {}, [], fit_pool.fit_pool
+
+    def recorded(n_fits):
+        chosen.append(type(pool := real(n_fits)).__name__)
+        return pool
+
+    monkeypatch.setattr(fleetsim.analysis.report, "fit_pool", recorded)
+    for where, least in (("child", 0), ("here", 10**9)):
+        monkeypatch.setattr(fit_pool, "POOL_MIN_FITS", least)
+        fleetsim.run(scenario, out_dir=tmp_path / where, figures=False)
+        out[where] = {name: pd.read_parquet(tmp_path / where / f"{name}.parquet")
+                      for name in ("fits", "fleet_hourly", "comparison", "curves")}
+    assert chosen == ["FitPool", "InlineFits"]
+    for name, table in out["child"].items():
+        pd.testing.assert_frame_equal(table, out["here"][name], check_exact=True)
+    assert (out["child"]["fits"].status == "ok").any()
