@@ -23,8 +23,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numba
 import numpy as np
 
@@ -108,10 +106,8 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
     peaks = profiles.argmax(axis=1)  # the first hour of the day's highest temperature
     windows = day_windows(vehicle, profiles, pressure_inhg=pressure_inhg)
     n = timeline.n_steps
-    out = {k: np.zeros(n) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g",
-                                    "tail_factor")}
+    out = {k: np.zeros(n) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
     out["warming"] = np.zeros(n, dtype=bool)
-    out["tail_of"] = np.full(n, -1)
     k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
     x = base = float(initial_x_g)
     tvg_cum, window_day, resumed = None, -1, False
@@ -138,14 +134,25 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
             out["load_g"][k] = x
             before = profiles[day][h - 1] if h else profiles[day - 1][23]
             out["warming"][k] = profiles[day][h] > before
+    out["tail_of"], out["tail_factor"] = moves_tail(timeline, peaks)
+    return out
+
+
+def moves_tail(timeline: Timeline, peaks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """MOVES' tail on the clock: for each step, the step of its day's peak hour whose TVV it
+    takes a share of (−1 where none: not hours peak+1 … peak+4, or the peak is not a park step
+    of the run) and that share (:data:`TAIL_FACTORS`). ``peaks``: each day's peak hour index
+    (:func:`day_profiles`' argmax). The clock's, so every path on it has the same."""
+    n = timeline.n_steps
+    tail_of, tail_factor = np.full(n, -1), np.zeros(n)
     step_of_hour = {int(t): k for k, t in enumerate(timeline.step_hour)}
     for k, t in enumerate(timeline.step_hour):
         day, h = divmod(int(t) - 1, 24)
         j = h - int(peaks[day])
         peak_step = step_of_hour.get(24 * day + int(peaks[day]) + 1)
         if 1 <= j <= len(TAIL_FACTORS) and peak_step is not None:
-            out["tail_of"][k], out["tail_factor"][k] = peak_step, TAIL_FACTORS[j - 1]
-    return out
+            tail_of[k], tail_factor[k] = peak_step, TAIL_FACTORS[j - 1]
+    return tail_of, tail_factor
 
 
 def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.ndarray, *,
@@ -171,11 +178,10 @@ def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.nd
     _walk_soaks(starts, day, h, windows, profiles[day, h] > before, float(initial_x_g),
                 float(k_bar), float(bp), out["x_start_g"], out["tvg_g"], out["backpurge_g"],
                 out["load_g"], warming)
-    # The tail is the clock's, not a soak's: every soak path has the same (moves_states).
-    one = moves_states(vehicle, dataclasses.replace(timeline, segments=()),
-                       pressure_inhg=pressure_inhg)
+    # The tail is the clock's, not a soak's: every soak path has the same.
+    tail_of, tail_factor = moves_tail(timeline, profiles.argmax(axis=1))
     return {int(k0): {**{key: v[i] for key, v in out.items()}, "warming": warming[i],
-                      "tail_of": one["tail_of"], "tail_factor": one["tail_factor"]}
+                      "tail_of": tail_of, "tail_factor": tail_factor}
             for i, k0 in enumerate(starts)}
 
 

@@ -433,8 +433,8 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
         every_path += [unscaled["path"], *(unscaled["soaks"] or {}).values()]
     points = np.concatenate([grid, *(p[k] for p in every_path
                                      for k in ("x_start_g", "load_g"))])
-    # Each distinct X once (the soak paths repeat most of theirs): a curve's value at a point
-    # does not depend on which other points are asked for.
+    # Each distinct X once (the soak paths repeat most of theirs): a repeated point only adds
+    # empty bins to the curves' sums (threshold_sums), so the values are the same bytes.
     points, where = np.unique(points, return_inverse=True)
     at_points = group_curves(ctx.curve_batches(g.name), points, k_bar)
     tabulated = {name: TabulatedCurve(points, at_points[name]) for name in FIT_POINTS}
