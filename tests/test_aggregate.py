@@ -73,11 +73,12 @@ def test_batched_soak_paths_are_the_one_by_one_paths(env, convention):
     from fleetsim.aggregate import soak_paths
 
     batched = soak_paths(path, vehicle, tl, shares, pressure_inhg=29.92, initial_x_g=7.5)
-    assert sorted(batched) == list(starts)
-    for k0 in starts:
+    assert list(batched.starts) == list(starts)
+    for i, k0 in enumerate(starts):
         soak = dataclasses.replace(tl, segments=(("park", int(k0), tl.n_steps),))
         one = path(vehicle, soak, pressure_inhg=29.92, initial_x_g=7.5 if k0 == 0 else 0.0)
-        assert set(one) == set(batched[k0])
+        row = batched.row(i)
+        assert set(one) == set(row)
         for key, values in one.items():
-            np.testing.assert_array_equal(batched[k0][key], values, err_msg=f"{k0} {key}")
-    assert any(p["load_g"].max() > 10 for p in batched.values())  # not vacuous
+            np.testing.assert_array_equal(row[key], values, err_msg=f"{k0} {key}")
+    assert batched.states["load_g"].max() > 10  # not vacuous

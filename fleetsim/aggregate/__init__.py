@@ -8,6 +8,7 @@ clock. Both take the run's :class:`~fleetsim.engine.timeline.Timeline`.
 from fleetsim.aggregate.average import (
     AverageVehicle,
     Curve,
+    SoakPaths,
     aggregate_states,
     daily_vented,
     mixed,
@@ -18,5 +19,5 @@ from fleetsim.aggregate.average import (
     warming_steps,
 )
 
-__all__ = ["AverageVehicle", "Curve", "aggregate_states", "daily_vented", "mixed",
+__all__ = ["AverageVehicle", "Curve", "SoakPaths", "aggregate_states", "daily_vented", "mixed",
            "moves_daily_x", "run_aggregate", "soak_paths", "vented", "warming_steps"]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -156,8 +156,50 @@ def moves_daily_x(tvg_day_g: float, average_capacity_g: float, backpurge_fractio
     return x
 
 
+#: Path keys that are the clock's, the same for every soak start (MOVES' tail).
+CLOCK_KEYS = ("tail_of", "tail_factor")
+
+
+@dataclass(frozen=True)
+class SoakPaths:
+    """The average vehicle's X paths from each soak start, stacked: ``states[key][i]`` is the
+    path of the soak from step ``starts[i]`` (keys as :func:`aggregate_states`' or MOVES'
+    ``moves_states``'), and ``clock`` the keys every path shares (MOVES' tail)."""
+
+    starts: np.ndarray  # (m,) soak starts [step], ascending
+    states: dict[str, np.ndarray]  # key -> (m, n_steps)
+    clock: dict[str, np.ndarray] = field(default_factory=dict)  # key -> (n_steps,)
+
+    def row(self, i: int) -> dict[str, np.ndarray]:
+        """The path of the ``i``-th start, as the one-soak path function gives it."""
+        return {**{key: v[i] for key, v in self.states.items()}, **self.clock}
+
+    def stacked(self) -> dict[str, np.ndarray]:
+        """Every path at once, for :func:`vented` (one row a path)."""
+        return {**self.states, **self.clock}
+
+    def cut(self, offset: int) -> SoakPaths:
+        """The paths from step ``offset`` on (a clock of spin-up and run cut to the run's
+        steps); the tail's peak steps renumbered, −1 where the peak falls before the cut."""
+        clock = {key: v[offset:] for key, v in self.clock.items()}
+        if "tail_of" in clock:
+            tail = clock["tail_of"]
+            clock["tail_of"] = np.where(tail >= offset, tail - offset, -1)
+        return SoakPaths(self.starts, {key: v[:, offset:] for key, v in self.states.items()},
+                         clock)
+
+    @classmethod
+    def of(cls, starts: np.ndarray, paths: list[dict[str, np.ndarray]]) -> SoakPaths:
+        """One path per start stacked (the clock's keys taken from the first)."""
+        first = paths[0] if paths else {}
+        return cls(np.asarray(starts, dtype=np.int64),
+                   {key: np.stack([p[key] for p in paths]) for key in first
+                    if key not in CLOCK_KEYS},
+                   {key: first[key] for key in CLOCK_KEYS if key in first})
+
+
 def soak_paths(path, vehicle: AverageVehicle, timeline: Timeline, shares: np.ndarray, *,
-               pressure_inhg: float, initial_x_g: float = 0.0) -> dict[int, dict]:
+               pressure_inhg: float, initial_x_g: float = 0.0) -> SoakPaths:
     """The average vehicle's X path from every soak start the fleet's activity has.
 
     Under per-vehicle activity the aggregate sees the fleet as MOVES does: one average vehicle
@@ -172,16 +214,13 @@ def soak_paths(path, vehicle: AverageVehicle, timeline: Timeline, shares: np.nda
     if many is not None:  # every soak start in one pass over the steps (the same numbers)
         return many(vehicle, timeline, starts, pressure_inhg=pressure_inhg,
                     initial_x_g=initial_x_g)
-    out = {}
-    for k0 in starts:
-        soak = dataclasses.replace(timeline, segments=(("park", int(k0), timeline.n_steps),))
-        out[int(k0)] = path(vehicle, soak, pressure_inhg=pressure_inhg,
-                            initial_x_g=initial_x_g if k0 == 0 else 0.0)
-    return out
+    return SoakPaths.of(starts, [path(vehicle, dataclasses.replace(
+        timeline, segments=(("park", int(k0), timeline.n_steps),)), pressure_inhg=pressure_inhg,
+        initial_x_g=initial_x_g if k0 == 0 else 0.0) for k0 in starts])
 
 
 def aggregate_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.ndarray, *,
-                          pressure_inhg: float, initial_x_g: float = 0.0) -> dict[int, dict]:
+                          pressure_inhg: float, initial_x_g: float = 0.0) -> SoakPaths:
     """:func:`aggregate_states` of one park from each step of ``starts`` to the run's end (X
     from ``initial_x_g`` for the soak since step 0, else 0), all soaks in one pass over the
     steps: the same operations in the same order on each soak's X, so the same numbers."""
@@ -201,7 +240,7 @@ def aggregate_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: n
     _walk_soaks(starts, np.sign(t_now - t_prev).astype(np.int64), tvg, retained,
                 float(initial_x_g), float(vehicle.average_capacity_g), out["x_start_g"],
                 out["tvg_g"], out["backpurge_g"], out["load_g"])
-    return {int(k0): {key: v[i] for key, v in out.items()} for i, k0 in enumerate(starts)}
+    return SoakPaths(starts, out)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -229,26 +268,19 @@ def _walk_soaks(starts, warms, tvg, retained, initial_x_g, k_bar, x_start, tvg_o
 BATCHED: dict = {aggregate_states: aggregate_states_many}
 
 
-def mixed(paths: dict[int, dict], shares: np.ndarray, curve: Curve,
+def mixed(paths: SoakPaths, shares: np.ndarray, curve: Curve,
           leak: tuple[float, float] | None = None) -> dict[str, np.ndarray]:
     """Fleet means per vehicle of the soak paths weighted by their shares; ``load_g`` is the
-    mean X of the parked vehicles; ``leak`` as :func:`vented`. The paths are stacked and vented
-    at once; the weighted sums run over them in order (a reduction down the stack's rows adds
-    row after row)."""
+    mean X of the parked vehicles; ``leak`` as :func:`vented`. Every path is vented at once;
+    the weighted sums run over the paths in order (a reduction down the stack's rows adds row
+    after row)."""
     n = shares.shape[0]
-    if not paths:
+    if not len(paths.starts):
         return {k: np.zeros(n) for k in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}
-    starts = list(paths)
-    share = np.ascontiguousarray(shares[:, starts].T)
-    first = paths[starts[0]]
-    stacked = {key: np.stack([paths[k0][key] for k0 in starts]) for key in first
-               if key not in ("tail_of", "tail_factor")}
-    for key in ("tail_of", "tail_factor"):  # the clock's: the same for every soak
-        if key in first:
-            stacked[key] = first[key]
-    out = {"tvv_g": (share * vented(stacked, curve, leak)).sum(axis=0)}
+    share = np.ascontiguousarray(shares[:, paths.starts].T)
+    out = {"tvv_g": (share * vented(paths.stacked(), curve, leak)).sum(axis=0)}
     for key in ("tvg_g", "backpurge_g", "load_g"):
-        out[key] = (share * stacked[key]).sum(axis=0)
+        out[key] = (share * paths.states[key]).sum(axis=0)
     parked = share.sum(axis=0)
     out["load_g"] = np.divide(out["load_g"], parked, out=np.zeros(n), where=parked > 0)
     return out

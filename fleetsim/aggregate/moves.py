@@ -26,7 +26,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from fleetsim.aggregate.average import BATCHED, AverageVehicle
+from fleetsim.aggregate.average import BATCHED, AverageVehicle, SoakPaths
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.physics import tank_temperature
 from fleetsim.physics.vapor import tank_vapor_generated
@@ -156,7 +156,7 @@ def moves_tail(timeline: Timeline, peaks: np.ndarray) -> tuple[np.ndarray, np.nd
 
 
 def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.ndarray, *,
-                      pressure_inhg: float, initial_x_g: float = 0.0) -> dict[int, dict]:
+                      pressure_inhg: float, initial_x_g: float = 0.0) -> SoakPaths:
     """:func:`moves_states` of one park from each step of ``starts`` to the run's end, all in
     one pass over the steps (X from ``initial_x_g`` for the soak since step 0, else 0).
 
@@ -180,9 +180,8 @@ def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.nd
                 out["load_g"], warming)
     # The tail is the clock's, not a soak's: every soak path has the same.
     tail_of, tail_factor = moves_tail(timeline, profiles.argmax(axis=1))
-    return {int(k0): {**{key: v[i] for key, v in out.items()}, "warming": warming[i],
-                      "tail_of": tail_of, "tail_factor": tail_factor}
-            for i, k0 in enumerate(starts)}
+    return SoakPaths(starts, {**out, "warming": warming},
+                     {"tail_of": tail_of, "tail_factor": tail_factor})
 
 
 @numba.njit(cache=True, nogil=True)

@@ -16,6 +16,7 @@ import pandas as pd
 
 from fleetsim.aggregate import (
     AverageVehicle,
+    SoakPaths,
     aggregate_states,
     daily_vented,
     mixed,
@@ -217,7 +218,7 @@ class _Context:
 
     def method_hourly(self, g, vehicle: AverageVehicle, curve, shares, convention: str,
                       weights: Weighting, path: dict | None = None,
-                      soaks: dict | None = None) -> dict:
+                      soaks: SoakPaths | None = None) -> dict:
         """The aggregate method's hourly values for the convention's average vehicle on one
         curve: its X path (one per soak start, weighted by the fleet's soak shares, under
         per-vehicle activity), MOVES' leak blend for a MOVES model year, and the flows
@@ -259,17 +260,8 @@ class _Context:
             paths = soak_paths(PATHS[c], vehicle, timeline, shares,
                                pressure_inhg=self.pressure,
                                initial_x_g=self.scenario.canister.initial_load_g)
-            out[c] = {k0: run_part(p, offset) for k0, p in paths.items()} if offset else paths
+            out[c] = paths.cut(offset) if offset else paths
         return out
-
-
-def run_part(states: dict[str, np.ndarray], offset: int) -> dict[str, np.ndarray]:
-    """A path on the spin-up-and-run clock cut to the run's steps (``tail_of`` renumbered)."""
-    out = {key: values[offset:] for key, values in states.items()}
-    if "tail_of" in out:
-        tail = out["tail_of"]
-        out["tail_of"] = np.where(tail >= offset, tail - offset, -1)
-    return out
 
 
 @dataclass
@@ -428,10 +420,11 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
     if "moves" in vehicles and vehicles["moves"] is not avg:
         unscaled = {"path": ctx.path("moves", avg),
                     "soaks": ctx.soak_paths({"moves": avg}, shares).get("moves")}
-    every_path = [*paths.values(), *(p for c in soaks.values() for p in c.values())]
+    every_path = [*paths.values(), *(c.states for c in soaks.values())]
     if unscaled:
-        every_path += [unscaled["path"], *(unscaled["soaks"] or {}).values()]
-    points = np.concatenate([grid, *(p[k] for p in every_path
+        every_path += [unscaled["path"]] + ([unscaled["soaks"].states]
+                                            if unscaled["soaks"] is not None else [])
+    points = np.concatenate([grid, *(p[k].ravel() for p in every_path
                                      for k in ("x_start_g", "load_g"))])
     # Each distinct X once (the soak paths repeat most of theirs): a repeated point only adds
     # empty bins to the curves' sums (threshold_sums), so the values are the same bytes.
