@@ -16,8 +16,11 @@ from fleetsim.engine.timeline import Timeline, spin_up_timeline
 from fleetsim.fleet import FleetChunk, FleetPlan
 
 STEPPERS = {"vectorized": vectorized.run_chunk, "agents": agents.run_chunk}
-#: Chunks built ahead of the one being stepped, at most (memory stays bounded).
-BUILD_AHEAD = 1
+#: Chunks built ahead of the one being stepped, at most (memory stays bounded), each on a thread
+#: of its own: with MOVES' sample days a chunk takes about twice as long to build (its trips
+#: sampled and laid on the steps) as to step, so two builders keep the stepper fed (10^6 cars
+#: of the AZ fleet: the simulation 3.59–3.80 s with one, 3.23–3.32 s with two, alternated).
+BUILD_AHEAD = 2
 
 
 def build_chunk(plan: FleetPlan, timeline: Timeline, gi: int, start: int, stop: int):
@@ -31,8 +34,9 @@ def prepared_chunks(scenario: Scenario, plan: FleetPlan, timeline: Timeline, chu
     thread while the caller steps this one.
 
     Sampling the fleet and laying the trips on the steps (compiled, GIL released) cost as much
-    as stepping with per-vehicle activity; on a second core they no longer add to it. One chunk
-    ahead at most, so memory stays bounded. The values do not depend on where they are built.
+    as stepping with per-vehicle activity, or more; on a second core they no longer add to it.
+    :data:`BUILD_AHEAD` chunks ahead at most, so memory stays bounded. The values do not depend
+    on where they are built, and the chunks come in order.
     """
     def prepare(gi, start, stop):
         return gi, *build_chunk(plan, timeline, gi, start, stop)

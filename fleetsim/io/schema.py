@@ -149,7 +149,8 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("physical_to_g", F64, "g", "end of that grid: 3 × the largest TVG of the group's curve "
                                     "and of the aggregate's X path"),
         ("physical", pa.bool_(), "-", "starts at 0, never decreases, never rises faster than X "
-                                "(asymptote included) over that range; every fleetsim fit is"),
+                                "(asymptote included) and has a real root over that range; "
+                                "every fleetsim fit is"),
         ("exported", pa.bool_(), "-", "this fit is the tvvEquation of cumtvvcoeffs_moves.csv "
                                       "for its model-year group"),
         ("model_year_group", I64, "-", "MOVES' modelYearGroupID of the group (-1: not a MOVES "
