@@ -55,6 +55,22 @@ def test_a_fit_that_fails_in_the_child_raises_where_it_is_read():
         pool.close()
 
 
+def test_a_child_that_dies_loses_no_fit():
+    """The child killed from outside with fits queued and sent: every fit is still answered,
+    here, and equals fitting here."""
+    pool = fit_pool.FitPool()
+    try:
+        futures = {f"f{k}": pool.submit(**_arguments(k)) for k in range(12)}
+        pool.proc.kill()
+        got = pool.results(futures)
+    finally:
+        pool.close()
+    assert pool.dead
+    for k in range(12):
+        assert got[f"f{k}"].hyperbola.coefficients == fit_hyperbola(
+            **_arguments(k)).hyperbola.coefficients
+
+
 def test_kill_stops_the_child_with_fits_unanswered():
     pool = fit_pool.FitPool()
     for k in range(40):

@@ -29,7 +29,7 @@ import signal
 import subprocess
 import sys
 import threading
-from concurrent.futures import Future, wait
+from concurrent.futures import Future
 
 from fleetsim.analysis.fit import fit_hyperbola
 from fleetsim.process import child_environment
@@ -61,7 +61,8 @@ class FitPool:
     Fits wait in :attr:`queued` until the child has fewer than :data:`IN_FLIGHT` unanswered;
     when the run needs a fit still queued it computes it itself, and while it waits for one
     the child is computing it takes the last queued (the furthest from the child's turn), so
-    neither core idles while fits are left."""
+    neither core idles while fits are left. Should the child die, its unanswered fits go back
+    to the queue and are all computed here: the run loses time, never a fit."""
 
     #: Requests the child holds at once: the one it fits and the next, already in its pipe.
     IN_FLIGHT = 2
@@ -72,8 +73,8 @@ class FitPool:
                                      stderr=subprocess.DEVNULL, env=child_environment())
         self.changed = threading.Condition()
         self.queued: collections.deque[tuple[Future, dict]] = collections.deque()
-        self.sent: collections.deque[Future] = collections.deque()
-        self.closing = False
+        self.sent: collections.deque[tuple[Future, dict]] = collections.deque()
+        self.closing = self.dead = False
         # One thread writes the requests and one reads the answers, so that the run never
         # waits on a full pipe.
         self.threads = [threading.Thread(target=work, name=f"fleetsim-fits-{work.__name__}",
@@ -93,13 +94,14 @@ class FitPool:
         for future in futures.values():
             while not future.done():
                 with self.changed:
+                    # Not queued and not done: the child has it; wait for its answer, or for
+                    # a queued fit to take meanwhile (the child's own, should it die).
+                    self.changed.wait_for(lambda f=future: f.done() or self.queued)
                     mine = next((q for q in self.queued if q[0] is future), None) or (
                         self.queued[-1] if self.queued else None)
                     if mine is not None:
                         self.queued.remove(mine)
-                if mine is None:  # the child is computing it
-                    wait([future])
-                else:
+                if mine is not None:
                     _fit_into(*mine)
         return {name: future.result() for name, future in futures.items()}
 
@@ -108,15 +110,15 @@ class FitPool:
         try:
             while True:
                 with self.changed:
-                    self.changed.wait_for(lambda: self.closing or (
+                    self.changed.wait_for(lambda: self.closing or self.dead or (
                         self.queued and len(self.sent) < self.IN_FLIGHT))
-                    if self.closing:
+                    if self.closing or self.dead:
                         break
-                    future, arguments = self.queued.popleft()
-                    self.sent.append(future)
-                pickle.dump(arguments, self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                    request = self.queued.popleft()
+                    self.sent.append(request)
+                pickle.dump(request[1], self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
                 self.proc.stdin.flush()
-        except OSError:  # the child died: the reader fails what is left
+        except OSError:  # the child died: the reader gives its fits back
             pass
         try:
             self.proc.stdin.close()
@@ -124,27 +126,30 @@ class FitPool:
             pass
 
     def _read(self) -> None:
-        """Answer each sent fit in turn; when the child's output ends, fail what is left."""
+        """Answer each sent fit in turn. When the child's output ends before the run closes
+        the pool, its unanswered fits go back to the front of the queue, for the run."""
         try:
             while True:
                 status, value = pickle.load(self.proc.stdout)
                 with self.changed:
-                    future = self.sent.popleft()
+                    future, _ = self.sent.popleft()
+                    if status == "ok":
+                        future.set_result(value)
+                    else:
+                        future.set_exception(value)
                     self.changed.notify_all()
-                if status == "ok":
-                    future.set_result(value)
-                else:
-                    future.set_exception(value)
         except (EOFError, OSError, pickle.UnpicklingError):
             pass
         with self.changed:
-            left = [*self.sent, *(f for f, _ in self.queued)]
+            self.dead = True
+            self.queued.extendleft(reversed(self.sent))
             self.sent.clear()
-            self.queued.clear()
+            left = [] if not self.closing else [f for f, _ in self.queued]
+            if self.closing:  # killed: nobody will read these
+                self.queued.clear()
             self.changed.notify_all()
         for future in left:
-            future.set_exception(RuntimeError(
-                f"the fit process exited (status {self.proc.poll()}) before answering"))
+            future.set_exception(RuntimeError("the fit process was stopped before answering"))
 
     def close(self) -> None:
         """Every fit answered: let the child exit, and wait for it."""
@@ -158,6 +163,9 @@ class FitPool:
 
     def kill(self) -> None:
         """The run is being abandoned: stop the child at once, its fits unanswered."""
+        with self.changed:
+            self.closing = True
+            self.changed.notify_all()
         if self.proc.poll() is None:
             self.proc.kill()
         self.close()
@@ -174,7 +182,12 @@ def fit_pool(n_fits: int) -> InlineFits | FitPool:
     """Where ``n_fits`` fits are computed: a child process where there are enough of them and
     a second core to run it, else here."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return FitPool() if n_fits >= POOL_MIN_FITS and (cores or 1) > 1 else InlineFits()
+    if n_fits >= POOL_MIN_FITS and (cores or 1) > 1:
+        try:
+            return FitPool()
+        except OSError:  # no child process to be had: every fit here, as a small run does
+            pass
+    return InlineFits()
 
 
 def serve() -> int:
