@@ -51,6 +51,19 @@ def percent(diff, base) -> list:
             for d, b in zip(diff, base)]
 
 
+def fleet_row_names(present: set[str], groups: list[tuple[str, str | None]]) -> list[str]:
+    """The comparison rows that stand for a run's whole fleet, given the rows ``present`` and
+    each group's (name, MOVES fleet it came from or None): the one MOVES fleet every group
+    came from; else ``(all)``, where the run has it (several groups); else the MOVES fleets;
+    else the one group. The summary's fleet rows and a sweep's row per point."""
+    parents = list(dict.fromkeys(parent for _, parent in groups if parent))
+    if len(parents) == 1 and all(parent == parents[0] for _, parent in groups):
+        return parents
+    if WHOLE_FLEET in present:
+        return [WHOLE_FLEET]
+    return parents or [groups[0][0]]
+
+
 class RunFolder:
     """A run folder's small tables, read once."""
 
@@ -68,15 +81,9 @@ class RunFolder:
         return self.manifest.get("aggregate_convention") == "moves"
 
     def fleet_rows(self) -> list[str]:
-        """The rows that stand for the whole fleet: (all), else the MOVES fleets, else the
-        one group."""
-        names = set(self.comparison.group)
-        if WHOLE_FLEET in names and not (len(self.parents) == 1
-                                         and len(self.groups) > 1):
-            return [WHOLE_FLEET]
-        if self.parents:
-            return self.parents
-        return [self.groups[0]["name"]]
+        """The rows that stand for the whole fleet (:func:`fleet_row_names`)."""
+        return fleet_row_names(set(self.comparison.group),
+                               [(g["name"], g.get("parent")) for g in self.groups])
 
     def group_totals(self) -> pd.DataFrame:
         """Per group over the whole run: vehicles, TVG and TVV per vehicle, vented share, and

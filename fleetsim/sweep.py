@@ -36,12 +36,12 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from fleetsim.config import WHOLE_FLEET
 from fleetsim.errors import RELATIVE_HINT, FleetsimInputError, input_file
 from fleetsim.io.folders import note_left
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.moves.fleet import is_model_year_group
 from fleetsim.scenario import NAME_PATTERN, _Table, read_toml, scenario_from_data
+from fleetsim.summary_text import fleet_row_names
 
 _STEP = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
@@ -74,10 +74,11 @@ FLEET_COLUMNS = {"per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggrega
                  "aggregate_published_tvv_g": "aggregate-published"}
 
 
-def fleet_totals(comparison: pd.DataFrame) -> pd.DataFrame:
-    """The fleet's TVV per vehicle over the run by method: its whole-fleet rows where it has
-    several groups, else its one group's."""
-    group = WHOLE_FLEET if (comparison.group == WHOLE_FLEET).any() else comparison.group.iloc[0]
+def fleet_totals(comparison: pd.DataFrame, groups) -> pd.DataFrame:
+    """The fleet's TVV per vehicle over the run by method, from the row that stands for the
+    whole fleet (:func:`fleetsim.summary_text.fleet_row_names`, the summary's rule; ``groups``
+    the scenario's)."""
+    group = fleet_row_names(set(comparison.group), [(g.name, g.parent) for g in groups])[0]
     mine = comparison[comparison.group == group]
     cols = ["per_vehicle_tvv_g", "aggregate_tvv_g", "aggregate_fit_tvv_g",
             "aggregate_published_tvv_g"]
@@ -243,7 +244,8 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
                                folder / "part-0.parquet")
                 summary = result.summary.assign(point=i, **values)
                 rows.append(summary)
-                fleet_rows.append(fleet_totals(result.comparison).assign(point=i, **values))
+                fleet_rows.append(fleet_totals(result.comparison, scenario.groups)
+                                  .assign(point=i, **values))
         summary = pd.concat(rows, ignore_index=True)
         lead = ["point", *[c for c in rows[0].columns if c not in result.summary.columns
                            and c != "point"]]

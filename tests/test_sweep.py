@@ -129,3 +129,24 @@ def test_a_sweep_of_moves_fleets_prints_a_row_per_point():
     assert "per-vehicle" in lines[1] and "aggregate-published" in lines[1]
     assert "aggregate-fit" not in lines[1]  # no fits in this sweep: the column is dropped
     assert "MY19" not in text
+
+
+def test_the_rows_that_stand_for_the_whole_fleet():
+    """fleet_row_names, the summary's and the sweep's one rule, case by case as its docstring
+    states it."""
+    from fleetsim.summary_text import fleet_row_names
+
+    all_rows = {"(all)", "cars", "MY2019", "MY2020", "trucks", "pickups"}
+    # One MOVES fleet every group came from: the fleet itself (its rows are the whole fleet).
+    assert fleet_row_names(all_rows, [("MY2019", "cars"), ("MY2020", "cars")]) == ["cars"]
+    # A MOVES fleet and a group of the user's own: the whole fleet is (all).
+    assert fleet_row_names(all_rows, [("MY2019", "cars"), ("pickups", None)]) == ["(all)"]
+    # Two MOVES fleets: (all).
+    assert fleet_row_names(all_rows, [("MY2019", "cars"), ("MY2020", "trucks")]) == ["(all)"]
+    # One group of the user's: that group (a run of one group has no (all) rows).
+    assert fleet_row_names({"pickups"}, [("pickups", None)]) == ["pickups"]
+    # Several plain groups: (all).
+    assert fleet_row_names(all_rows, [("pickups", None), ("trucks", None)]) == ["(all)"]
+    # No (all) rows and several MOVES fleets (a table without them): the fleets.
+    assert fleet_row_names({"cars", "trucks"}, [("a", "cars"), ("b", "trucks")]) == ["cars",
+                                                                                     "trucks"]
