@@ -205,8 +205,7 @@ def physical_check(curve, x_max_g: float) -> Physical:
     slopes = np.diff(y) / np.diff(x)
     lowest = np.nan
     if isinstance(curve, Hyperbola):
-        a, b, c, d, e, f = (np.array([[v]]) for v in curve.coefficients)
-        lowest = float(lowest_discriminant(a, b, c, d, e, f, float(x_max_g))[1][0, 0])
+        lowest = float(lowest_discriminant(*curve.coefficients, float(x_max_g))[1])
     return Physical(float(y[0]), float(slopes.min()), float(slopes.max()),
                     float(getattr(curve, "slope", np.nan)), float(x_max_g), lowest)
 
@@ -280,15 +279,19 @@ def _coefficients(p, c, slope_one):
 
 
 def _unpack(p, c, slope_one):
-    if slope_one:
-        b, d, e, f = p
-        return Hyperbola(-(b + c), b, c, d, e, f)
-    a, b, d, e, f = p
+    a, b, d, e, f = _coefficients(p, c, slope_one)
     return Hyperbola(a, b, c, d, e, f)
 
 
 def _pack(h: Hyperbola, slope_one: bool):
     return np.array([h.B, h.D, h.E, h.F] if slope_one else [h.A, h.B, h.D, h.E, h.F])
+
+
+def _d_discriminant(x, bxe, c: float) -> np.ndarray:
+    """d/d(A, B, D, E, F) of the root's argument (B·x + E)² − 4C(A·x² + D·x + F) at ``x``
+    (``bxe`` = B·x + E), along a new last axis."""
+    return np.stack(np.broadcast_arrays(-4.0 * c * x * x, 2.0 * bxe * x, -4.0 * c * x, 2.0 * bxe,
+                                        np.full_like(x, -4.0 * c)), axis=-1)
 
 
 class Objective:
@@ -380,23 +383,16 @@ class Objective:
             root = np.sqrt(np.where(below, -q, 0.0))
             res = self.penalty * root / (2.0 * c)
             if with_jacobian and below.any():
-                bxe = b * x + e
-                d_q = np.concatenate([-4.0 * c * x * x, 2.0 * bxe * x, -4.0 * c * x, 2.0 * bxe,
-                                      np.full_like(x, -4.0 * c)], axis=1)
                 scale = np.where(below, -self.penalty / (4.0 * c * np.where(below, root, 1.0)),
                                  0.0)
-                jac[:, 0, :] = d_q * scale
+                jac[:, 0, :] = _d_discriminant(x, b * x + e, c)[:, 0, :] * scale
         return (res, jac) if with_jacobian else res
 
     def _curve(self, p):
         """The curve at :attr:`points` for each row of ``p``: B·x + E, the root's argument, the
         raw root and the value clamped at 0 (rows: starts), and the columns A, B, D, E, F."""
-        p = np.asarray(p, float)
-        if self.slope_one:
-            b, d, e, f = (p[:, j:j + 1] for j in range(4))
-            a = -(b + self.c)
-        else:
-            a, b, d, e, f = (p[:, j:j + 1] for j in range(5))
+        # Each coefficient a column (starts × 1), so that it broadcasts against the points.
+        a, b, d, e, f = _coefficients(np.asarray(p, float).T[..., None], self.c, self.slope_one)
         x, c = self.points[None, :], self.c
         bxe = b * x + e
         disc = bxe * bxe - 4.0 * c * (a * x * x + d * x + f)
@@ -427,8 +423,7 @@ class Objective:
         bxe, disc, raw, values, coefficients = self._curve(p)
         positive, negative = disc > 0.0, disc[:, :n] < 0.0
         # d disc / d(A, B, D, E, F); d raw = (−d bxe + d disc / (2 √disc)) / (2C).
-        d_disc = np.stack(np.broadcast_arrays(-4.0 * c * x * x, 2.0 * bxe * x, -4.0 * c * x,
-                                              2.0 * bxe, np.full_like(x, -4.0 * c)), axis=-1)
+        d_disc = _d_discriminant(x, bxe, c)
         d_bxe = np.zeros(d_disc.shape[1:])
         d_bxe[:, 1], d_bxe[:, 3] = x[0], 1.0
         half_inv_root = 0.5 / np.sqrt(np.where(positive, disc, 1.0)) * positive
@@ -603,18 +598,13 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
     # fit that slips between the points is weighed up until the fine check holds.
     grid = np.linspace(0.0, float(x_max_g), FIT_GRID_POINTS) if physical else None
 
-    def on_c(start: Hyperbola) -> Hyperbola:
-        """The start as the fit's parameters see it (slope 1: A = −(B + C))."""
-        return Hyperbola(-(start.B + start.C), start.B, start.C, start.D, start.E,
-                         start.F) if slope_one else start
-
     def solve(start: Hyperbola, with_path: bool, nfev: int, penalty: float = PENALTY_WEIGHT,
               daily_weight: float = DAILY_WEIGHT):
         """Least squares from one start: (cost, hyperbola, success), or None."""
         problem = Objective(x, y, c, slope_one, path if with_path else None, grid, penalty,
                             daily_weight)
         try:
-            sol = least_squares(problem.residuals, _pack(on_c(start), slope_one),
+            sol = least_squares(problem.residuals, _pack(start, slope_one),
                                 jac=problem.jacobian, method="trf", x_scale="jac",
                                 max_nfev=nfev)
             h = _unpack(sol.x, c, slope_one)
@@ -625,7 +615,7 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
     # Every start on the points, briefly and all at once; then the best, to convergence, on
     # the points and the daily path.
     screened, costs = screen(Objective(x, y, c, slope_one, None, grid),
-                             np.array([_pack(on_c(h), slope_one) for h in starts]))
+                             np.array([_pack(h, slope_one) for h in starts]))
     best = None
     for k in np.argsort(costs, kind="stable"):
         try:
