@@ -54,8 +54,18 @@ def day_profiles(timeline: Timeline) -> np.ndarray:
 def step_tank_f(timeline: Timeline) -> np.ndarray:
     """The tank temperature [°F] MOVES' convention uses at the end of each park step (its
     per-day profiles, :func:`day_profiles`), for fleet_hourly's aggregate rows."""
-    day, h = np.divmod(timeline.step_hour - 1, 24)
-    return day_profiles(timeline)[day, h]
+    profiles = day_profiles(timeline)
+    day, h, _ = step_hours(timeline, profiles)
+    return profiles[day, h]
+
+
+def step_hours(timeline: Timeline, profiles: np.ndarray):
+    """Each park step's soak day and hour index (MOVES' clock: hourID − 1), and whether it
+    warms: its hour hotter than the hour before, the hour before hourID 1 being the previous
+    day's hour 24 (day 1's: the clock's last day's)."""
+    day, h = np.divmod(timeline.step_hour.astype(np.int64) - 1, 24)
+    before = np.where(h > 0, profiles[day, np.maximum(h - 1, 0)], profiles[day - 1, 23])
+    return day, h, profiles[day, h] > before
 
 
 def day_windows(vehicle: AverageVehicle, profiles: np.ndarray, *,
@@ -105,6 +115,7 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
     profiles = day_profiles(timeline)
     peaks = profiles.argmax(axis=1)  # the first hour of the day's highest temperature
     windows = day_windows(vehicle, profiles, pressure_inhg=pressure_inhg)
+    step_day, step_h, warms = step_hours(timeline, profiles)
     n = timeline.n_steps
     out = {k: np.zeros(n) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
     out["warming"] = np.zeros(n, dtype=bool)
@@ -117,7 +128,7 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
             resumed = True
             continue
         for k in range(segment[1], segment[2]):
-            day, h = divmod(int(timeline.step_hour[k]) - 1, 24)
+            day, h = int(step_day[k]), int(step_h[k])
             out["x_start_g"][k] = x
             if resumed or tvg_cum is None:
                 # The run's start, or the park after a drive: MOVES' soak day 1 from hour I,
@@ -132,8 +143,7 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
             out["tvg_g"][k] = tvg_cum[h] - (tvg_cum[h - 1] if h else 0.0)
             x = base + tvg_cum[h]
             out["load_g"][k] = x
-            before = profiles[day][h - 1] if h else profiles[day - 1][23]
-            out["warming"][k] = profiles[day][h] > before
+            out["warming"][k] = warms[k]
     out["tail_of"], out["tail_factor"] = moves_tail(timeline, peaks)
     return out
 
@@ -171,11 +181,8 @@ def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.nd
     out = {k: np.zeros((m, n)) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
     warming = np.zeros((m, n), dtype=bool)
     k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
-    day, h = np.divmod(timeline.step_hour.astype(np.int64) - 1, 24)
-    # The hour before hourID 1 is the previous day's hour 24 (day 1's: the clock's last day's,
-    # as moves_states reads it).
-    before = np.where(h > 0, profiles[day, np.maximum(h - 1, 0)], profiles[day - 1, 23])
-    _walk_soaks(starts, day, h, windows, profiles[day, h] > before, float(initial_x_g),
+    day, h, warms = step_hours(timeline, profiles)
+    _walk_soaks(starts, day, h, windows, warms, float(initial_x_g),
                 float(k_bar), float(bp), out["x_start_g"], out["tvg_g"], out["backpurge_g"],
                 out["load_g"], warming)
     # The tail is the clock's, not a soak's: every soak path has the same.
