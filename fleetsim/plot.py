@@ -18,7 +18,7 @@ from matplotlib import transforms  # noqa: E402
 from fleetsim.config import WHOLE_FLEET  # noqa: E402
 from fleetsim.errors import FleetsimInputError  # noqa: E402
 from fleetsim.io.folders import record_files  # noqa: E402
-from fleetsim.moves.fleet import is_model_year_group  # noqa: E402
+from fleetsim.moves.fleet import is_model_year_group, split_model_year_group  # noqa: E402
 
 STYLE = {
     "weighted": dict(color="tab:blue", lw=2, label="weighted vehicle curves (IV.a)"),
@@ -311,14 +311,15 @@ def plot_model_years(comparison: pd.DataFrame, path: Path) -> bool:
         return False
     last = int(mine.day.max())
     day = mine[mine.day == last].set_index("group")
-    fleets = sorted({g.rsplit("/MY", 1)[0] for g in day.index})
+    of = {g: split_model_year_group(g) for g in day.index}  # group -> (fleet, model year)
+    fleets = sorted({fleet for fleet, _ in of.values()})
     fig, axes = plt.subplots(len(fleets), 1, figsize=(9.0, 3.6 * len(fleets)), squeeze=False)
     series = (("per_vehicle", "o-", "tab:blue", "every vehicle simulated"),
               ("aggregate_published", "s--", "0.3", "MOVES' method on MOVES' curves"),
               ("aggregate_fit", "^:", "tab:red", "aggregate on fleetsim's fitted curves"))
     for ax, fleet in zip(axes[:, 0], fleets):
-        part = day[[g.startswith(f"{fleet}/MY") for g in day.index]]
-        years = np.array([int(g.rsplit("/MY", 1)[1]) for g in part.index])
+        part = day[[of[g][0] == fleet for g in day.index]]
+        years = np.array([of[g][1] for g in part.index])
         order = np.argsort(years)
         banded = False
         for stem, style, colour, label in series:

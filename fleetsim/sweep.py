@@ -41,7 +41,7 @@ from fleetsim.io.folders import note_left
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.moves.fleet import is_model_year_group
 from fleetsim.scenario import NAME_PATTERN, _Table, read_toml, scenario_from_data
-from fleetsim.summary_text import fleet_row_names
+from fleetsim.summary_text import METHODS, fleet_row_names
 
 _STEP = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
@@ -58,20 +58,14 @@ class SweepResult:
         are in summary.parquet), so the table fits a screen."""
         fmt = {"index": False, "float_format": lambda v: f"{v:,.3f}"}
         if self.fleet is not None and self.summary.group.map(is_model_year_group).any():
-            fleet = self.fleet.dropna(axis=1, how="all").rename(columns=FLEET_COLUMNS)
+            fleet = self.fleet.dropna(axis=1, how="all").rename(columns=METHODS)
             lead = ["point", *[c for c in fleet.columns
-                               if c not in FLEET_COLUMNS.values() and c != "point"]]
+                               if c not in METHODS.values() and c != "point"]]
             table = fleet[lead + [c for c in fleet.columns if c not in lead]].to_string(**fmt)
             return (f"The fleet's TVV per vehicle over the run [g] (each model year: "
                     f"summary.parquet):\n{table}\n\nWrote {self.path}")
         cols = [c for c in self.summary.columns if c not in ("aggregate_fit_tvv_g",)]
         return f"{self.summary[cols].to_string(**fmt)}\n\nWrote {self.path}"
-
-
-#: fleet_totals' columns by the method names of the summary.
-FLEET_COLUMNS = {"per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
-                 "aggregate_fit_tvv_g": "aggregate-fit",
-                 "aggregate_published_tvv_g": "aggregate-published"}
 
 
 def fleet_totals(comparison: pd.DataFrame, groups) -> pd.DataFrame:
@@ -80,8 +74,7 @@ def fleet_totals(comparison: pd.DataFrame, groups) -> pd.DataFrame:
     the scenario's)."""
     group = fleet_row_names(set(comparison.group), [(g.name, g.parent) for g in groups])[0]
     mine = comparison[comparison.group == group]
-    cols = ["per_vehicle_tvv_g", "aggregate_tvv_g", "aggregate_fit_tvv_g",
-            "aggregate_published_tvv_g"]
+    cols = list(METHODS)
     return pd.DataFrame([mine[cols].sum(min_count=1).to_dict()])
 
 

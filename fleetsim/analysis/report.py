@@ -298,8 +298,13 @@ def average_vehicle_row(g, convention: str, v: AverageVehicle, weights: Weightin
             "gasoline_share": weights.share}
 
 
+def fit_name(points: str, slope_one: bool = False) -> str:
+    """A fit's name: ``fit-POINTS``, ``fit-slope1-POINTS``."""
+    return f"fit{'-slope1' if slope_one else ''}-{points}"
+
+
 #: A group's fits: (name, the curve fitted, slope 1), in the order of fits.parquet's rows.
-GROUP_FITS = tuple((f"fit{'-slope1' if slope_one else ''}-{points}", points, slope_one)
+GROUP_FITS = tuple((fit_name(points, slope_one), points, slope_one)
                    for points in FIT_POINTS for slope_one in (False, True))
 
 
@@ -321,7 +326,7 @@ def _fit_rows(g, fits: dict[str, FitResult], grid, curves, targets, published, p
                                  fit.hyperbola, fit.score, fit.status, fit.physical))
     if published is not None:
         # The published sets keep their own shape; the row reports what it does.
-        reach = fits[f"fit-{FIT_POINTS[0]}"].physical.x_max_g
+        reach = fits[fit_name(FIT_POINTS[0])].physical.x_max_g
         for points_name in FIT_POINTS:
             out.fits.append(_fit_row(g.name, points_name, "published", published_name,
                                      published, score(published, grid, curves[points_name],
@@ -452,9 +457,9 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
                   if scenario.analysis.fits else {})
     if scenario.analysis.fits:
         _fit_rows(g, fits, grid, curves, targets, published, published_name, out)
-        main_fit = out.main_fit = fits[f"fit-{main}"]
+        main_fit = out.main_fit = fits[fit_name(main)]
         curves["fit"] = main_fit.hyperbola(grid)
-        curves["fit-slope1"] = fits[f"fit-slope1-{main}"].hyperbola(grid)
+        curves["fit-slope1"] = fits[fit_name(main, slope_one=True)].hyperbola(grid)
     if published is not None:
         curves["published"] = published(grid)
 

@@ -160,6 +160,12 @@ def is_model_year_group(name: str) -> bool:
     return re.fullmatch(r".+/MY\d{4}", name) is not None
 
 
+def split_model_year_group(name: str) -> tuple[str, int]:
+    """(fleet, model year) of a name :func:`model_year_group_name` makes."""
+    fleet, year = name.rsplit("/MY", 1)
+    return fleet, int(year)
+
+
 def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> list:
     """The group's model-year groups (``NAME/MYyyyy``), MOVES' values under its own."""
     given = dict(group.attributes)
