@@ -17,9 +17,8 @@ from fleetsim.fleet import FleetChunk, FleetPlan
 
 STEPPERS = {"vectorized": vectorized.run_chunk, "agents": agents.run_chunk}
 #: Chunks built ahead of the one being stepped, at most (memory stays bounded), each on a thread
-#: of its own: with MOVES' sample days a chunk takes about twice as long to build (its trips
-#: sampled and laid on the steps) as to step, so two builders keep the stepper fed (10^6 cars
-#: of the AZ fleet: the simulation 3.59–3.80 s with one, 3.23–3.32 s with two, alternated).
+#: of its own: with MOVES' sample days a chunk takes longer to build (its trips sampled and laid
+#: on the steps) than to step, so two builders keep the stepper fed (benchmarks/README.md).
 BUILD_AHEAD = 2
 
 
