@@ -339,16 +339,17 @@ def console() -> None:
     the operating system. Only the command does this: :func:`main` called from Python leaves
     the caller's collector alone.
 
-
     The command also holds BLAS and OpenMP to one thread unless the user set them
-    (:mod:`fleetsim.threads`), and ``run`` freezes what its imports made once they are done
-    (:func:`fleetsim.process.imports_without_collector`); :func:`main` called from Python
-    leaves those alone too.
+    (:mod:`fleetsim.threads`), keeps the memory a chunk frees for the next
+    (:func:`fleetsim.process.keep_freed_memory`), and ``run`` freezes what its imports made
+    once they are done (:func:`fleetsim.process.imports_without_collector`); :func:`main`
+    called from Python leaves those alone too.
     """
     global _OWNS_PROCESS
     _OWNS_PROCESS = True
     # Before main() imports NumPy: the native thread pools read their settings as they load.
     one_thread_by_default()
+    process.keep_freed_memory()
     status = main()
     gc.freeze()
     sys.exit(status)

@@ -67,6 +67,13 @@ def _panels(groups, height: float):
     return fig, list(zip(axes.flat, groups))
 
 
+def _title(ax, text: str, **options) -> None:
+    """A panel's title, at the top of the panel (y = 1): matplotlib's default (y unset) moves
+    it clear of top tick labels these panels never have, and measuring the panel for that cost
+    a quarter of a 12-panel figure's time (benchmarks/README.md)."""
+    ax.set_title(text, y=1.0, **options)
+
+
 def warm_up() -> None:
     """Draw and encode a throwaway figure with text, so that the fonts, the text layout and the
     PNG encoder are loaded before a run's figures are asked for (the first figure of a fresh
@@ -74,36 +81,70 @@ def warm_up() -> None:
     threads."""
     fig, ax = plt.subplots(figsize=(2, 2))
     ax.plot([0, 1], [0, 1], label="x")
-    ax.set_title("warm-up")
+    _title(ax, "warm-up")
     ax.set_xlabel("x [g]")
     ax.legend()
-    fig.tight_layout()
-    fig.set_layout_engine(None)  # as _save does
+    _fixed_layout(fig, 0, 0)
     fig.savefig(io.BytesIO(), dpi=30)
     plt.close(fig)
 
 
-def _legend_below(ax, handles, labels, ncol: int) -> None:
-    """The legend under ``ax``, 0.55 in below its bottom edge whatever its height: clear of the
-    tick labels and the axis label (about 0.45 in at these sizes), and of every curve."""
-    below = transforms.offset_copy(ax.transAxes, fig=ax.figure, y=-0.55, units="inches")
+#: The figures' fixed margins [in], measured from what tight_layout gave every figure of the
+#: bundled runs: room for the y tick labels and axis label (left), the x tick labels and axis
+#: label (bottom), a panel's title (above each panel), a twin axis' labels (right) and the
+#: figure's title (its top gap, then each line). Fixed, because tight_layout measured every text
+#: of a 12-panel figure to find these same values: 40 % of the figure's time
+#: (benchmarks/README.md).
+MARGIN_IN = {"left": 0.75, "right": 0.15, "twin": 0.6, "bottom": 0.6, "panel_title": 0.36,
+             "title_top": 0.08, "title_line": 0.22}
+#: A legend under its panel (:func:`_legend_below`): its top this far [in] below the panel's
+#: bottom edge, clear of the tick labels and the axis label; then a line per row of entries.
+LEGEND_BELOW_IN = 0.55
+LEGEND_LINE_IN = 0.15
+
+
+def _legend_below(ax, handles, labels, ncol: int) -> int:
+    """The legend under ``ax``, LEGEND_BELOW_IN below its bottom edge whatever its height: clear
+    of the tick labels and the axis label, and of every curve. Returns its rows of entries, the
+    room :func:`_save` keeps free for it."""
+    below = transforms.offset_copy(ax.transAxes, fig=ax.figure, y=-LEGEND_BELOW_IN,
+                                   units="inches")
     ax.legend(handles, labels, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, 0.0),
               bbox_transform=below, ncol=ncol, frameon=False)
+    return -(-len(labels) // ncol)
 
 
-def _save(fig, path: Path, title: str | None = None) -> None:
+def _fixed_layout(fig, title_lines: int, legend_rows: int) -> None:
+    """Place the grid of panels by :data:`MARGIN_IN`: the same room around every panel, in
+    inches, whatever the figure's size. A legend under the first row widens every gap between
+    rows (as tight_layout did), or the bottom margin of a figure of one row."""
+    m = MARGIN_IN
+    width, height = fig.get_size_inches()
+    rows, cols = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
+    twin = m["twin"] if any(ax.yaxis.get_label_position() == "right" for ax in fig.axes) else 0
+    below = LEGEND_BELOW_IN + LEGEND_LINE_IN * legend_rows + 0.1 if legend_rows else 0.0
+    top = m["panel_title"] + (m["title_top"] + m["title_line"] * title_lines
+                              if title_lines else 0.0)
+    bottom = max(m["bottom"], below if rows == 1 else 0.0)
+    right = m["right"] + twin
+    w_gap, h_gap = m["left"] + twin, max(m["bottom"], below) + m["panel_title"]
+    axes_w = (width - m["left"] - right - (cols - 1) * w_gap) / cols
+    axes_h = (height - top - bottom - (rows - 1) * h_gap) / rows
+    fig.subplots_adjust(left=m["left"] / width, right=1.0 - right / width,
+                        top=1.0 - top / height, bottom=bottom / height,
+                        wspace=w_gap / axes_w, hspace=h_gap / axes_h)
+
+
+def _save(fig, path: Path, title: str | None = None, legend_rows: int = 0) -> None:
+    """Lay the figure out (:func:`_fixed_layout`), its title at the top, and write it."""
+    lines = 0
     if title:
         # Wrapped to the figure's width, so a one-panel figure shows its whole title.
-        width_chars = max(30, int(fig.get_figwidth() * 11))
-        # 0.05 in from the top edge whatever the figure's height: tight_layout keeps the title's
-        # own height free at the top, and the default place (2 % of the height down) sank into
-        # the panels' titles in a figure of several rows.
-        fig.suptitle(textwrap.fill(title, width_chars), fontsize=11,
-                     y=1.0 - 0.05 / fig.get_figheight(), va="top")
-    fig.tight_layout()
-    # tight_layout leaves a placeholder layout engine behind, and savefig then lays the whole
-    # figure out once more before drawing it (15 % of each figure's time); the PNG is the same.
-    fig.set_layout_engine(None)
+        text = textwrap.fill(title, max(30, int(fig.get_figwidth() * 11)))
+        lines = text.count("\n") + 1
+        fig.suptitle(text, fontsize=11, y=1.0 - MARGIN_IN["title_top"] / fig.get_figheight(),
+                     va="top")
+    _fixed_layout(fig, lines, legend_rows)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -150,11 +191,11 @@ def plot_curves(curves: pd.DataFrame, path: Path, published: dict | None = None,
             inset = ax.inset_axes([0.07, 0.55, 0.4, 0.4])
             _draw_curves(inset, sub, name, limit=2.5 * k_bar)
             inset.set_xlim(0, 2.5 * k_bar)
-            inset.set_title(f"knee, to 2.5 K̄ = {2.5 * k_bar:.0f} g", fontsize=7)
+            _title(inset, f"knee, to 2.5 K̄ = {2.5 * k_bar:.0f} g", fontsize=7)
             inset.tick_params(labelsize=6)
             inset.grid(alpha=0.3)
         # One legend serves every panel, so each names its own published set.
-        ax.set_title(f"{group} (published set {name})" if name else group)
+        _title(ax, f"{group} (published set {name})" if name else group)
         ax.set_xlabel("cumulative TVG [g]")
         ax.set_ylabel("cumulative TVV [g]")
         ax.grid(alpha=0.3)
@@ -162,8 +203,8 @@ def plot_curves(curves: pd.DataFrame, path: Path, published: dict | None = None,
     if len(panels) > 1:  # the legend serves every panel: each title names its published set
         labels = ["published set (named in each title)" if label.startswith("published set")
                   else label for label in labels]
-    _legend_below(panels[0][0], handles, labels, ncol=2)
-    _save(fig, path, "TVG–TVV curves by group")
+    rows = _legend_below(panels[0][0], handles, labels, ncol=2)
+    _save(fig, path, "TVG–TVV curves by group", rows)
 
 
 def plot_normalized(curves: pd.DataFrame, fractions: pd.DataFrame, capacity: dict, path: Path,
@@ -180,7 +221,7 @@ def plot_normalized(curves: pd.DataFrame, fractions: pd.DataFrame, capacity: dic
                 ax.plot(x[1:], np.maximum(0.0, 1.0 - f / x[1:]), color="0.7", lw=0.7)
             y = np.where(x > 0, mean["tvv_g"].to_numpy() / mean["tvg_g"].to_numpy(), 0.0)
         ax.plot(x, y, color="tab:green", lw=2.2, label="average (VI)")
-        ax.set_title(f"{group} (K̄ = {k_bar:.1f} g)")
+        _title(ax, f"{group} (K̄ = {k_bar:.1f} g)")
         ax.set_xlabel("TVG / theoretical capacity")
         ax.set_ylabel("TVV / TVG")
         ax.set_ylim(0, 1.02)
@@ -218,7 +259,7 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
             ax.set_ylabel("TVV per vehicle [g/day], log scale")
         else:
             ax.set_ylabel("TVV per vehicle [g/day]")
-        ax.set_title(group)
+        _title(ax, group)
         ax.set_xlabel("day")
         ax.set_xticks(table.index)
         ax.grid(alpha=0.3, axis="y")
@@ -235,11 +276,11 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
     if first_share is not None:
         more = first_share.get_legend_handles_labels()
         handles, labels = handles + more[0], labels + more[1]
-    _legend_below(first, handles, labels, ncol=3)
+    rows = _legend_below(first, handles, labels, ncol=3)
     groups = list(dict.fromkeys(comparison_hourly["group"]))
     _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method"
           + (", bars with their 5–95 % bootstrap bands" if comparison is not None and comparison[
-              "per_vehicle_tvv_p05_g"].notna().any() else "") + _drawn_note(groups))
+              "per_vehicle_tvv_p05_g"].notna().any() else "") + _drawn_note(groups), rows)
 
 
 def _daily_bands(comparison, group, days) -> dict:
@@ -272,7 +313,7 @@ def plot_traces(traces: pd.DataFrame, path: Path, per_group: int = 8) -> None:
                             label=f"{vid}: f·K {capacity:.0f} g")
             ax.axhline(capacity, color=line.get_color(), lw=0.8, ls=":")
         ax.legend(fontsize=6, ncol=2, loc="lower right")
-        ax.set_title(f"{group}: canister load (dotted: f·K)")
+        _title(ax, f"{group}: canister load (dotted: f·K)")
         ax.set_xlabel("hour of the run")
         ax.set_ylabel("load [g]")
         ax.grid(alpha=0.3)
@@ -335,7 +376,7 @@ def plot_model_years(comparison: pd.DataFrame, path: Path) -> bool:
             else:
                 ax.plot(years[order], y, style, color=colour, ms=3, label=label)
         bands = ", bars: 5–95 % bootstrap bands" if banded else ""
-        ax.set_title(f"{fleet}: TVV by model year on day {last}{bands}", loc="left",
+        _title(ax, f"{fleet}: TVV by model year on day {last}{bands}", loc="left",
                      fontsize=10)
         ax.set_xlabel("model year")
         ax.set_ylabel(f"TVV per vehicle on day {last} [g]")

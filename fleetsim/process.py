@@ -8,7 +8,9 @@ Three switches, each restored on the way out (so a caller from Python keeps its 
   ``agents`` stepper);
 * :func:`plain_pages`: NumPy's transparent-huge-page advice off while a run fills its arrays.
 
-And :func:`child_environment`, the environment of the worker processes a run starts.
+And two that are not restored, for the ``fleetsim`` command's own process only:
+:func:`keep_freed_memory` (glibc's malloc keeps the arrays a chunk frees for the next one), and
+:func:`child_environment`, the environment of the worker processes a run starts.
 
 The figure process lives in :mod:`fleetsim.plot_process` and the native thread pools' settings in
 :mod:`fleetsim.threads`. This module loads no NumPy until :func:`plain_pages` is entered. What
@@ -35,6 +37,36 @@ def child_environment(**extra: str) -> dict:
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
     return env
+
+
+#: glibc's mallopt parameters (malloc.h): M_TRIM_THRESHOLD, M_MMAP_THRESHOLD.
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+#: Arrays up to this size [bytes] come from malloc's heap, not a mapping of their own
+#: (glibc's largest allowed on 64-bit); freed memory goes back to the system past the trim
+#: size only.
+MMAP_THRESHOLD_BYTES = 32 * 1024 * 1024
+TRIM_THRESHOLD_BYTES = 1024 * 1024 * 1024
+
+
+def keep_freed_memory() -> bool:
+    """Ask glibc's malloc to keep the memory a chunk frees for the next chunk's arrays.
+
+    By default an array of more than 128 kB to a few MB gets pages of its own and gives them
+    back when freed, so every chunk's trips, draws and masks (some 80 MB per chunk of 24,000
+    vehicles driving MOVES' sample days) were faulted in afresh: about 3 s of a 10^6-vehicle run
+    in the kernel (benchmarks/README.md). Heap memory is reused without faulting. Process-wide
+    and not undone, so only the ``fleetsim`` command calls it (:func:`fleetsim.cli.console`);
+    returns False, changing nothing, where the C library has no ``mallopt`` (not glibc).
+    """
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
+    return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+                and mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES))
 
 
 @contextmanager

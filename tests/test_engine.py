@@ -1,6 +1,8 @@
 """Tiers 2–3: the two steppers agree, mass balances, identical vehicles scale, the III.d story."""
 
+import platform
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -170,6 +172,30 @@ def test_the_agents_loop_collects_young_objects_less_often_and_restores_the_coll
     assert gc.get_threshold() == before
     for name in plain.daily:
         assert watched.daily[name].tobytes() == plain.daily[name].tobytes()
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="glibc's mallopt")
+def test_the_kept_memory_settings_are_ones_glibc_accepts():
+    """mallopt answers 0 for a value it refuses (an M_MMAP_THRESHOLD above 32 MB on 64-bit)."""
+    assert process.MMAP_THRESHOLD_BYTES <= 32 * 1024 * 1024
+    assert process.keep_freed_memory()
+
+
+def test_only_the_command_keeps_freed_memory(monkeypatch):
+    """console() (the fleetsim command, which owns its process) asks malloc to keep freed
+    memory, before main() runs; main() called from Python does not."""
+    from fleetsim import cli
+
+    calls = []
+    monkeypatch.setattr(process, "keep_freed_memory", lambda: calls.append("kept") or True)
+    monkeypatch.setattr(cli, "one_thread_by_default", lambda: None)
+    monkeypatch.setattr(cli, "_OWNS_PROCESS", False)
+    bundled = Path(__file__).resolve().parent.parent / "scenarios" / "e77-nonideal.toml"
+    assert cli.main(["validate", str(bundled)]) == 0 and calls == []
+    monkeypatch.setattr(cli, "main", lambda: calls.append("main") or 0)
+    with pytest.raises(SystemExit):
+        cli.console()
+    assert calls == ["kept", "main"]
 
 
 def test_agents_clock_strikes_each_park_step_at_its_hour():

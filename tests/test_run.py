@@ -317,6 +317,41 @@ def test_figure_titles_zooms_and_legends_cover_nothing(bundled_runs, monkeypatch
                 assert not inside.any(), (path, ax.get_title(), line.get_label())
 
 
+def test_figure_panels_lie_inside_the_figure_and_apart(bundled_runs, monkeypatch):
+    """The fixed layout (plot.MARGIN_IN) leaves room for what tight_layout measured: every
+    panel, its title, tick labels and axis labels (and its twin's) lie inside the figure, and
+    no two panels' boxes overlap. Display coordinates, as drawn."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.transforms import Bbox
+
+    from fleetsim import plot
+
+    figures = []
+    monkeypatch.setattr(Figure, "savefig", lambda fig, path, **kw: figures.append((path, fig)))
+    for run in bundled_runs.values():
+        plot.plot_run(run)
+    assert len(figures) >= 4 * len(bundled_runs)
+    for path, fig in figures:
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        cells: dict = {}
+        for ax in (a for a in fig.axes if a.get_visible()):
+            spec = ax.get_subplotspec()
+            key = (spec.rowspan.start, spec.colspan.start)  # a twin shares its panel's cell
+            cells.setdefault(key, []).append(ax.get_tightbbox(renderer))
+        boxes = {key: Bbox.union(found) for key, found in cells.items()}
+        page = fig.bbox
+        for key, box in boxes.items():
+            assert (box.x0 >= page.x0 - 1 and box.y0 >= page.y0 - 1 and box.x1 <= page.x1 + 1
+                    and box.y1 <= page.y1 + 1), (path, key, box, page)
+        keys = sorted(boxes)
+        for i, a in enumerate(keys):
+            for b in keys[i + 1:]:
+                assert not boxes[a].overlaps(boxes[b]), (path, a, b)
+
+
 def _hyperbola_values(row, x):
     """The hyperbola of a fits.parquet row at x, written out (MODEL.md §5), clamped at 0."""
     a, b, c, d, e, f = (row[k] for k in "ABCDEF")

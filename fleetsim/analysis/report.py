@@ -432,11 +432,13 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
     points = np.concatenate([grid, *(p[k].ravel() for p in every_path
                                      for k in ("x_start_g", "load_g"))])
     # Each distinct X once (the soak paths repeat most of theirs): a repeated point only adds
-    # empty bins to the curves' sums (threshold_sums), so the values are the same bytes.
-    points, where = np.unique(points, return_inverse=True)
+    # empty bins to the curves' sums (threshold_sums), so the values are the same bytes. (A
+    # sort, then the grid looked up in it: unique's inverse of every point was an argsort.)
+    points = np.unique(points)
     at_points = group_curves(ctx.curve_batches(g.name), points, k_bar)
     tabulated = {name: TabulatedCurve(points, at_points[name]) for name in FIT_POINTS}
-    curves = {name: values[where[: len(grid)]] for name, values in at_points.items()}
+    on_grid = np.searchsorted(points, grid)
+    curves = {name: values[on_grid] for name, values in at_points.items()}
     tr_w = tot.trace("weight")
     share = 1.0
     if len(tr_w):

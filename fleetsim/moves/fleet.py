@@ -22,6 +22,7 @@ stay in the fleet's per-vehicle means as vehicles with 0 g) and do not leak.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 
 import numpy as np
@@ -64,26 +65,34 @@ def sample_vehicle_population() -> pd.DataFrame:
     return moves_table("samplevehiclepopulation.csv")
 
 
+@functools.cache
+def _stmy_sums(by: tuple[str, ...]) -> pd.Series:
+    """sampleVehiclePopulation's stmyFraction summed by the columns ``by`` (every group at
+    once: a model-year group's lookups were most of a MOVES fleet's scenario loading)."""
+    return sample_vehicle_population().groupby(list(by)).stmyFraction.sum()
+
+
 def fuel_shares(source_type: int, model_year: int) -> tuple[tuple[int, float], ...]:
     """(fuelTypeID, share) of a source type's vehicles of one model year: stmyFraction summed
     over engine technologies and regClasses, every fuel type of :data:`FUEL_TYPES`."""
-    p = sample_vehicle_population()
-    rows = p[(p.sourceTypeID == source_type) & (p.modelYearID == model_year)]
-    if rows.empty:
+    sums = _stmy_sums(("sourceTypeID", "modelYearID", "fuelTypeID"))
+    try:
+        by_fuel = sums.loc[(source_type, model_year)]
+    except KeyError:
         raise FleetsimInputError(f"moves_fleet: no sampleVehiclePopulation rows for source type "
-                                 f"{source_type}, model year {model_year}")
-    by_fuel = rows.groupby("fuelTypeID").stmyFraction.sum()
+                                 f"{source_type}, model year {model_year}") from None
     return tuple((f, float(by_fuel.get(f, 0.0))) for f in FUEL_TYPES)
 
 
 def gasoline_reg_class_fractions(source_type: int, model_year: int) -> dict[int, float]:
     """regClassFraction of fuel type 1 by regClass (stmyFraction summed over engine
     technologies), as MOVES' regClassFractionOfSTMY: they sum to gasoline's share, not 1."""
-    p = sample_vehicle_population()
-    rows = p[(p.sourceTypeID == source_type) & (p.modelYearID == model_year)
-             & (p.fuelTypeID == 1)]
-    return {int(r): float(f) for r, f in rows.groupby("regClassID").stmyFraction.sum().items()
-            if f > 0}
+    sums = _stmy_sums(("sourceTypeID", "modelYearID", "fuelTypeID", "regClassID"))
+    try:
+        by_reg = sums.loc[(source_type, model_year, 1)]
+    except KeyError:
+        return {}
+    return {int(r): float(f) for r, f in by_reg.items() if f > 0}
 
 
 def model_year_group_contains(group_id: int, model_year: int) -> bool:
@@ -97,16 +106,27 @@ def age_group_of(age: int) -> int:
     return next(g for g, lo, hi in AGE_GROUPS if lo <= age <= hi)
 
 
-def coeffs_row(reg: int, model_year: int, age_group: int) -> pd.Series:
-    """The cumTVVCoeffs row (polProcess 112) of a regClass, model year and age group."""
+@functools.cache
+def _coeffs_rows(reg: int, age_group: int) -> tuple[np.ndarray, np.ndarray]:
+    """(row positions, modelYearGroupID) of cumTVVCoeffs' polProcess-112 rows of a regClass
+    and age group, in the table's order."""
     table = cum_tvv_coeffs()
-    rows = table[(table.regClassID == reg) & (table.ageGroupID == age_group)
-                 & (table.polProcessID == POL_PROCESS)]
-    rows = rows[[model_year_group_contains(int(g), model_year) for g in rows.modelYearGroupID]]
-    if rows.empty:
+    at = np.flatnonzero((table.regClassID == reg) & (table.ageGroupID == age_group)
+                        & (table.polProcessID == POL_PROCESS))
+    return at, table.modelYearGroupID.to_numpy()[at].astype(np.int64)
+
+
+def coeffs_row(reg: int, model_year: int, age_group: int) -> pd.Series:
+    """The cumTVVCoeffs row (polProcess 112) of a regClass, model year and age group: the
+    table's first whose model-year group contains the year (:func:`model_year_group_contains`)."""
+    at, groups = _coeffs_rows(reg, age_group)
+    single = groups < 10000
+    contains = np.where(single, groups == model_year,
+                        (groups // 10000 <= model_year) & (model_year <= groups % 10000))
+    if not contains.any():
         raise FleetsimInputError(f"moves_fleet: no cumTVVCoeffs row for regClass {reg}, model "
                                  f"year {model_year}, age group {age_group}")
-    return rows.iloc[0]
+    return cum_tvv_coeffs().iloc[at[np.argmax(contains)]]
 
 
 def moves_key(source_type: int, year: int, age: int) -> MovesKey:
