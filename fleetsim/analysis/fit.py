@@ -27,6 +27,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from fleetsim.aggregate import warming_steps
+from fleetsim.analysis import fit_kernels
 from fleetsim.params.e77 import AVERAGE_CAPACITY_G
 from fleetsim.params.hyperbola_sets import (
     DELTA_ENHANCED_TIER1,
@@ -214,15 +215,12 @@ def lowest_discriminant(a, b, c, d, e, f, x_max_g: float):
     """Where over 0…``x_max_g`` the root's argument (B·x + E)² − 4C(A·x² + D·x + F), a
     quadratic α·x² + β·x + γ, is least, and its value there: (x*, q*), elementwise over the
     coefficients' arrays. The vertex where it lies inside and the parabola opens upwards,
-    else the lower end."""
-    alpha, beta, gamma = b * b - 4.0 * a * c, 2.0 * b * e - 4.0 * c * d, e * e - 4.0 * c * f
-    at_end = alpha * x_max_g * x_max_g + beta * x_max_g + gamma
-    x = np.where(at_end < gamma, x_max_g, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        vertex = np.where(alpha > 0.0, -beta / (2.0 * alpha), -1.0)
-    inside = (vertex > 0.0) & (vertex < x_max_g)
-    x = np.where(inside, vertex, x)
-    return x, alpha * x * x + beta * x + gamma
+    else the lower end (:func:`fleetsim.analysis.fit_kernels.lowest_root_argument`, which the
+    fits' residuals use)."""
+    return _LOWEST(a, b, c, d, e, f, float(x_max_g))
+
+
+_LOWEST = np.vectorize(fit_kernels.lowest_root_argument, otypes=[float, float])
 
 
 def fixed_c(published) -> float:
@@ -287,13 +285,6 @@ def _pack(h: Hyperbola, slope_one: bool):
     return np.array([h.B, h.D, h.E, h.F] if slope_one else [h.A, h.B, h.D, h.E, h.F])
 
 
-def _d_discriminant(x, bxe, c: float) -> np.ndarray:
-    """d/d(A, B, D, E, F) of the root's argument (B·x + E)² − 4C(A·x² + D·x + F) at ``x``
-    (``bxe`` = B·x + E), along a new last axis."""
-    return np.stack(np.broadcast_arrays(-4.0 * c * x * x, 2.0 * bxe * x, -4.0 * c * x, 2.0 * bxe,
-                                        np.full_like(x, -4.0 * c)), axis=-1)
-
-
 class Objective:
     """What :func:`fit_hyperbola` minimises from one start, and its Jacobian.
 
@@ -304,151 +295,57 @@ class Objective:
     ``slope_one`` (A = −(B + C)); C is held (the conic is unchanged by scaling all six).
 
     :meth:`residuals_many` and :meth:`jacobian_many` take a stack of parameter vectors (one
-    row a start) and are the one implementation: :meth:`residuals` and :meth:`jacobian`, what
-    the scipy solver calls, are their one-row case, and :func:`screen` steps every start at
-    once with them.
+    row a start): :meth:`residuals` and :meth:`jacobian`, what the scipy solver calls, are
+    their one-row case, and :func:`screen` steps every start at once with them. All four are
+    one compiled implementation, :func:`fleetsim.analysis.fit_kernels.evaluate` (its
+    docstring lists the residuals); this class lays out its inputs once per fit.
     """
 
     def __init__(self, tvg_g, tvv_g, c: float, slope_one: bool,
                  path: PathTarget | None = None, physical: np.ndarray | None = None,
                  penalty: float = PENALTY_WEIGHT, daily_weight: float = DAILY_WEIGHT):
         self.x, self.y = np.asarray(tvg_g, float), np.asarray(tvv_g, float)
-        self.c, self.slope_one, self.path = float(c), slope_one, path
-        self.daily_weight = daily_weight
+        self.c, self.slope_one, self.path = float(c), bool(slope_one), path
+        self.daily_weight = float(daily_weight)
         self.weight = np.where(self.x < LOW_TVG_LIMIT_G, BELOW_200_WEIGHT, 1.0)
         self.y_scale = max(float(np.abs(self.y).max()), 1.0)
         self.grid = np.zeros(0) if physical is None else np.asarray(physical, float)
-        self.penalty = penalty / self.y_scale
+        self.penalty = float(penalty) / self.y_scale
         # The curve at the points, along the path and on the physical grid: one evaluation
         # for every residual.
         self.n_path = 0 if path is None else len(path.x)
         self.points = np.concatenate([self.x, path.x if path is not None else [], self.grid])
         self.tolerance = None if path is None else path.tolerance_g()
+        # The kernel's arrays: an empty path where there is none.
+        self._by_day = np.zeros((0, 0)) if path is None else np.ascontiguousarray(path.by_day)
+        self._target = np.zeros(0) if path is None else path.daily_target_g
+        self._tolerance = np.zeros(0) if path is None else self.tolerance
+        self._grid_dx = np.diff(self.grid)
+        days, n_grid = len(self._target), len(self.grid)
+        self.n_residuals = 2 * len(self.x) + days + (2 * n_grid - 1 if n_grid else 0) + 2
 
-    def _physical(self, values, d_values=None):
-        """The constraint's residuals (and their Jacobian, given the values' derivatives), one
-        row a start: how far the curve starts above 0, falls, or rises faster than X on the
-        grid. Zero where the curve is physical."""
-        n_grid = len(self.grid)
-        if not n_grid:
-            empty = np.zeros((len(values), 0))
-            return (empty, None) if d_values is not None else empty
-        v = values[:, -n_grid:]
-        dx = np.diff(self.grid)
-        rise = np.diff(v, axis=1)
-        # Aim a little inside the bounds, so that a fit on the edge still passes the check.
-        start = v[:, :1] - 0.8 * START_TOLERANCE_G
-        fall = -rise
-        steep = rise - (1.0 - 1e-6) * dx
-        res = self.penalty * np.concatenate([np.maximum(start, 0.0), np.maximum(fall, 0.0),
-                                             np.maximum(steep, 0.0)], axis=1)
-        if d_values is None:
-            return res
-        dv = d_values[:, -n_grid:]
-        d_rise = dv[:, 1:] - dv[:, :-1]
-        jac = self.penalty * np.concatenate([
-            dv[:, :1] * (start > 0.0)[..., None], -d_rise * (fall > 0.0)[..., None],
-            d_rise * (steep > 0.0)[..., None]], axis=1)
+    def _evaluate(self, p, with_jacobian: bool):
+        """(residuals, Jacobian or an empty array) of every row of ``p``."""
+        p = np.ascontiguousarray(np.atleast_2d(np.asarray(p, dtype=float)))
+        res = np.empty((len(p), self.n_residuals))
+        jac = np.empty((len(p), self.n_residuals, p.shape[1]) if with_jacobian else (0, 0, 0))
+        fit_kernels.evaluate(p, self.c, self.slope_one, self.points, len(self.x), self.y,
+                             self.weight, self.y_scale, self.n_path, self._by_day, self._target,
+                             self._tolerance, self.daily_weight, len(self.grid),
+                             self._grid_dx, 0.8 * START_TOLERANCE_G, self.penalty,
+                             with_jacobian, res, jac)
         return res, jac
-
-    def _asymptote(self, a, b, with_jacobian=False):
-        """Residual of an asymptotic slope above 1 (and its derivatives in A, B, D, E, F), one
-        row a start; ``a``, ``b`` are columns."""
-        c, k = self.c, len(a)
-        disc = b * b - 4.0 * a * c
-        res, jac = np.zeros((k, 1)), np.zeros((k, 1, 5))
-        live = (disc > 0.0) & bool(len(self.grid))
-        if live.any():
-            root = np.sqrt(np.where(live, disc, 1.0))
-            over = (-b + root) / (2.0 * c) - (1.0 - 1e-6)
-            steep = live & (over > 0.0)
-            res = np.where(steep, self.penalty * over * self.y_scale, 0.0)
-            scale = np.where(steep, self.penalty * self.y_scale, 0.0)
-            jac[:, 0, 0] = (scale * -1.0 / root)[:, 0]  # dm/dA
-            jac[:, 0, 1] = (scale * (-1.0 + b / root) / (2.0 * c))[:, 0]  # dm/dB
-        return (res, jac) if with_jacobian else res
-
-    def _real_root(self, coefficients, with_jacobian=False):
-        """Residual of a root's argument below 0 anywhere over the grid's range (exact, at its
-        least: :func:`lowest_discriminant`), in grams of the root, and its derivatives in A, B,
-        D, E, F: those of the argument at that X, which is where it is least (its own
-        derivative in X is 0 at the vertex, and an end does not move)."""
-        k = len(coefficients[0])
-        res, jac = np.zeros((k, 1)), np.zeros((k, 1, 5))
-        if len(self.grid):
-            a, b, d, e, f = coefficients
-            c = self.c
-            x, q = lowest_discriminant(a, b, c, d, e, f, float(self.grid[-1]))
-            below = q < 0.0
-            root = np.sqrt(np.where(below, -q, 0.0))
-            res = self.penalty * root / (2.0 * c)
-            if with_jacobian and below.any():
-                scale = np.where(below, -self.penalty / (4.0 * c * np.where(below, root, 1.0)),
-                                 0.0)
-                jac[:, 0, :] = _d_discriminant(x, b * x + e, c)[:, 0, :] * scale
-        return (res, jac) if with_jacobian else res
-
-    def _curve(self, p):
-        """The curve at :attr:`points` for each row of ``p``: B·x + E, the root's argument, the
-        raw root and the value clamped at 0 (rows: starts), and the columns A, B, D, E, F."""
-        # Each coefficient a column (starts × 1), so that it broadcasts against the points.
-        a, b, d, e, f = _coefficients(np.asarray(p, float).T[..., None], self.c, self.slope_one)
-        x, c = self.points[None, :], self.c
-        bxe = b * x + e
-        disc = bxe * bxe - 4.0 * c * (a * x * x + d * x + f)
-        raw = (-bxe + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * c)
-        return bxe, disc, raw, np.maximum(raw, 0.0), (a, b, d, e, f)
 
     def residuals_many(self, p) -> np.ndarray:
         """The residuals of every row of ``p`` (one row a start, non-finite rows 1e6)."""
-        n, path = len(self.x), self.path
-        _, disc, _, values, coefficients = self._curve(p)
-        penalty = np.sqrt(np.maximum(-disc[:, :n], 0.0)) / (2 * abs(self.c))
-        parts = [self.weight * (values[:, :n] - self.y) / self.y_scale, penalty / self.y_scale]
-        if path is not None:
-            daily = path.daily_from(values[:, n:n + self.n_path])
-            parts.append(self.daily_weight * (daily - path.daily_target_g) / self.tolerance)
-        parts += [self._physical(values), self._asymptote(*coefficients[:2]),
-                  self._real_root(coefficients)]
-        out = np.concatenate(parts, axis=1)
-        out[~np.all(np.isfinite(out), axis=1)] = 1e6
-        return out
+        return self._evaluate(p, False)[0]
 
     def jacobian_many(self, p) -> np.ndarray:
         """d residuals / d p of every row of ``p`` (starts × residuals × parameters), from the
         root's derivatives: one evaluation, where a finite difference costs one per
         parameter. Where the root, the value or a day's TVV is clamped, its derivative is 0,
         as the function is flat there."""
-        n, path, c, x = len(self.x), self.path, self.c, self.points[None, :]
-        bxe, disc, raw, values, coefficients = self._curve(p)
-        positive, negative = disc > 0.0, disc[:, :n] < 0.0
-        # d disc / d(A, B, D, E, F); d raw = (−d bxe + d disc / (2 √disc)) / (2C).
-        d_disc = _d_discriminant(x, bxe, c)
-        d_bxe = np.zeros(d_disc.shape[1:])
-        d_bxe[:, 1], d_bxe[:, 3] = x[0], 1.0
-        half_inv_root = 0.5 / np.sqrt(np.where(positive, disc, 1.0)) * positive
-        d_values = ((-d_bxe + d_disc * half_inv_root[..., None]) / (2.0 * c)
-                    * (raw > 0.0)[..., None])
-        # penalty = √(−disc) / (2|C|): d penalty = −d disc / (2 √(−disc)) / (2|C|).
-        d_root_neg = -0.5 / np.sqrt(np.where(negative, -disc[:, :n], 1.0)) * negative
-        d_penalty = d_disc[:, :n] * (d_root_neg / (2 * abs(c)))[..., None]
-        parts = [d_values[:, :n] * (self.weight / self.y_scale)[:, None],
-                 d_penalty / self.y_scale]
-        if path is not None:
-            m = n + self.n_path
-            parts.append(path.daily_jacobian(values[:, n:m], d_values[:, n:m])
-                         * (self.daily_weight / self.tolerance)[:, None])
-        _, d_physical = self._physical(values, d_values)
-        if d_physical is not None:
-            parts.append(d_physical)
-        parts.append(self._asymptote(*coefficients[:2], with_jacobian=True)[1])
-        parts.append(self._real_root(coefficients, with_jacobian=True)[1])
-        out = np.concatenate(parts, axis=1)
-        if self.slope_one:  # A = −(B + C): d/dB gains −d/dA; the parameters are (B, D, E, F)
-            out = np.concatenate([out[..., 1:2] - out[..., 0:1], out[..., 2:]], axis=-1)
-        # Where the residuals are the constant 1e6 (a non-finite curve), so is the function.
-        out[~np.all(np.isfinite(out), axis=(1, 2))] = 0.0
-        return out
+        return self._evaluate(p, True)[1]
 
     def residuals(self, p) -> np.ndarray:
         """The residuals at one parameter vector (the scipy solver's function)."""

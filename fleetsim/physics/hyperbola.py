@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,7 +35,13 @@ class Hyperbola:
 
     def __post_init__(self) -> None:
         for name in "ABCDEF":
-            value = check_range(name, getattr(self, name))
+            value = getattr(self, name)
+            if isinstance(value, float) and math.isfinite(value):
+                # A finite float (NumPy's too) passes check_range as it is: the fits make
+                # thousands of these, and the general check was a tenth of their time.
+                object.__setattr__(self, name, float(value))
+                continue
+            value = check_range(name, value)
             if value.ndim:
                 raise FleetsimInputError(f"{name}: must be one number, got {value.tolist()!r}")
             object.__setattr__(self, name, float(value))
