@@ -34,7 +34,7 @@ METHOD_COLORS = {"per-vehicle": "tab:blue", "aggregate": "tab:orange",
 
 #: At most this many group panels per figure (a MOVES fleet has ~40 model years): an even
 #: spread of the groups, so a figure stays readable and cheap.
-MAX_PANELS = 12
+MAX_PANELS = 9
 
 
 def _spread(groups: list, limit: int = MAX_PANELS) -> list:

@@ -154,17 +154,21 @@ def drive_purges(load, vehicles, retained, weight, daily_drive_purge, block, blo
 @_jit
 def parked_daily_tvg(headspace_gal, per_gal_by_step, fuel_index, parked, step_day, out):
     """Daily TVG of each vehicle over the steps it is parked in: ``S · Σ g`` per day, the sum in
-    step order (so a vehicle parked all day gets the parked run's ``S · Σ_day g`` exactly)."""
+    step order (so a vehicle parked all day gets the parked run's ``S · Σ_day g`` exactly).
+    Step by step across the fleet, each vehicle's sum in its own slot: ``parked`` is stored a
+    step to a row, and a walk down each vehicle's column missed the cache at every step."""
     n_steps, n = parked.shape
     uniform = per_gal_by_step.shape[1] == 1
-    for i in range(n):
-        f = 0 if uniform else fuel_index[i]
-        k = 0
-        while k < n_steps:
-            d = step_day[k]
-            total = 0.0
-            while k < n_steps and step_day[k] == d:
-                if parked[k, i]:
-                    total += per_gal_by_step[k, f]
-                k += 1
-            out[d, i] = headspace_gal[i] * total
+    total = np.zeros(n)
+    k = 0
+    while k < n_steps:
+        d = step_day[k]
+        total[:] = 0.0
+        while k < n_steps and step_day[k] == d:
+            row, g = parked[k], per_gal_by_step[k]
+            for i in range(n):
+                if row[i]:
+                    total[i] += g[0 if uniform else fuel_index[i]]
+            k += 1
+        for i in range(n):
+            out[d, i] = headspace_gal[i] * total[i]
