@@ -23,6 +23,9 @@
 
 from __future__ import annotations
 
+import weakref
+from dataclasses import dataclass, field
+
 import numba
 import numpy as np
 
@@ -51,12 +54,64 @@ def day_profiles(timeline: Timeline) -> np.ndarray:
                      for d in range(n)])
 
 
+@dataclass(frozen=True)
+class MovesClock:
+    """What MOVES' convention reads off a timeline, the same for every path on it: each soak
+    day's profile (:func:`day_profiles`) and peak hour, each park step's day, hour index and
+    whether it warms (:func:`step_hours`), and the tail (:func:`moves_tail`). Read-only."""
+
+    profiles: np.ndarray
+    peaks: np.ndarray
+    day: np.ndarray
+    h: np.ndarray
+    warms: np.ndarray
+    tail_of: np.ndarray
+    tail_factor: np.ndarray
+    #: The TVG windows (:func:`day_windows`) of each fuel and headspace asked for.
+    windows: dict = field(default_factory=dict, compare=False)
+
+    def day_windows(self, vehicle: AverageVehicle, pressure_inhg: float) -> np.ndarray:
+        key = (vehicle.rvp_psi, vehicle.ethanol_pct, vehicle.headspace_gal, pressure_inhg)
+        if key not in self.windows:
+            self.windows[key] = _read_only(day_windows(vehicle, self.profiles,
+                                                       pressure_inhg=pressure_inhg))
+        return self.windows[key]
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+#: The clocks of the timelines in use, by id, each with a weak reference to its timeline (a
+#: Timeline holds arrays, so it cannot be a dictionary key): a run's analysis asks for the
+#: same clock for every path of every group.
+_CLOCKS: dict[int, tuple] = {}
+
+
+def moves_clock(timeline: Timeline) -> MovesClock:
+    """The timeline's :class:`MovesClock`, computed once per timeline."""
+    hit = _CLOCKS.get(id(timeline))
+    if hit is not None and hit[0]() is timeline:
+        return hit[1]
+    profiles = day_profiles(timeline)
+    peaks = profiles.argmax(axis=1)  # the first hour of the day's highest temperature
+    clock = MovesClock(profiles, peaks, *step_hours(timeline, profiles),
+                       *moves_tail(timeline, peaks))
+    for value in (clock.profiles, clock.peaks, clock.day, clock.h, clock.warms, clock.tail_of,
+                  clock.tail_factor):
+        _read_only(value)
+    for key in [k for k, (ref, _) in _CLOCKS.items() if ref() is None]:
+        del _CLOCKS[key]  # clocks of timelines that are gone
+    _CLOCKS[id(timeline)] = (weakref.ref(timeline), clock)
+    return clock
+
+
 def step_tank_f(timeline: Timeline) -> np.ndarray:
     """The tank temperature [°F] MOVES' convention uses at the end of each park step (its
     per-day profiles, :func:`day_profiles`), for fleet_hourly's aggregate rows."""
-    profiles = day_profiles(timeline)
-    day, h, _ = step_hours(timeline, profiles)
-    return profiles[day, h]
+    clock = moves_clock(timeline)
+    return clock.profiles[clock.day, clock.h]
 
 
 def step_hours(timeline: Timeline, profiles: np.ndarray):
@@ -112,10 +167,9 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
     ----------
     .. [1] EPA MOVES5, MultidayTankVaporVentingCalculator.sql; shared/moves/README.md.
     """
-    profiles = day_profiles(timeline)
-    peaks = profiles.argmax(axis=1)  # the first hour of the day's highest temperature
-    windows = day_windows(vehicle, profiles, pressure_inhg=pressure_inhg)
-    step_day, step_h, warms = step_hours(timeline, profiles)
+    clock = moves_clock(timeline)
+    windows = clock.day_windows(vehicle, pressure_inhg)
+    step_day, step_h, warms = clock.day, clock.h, clock.warms
     n = timeline.n_steps
     out = {k: np.zeros(n) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
     out["warming"] = np.zeros(n, dtype=bool)
@@ -144,7 +198,7 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
             x = base + tvg_cum[h]
             out["load_g"][k] = x
             out["warming"][k] = warms[k]
-    out["tail_of"], out["tail_factor"] = moves_tail(timeline, peaks)
+    out["tail_of"], out["tail_factor"] = clock.tail_of, clock.tail_factor
     return out
 
 
@@ -174,21 +228,19 @@ def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.nd
     the day's window from hourID 1, which all soaks share; the same operations in the same
     order on each soak's X as :func:`moves_states`, so the same numbers.
     """
-    profiles = day_profiles(timeline)
-    windows = day_windows(vehicle, profiles, pressure_inhg=pressure_inhg)
+    clock = moves_clock(timeline)
+    windows = clock.day_windows(vehicle, pressure_inhg)
     starts = np.asarray(starts, dtype=np.int64)
     m, n = len(starts), timeline.n_steps
     out = {k: np.zeros((m, n)) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
     warming = np.zeros((m, n), dtype=bool)
     k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
-    day, h, warms = step_hours(timeline, profiles)
-    _walk_soaks(starts, day, h, windows, warms, float(initial_x_g),
+    _walk_soaks(starts, clock.day, clock.h, windows, clock.warms, float(initial_x_g),
                 float(k_bar), float(bp), out["x_start_g"], out["tvg_g"], out["backpurge_g"],
                 out["load_g"], warming)
     # The tail is the clock's, not a soak's: every soak path has the same.
-    tail_of, tail_factor = moves_tail(timeline, profiles.argmax(axis=1))
     return SoakPaths(starts, {**out, "warming": warming},
-                     {"tail_of": tail_of, "tail_factor": tail_factor})
+                     {"tail_of": clock.tail_of, "tail_factor": clock.tail_factor})
 
 
 @numba.njit(cache=True, nogil=True)

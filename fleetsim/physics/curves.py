@@ -29,10 +29,11 @@ def vehicle_curve(tvg_g, effective_capacity_g):
 
 
 #: Batches of at least this many items take the compiled pass (a sixth of NumPy's time on a
-#: million vehicles); smaller ones NumPy's ``searchsorted`` and ``bincount``, which give the
-#: same sums without loading Numba's compiler into runs that compile nothing else (the agents
-#: stepper's: its first compiled call costs 0.2–0.3 s).
-COMPILED_ITEMS = 1 << 16
+#: million vehicles, a third on a MOVES model-year group's 24,000 against 5,000 points; about
+#: even at 3,000); smaller ones NumPy's ``searchsorted`` and ``bincount``, which give the same
+#: sums without loading Numba's compiler into runs that compile nothing else (the agents
+#: stepper's small fleets: its first compiled call costs 0.2–0.3 s).
+COMPILED_ITEMS = 1 << 12
 
 
 def threshold_sums(points, thresholds, weight):
