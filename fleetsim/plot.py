@@ -48,6 +48,12 @@ def _spread(groups: list, limit: int = MAX_PANELS) -> list:
     return first + [rest[i] for i in picks]
 
 
+def _groups(table: pd.DataFrame) -> list:
+    """A table's groups in the order they first appear (a hash table's pass over the column,
+    not a Python loop over its rows)."""
+    return table["group"].unique().tolist()
+
+
 def _drawn_note(groups: list) -> str:
     """Said in a figure's title when not every group has its panel."""
     drawn = _spread(list(groups))
@@ -181,7 +187,7 @@ def plot_curves(curves: pd.DataFrame, path: Path, published: dict | None = None,
     0.48 of the grid on every vehicle vents (the grid runs to at least 2.5 f·K), so the curve
     there is at most 0.48 of its final height. The legend goes under the first panel, clear of
     both."""
-    fig, panels = _panels(list(dict.fromkeys(curves["group"])), 5.2)
+    fig, panels = _panels(_groups(curves), 5.2)
     for ax, group in panels:
         sub = curves[curves["group"] == group]
         name = (published or {}).get(group)
@@ -210,7 +216,7 @@ def plot_curves(curves: pd.DataFrame, path: Path, published: dict | None = None,
 def plot_normalized(curves: pd.DataFrame, fractions: pd.DataFrame, capacity: dict, path: Path,
                     per_group: int = 30) -> None:
     """TVV/TVG against TVG/K̄, each vehicle's ``1 − f/x`` and the group average (Figures 19–23)."""
-    fig, panels = _panels(list(dict.fromkeys(curves["group"])), 4.0)
+    fig, panels = _panels(_groups(curves), 4.0)
     for ax, group in panels:
         k_bar = capacity[group]
         mean = curves[(curves["group"] == group) & (curves["source"] == "normalized")]
@@ -238,7 +244,7 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
     the gap between the methods grows as fewer cars drive. One legend, under the first panel,
     serves every panel (inside, the share line crossed it)."""
     daily = comparison_hourly.groupby(["group", "day", "method"], sort=False)["tvv_g"].sum()
-    fig, panels = _panels(list(dict.fromkeys(comparison_hourly["group"])), 3.8)
+    fig, panels = _panels(_groups(comparison_hourly), 3.8)
     first_share = None  # the first panel's share axis: its line joins the legend
     for ax, group in panels:
         table = daily[group].unstack("method")
@@ -277,7 +283,7 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
         more = first_share.get_legend_handles_labels()
         handles, labels = handles + more[0], labels + more[1]
     rows = _legend_below(first, handles, labels, ncol=3)
-    groups = list(dict.fromkeys(comparison_hourly["group"]))
+    groups = _groups(comparison_hourly)
     _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method"
           + (", bars with their 5–95 % bootstrap bands" if comparison is not None and comparison[
               "per_vehicle_tvv_p05_g"].notna().any() else "") + _drawn_note(groups), rows)
@@ -301,7 +307,7 @@ def _daily_bands(comparison, group, days) -> dict:
 def plot_traces(traces: pd.DataFrame, path: Path, per_group: int = 8) -> None:
     """Canister loads of a few traced vehicles; each one's f·K is the dotted line of its own
     colour, and the legend names the vehicle and its f·K."""
-    fig, panels = _panels(list(dict.fromkeys(traces["group"])), 3.8)
+    fig, panels = _panels(_groups(traces), 3.8)
     colours = plt.get_cmap("tab10").colors
     for ax, group in panels:
         sub = traces[traces["group"] == group]
