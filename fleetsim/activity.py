@@ -40,7 +40,12 @@ from fleetsim.moves.sample_days import (
     moves_sample,
     soak_chain,
 )
-from fleetsim.physics.trips import trip_step
+from fleetsim.physics.trips import (
+    TABLE_MINUTES,
+    retention_table,
+    tabled_retention,
+    trip_steps,
+)
 from fleetsim.tables import check_csv_rows
 
 ACTIVITY_KEY = 0xAC71  # spawn-key namespace of activity draws (never the fleet's own)
@@ -331,9 +336,10 @@ def _day_of(hour):
 def _lay_out(offsets, start_h, end_h, duration_min, tau, weight_q, n_steps, n_days, parked,
              purges_per_step, purge_step, retained, soak_change, started, minutes):
     """One pass over each vehicle's trips (in time order), by the rule of
-    :func:`fleetsim.physics.trips.trip_step`: mark the skipped steps, note each trip's purge
-    step and retention, count the purges of each step, count the trips and minutes started on
-    each day, and lay the vehicle's soaks in ``soak_change``.
+    :func:`fleetsim.physics.trips.trip_step` (its retention from a table of whole minutes): mark
+    the skipped steps, note each trip's purge step and retention, count the purges of each
+    step, count the trips and minutes started on each day, and lay the vehicle's soaks in
+    ``soak_change``.
 
     ``soak_change`` (n_steps + 1 rows) holds the soak table's changes along the steps: its
     cumulative sum down the rows is ``soak_table[k, k0]``, the weight of the vehicles parked in
@@ -344,13 +350,14 @@ def _lay_out(offsets, start_h, end_h, duration_min, tau, weight_q, n_steps, n_da
     count gives.
     """
     n = offsets.shape[0] - 1
+    table = retention_table(tau, TABLE_MINUTES)
     for v in range(n):
         w = weight_q[v]
         soak = 0  # the first step of the vehicle's current soak
         k = 0  # steps before k are laid in the table
         for j in range(offsets[v], offsets[v + 1]):
-            f, st, p, r = trip_step(start_h[j], end_h[j], duration_min[j], tau)
-            purge_step[j], retained[j] = p, r
+            f, st, p = trip_steps(start_h[j], end_h[j])
+            purge_step[j], retained[j] = p, tabled_retention(duration_min[j], tau, table)
             for s in range(min(f, n_steps), min(st, n_steps)):
                 if parked[s, v]:
                     parked[s, v] = 0

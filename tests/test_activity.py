@@ -402,3 +402,15 @@ def test_events_of_spin_up_and_run_laid_once_are_each_part_laid_alone(spin, days
     np.testing.assert_array_equal(
         np.column_stack([joined[:, :24 * spin + 1].sum(axis=1), joined[:, 24 * spin + 1:]]),
         alone[1].soak_table)
+
+
+@settings(max_examples=300, deadline=None)
+@given(duration_min=st.integers(0, 3000).map(float) | st.floats(0.0, 3000.0),
+       tau_min=st.floats(0.5, 200.0))
+def test_the_tabled_retention_is_the_exponential_of_the_same_argument(duration_min, tau_min):
+    """The layout's table of whole minutes gives exp(−d/τ) itself (the same double), and a
+    duration it does not hold (a fraction of a minute, or past a day) the exponential."""
+    from fleetsim.physics.trips import TABLE_MINUTES, retention_table, tabled_retention
+
+    table = retention_table(tau_min, TABLE_MINUTES)
+    assert tabled_retention(duration_min, tau_min, table) == math.exp(-duration_min / tau_min)

@@ -21,6 +21,21 @@ import numpy as np
 
 
 @numba.njit(cache=True, nogil=True)
+def trip_steps(start_h, end_h):
+    """The steps of one trip: ``(skip_first, skip_stop, purge_step)`` (:func:`trip_step`)."""
+    skip_first = math.ceil(start_h)  # the first step starting at or after a
+    skip_stop = max(math.floor(end_h), skip_first)  # steps ending by b
+    purge_step = math.ceil(end_h) - 1  # (t − 1, t] holds b for t = ceil(b)
+    return skip_first, skip_stop, purge_step
+
+
+@numba.njit(cache=True, nogil=True)
+def retention(duration_min, purge_time_constant_min):
+    """The share of the load a trip's purge leaves: ``exp(−duration_min / τ)``."""
+    return math.exp(-duration_min / purge_time_constant_min)
+
+
+@numba.njit(cache=True, nogil=True)
 def trip_step(start_h, end_h, duration_min, purge_time_constant_min):
     """The rule for one trip: ``(skip_first, skip_stop, purge_step, retained)``.
 
@@ -29,11 +44,32 @@ def trip_step(start_h, end_h, duration_min, purge_time_constant_min):
     trip ending at hour 0), after which the load is multiplied by ``retained`` =
     ``exp(−duration_min / τ)`` (1 exactly for a 0-minute trip).
     """
-    skip_first = math.ceil(start_h)  # the first step starting at or after a
-    skip_stop = max(math.floor(end_h), skip_first)  # steps ending by b
-    purge_step = math.ceil(end_h) - 1  # (t − 1, t] holds b for t = ceil(b)
-    retained = math.exp(-duration_min / purge_time_constant_min)
-    return skip_first, skip_stop, purge_step, retained
+    skip_first, skip_stop, purge_step = trip_steps(start_h, end_h)
+    return skip_first, skip_stop, purge_step, retention(duration_min, purge_time_constant_min)
+
+
+#: Whole minutes of the retention table (:func:`retention_table`): a day's.
+TABLE_MINUTES = 1441
+
+
+@numba.njit(cache=True, nogil=True)
+def retention_table(purge_time_constant_min, n_minutes):
+    """:func:`retention` of 0, 1, … ``n_minutes`` − 1 whole minutes: MOVES' sample trips last
+    whole minutes, and a table look-up is several times cheaper than the exponential."""
+    out = np.empty(n_minutes)
+    for k in range(n_minutes):
+        out[k] = retention(float(k), purge_time_constant_min)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def tabled_retention(duration_min, purge_time_constant_min, table):
+    """:func:`retention`, from ``table`` (:func:`retention_table`) for a whole number of
+    minutes it holds: the same number, the exponential of the same argument."""
+    k = int(duration_min) if 0.0 <= duration_min < table.shape[0] else -1
+    if k >= 0 and k == duration_min:
+        return table[k]
+    return retention(duration_min, purge_time_constant_min)
 
 
 @numba.njit(cache=True, nogil=True)
