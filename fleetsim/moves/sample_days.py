@@ -81,8 +81,10 @@ class SoakChain:
         return {"F": list(self.f), "E": list(self.e), "q": self.q, "stay": list(self.stay)}
 
 
+@functools.cache
 def soak_chain(day_id: int) -> SoakChain:
-    """The chain of MOVES dayID ``day_id`` (5 weekday, 2 weekend), from its F values."""
+    """The chain of MOVES dayID ``day_id`` (5 weekday, 2 weekend), from its F values (once
+    per process: every chunk's sampling asks)."""
     table = moves_table("samplevehiclesoakingday.csv")
     f = table[table.dayID == day_id].set_index("soakDayID")["F"].loc[[1, 2, 3, 4, 5]]
     f = tuple(float(v) for v in f)
