@@ -301,7 +301,9 @@ vNNN.parquet`, read as one dataset by pandas, pyarrow, DuckDB or Spark); everyth
 same. Rows per vehicle are in vehicle order; row groups hold 2^20 rows, whatever the chunk size.
 `fleetsim reconstruct` writes `shed_points.parquet` and a manifest. Runs with MOVES fleets also
 write `cumtvvcoeffs_moves.csv` (MOVES' own cumTVVCoeffs schema; `docs/conventions.md`) and
-`figures/model_years.png`.
+`figures/model_years.png`. A figure of groups draws at most 9 panels, each titled with its
+group: the whole fleet's `(all)` first, then an even spread of the rest (the daily figure's title
+says how many of how many); every group is in the tables.
 
 A sweep folder (`fleetsim sweep`, `outputs/<sweep name>/` or `--out`) holds `manifest.json`,
 `summary.parquet` (one row per point and group: `point`, the override values as columns named
