@@ -276,12 +276,8 @@ def test_constant_text_is_n_copies_of_the_string(value, n):
     assert column.equals(pa.array([value] * n, type=pa.string()))
 
 
-def test_figure_titles_zooms_and_legends_cover_nothing(bundled_runs, monkeypatch):
-    """Every figure of every bundled run, as saved: the figure's title overlaps no panel (its
-    title and ticks included); the legends of the curves and of the daily TVV lie on no panel's
-    plotting area and clear of the axis labels; in the TVG–TVV curves every point of every
-    curve lies outside the panel's zoom (ticks and title included). Display coordinates, as
-    drawn."""
+def _drawn_figures(bundled_runs, monkeypatch):
+    """(path, figure, renderer) of every figure of every bundled run, drawn as saved."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -295,7 +291,16 @@ def test_figure_titles_zooms_and_legends_cover_nothing(bundled_runs, monkeypatch
     for path, fig in figures:
         canvas = FigureCanvasAgg(fig)  # pyplot's canvas went with plt.close
         canvas.draw()
-        renderer = canvas.get_renderer()
+        yield path, fig, canvas.get_renderer()
+
+
+def test_figure_titles_zooms_and_legends_cover_nothing(bundled_runs, monkeypatch):
+    """Every figure of every bundled run, as saved: the figure's title overlaps no panel (its
+    title and ticks included); the legends of the curves and of the daily TVV lie on no panel's
+    plotting area and clear of the axis labels; in the TVG–TVV curves every point of every
+    curve lies outside the panel's zoom (ticks and title included). Display coordinates, as
+    drawn."""
+    for path, fig, renderer in _drawn_figures(bundled_runs, monkeypatch):
         panels = [ax for ax in fig.axes if ax.get_visible()]
         if fig._suptitle is not None:  # (matplotlib keeps the figure's title there)
             title = fig._suptitle.get_window_extent(renderer)
@@ -321,21 +326,9 @@ def test_figure_panels_lie_inside_the_figure_and_apart(bundled_runs, monkeypatch
     """The fixed layout (plot.MARGIN_IN) leaves room for what tight_layout measured: every
     panel, its title, tick labels and axis labels (and its twin's) lie inside the figure, and
     no two panels' boxes overlap. Display coordinates, as drawn."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
     from matplotlib.transforms import Bbox
 
-    from fleetsim import plot
-
-    figures = []
-    monkeypatch.setattr(Figure, "savefig", lambda fig, path, **kw: figures.append((path, fig)))
-    for run in bundled_runs.values():
-        plot.plot_run(run)
-    assert len(figures) >= 4 * len(bundled_runs)
-    for path, fig in figures:
-        canvas = FigureCanvasAgg(fig)
-        canvas.draw()
-        renderer = canvas.get_renderer()
+    for path, fig, renderer in _drawn_figures(bundled_runs, monkeypatch):
         cells: dict = {}
         for ax in (a for a in fig.axes if a.get_visible()):
             spec = ax.get_subplotspec()
