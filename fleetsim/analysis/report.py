@@ -467,13 +467,18 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
 
     if scenario.analysis.bootstrap:
         out.bands = _bootstrap(ctx, gi, g, grid, main_fit, published, published_cap, shares)
-    for source, tvv in curves.items():
-        band = out.bands.curves.get(source) if out.bands is not None else None
-        out.curves.append(pd.DataFrame({
-            "group": g.name, "source": source, "tvg_g": grid, "tvv_g": tvv,
-            "weight_share": share if source == "simulated" else 1.0,
-            "tvv_p05_g": band[0] if band is not None else np.nan,
-            "tvv_p95_g": band[1] if band is not None else np.nan}))
+    # One frame of the group's curves, source after source on the grid (one frame, not one
+    # a source: building a frame costs more than its rows here).
+    sources, n = list(curves), len(grid)
+    bands = [out.bands.curves.get(s) if out.bands is not None else None for s in sources]
+    no_band = np.full(n, np.nan)
+    out.curves.append(pd.DataFrame({
+        "group": g.name, "source": np.repeat(np.array(sources, dtype=object), n),
+        "tvg_g": np.tile(grid, len(sources)), "tvv_g": np.concatenate(list(curves.values())),
+        "weight_share": np.concatenate([np.broadcast_to(share if s == "simulated" else 1.0, n)
+                                        for s in sources]),
+        "tvv_p05_g": np.concatenate([b[0] if b is not None else no_band for b in bands]),
+        "tvv_p95_g": np.concatenate([b[1] if b is not None else no_band for b in bands])}))
 
     methods = _method_rows(ctx, g, paths, soaks, published_paths, published_soaks, shares,
                            tabulated, main_fit, published, parked_share, weights, out)
