@@ -128,6 +128,7 @@ def _fixed_layout(fig, title_lines: int, legend_rows: int) -> None:
     width, height = fig.get_size_inches()
     rows, cols = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
     twin = m["twin"] if any(ax.yaxis.get_label_position() == "right" for ax in fig.axes) else 0
+    # A legend under the first row: its offset, its rows, and a tenth of an inch of air.
     below = LEGEND_BELOW_IN + LEGEND_LINE_IN * legend_rows + 0.1 if legend_rows else 0.0
     top = m["panel_title"] + (m["title_top"] + m["title_line"] * title_lines
                               if title_lines else 0.0)
