@@ -225,8 +225,8 @@ def plot_normalized(curves: pd.DataFrame, fractions: pd.DataFrame, capacity: dic
         x = mean["tvg_g"].to_numpy() / k_bar
         mine = fractions.loc[fractions["group"] == group, "capacity_fraction"].head(per_group)
         with np.errstate(divide="ignore", invalid="ignore"):
-            # Every vehicle's curve in one collection: one artist a panel, not one a vehicle
-            # (30 lines in each of 9 panels: the figure 0.78–0.81 → 0.70–0.73 s).
+            # Every vehicle's curve in one collection: one artist a panel, not one a vehicle,
+            # cheaper to draw and the same picture (benchmarks/README.md).
             each = np.maximum(0.0, 1.0 - mine.to_numpy()[:, None] / x[None, 1:])
             ax.add_collection(LineCollection(
                 np.stack(np.broadcast_arrays(x[None, 1:], each), axis=-1), colors="0.7",
