@@ -95,11 +95,13 @@ def gasoline_reg_class_fractions(source_type: int, model_year: int) -> dict[int,
     return {int(r): float(f) for r, f in by_reg.items() if f > 0}
 
 
-def model_year_group_contains(group_id: int, model_year: int) -> bool:
-    """``2004`` is one year; ``19781995`` is 1978–1995."""
-    if group_id < 10000:
-        return group_id == model_year
-    return group_id // 10000 <= model_year <= group_id % 10000
+def model_year_group_contains(group_id, model_year: int):
+    """``2004`` is one year; ``19781995`` is 1978–1995. Elementwise over an array of group IDs
+    (a bool for one)."""
+    ids = np.asarray(group_id, dtype=np.int64)
+    inside = np.where(ids < 10000, ids == model_year,
+                      (ids // 10000 <= model_year) & (model_year <= ids % 10000))
+    return inside if inside.ndim else bool(inside)
 
 
 def age_group_of(age: int) -> int:
@@ -120,9 +122,7 @@ def coeffs_row(reg: int, model_year: int, age_group: int) -> pd.Series:
     """The cumTVVCoeffs row (polProcess 112) of a regClass, model year and age group: the
     table's first whose model-year group contains the year (:func:`model_year_group_contains`)."""
     at, groups = _coeffs_rows(reg, age_group)
-    single = groups < 10000
-    contains = np.where(single, groups == model_year,
-                        (groups // 10000 <= model_year) & (model_year <= groups % 10000))
+    contains = model_year_group_contains(groups, model_year)
     if not contains.any():
         raise FleetsimInputError(f"moves_fleet: no cumTVVCoeffs row for regClass {reg}, model "
                                  f"year {model_year}, age group {age_group}")
