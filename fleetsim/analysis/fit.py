@@ -268,16 +268,10 @@ def algebraic_conic(tvg_g, tvv_g) -> Hyperbola | None:
         return None
 
 
-def _coefficients(p, c, slope_one):
-    """(A, B, D, E, F) of a parameter vector (C is held; see the module docstring)."""
-    if slope_one:
-        b, d, e, f = p
-        return -(b + c), b, d, e, f
-    return tuple(p)
-
-
 def _unpack(p, c, slope_one):
-    a, b, d, e, f = _coefficients(p, c, slope_one)
+    """The hyperbola of a parameter vector (:func:`fit_kernels.coefficients`, C held)."""
+    a, b, d, e, f = fit_kernels.coefficients(np.asarray(p, dtype=float), float(c),
+                                             bool(slope_one))
     return Hyperbola(a, b, c, d, e, f)
 
 

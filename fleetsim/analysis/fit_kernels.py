@@ -32,7 +32,9 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def _coefficients(p, c, slope_one):
+def coefficients(p, c, slope_one):
+    """(A, B, D, E, F) of a parameter vector ``p`` (C is held): with ``slope_one`` the
+    parameters are (B, D, E, F) and A = −(B + C), so that C·1² + B·1 + A = 0."""
     if slope_one:
         b, d, e, f = p[0], p[1], p[2], p[3]
         return -(b + c), b, d, e, f
@@ -79,7 +81,7 @@ def evaluate(p, c, slope_one, points, n, y, weight, y_scale, n_path, by_day, tar
     full = np.zeros((res.shape[1], 5))
     tvv = np.empty(max(m, 1))
     for i in range(k_rows):
-        a, b, d, e, f = _coefficients(p[i], c, slope_one)
+        a, b, d, e, f = coefficients(p[i], c, slope_one)
         for j in range(n_points):
             x = points[j]
             bxe = b * x + e
