@@ -106,16 +106,6 @@ class PathTarget:
         m = len(self.day)
         return np.maximum(0.0, values_at_x[..., m:] - values_at_x[..., :m]) @ self.by_day.T
 
-    def daily_jacobian(self, values_at_x: np.ndarray, d_values: np.ndarray) -> np.ndarray:
-        """Derivatives of :meth:`daily_from` [g per unit] for a stack of curves (starts ×
-        points, and starts × points × parameters for ``d_values``): starts × days ×
-        parameters. A step whose TVV is clamped at 0 contributes nothing, as in the function
-        itself."""
-        m = len(self.day)
-        rising = (values_at_x[:, m:] - values_at_x[:, :m]) > 0.0
-        d_tvv = (d_values[:, m:] - d_values[:, :m]) * rising[..., None]
-        return np.einsum("dm,kmp->kdp", self.by_day, d_tvv)
-
     def daily(self, curve) -> np.ndarray:
         return self.daily_from(np.asarray(curve(self.x), dtype=float))
 
@@ -309,11 +299,10 @@ class Objective:
         # for every residual.
         self.n_path = 0 if path is None else len(path.x)
         self.points = np.concatenate([self.x, path.x if path is not None else [], self.grid])
-        self.tolerance = None if path is None else path.tolerance_g()
         # The kernel's arrays: an empty path where there is none.
         self._by_day = np.zeros((0, 0)) if path is None else np.ascontiguousarray(path.by_day)
         self._target = np.zeros(0) if path is None else path.daily_target_g
-        self._tolerance = np.zeros(0) if path is None else self.tolerance
+        self._tolerance = np.zeros(0) if path is None else path.tolerance_g()
         self._grid_dx = np.diff(self.grid)
         days, n_grid = len(self._target), len(self.grid)
         self.n_residuals = 2 * len(self.x) + days + (2 * n_grid - 1 if n_grid else 0) + 2
