@@ -73,7 +73,7 @@ class MovesClock:
     def day_windows(self, vehicle: AverageVehicle, pressure_inhg: float) -> np.ndarray:
         key = (vehicle.rvp_psi, vehicle.ethanol_pct, vehicle.headspace_gal, pressure_inhg)
         if key not in self.windows:
-            self.windows[key] = _read_only(day_windows(vehicle, self.profiles,
+            self.windows[key] = _read_only(day_windows(vehicle, self.profiles, self.peaks,
                                                        pressure_inhg=pressure_inhg))
         return self.windows[key]
 
@@ -123,19 +123,19 @@ def step_hours(timeline: Timeline, profiles: np.ndarray):
     return day, h, profiles[day, h] > before
 
 
-def day_windows(vehicle: AverageVehicle, profiles: np.ndarray, *,
+def day_windows(vehicle: AverageVehicle, profiles: np.ndarray, peaks: np.ndarray, *,
                 pressure_inhg: float) -> np.ndarray:
     """MOVES' cumulative TVG [g] of every day from every first hour: ``out[d, s, h]`` is
     TVG(s+1..h) of day ``d`` counted from hour index ``s`` (MOVES' soak day 1 parked since
     hourID s + 1; s = 0 for a day that starts parked), for the day's tank temperatures
-    ``profiles[d]`` (:func:`day_profiles`).
+    ``profiles[d]`` (:func:`day_profiles`) and its peak hour index ``peaks[d]``
+    (:func:`moves_clock`).
 
     ``cum(h) = S̄·WR(T[s] → T[h])`` for ``s < h <= peak`` where ``T[h] > T[s]``, ``cum(peak)``
     after the peak, 0 before; the increments ``max(0, cum(h) − cum(h − 1))`` summed. Every
     (day, first hour) in one evaluation of the vapor equation.
     """
     n_days = len(profiles)
-    peaks = profiles.argmax(axis=1)  # the first hour of the day's highest temperature
     hour = np.arange(24)
     start = hour[:, None]
     # Hours counted from each first hour s: s < h <= the day's peak; after it, the peak's.
