@@ -76,8 +76,8 @@ def _panels(groups, height: float):
 
 def _title(ax, text: str, **options) -> None:
     """A panel's title, at the top of the panel (y = 1): matplotlib's default (y unset) moves
-    it clear of top tick labels these panels never have, and measuring the panel for that cost
-    a quarter of a 12-panel figure's time (benchmarks/README.md)."""
+    it clear of top tick labels these panels never have, measuring every panel to do so
+    (benchmarks/README.md)."""
     ax.set_title(text, y=1.0, **options)
 
 
@@ -100,7 +100,7 @@ def warm_up() -> None:
 #: bundled runs: room for the y tick labels and axis label (left), the x tick labels and axis
 #: label (bottom), a panel's title (above each panel), a twin axis' labels (right) and the
 #: figure's title (its top gap, then each line). Fixed, because tight_layout measured every text
-#: of a 12-panel figure to find these same values: 40 % of the figure's time
+#: of every panel to find these same values, a large share of a figure's time
 #: (benchmarks/README.md).
 MARGIN_IN = {"left": 0.75, "right": 0.15, "twin": 0.6, "bottom": 0.6, "panel_title": 0.36,
              "title_top": 0.08, "title_line": 0.22}

@@ -52,10 +52,9 @@ def keep_freed_memory() -> bool:
     """Ask glibc's malloc to keep the memory a chunk frees for the next chunk's arrays.
 
     By default an array of more than 128 kB to a few MB gets pages of its own and gives them
-    back when freed, so every chunk's trips, draws and masks (some 80 MB per chunk of 24,000
-    vehicles driving MOVES' sample days) were faulted in afresh: about 3 s of a 10^6-vehicle run
-    in the kernel (benchmarks/README.md). Heap memory is reused without faulting; the price is
-    a higher peak (10^7 parked vehicles: about 0.15 GB more, for 0.5 s less). Process-wide
+    back when freed, so every chunk's trips, draws and masks were faulted in afresh, in the
+    kernel. Heap memory is reused without faulting; the price is a higher peak memory (both
+    measured in benchmarks/README.md). Process-wide
     and not undone, so only the ``fleetsim`` command calls it (:func:`fleetsim.cli.console`);
     returns False, changing nothing, where the C library has no ``mallopt`` (not glibc).
     """

@@ -28,11 +28,10 @@ def vehicle_curve(tvg_g, effective_capacity_g):
     return np.maximum(0.0, np.asarray(tvg_g, dtype=float) - effective_capacity_g)
 
 
-#: Batches of at least this many items take the compiled pass (a sixth of NumPy's time on a
-#: million vehicles, a third on a MOVES model-year group's 24,000 against 5,000 points; about
-#: even at 3,000); smaller ones NumPy's ``searchsorted`` and ``bincount``, which give the same
-#: sums without loading Numba's compiler into runs that compile nothing else (the agents
-#: stepper's small fleets: its first compiled call costs 0.2–0.3 s).
+#: Batches of at least this many items take the compiled pass, faster from a few thousand
+#: items on (benchmarks/README.md); smaller ones NumPy's ``searchsorted`` and ``bincount``,
+#: which give the same sums without loading Numba's compiler into runs that compile nothing
+#: else (the agents stepper's small fleets, whose first compiled call would cost more).
 COMPILED_ITEMS = 1 << 12
 
 

@@ -37,8 +37,8 @@ class Hyperbola:
         for name in "ABCDEF":
             value = getattr(self, name)
             if isinstance(value, float) and math.isfinite(value):
-                # A finite float (NumPy's too) passes check_range as it is: the fits make
-                # thousands of these, and the general check was a tenth of their time.
+                # A finite float (NumPy's too) passes check_range as it is, so it skips the
+                # general check: the fits make thousands of these.
                 object.__setattr__(self, name, float(value))
                 continue
             value = check_range(name, value)
