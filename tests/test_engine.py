@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fleetsim import process
+from fleetsim.activity import Trips, step_events
 from fleetsim.engine import agents, vectorized
 from fleetsim.engine.timeline import build_timeline
 from fleetsim.fleet import build_fleet
@@ -222,3 +223,41 @@ def test_agents_clock_strikes_each_park_step_at_its_hour():
     assert struck == [(k, int(h)) for k, h in enumerate(tl.step_hour)]
     assert tl.step_hour[30] - tl.step_hour[29] == 1 + 3  # the drive's hours in between
     assert resumed == [(k, int(tl.step_hour[k])) for k in (0, 29, 30, tl.n_steps - 1)]
+
+
+def random_trips(rng, n, hours, most=5):
+    """Up to ``most`` trips each of n vehicles in time order, none overlapping, some running
+    past the end."""
+    counts = rng.integers(0, most + 1, n)
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    start, end = [], []
+    for c in counts:
+        gaps, lengths = rng.uniform(0, hours / max(c, 1), c), rng.uniform(0.05, 4.0, c)
+        ends = np.cumsum(gaps + lengths)
+        start.extend(ends - lengths)
+        end.extend(ends)
+    start, end = np.array(start, dtype=float), np.array(end, dtype=float)
+    return Trips(offsets, start, end, 60.0 * (end - start))
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31), st.integers(1, 40), st.integers(1, 4), st.floats(0.0, 0.9),
+       st.booleans(), st.booleans(), st.booleans(), st.floats(0, 40))
+def test_final_loads_are_the_loads_the_hour_by_hour_stepper_ends_with(
+        seed, n, days, bp, cold_soak, leaks, everyone_parked, init):
+    """The spin-up's loads alone (vectorized.final_loads) equal run_chunk's last loads bit for
+    bit: fuels, backpurge fractions, leaks and per-vehicle trips all random."""
+    s = random_scenario(seed, n, days, bp, cold_soak, False, 0.3, False, init)
+    fleet, tl = build_fleet(s), build_timeline(s)
+    rng = np.random.default_rng(seed)
+    if leaks:
+        fleet.leak_share = np.where(rng.random(len(fleet)) < 0.5, rng.uniform(0, 0.4), 0.0)
+    trips = random_trips(rng, len(fleet), 24.0 * days, 0 if everyone_parked else 5)
+    events = step_events(trips, tl.n_steps, tl.n_days, 20.0, fleet.weight)
+    p = s.environment.pressure_inhg
+    want = vectorized.run_chunk(fleet, tl, pressure_inhg=p, initial_load_g=init,
+                                events=None if events.trivial else events)
+    got = vectorized.final_loads(fleet, tl, pressure_inhg=p, initial_load_g=init,
+                                 events=events)
+    assert events.trivial or not everyone_parked
+    assert np.array_equal(got, want.daily["load_end_g"][-1])

@@ -67,9 +67,15 @@ def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine
 
 def spin_up_loads(scenario: Scenario, chunk: FleetChunk, engine: str,
                   spin_up: StepEvents) -> np.ndarray:
-    """Each vehicle's canister load [g] at the end of its spin-up days (not reported)."""
-    res = _step(scenario, chunk, spin_up_timeline(scenario), engine,
-                scenario.canister.initial_load_g, None, spin_up, 0)
+    """Each vehicle's canister load [g] at the end of its spin-up days (not reported): the
+    vectorized stepper's loads alone (:func:`fleetsim.engine.vectorized.final_loads`, the same
+    numbers as stepping the days hour by hour); the agents step them as any other days."""
+    timeline, initial = spin_up_timeline(scenario), scenario.canister.initial_load_g
+    if engine == "vectorized":
+        return vectorized.final_loads(chunk, timeline,
+                                      pressure_inhg=scenario.environment.pressure_inhg,
+                                      initial_load_g=initial, events=spin_up)
+    res = _step(scenario, chunk, timeline, engine, initial, None, spin_up, 0)
     return res.daily["load_end_g"][-1].copy()
 
 

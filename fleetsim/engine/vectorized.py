@@ -10,6 +10,7 @@ allocates nothing of fleet size unless per-vehicle hourly rows were asked for.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import simpy
@@ -64,6 +65,72 @@ def unit_tvg_by_fuel(chunk: FleetChunk, timeline: Timeline, pressure_inhg: float
     return per_gal, fuel_index
 
 
+@dataclass(frozen=True)
+class _ChunkTerms:
+    """What a chunk's vehicles share, computed once per chunk and timeline."""
+
+    per_gal: np.ndarray  # (n_fuels, n_steps) TVG per gallon [g/gal] (unit_tvg_by_fuel)
+    per_gal_by_step: np.ndarray  # the same, one row of fuels per park step
+    fuel_index: np.ndarray  # each vehicle's fuel, the narrowest unsigned integers
+    bp_values: np.ndarray  # the distinct backpurge fractions
+    bp_index: np.ndarray  # each vehicle's
+    leak: np.ndarray | None  # each vehicle's leak share; None when nothing leaks
+
+    @classmethod
+    def of(cls, chunk: FleetChunk, timeline: Timeline, pressure_inhg: float) -> _ChunkTerms:
+        per_gal, fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
+        # Backpurge retention is computed per distinct fraction (like the fuels), always through
+        # the same array path, so a value does not depend on which other vehicles share the chunk.
+        bp_values, bp_index = distinct_rows(chunk.backpurge_fraction)
+        share = chunk.leak_share
+        return cls(per_gal, np.ascontiguousarray(per_gal.T),
+                   kernels.small_index(fuel_index, per_gal.shape[0]), bp_values[:, 0],
+                   kernels.small_index(bp_index, len(bp_values)),
+                   # None: the kernels are then compiled without the leak arithmetic.
+                   share if share is not None and share.any() else None)
+
+
+def _initial(initial_load_g, n: int) -> np.ndarray:
+    return np.array(np.broadcast_to(np.asarray(initial_load_g, dtype=float), (n,)))
+
+
+def final_loads(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
+                initial_load_g: float | np.ndarray, events: StepEvents) -> np.ndarray:
+    """Each vehicle's canister load [g] at the end of a park timeline with per-vehicle
+    activity, nothing else recorded: the spin-up days (MODEL.md §8), which no output reports.
+
+    The loads :func:`run_chunk` ends with, bit for bit (tests/test_engine.py): the same
+    operations on each vehicle in the same order (:func:`~fleetsim.physics.canister_kernels.
+    park_loads`), without the sums and records of every hour. One SimPy process steps it, a
+    day at a time.
+    """
+    if any(isinstance(segment, Drive) for segment in timeline.segments):
+        raise ValueError("final_loads steps parks only; drives go through run_chunk")
+    terms = _ChunkTerms.of(chunk, timeline, pressure_inhg)
+    t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
+    direction = np.sign(t_now - t_prev).astype(np.int8)
+    retained = np.ones((timeline.n_steps, len(terms.bp_values)))
+    for k in np.flatnonzero(direction < 0):  # each hour as run_chunk computes it
+        retained[k] = canister.backpurge_factor(terms.bp_values, t_prev[k] - t_now[k],
+                                                timeline.reference_drop_f[k])
+    load = _initial(initial_load_g, len(chunk))
+    days = np.flatnonzero(timeline.day_last_step) + 1  # each day's steps end here
+
+    def fleet(env: simpy.Environment):
+        for k0, k1 in zip(np.concatenate([[0], days[:-1]]), days):
+            yield env.timeout(int(k1 - k0))
+            kernels.park_loads(load, chunk.headspace_gal, terms.per_gal_by_step,
+                               terms.fuel_index, chunk.effective_capacity_g, terms.leak,
+                               direction, retained, terms.bp_index, events.parked,
+                               events.purge_offsets, events.purge_vehicle,
+                               events.purge_retained, int(k0), int(k1))
+
+    env = simpy.Environment()
+    env.process(fleet(env))
+    env.run()
+    return load
+
+
 def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
               initial_load_g: float | np.ndarray, trace_vehicles: int = 0,
               on_hour: HourCallback | None = None,
@@ -78,22 +145,15 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     w = chunk.weight
     res = ChunkResult.empty(timeline.n_days, n, n_steps, n_trace, w)
     headspace, capacity = chunk.headspace_gal, chunk.effective_capacity_g
-    per_gal, fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
-    fuel_index = kernels.small_index(fuel_index, per_gal.shape[0])
-    per_gal_by_step = np.ascontiguousarray(per_gal.T)  # one row of fuels per park step
-    # Backpurge retention is computed per distinct fraction (like the fuels), always through the
-    # same array path, so a value does not depend on which other vehicles share the chunk.
-    bp_values, bp_index = distinct_rows(chunk.backpurge_fraction)
-    bp_values = bp_values[:, 0]
-    bp_index = kernels.small_index(bp_index, len(bp_values))
+    terms = _ChunkTerms.of(chunk, timeline, pressure_inhg)
+    per_gal, per_gal_by_step, fuel_index = terms.per_gal, terms.per_gal_by_step, terms.fuel_index
+    bp_values, bp_index, leak = terms.bp_values, terms.bp_index, terms.leak
     one_bp = len(bp_values) == 1
     t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
     day, day_end = timeline.step_day, timeline.day_last_step
 
-    load = np.array(np.broadcast_to(np.asarray(initial_load_g, dtype=float), (n,)))
+    load = _initial(initial_load_g, n)
     masked = events is not None
-    # None when nothing leaks: the kernels are then compiled without the leak arithmetic.
-    leak = chunk.leak_share if chunk.leak_share is not None and chunk.leak_share.any() else None
     # Per-vehicle hours are rebuilt only for the vehicles someone asked for: all of them for
     # on_hour, else just the traced ones at the head of the chunk (a slice, not the fleet).
     span = n if on_hour is not None else n_trace

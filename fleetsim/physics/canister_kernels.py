@@ -172,3 +172,45 @@ def parked_daily_tvg(headspace_gal, per_gal_by_step, fuel_index, parked, step_da
             k += 1
         for i in range(n):
             out[d, i] = headspace_gal[i] * total[i]
+
+
+@_jit
+def park_loads(load, headspace_gal, per_gal_by_step, fuel_index, capacity_g, leak, direction,
+               retained_by_step, bp_index, parked, purge_offsets, purge_vehicle, purge_retained,
+               k0, k1):
+    """Steps ``k0 .. k1`` of per-vehicle activity for the loads alone, in place: each step's
+    warming (``direction`` 1) or cooling (−1) of the vehicles parked in it, as
+    :func:`warm_hour` and :func:`cool_hour` do it, then its drive purges as
+    :func:`drive_purges`; a flat step (0) changes nothing. The same operations on each vehicle
+    in the same order, so the same loads bit for bit; nothing is summed or recorded.
+
+    For days no output reports (the spin-up, MODEL.md §8): the hour-by-hour kernels' sums
+    and records, and a call per hour, are most of their cost. ``retained_by_step[k]`` holds
+    step k's retained share for each distinct backpurge fraction (``bp_index``),
+    ``per_gal_by_step[k]`` its TVG per gallon for each distinct fuel (``fuel_index``).
+    """
+    n = load.shape[0]
+    uniform_fuel = per_gal_by_step.shape[1] == 1
+    uniform_bp = retained_by_step.shape[1] == 1
+    for k in range(k0, k1):
+        row = parked[k]
+        if direction[k] > 0:
+            g = per_gal_by_step[k]
+            g0 = g[0]
+            for i in range(n):
+                if row[i]:
+                    tvg = headspace_gal[i] * (g0 if uniform_fuel else g[fuel_index[i]])
+                    direct = 0.0 if leak is None else leak[i] * tvg
+                    total = load[i] + (tvg - direct)
+                    load[i] = min(total, capacity_g[i])
+        elif direction[k] < 0:
+            r = retained_by_step[k]
+            r0 = r[0]
+            for i in range(n):
+                if row[i]:
+                    purged = load[i] * (1.0 - (r0 if uniform_bp else r[bp_index[i]]))
+                    load[i] = load[i] - purged
+        for j in range(purge_offsets[k], purge_offsets[k + 1]):
+            i = purge_vehicle[j]
+            purged = load[i] * (1.0 - purge_retained[j])
+            load[i] = load[i] - purged
