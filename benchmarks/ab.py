@@ -1,11 +1,13 @@
 """Two fleetsim trees side by side: ``fleetsim run`` of one scenario from each, alternated.
 
-    python benchmarks/ab.py OLD_TREE NEW_TREE [--repeat 12] [--vehicles 1000000] [-- RUN ARGS]
+    python benchmarks/ab.py OLD_TREE NEW_TREE [--repeat 12] [--vehicles 1000000]
+                            [--scenario benchmarks/fleet.toml] [-- RUN ARGS]
 
 Each tree is a folder holding a ``fleetsim/`` package (a ``git worktree``, or
 ``git archive HEAD fleetsim | tar -x -C DIR``). Every run is the command line as a user runs it
-(``console()``, so the command's own settings apply) on ``benchmarks/fleet.toml`` with the given
-number of vehicles, into a fresh folder, and prints the medians of wall time and of user + system
+(``console()``, so the command's own settings apply) on ``benchmarks/fleet.toml`` (or
+``--scenario``, every group's ``vehicles =`` line set) with the given number of vehicles, into a
+fresh folder, and prints the medians of wall time and of user + system
 CPU-seconds of each tree.
 
 Why a script: the runs start in an empty temporary folder with the tree first on ``PYTHONPATH``.
@@ -19,6 +21,7 @@ from __future__ import annotations
 import argparse
 import compileall
 import os
+import re
 import resource
 import shutil
 import statistics
@@ -57,6 +60,8 @@ def main() -> None:
     p.add_argument("new", type=Path)
     p.add_argument("--repeat", type=int, default=12, help="alternated pairs")
     p.add_argument("--vehicles", type=int, default=1_000_000)
+    p.add_argument("--scenario", type=Path, default=HERE / "fleet.toml",
+                   help="a scenario without files of its own (its groups' vehicles are set)")
     p.add_argument("extra", nargs="*", help="arguments for fleetsim run, after --")
     args = p.parse_args()
     trees = {"old": args.old.resolve(), "new": args.new.resolve()}
@@ -69,8 +74,8 @@ def main() -> None:
             if not where.startswith(str(tree)):
                 sys.exit(f"{name}: fleetsim imports from {where.strip()}, not from {tree}")
         scenario = tmp / "fleet.toml"
-        scenario.write_text((HERE / "fleet.toml").read_text().replace(
-            "vehicles = 1000\n", f"vehicles = {args.vehicles}\n"))
+        scenario.write_text(re.sub(r"(?m)^vehicles = \d+$", f"vehicles = {args.vehicles}",
+                                   args.scenario.read_text()))
         runs: dict[str, list[tuple[float, float]]] = {"old": [], "new": []}
         for i in range(args.repeat + 1):  # the first pair warms the caches and is dropped
             for name, tree in trees.items():

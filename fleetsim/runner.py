@@ -217,7 +217,8 @@ class RunOptions:
 
 def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp) -> RunResult:
     """The run's story: check, plan, step every chunk, analyse, write, commit."""
-    from fleetsim.analysis.report import analyse, traces_table  # heavy (scipy): after validation
+    # heavy (scipy): after validation
+    from fleetsim.analysis.report import analyse, start_fits, traces_table
 
     protect = protected_paths(scenario)
     check_target(opts.out_dir, opts.force, protect)
@@ -232,7 +233,10 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
         plotter = None
     elif opts.figures and plotter is None:
         plotter = PlotProcess()
+    pool = None
     try:
+        # Started now, like the figures, so a fit process imports while the fleet steps.
+        pool = start_fits(scenario)
         totals, kept = _simulate(scenario, plan, timeline, writer, opts)
         check_initial_load(scenario, max(t.max_effective_capacity_g for t in totals))
         # The I/O thread finishes the vehicle files while the analysis computes from the totals
@@ -244,7 +248,7 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
         write_traces(writer, traces_table(scenario, timeline, totals))
         if plotter is not None:
             plotter.draw(writer.tmp, EARLY_FIGURES)
-        report = analyse(scenario, timeline, totals, writer.finished_files, kept)
+        report = analyse(scenario, timeline, totals, writer.finished_files, kept, pool)
         write_report(writer, report)
         if plotter is not None:
             plotter.draw(writer.tmp, [n for n in FIGURE_NAMES if n not in EARLY_FIGURES])
@@ -255,6 +259,8 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
         with hold_signals(deliver=False):  # cleanup, once started, is not interrupted
             if plotter is not None:
                 plotter.kill()
+            if pool is not None:  # analyse killed it if it failed there; again is harmless
+                pool.kill()
             note_left(exc, writer.abort())
         if isinstance(exc, OSError):
             raise writer.os_error(exc) from None

@@ -101,3 +101,28 @@ def test_a_run_fits_the_same_on_the_child_as_here(monkeypatch, tmp_path):
     for name, table in out["child"].items():
         pd.testing.assert_frame_equal(table, out["here"][name], check_exact=True)
     assert (out["child"]["fits"].status == "ok").any()
+
+
+def test_the_run_starts_its_fit_process_before_stepping_and_stops_it_if_the_run_fails(
+        monkeypatch, tmp_path):
+    """The run starts the fit child when it starts (so it imports while the fleet steps); a
+    run that fails while stepping stops it and leaves no folder."""
+    import fleetsim.runner
+
+    started = []
+
+    def recorded(n_fits):
+        started.append(pool := fit_pool.FitPool())
+        return pool
+
+    def fails(*_):
+        assert started and started[0].proc.poll() is None  # already running
+        raise RuntimeError("stepping failed")
+
+    monkeypatch.setattr(fleetsim.analysis.report, "fit_pool", recorded)
+    monkeypatch.setattr(fleetsim.runner, "_simulate", fails)
+    scenario = parse_scenario((SCENARIOS / "mixed-cars-pickups.toml").read_text(), SCENARIOS)
+    with pytest.raises(RuntimeError, match="stepping failed"):
+        fleetsim.run(scenario, out_dir=tmp_path / "run", figures=False)
+    assert started[0].proc.poll() is not None
+    assert not (tmp_path / "run").exists()

@@ -31,6 +31,9 @@ import sys
 import threading
 from concurrent.futures import Future
 
+import numpy as np
+
+from fleetsim.analysis import fit_kernels
 from fleetsim.analysis.fit import fit_hyperbola
 from fleetsim.process import child_environment
 
@@ -190,11 +193,20 @@ def fit_pool(n_fits: int) -> InlineFits | FitPool:
     return InlineFits()
 
 
+def warm_up() -> None:
+    """Start Numba and load compiled kernels before the first request: a third of a second
+    of the child's start-up, spent while the run still steps its fleet (the run starts the
+    pool then: :func:`fleetsim.analysis.report.start_fits`), not when it waits for a fit."""
+    fit_kernels.coefficients(np.zeros(5), 0.0, False)
+    fit_kernels.lowest_root_argument(1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0)
+
+
 def serve() -> int:
     """The child's side: answer each request on standard input until it closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     requests, answers = sys.stdin.buffer, sys.stdout.buffer
     sys.stdout = sys.stderr  # nothing printed while fitting may corrupt the answers
+    warm_up()
     while True:
         try:
             arguments = pickle.load(requests)

@@ -43,7 +43,7 @@ from fleetsim.analysis.fit import (
     physical_check,
     score,
 )
-from fleetsim.analysis.fit_pool import fit_pool
+from fleetsim.analysis.fit_pool import FitPool, InlineFits, fit_pool
 from fleetsim.analysis.moves_coeffs import moves_rows
 from fleetsim.config import WHOLE_FLEET, Scenario
 from fleetsim.engine.timeline import Timeline, soak_timeline
@@ -544,13 +544,22 @@ def _finish(group: Generator, fits: dict[str, FitResult]) -> _GroupAnalysis:
     raise RuntimeError("analyse_group: asked for its fits twice")
 
 
+def start_fits(scenario: Scenario) -> InlineFits | FitPool:
+    """Where the run's fits will be computed (:func:`~fleetsim.analysis.fit_pool.fit_pool`):
+    the run starts it before it steps the fleet, so a child process has imported and warmed
+    up by the time the first fit is asked for."""
+    return fit_pool(len(GROUP_FITS) * len(scenario.groups) if scenario.analysis.fits else 0)
+
+
 def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str], list],
-            curve_columns: CurveColumns | None = None) -> Report:
+            curve_columns: CurveColumns | None = None,
+            pool: InlineFits | FitPool | None = None) -> Report:
     """fleet_hourly, curves, fits, comparison, the MOVES export rows and the run's summary.
 
     The curves come from ``curve_columns`` where the run kept them, else from the vehicles
     file(s): ``files(table)`` gives a table's files once they are whole on disk (so the vehicle
-    tables may still be being written when this starts).
+    tables may still be being written when this starts). The fits are computed by ``pool``
+    (default: :func:`start_fits`), which this closes, or kills if it fails.
     """
     def curve_batches(group: str):
         kept = curve_columns.batches(group) if curve_columns is not None else None
@@ -558,7 +567,7 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
                                                            CURVE_COLUMNS)
 
     ctx = _Context(scenario, timeline, files, curve_batches, soak_timeline(scenario))
-    pool = fit_pool(len(GROUP_FITS) * len(scenario.groups) if scenario.analysis.fits else 0)
+    pool = start_fits(scenario) if pool is None else pool
     try:
         # Every group's first half, its fits submitted as soon as it asks; then the second
         # halves in order, each waiting for its own fits only.
