@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 from matplotlib import transforms  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
 from fleetsim.config import WHOLE_FLEET  # noqa: E402
 from fleetsim.errors import FleetsimInputError  # noqa: E402
@@ -92,7 +92,7 @@ def warm_up() -> None:
     ax.set_xlabel("x [g]")
     ax.legend()
     _fixed_layout(fig, 0, 0)
-    fig.savefig(io.BytesIO(), dpi=30)
+    fig.savefig(io.BytesIO(), dpi=30, pil_kwargs=dict(PNG_OPTIONS))
     plt.close(fig)
 
 
@@ -143,6 +143,11 @@ def _fixed_layout(fig, title_lines: int, legend_rows: int) -> None:
                         wspace=w_gap / axes_w, hspace=h_gap / axes_h)
 
 
+#: zlib's fastest level for the PNGs: about half the encoding time of PIL's default (6), the
+#: files within 15 % of its size either way (benchmarks/README.md); the pixels are the same.
+PNG_OPTIONS = {"compress_level": 1}
+
+
 def _save(fig, path: Path, title: str | None = None, legend_rows: int = 0) -> None:
     """Lay the figure out (:func:`_fixed_layout`), its title at the top, and write it."""
     lines = 0
@@ -153,7 +158,7 @@ def _save(fig, path: Path, title: str | None = None, legend_rows: int = 0) -> No
         fig.suptitle(text, fontsize=11, y=1.0 - MARGIN_IN["title_top"] / fig.get_figheight(),
                      va="top")
     _fixed_layout(fig, lines, legend_rows)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, pil_kwargs=dict(PNG_OPTIONS))
     plt.close(fig)
 
 
@@ -258,12 +263,13 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
         width = 0.8 / len(methods)
         bands = _daily_bands(comparison, group, table.index)
         for i, m in enumerate(methods):
+            x = table.index.to_numpy() + (i - (len(methods) - 1) / 2) * width
+            _bars(ax, x, table[m].to_numpy(), width, METHOD_COLORS[m], m)
             err = bands.get(m)
             if err is not None:  # 5–95 % bootstrap band as an error bar on the estimate
                 err = np.clip(np.vstack([table[m] - err[0], err[1] - table[m]]), 0.0, None)
-            ax.bar(table.index + (i - (len(methods) - 1) / 2) * width, table[m], width,
-                   color=METHOD_COLORS[m], label=m, yerr=err, capsize=2 if err is not None
-                   else 0, error_kw={"elinewidth": 0.8, "ecolor": "0.2"})
+                ax.errorbar(x, table[m], yerr=err, fmt="none", ecolor="0.2", elinewidth=0.8,
+                            capsize=2)
         positive = table[methods].to_numpy()
         positive = positive[positive > 0]
         if len(positive) and positive.max() > 20 * np.median(positive):
@@ -293,6 +299,22 @@ def plot_daily(comparison_hourly: pd.DataFrame, path: Path,
     _save(fig, path, "Daily vented mass: every vehicle simulated vs the aggregate method"
           + (", bars with their 5–95 % bootstrap bands" if comparison is not None and comparison[
               "per_vehicle_tvv_p05_g"].notna().any() else "") + _drawn_note(groups), rows)
+
+
+def _bars(ax, x, height, width: float, color, label: str) -> None:
+    """Bars from 0 to ``height`` centred on ``x``, as one collection: the picture of
+    ``ax.bar``, which makes an artist of every bar (most of a many-panel figure's cost,
+    benchmarks/README.md). Bars of no finite height are left out, as ``ax.bar`` draws none."""
+    keep = np.isfinite(height)
+    left, right, top = x[keep] - width / 2, x[keep] + width / 2, height[keep]
+    corners = np.stack([np.column_stack([left, np.zeros_like(top)]), np.column_stack([left, top]),
+                        np.column_stack([right, top]), np.column_stack([right,
+                                                                        np.zeros_like(top)])],
+                       axis=1)
+    bars = PolyCollection(corners, facecolors=color, edgecolors="none", label=label)
+    bars.sticky_edges.y.append(0.0)  # as ax.bar's: the axis starts at 0, no margin below
+    ax.add_collection(bars)
+    ax.autoscale_view()
 
 
 def _daily_bands(comparison, group, days) -> dict:
@@ -500,6 +522,6 @@ def plot_sweep(fleet: pd.DataFrame, keys: list[str], path: Path) -> Path:
     ax.set_title("Sweep: the fleet's vented mass by method")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, pil_kwargs=dict(PNG_OPTIONS))
     plt.close(fig)
     return path

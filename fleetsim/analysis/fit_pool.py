@@ -225,4 +225,9 @@ def serve() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(serve())
+    status = serve()
+    # Leave without the interpreter's teardown (as the figure process does): its last garbage
+    # collections walk what SciPy and Numba made, about a fifth of a second that the run spends
+    # waiting in FitPool.close. Every answer is flushed by now.
+    sys.stderr.flush()
+    os._exit(status)
