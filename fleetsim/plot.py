@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
-from matplotlib import transforms  # noqa: E402
+from matplotlib import ticker, transforms  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
 from fleetsim.config import WHOLE_FLEET  # noqa: E402
@@ -148,8 +148,27 @@ def _fixed_layout(fig, title_lines: int, legend_rows: int) -> None:
 PNG_OPTIONS = {"compress_level": 1}
 
 
+#: At most this many intervals between the ticks of an axis matplotlib places itself
+#: (``MaxNLocator``; its default, "auto", gives a panel of these figures 8 to 10): enough to
+#: read a panel, and each tick is a handful of artists to make and draw (benchmarks/README.md).
+TICK_BINS = 5
+
+
+def _fewer_ticks(fig) -> None:
+    """:data:`TICK_BINS` on every axis of ``fig`` whose ticks matplotlib places (not those a
+    figure sets, such as the days, nor a logarithmic axis), insets included."""
+    for ax in [a for parent in fig.axes for a in (parent, *parent.child_axes)]:
+        for axis in (ax.xaxis, ax.yaxis):
+            locator = axis.get_major_locator()
+            if isinstance(locator, ticker.MaxNLocator):
+                # No step of 2.5: it would write one more decimal (0.025 …) than the
+                # labels the layout's margins were measured for.
+                locator.set_params(nbins=TICK_BINS, steps=[1, 2, 5, 10])
+
+
 def _save(fig, path: Path, title: str | None = None, legend_rows: int = 0) -> None:
     """Lay the figure out (:func:`_fixed_layout`), its title at the top, and write it."""
+    _fewer_ticks(fig)
     lines = 0
     if title:
         # Wrapped to the figure's width, so a one-panel figure shows its whole title.
