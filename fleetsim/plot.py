@@ -358,13 +358,17 @@ def plot_traces(traces: pd.DataFrame, path: Path, per_group: int = 8) -> None:
     colours = plt.get_cmap("tab10").colors
     for ax, group in panels:
         sub = traces[traces["group"] == group]
+        capacities, drawn = [], []
         for i, (vid, part) in enumerate(sub.groupby("vehicle_id", sort=False)):
             if i >= per_group:
                 break
-            capacity = part["effective_capacity_g"].iloc[0]
-            line, = ax.plot(part["hour"], part["load_g"], lw=1, color=colours[i % 10],
-                            label=f"{vid}: f·K {capacity:.0f} g")
-            ax.axhline(capacity, color=line.get_color(), lw=0.8, ls=":")
+            capacities.append(part["effective_capacity_g"].iloc[0])
+            drawn.append(colours[i % 10])
+            ax.plot(part["hour"], part["load_g"], lw=1, color=drawn[-1],
+                    label=f"{vid}: f·K {capacities[-1]:.0f} g")
+        # Every f·K across the whole panel (as axhline draws each), in one collection.
+        ax.hlines(capacities, 0.0, 1.0, transform=ax.get_yaxis_transform(), colors=drawn,
+                  lw=0.8, linestyles=":")
         ax.legend(fontsize=6, ncol=2, loc="lower right")
         _title(ax, f"{group}: canister load (dotted: f·K)")
         ax.set_xlabel("hour of the run")
