@@ -82,6 +82,19 @@ def _hourly_rows(method, group, timeline: Timeline, values: dict, parked_share,
                                  if timeline.humidity_pct is not None else np.full(n, np.nan))}
 
 
+def rows_frame(rows: list[dict]) -> pd.DataFrame:
+    """``pd.concat([pd.DataFrame(r) for r in rows], ignore_index=True)`` built column by
+    column: the same frame (columns in order of first appearance, NaN where a part has no such
+    column, dtypes promoted as concat does), without a frame per part, which cost a MOVES
+    fleet's hundreds of method rows most of their time (benchmarks/README.md). Every value of
+    a part is a sequence of the part's length."""
+    lengths = [len(next(iter(r.values()))) for r in rows]
+    keys = dict.fromkeys(k for r in rows for k in r)
+    return pd.DataFrame({k: np.concatenate([np.asarray(r[k]) if k in r else np.full(n, np.nan)
+                                            for r, n in zip(rows, lengths)])
+                         for k in keys})
+
+
 def combined_groups(scenario: Scenario) -> dict[str, dict[str, float]]:
     """The rows that combine groups, with each member's share: every MOVES fleet (its model
     years) and, for a scenario of several groups, the whole fleet (:data:`WHOLE_FLEET`). A
@@ -583,8 +596,7 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
         raise
     pool.close()
     bands = {g.name: p.bands for g, p in zip(scenario.groups, parts) if p.bands is not None}
-    fleet_hourly = pd.concat([pd.DataFrame(h) for p in parts for h in p.hourly],
-                             ignore_index=True)
+    fleet_hourly = rows_frame([h for p in parts for h in p.hourly])
     combined = combined_groups(scenario)
     drove = {g.name: tot.drove_share() for g, tot in zip(scenario.groups, totals)}
     comparison = compare(fleet_hourly, bands)
