@@ -236,3 +236,23 @@ def test_aggregate_published_runs_moves_t1(tmp_path):
     assert pub.tvv_g.to_numpy()[:24].sum() == pytest.approx(MOVES_T1(x1) - MOVES_T1(0.0),
                                                             rel=1e-9)
     assert "moves-t1" in PUBLISHED_CURVES
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.integers(1, 6), st.sets(st.sampled_from(["a_g", "b_g", "n"]))),
+                min_size=1, max_size=6), st.integers(0, 2**31))
+def test_rows_frame_is_the_concat_of_a_frame_per_part(parts, seed):
+    """report.rows_frame equals pd.concat of one frame per part: column order, NaN where a
+    part lacks a column, dtypes (text, int32, float) promoted as concat promotes them."""
+    from fleetsim.analysis.report import rows_frame
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    for i, (n, extra) in enumerate(parts):
+        row = {"method": [f"m{i}"] * n, "hour": np.arange(n, dtype=np.int32)}
+        for key in sorted(extra):
+            row[key] = (rng.integers(0, 9, n).astype(np.int32) if key == "n"
+                        else rng.normal(size=n))
+        rows.append(row)
+    want = pd.concat([pd.DataFrame(r) for r in rows], ignore_index=True)
+    pd.testing.assert_frame_equal(rows_frame(rows), want, check_exact=True)
