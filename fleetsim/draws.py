@@ -17,10 +17,15 @@ def block_draws(seed: int, key: tuple, start: int, stop: int, draw) -> np.ndarra
     """Random draws for vehicles ``start..stop``, made block by block so that a vehicle's draws
     depend only on the seed, ``key`` and its index, never on the chunking.
 
-    ``draw(rng, n)`` makes the draws of one block of ``n`` = :data:`SAMPLING_BLOCK` vehicles
-    (first axis: vehicles) from ``SeedSequence(seed, spawn_key=(*key, block))``.
+    ``draw(rng, n)`` makes the draws of a block's first ``n`` vehicles (first axis: vehicles)
+    from ``SeedSequence(seed, spawn_key=(*key, block))``, and must be one call of a Generator
+    method that fills its array in order (``random``, ``standard_normal``), so that its draws
+    for n vehicles are the first n of a whole block's (tests/test_fleet.py): the last block is
+    drawn only as far as ``stop``, not for all :data:`SAMPLING_BLOCK` of its vehicles (a
+    MOVES fleet's small groups drew whole blocks, most of them thrown away).
     """
     first, last = start // SAMPLING_BLOCK, (stop - 1) // SAMPLING_BLOCK
     blocks = [draw(np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(*key, b))),
-                   SAMPLING_BLOCK) for b in range(first, last + 1)]
-    return np.concatenate(blocks)[start - first * SAMPLING_BLOCK: stop - first * SAMPLING_BLOCK]
+                   SAMPLING_BLOCK if b < last else stop - b * SAMPLING_BLOCK)
+              for b in range(first, last + 1)]
+    return np.concatenate(blocks)[start - first * SAMPLING_BLOCK:]

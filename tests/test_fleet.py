@@ -5,11 +5,11 @@ import textwrap
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.special import ndtr
 
-from fleetsim.draws import SAMPLING_BLOCK
+from fleetsim.draws import SAMPLING_BLOCK, block_draws
 from fleetsim.fleet import build_fleet, plan_fleet, standard_normal_cdf
 from fleetsim.scenario import parse_scenario
 
@@ -145,3 +145,24 @@ def test_load_compiled_loads_the_kernel_a_run_calls():
     loaded = set(fleet._fill_ndtr.signatures)
     standard_normal_cdf(np.linspace(-3.0, 3.0, 7).reshape(7, 1)[:, 0])  # a strided column
     assert len(loaded) == 1 and set(fleet._fill_ndtr.signatures) == loaded
+
+
+#: The draws block_draws is given (fleet attributes, MOVES sample days, fuels and leaks).
+DRAWS = {"standard_normal": lambda rng, n: rng.standard_normal((n, 5)),
+         "random_days": lambda rng, n: rng.random((n, 4, 2)),
+         "random": lambda rng, n: rng.random(n)}
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.sampled_from(sorted(DRAWS)), st.integers(0, 3 * SAMPLING_BLOCK),
+       st.integers(1, 2 * SAMPLING_BLOCK), st.integers(0, 2**31))
+def test_block_draws_are_the_whole_blocks_draws_whichever_vehicles_are_asked(kind, start, n,
+                                                                            seed):
+    """The last block drawn only as far as it is needed gives the whole block's draws of
+    those vehicles: each block drawn whole from its own SeedSequence, written out here."""
+    draw, stop = DRAWS[kind], start + n
+    whole = np.concatenate([
+        draw(np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(9, b))),
+             SAMPLING_BLOCK) for b in range(stop // SAMPLING_BLOCK + 1)])
+    got = block_draws(seed, (9,), start, stop, draw)
+    assert np.array_equal(got, whole[start:stop])
