@@ -4,6 +4,9 @@ The run streams vehicle rows to Parquet as chunks finish (memory is bounded by t
 keeps per-group weighted hourly sums, a trace sample and (for fleets up to
 ``analysis.curves.KEEP_VEHICLES``) the curve columns, then computes the curves, fits, the
 aggregate method and the comparison from those, and renames the finished folder into place.
+With the curve columns kept, each group's analysis starts as soon as its last chunk is stepped
+(:class:`fleetsim.analysis.report.Analysis`), its fits on the fit process while the next groups
+step; the rest follows the last group.
 """
 
 from __future__ import annotations
@@ -218,7 +221,7 @@ class RunOptions:
 def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp) -> RunResult:
     """The run's story: check, plan, step every chunk, analyse, write, commit."""
     # heavy (scipy): after validation
-    from fleetsim.analysis.report import analyse, start_fits, traces_table
+    from fleetsim.analysis.report import Analysis, start_fits, traces_table
 
     protect = protected_paths(scenario)
     check_target(opts.out_dir, opts.force, protect)
@@ -233,11 +236,12 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
         plotter = None
     elif opts.figures and plotter is None:
         plotter = PlotProcess()
-    pool = None
+    analysis = None
     try:
-        # Started now, like the figures, so a fit process imports while the fleet steps.
-        pool = start_fits(scenario)
-        totals, kept = _simulate(scenario, plan, timeline, writer, opts)
+        # Started now, like the figures, so a fit process imports while the fleet steps; each
+        # group's analysis starts as soon as the group is stepped.
+        analysis = Analysis(scenario, timeline, writer.finished_files, start_fits(scenario))
+        totals, kept = _simulate(scenario, plan, timeline, writer, opts, analysis.start)
         check_initial_load(scenario, max(t.max_effective_capacity_g for t in totals))
         # The I/O thread finishes the vehicle files while the analysis computes from the totals
         # and the kept curve columns; what reads the files back waits for them.
@@ -248,7 +252,7 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
         write_traces(writer, traces_table(scenario, timeline, totals))
         if plotter is not None:
             plotter.draw(writer.tmp, EARLY_FIGURES)
-        report = analyse(scenario, timeline, totals, writer.finished_files, kept, pool)
+        report = analysis.finish(totals, kept)
         write_report(writer, report)
         if plotter is not None:
             plotter.draw(writer.tmp, [n for n in FIGURE_NAMES if n not in EARLY_FIGURES])
@@ -259,8 +263,8 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
         with hold_signals(deliver=False):  # cleanup, once started, is not interrupted
             if plotter is not None:
                 plotter.kill()
-            if pool is not None:  # analyse killed it if it failed there; again is harmless
-                pool.kill()
+            if analysis is not None:  # killed already if it failed itself; again is harmless
+                analysis.kill()
             note_left(exc, writer.abort())
         if isinstance(exc, OSError):
             raise writer.os_error(exc) from None
@@ -280,9 +284,13 @@ def _options(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figu
                       progress, workers, scheduler)
 
 
-def _simulate(scenario, plan, timeline, writer, opts: RunOptions):
+def _simulate(scenario, plan, timeline, writer, opts: RunOptions, on_group=None):
     """Step every chunk (here, or as Dask tasks), streaming the vehicle rows to the writer;
-    return the group totals and the kept curve columns (None on Dask)."""
+    return the group totals and the kept curve columns (None on Dask).
+
+    ``on_group(gi, totals, curve_columns)`` is called once group ``gi``'s last chunk is
+    stepped, before the next group's first, when the run keeps the curve columns (so what it
+    starts reads no file still being written); the last group's is the caller's to start."""
     totals = [GroupTotals(g.name) for g in scenario.groups]
     bar = Progress(plan.n_vehicles * timeline.n_steps, f"{scenario.name}",
                    enabled=opts.progress)
@@ -297,7 +305,12 @@ def _simulate(scenario, plan, timeline, writer, opts: RunOptions):
         bar.close()
         return totals, None
     kept = CurveColumns(plan.n_vehicles)
+    early = on_group is not None and kept.parts is not None
+    previous = None
     for gi, chunk, events in prepared_chunks(scenario, plan, timeline, opts.chunk_size):
+        if early and previous is not None and gi != previous:  # chunks come group by group
+            on_group(previous, totals[previous], kept)
+        previous = gi
         sink = HourlyVehicleSink(writer, chunk, timeline) if opts.hourly_vehicles else None
         res = step_chunk(scenario, chunk, timeline, opts.engine, sink, events)
         if sink is not None:

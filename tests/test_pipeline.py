@@ -342,3 +342,46 @@ def test_curves_from_the_kept_columns_are_the_curves_read_from_the_file(tmp_path
                                 chunk_size=1024)
         for name in (*tables, *extra):
             assert _sha(kept.path / name) == _sha(read.path / name), (path.stem, name)
+
+
+def test_each_group_is_analysed_as_soon_as_it_is_stepped(tmp_path, monkeypatch):
+    """Every group but the last starts its analysis while the run still steps the fleet, in
+    order, after its last chunk and before the next group's first (the last starts after);
+    the same bytes as analysing them all afterwards: test_kept_curves_are_the_files_curves."""
+    from fleetsim import runner
+    from fleetsim.analysis.report import Analysis
+
+    from .test_moves_fleet import fleet_text
+
+    path = tmp_path / "mf.toml"
+    path.write_text(fleet_text(n=1500))
+    events, stepping = [], []
+    real_start, real_simulate, real_step = Analysis.start, runner._simulate, runner.step_chunk
+
+    def start(self, gi, tot, curve_columns=None):
+        if gi not in self.halves:  # finish() asks again for every group: started once
+            events.append(("start", gi, bool(stepping)))
+        return real_start(self, gi, tot, curve_columns)
+
+    def simulate(*args, **kwargs):
+        stepping.append(True)
+        try:
+            return real_simulate(*args, **kwargs)
+        finally:
+            stepping.clear()
+
+    def step(scenario, chunk, *args, **kwargs):
+        events.append(("step", chunk.group_index, True))
+        return real_step(scenario, chunk, *args, **kwargs)
+
+    monkeypatch.setattr(Analysis, "start", start)
+    monkeypatch.setattr(runner, "_simulate", simulate)
+    monkeypatch.setattr(runner, "step_chunk", step)
+    result = fleetsim.run(path, tmp_path / "run", figures=False, chunk_size=300)
+    n = len(result.scenario.groups)
+    started = [(gi, during) for kind, gi, during in events if kind == "start"]
+    assert n > 2 and [gi for gi, _ in started] == list(range(n))
+    assert all(during for _, during in started[:-1]) and not started[-1][1]
+    for gi in range(n - 1):  # after its own last chunk, before the next group's first
+        at = events.index(("start", gi, True))
+        assert events[at - 1] == ("step", gi, True) and events[at + 1] == ("step", gi + 1, True)

@@ -564,37 +564,80 @@ def start_fits(scenario: Scenario) -> InlineFits | FitPool:
     return fit_pool(len(GROUP_FITS) * len(scenario.groups) if scenario.analysis.fits else 0)
 
 
+class Analysis:
+    """A run's analysis, group by group: :meth:`start` a group's first half (its curves, paths
+    and soak paths; its fits sent to the pool) once the group is stepped, which the run does
+    while it steps the next groups, then :meth:`finish` every group and the fleet's tables.
+
+    The curves come from the run's kept curve columns (:class:`~.curves.CurveColumns`) where it
+    kept them, else from the vehicles file(s): ``files(table)`` gives a table's files once they
+    are whole on disk, so a group whose curves must be read is started only by :meth:`finish`.
+    The fits are computed by ``pool`` (default: :func:`start_fits`), which :meth:`finish`
+    closes; a failure kills it. The numbers do not depend on when a group is started.
+    """
+
+    def __init__(self, scenario: Scenario, timeline: Timeline, files: Callable[[str], list],
+                 pool: InlineFits | FitPool | None = None):
+        self.scenario, self.files = scenario, files
+        self.curve_columns: CurveColumns | None = None
+        self.ctx = _Context(scenario, timeline, files, self._curve_batches,
+                            soak_timeline(scenario))
+        self.pool = start_fits(scenario) if pool is None else pool
+        self.halves: dict[int, tuple] = {}
+
+    def _curve_batches(self, group: str):
+        columns = self.curve_columns
+        kept = columns.batches(group) if columns is not None else None
+        return kept if kept is not None else group_batches(self.files("vehicles"), group,
+                                                           CURVE_COLUMNS)
+
+    def start(self, gi: int, tot, curve_columns: CurveColumns | None = None) -> None:
+        """Group ``gi``'s first half, its fits submitted as soon as it asks (once a group)."""
+        if curve_columns is not None:
+            self.curve_columns = curve_columns
+        if gi in self.halves:
+            return
+        try:
+            group = analyse_group(self.ctx, gi, self.scenario.groups[gi], tot)
+            asked = next(group)
+            self.halves[gi] = (group, {name: self.pool.submit(**arguments)
+                                       for name, arguments in asked.items()})
+        except BaseException:
+            self.pool.kill()
+            raise
+
+    def finish(self, totals, curve_columns: CurveColumns | None = None) -> Report:
+        """Every group's first half not yet started, then the second halves in order, each
+        waiting for its own fits only; then the fleet's tables."""
+        if curve_columns is not None:
+            self.curve_columns = curve_columns
+        for gi, tot in enumerate(totals):
+            self.start(gi, tot)
+        try:
+            parts = [_finish(group, self.pool.results(futures))
+                     for group, futures in (self.halves[gi] for gi in range(len(totals)))]
+        except BaseException:
+            self.pool.kill()
+            raise
+        self.pool.close()
+        return _report(self.scenario, self.ctx, totals, parts)
+
+    def kill(self) -> None:
+        """The run is being abandoned: stop the fits."""
+        self.pool.kill()
+
+
 def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str], list],
             curve_columns: CurveColumns | None = None,
             pool: InlineFits | FitPool | None = None) -> Report:
-    """fleet_hourly, curves, fits, comparison, the MOVES export rows and the run's summary.
+    """fleet_hourly, curves, fits, comparison, the MOVES export rows and the run's summary, every
+    group analysed here (:class:`Analysis`, which the run drives group by group)."""
+    return Analysis(scenario, timeline, files, pool).finish(totals, curve_columns)
 
-    The curves come from ``curve_columns`` where the run kept them, else from the vehicles
-    file(s): ``files(table)`` gives a table's files once they are whole on disk (so the vehicle
-    tables may still be being written when this starts). The fits are computed by ``pool``
-    (default: :func:`start_fits`), which this closes, or kills if it fails.
-    """
-    def curve_batches(group: str):
-        kept = curve_columns.batches(group) if curve_columns is not None else None
-        return kept if kept is not None else group_batches(files("vehicles"), group,
-                                                           CURVE_COLUMNS)
 
-    ctx = _Context(scenario, timeline, files, curve_batches, soak_timeline(scenario))
-    pool = start_fits(scenario) if pool is None else pool
-    try:
-        # Every group's first half, its fits submitted as soon as it asks; then the second
-        # halves in order, each waiting for its own fits only.
-        halves = []
-        for gi, (g, tot) in enumerate(zip(scenario.groups, totals)):
-            group = analyse_group(ctx, gi, g, tot)
-            asked = next(group)
-            halves.append((group, {name: pool.submit(**arguments)
-                                   for name, arguments in asked.items()}))
-        parts = [_finish(group, pool.results(futures)) for group, futures in halves]
-    except BaseException:
-        pool.kill()
-        raise
-    pool.close()
+def _report(scenario: Scenario, ctx: _Context, totals, parts: list) -> Report:
+    """The fleet's tables from every group's analysis."""
+    timeline, curve_batches = ctx.timeline, ctx.curve_batches
     bands = {g.name: p.bands for g, p in zip(scenario.groups, parts) if p.bands is not None}
     fleet_hourly = rows_frame([h for p in parts for h in p.hourly])
     combined = combined_groups(scenario)
