@@ -5,8 +5,10 @@ it in Python holding the GIL, so a thread cannot overlap it. A child process sta
 run starts (by the ``fleetsim`` command, before its own imports: :func:`fleetsim.cli.cmd_run`)
 imports matplotlib while the parent imports, builds and steps the fleet; it draws each figure
 (:func:`fleetsim.plot.plot_run`) once the parent says the figure's tables are written: the load
-traces while the parent still analyses, the rest after, split between itself and a forked copy
-so both cores draw. They are the bytes drawn in-process.
+traces while the parent still analyses, the rest after. Each request is drawn by forked copies of
+the child, its figures split in two sets so both cores draw, while the child itself only takes
+the requests and answers them in order: the traces never hold up the figures asked for after
+them. They are the bytes drawn in-process.
 
 The protocol is JSON lines: the parent sends a request (the run folder, the figures), the child
 answers each with the files it drew, or the error and any warnings. The parent closes the
@@ -17,9 +19,12 @@ when its input closes, so a parent that dies, even by SIGKILL, never leaves it b
 
 from __future__ import annotations
 
+import collections
+import contextlib
 import gc
 import json
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -102,10 +107,10 @@ class PlotProcess:
                 pass
 
 
-#: The figures (:data:`fleetsim.plot.FIGURES`) in two sets: for a request of figures from both,
-#: the child forks and each process draws one set, so both cores draw. A run asks for the load
-#: traces first (:data:`EARLY_FIGURES`), then for the rest, which the sets split about evenly:
-#: each set takes about half the time of all of them (benchmarks/README.md).
+#: The figures (:data:`fleetsim.plot.FIGURES`) in two sets: a request's figures of each set
+#: are drawn by a forked copy of their own (:class:`_Drawing`), so both cores draw. A run asks
+#: for the load traces first (:data:`EARLY_FIGURES`), then for the rest, which the sets split
+#: about evenly: each set takes about half the time of all of them (benchmarks/README.md).
 SPLIT = (("tvg_tvv_curves", "load_traces", "model_years"),
          ("normalized_curves", "daily_tvv_by_method"))
 FIGURE_NAMES = tuple(n for names in SPLIT for n in names)
@@ -140,38 +145,80 @@ def _can_fork() -> bool:
             and len(os.sched_getaffinity(0)) > 1 and len(os.listdir(tasks)) == 1)
 
 
-def _draw_split(run_dir: str, names=None) -> dict:
-    """``names`` (default: all) split by :data:`SPLIT`: one set in a forked copy of this
-    process, the other here; all here when one set is empty or forking is not safe."""
-    names = list(FIGURE_NAMES if names is None else names)
-    theirs = [n for n in names if n in SPLIT[1]]
-    mine = [n for n in names if n not in theirs]  # a name in no set is drawn (and refused) here
-    if not (mine and theirs) or not _can_fork():
-        return _draw(run_dir, names)
+def _merged(answers: list[dict]) -> dict:
+    return {"files": [f for a in answers for f in a["files"]],
+            "error": next((a["error"] for a in answers if a["error"]), None),
+            "warnings": [w for a in answers for w in a["warnings"]]}
+
+
+class _Drawing:
+    """One request's figures being drawn: each of :data:`SPLIT`'s sets in a forked copy of this
+    process where forking is safe (:func:`_can_fork`), so that this process is free to take the
+    next request at once; else all of them here, before it returns."""
+
+    def __init__(self, run_dir: str, names=None):
+        names = list(FIGURE_NAMES if names is None else names)
+        self.answers: list = []  # an answer, or the (pid, fd) of the copy drawing it
+        if not _can_fork():
+            self.answers = [_draw(run_dir, names)]
+            return
+        theirs = [n for n in names if n in SPLIT[1]]
+        mine = [n for n in names if n not in theirs]  # a name in no set is drawn (and refused)
+        self.answers = [_fork_draw(run_dir, part) for part in (mine, theirs) if part]
+
+    def fds(self) -> list[int]:
+        return [a[1] for a in self.answers if isinstance(a, tuple)]
+
+    def collect(self, fd: int) -> None:
+        """The answer of the copy writing to ``fd``, once it has written it."""
+        i = next(i for i, a in enumerate(self.answers) if isinstance(a, tuple) and a[1] == fd)
+        pid = self.answers[i][0]
+        chunks = []
+        while chunk := os.read(fd, 1 << 16):
+            chunks.append(chunk)
+        os.close(fd)
+        os.waitpid(pid, 0)
+        text = b"".join(chunks).decode()
+        self.answers[i] = json.loads(text) if text else {
+            "files": [], "error": "a figure process died", "warnings": []}
+
+    def done(self) -> bool:
+        return not self.fds()
+
+    def answer(self) -> dict:
+        return _merged(self.answers)
+
+    def kill(self) -> None:
+        for a in self.answers:
+            if isinstance(a, tuple):
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(a[0], signal.SIGKILL)
+                os.waitpid(a[0], 0)
+                os.close(a[1])
+
+
+def _fork_draw(run_dir: str, names: list) -> tuple[int, int]:
+    """A forked copy of this process draws ``names`` and writes its answer to a pipe; returns
+    the copy's pid and the pipe's reading end."""
     read_end, write_end = os.pipe()
     pid = os.fork()
     if pid == 0:  # the copy: draw, answer on the pipe, and never return into the caller
         try:
             os.close(read_end)
             with os.fdopen(write_end, "w") as out:
-                out.write(json.dumps(_draw(run_dir, theirs)))
+                out.write(json.dumps(_draw(run_dir, names)))
         finally:
             os._exit(0)
     os.close(write_end)
-    mine = _draw(run_dir, mine)
-    with os.fdopen(read_end) as answer:
-        theirs = answer.read()
-    os.waitpid(pid, 0)
-    theirs = json.loads(theirs) if theirs else {
-        "files": [], "error": "the second figure process died", "warnings": []}
-    return {"files": mine["files"] + theirs["files"],
-            "error": mine["error"] or theirs["error"],
-            "warnings": mine["warnings"] + theirs["warnings"]}
+    return pid, read_end
 
 
 def serve() -> int:
-    """The child's side: import the plotting code, then draw what the parent asks, request by
-    request, until its input closes (the parent has every answer, or went away)."""
+    """The child's side: import the plotting code, then draw what the parent asks. Each request
+    is drawn by forked copies (:class:`_Drawing`) while this process takes the next one, so the
+    load traces asked for before the analysis never hold up the figures asked for after it;
+    the answers go back in the order asked. Until its input closes: the parent has every
+    answer, or went away (then whatever is still being drawn is stopped)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     answer_to = sys.stdout
     sys.stdout = sys.stderr  # nothing printed while drawing may corrupt the answer
@@ -181,10 +228,31 @@ def serve() -> int:
     warm_up()  # while the parent still steps the fleet
     gc.freeze()  # what the imports made lives as long as this process: out of the collector's way
     gc.enable()
-    for line in sys.stdin:
-        request = json.loads(line)
-        answer_to.write(json.dumps(_draw_split(request["run_dir"], request["names"])) + "\n")
-        answer_to.flush()
+    stdin, buffered, open_ = sys.stdin.fileno(), b"", True
+    pending: collections.deque[_Drawing] = collections.deque()
+    while open_ or pending:
+        while pending and pending[0].done():
+            answer_to.write(json.dumps(pending.popleft().answer()) + "\n")
+            answer_to.flush()
+        if not (open_ or pending):
+            break
+        waiting = [fd for d in pending for fd in d.fds()]
+        for fd in select.select([stdin] * open_ + waiting, [], [])[0]:
+            if fd != stdin:
+                next(d for d in pending if fd in d.fds()).collect(fd)
+                continue
+            data = os.read(stdin, 1 << 16)
+            if not data:  # the parent has every answer, or is gone: nobody reads the rest
+                open_ = False
+                for drawing in pending:
+                    drawing.kill()
+                pending.clear()
+                continue
+            buffered += data
+            while b"\n" in buffered:
+                line, buffered = buffered.split(b"\n", 1)
+                request = json.loads(line)
+                pending.append(_Drawing(request["run_dir"], request["names"]))
     return 0
 
 
