@@ -6,9 +6,9 @@ run starts (by the ``fleetsim`` command, before its own imports: :func:`fleetsim
 imports matplotlib while the parent imports, builds and steps the fleet; it draws each figure
 (:func:`fleetsim.plot.plot_run`) once the parent says the figure's tables are written: the load
 traces while the parent still analyses, the rest after. Each request is drawn by forked copies of
-the child, its figures split in two sets so both cores draw, while the child itself only takes
-the requests and answers them in order: the traces never hold up the figures asked for after
-them. They are the bytes drawn in-process.
+the child, its figures split in sets (:data:`SPLIT`) so both cores draw, while the child itself
+only takes the requests and answers them in order: the traces never hold up the figures asked
+for after them. They are the bytes drawn in-process.
 
 The protocol is JSON lines: the parent sends a request (the run folder, the figures), the child
 answers each with the files it drew, or the error and any warnings. The parent closes the
@@ -107,12 +107,14 @@ class PlotProcess:
                 pass
 
 
-#: The figures (:data:`fleetsim.plot.FIGURES`) in two sets: a request's figures of each set
-#: are drawn by a forked copy of their own (:class:`_Drawing`), so both cores draw. A run asks
-#: for the load traces first (:data:`EARLY_FIGURES`), then for the rest, which the sets split
-#: about evenly: each set takes about half the time of all of them (benchmarks/README.md).
-SPLIT = (("tvg_tvv_curves", "load_traces", "model_years"),
-         ("normalized_curves", "daily_tvv_by_method"))
+#: The figures (:data:`fleetsim.plot.FIGURES`) in sets: a request's figures of each set are
+#: drawn by a forked copy of their own (:class:`_Drawing`), so both cores draw. A run asks for
+#: the load traces first (:data:`EARLY_FIGURES`), then for the rest, in three sets of about a
+#: third of their time each (a MOVES fleet's: the curves' figure alone is the largest), so
+#: that the two cores finish together rather than one waiting for the longer of two halves
+#: (benchmarks/README.md).
+SPLIT = (("tvg_tvv_curves", "load_traces"), ("normalized_curves", "model_years"),
+         ("daily_tvv_by_method",))
 FIGURE_NAMES = tuple(n for names in SPLIT for n in names)
 #: Drawn from the traces alone, which a run writes before its analysis.
 EARLY_FIGURES = ("load_traces",)
@@ -162,9 +164,10 @@ class _Drawing:
         if not _can_fork():
             self.answers = [_draw(run_dir, names)]
             return
-        theirs = [n for n in names if n in SPLIT[1]]
-        mine = [n for n in names if n not in theirs]  # a name in no set is drawn (and refused)
-        self.answers = [_fork_draw(run_dir, part) for part in (mine, theirs) if part]
+        parts = [[n for n in names if n in names_set] for names_set in SPLIT]
+        # A name in no set is drawn (and refused) with the first.
+        parts[0] += [n for n in names if not any(n in names_set for names_set in SPLIT)]
+        self.answers = [_fork_draw(run_dir, part) for part in parts if part]
 
     def fds(self) -> list[int]:
         return [a[1] for a in self.answers if isinstance(a, tuple)]
