@@ -864,3 +864,28 @@ def test_a_newline_in_a_path_stays_on_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     one_error_line(err, "scenario")
     assert "\\n" in err
+
+
+def test_a_target_that_appears_while_the_partial_is_made_leaves_no_partial(tmp_path,
+                                                                           monkeypatch):
+    """Two runs into one missing folder: the other commits between this run's first look at
+    the target and its second (once its partial folder is locked). It refuses, and takes its
+    partial folder with it (it was left behind, marked: the race test saw it now and then)."""
+    from fleetsim.errors import FleetsimInputError
+    from fleetsim.io import writer as writer_module
+
+    out, looks = tmp_path / "race", []
+    real = writer_module.check_target
+
+    def other_run_commits_meanwhile(target, force, protect=()):
+        looks.append(target)
+        if len(looks) == 2:  # the second look: the other run's folder is in place by now
+            target.mkdir()
+            (target / "manifest.json").write_text("{}")
+        return real(target, force, protect)
+
+    monkeypatch.setattr(writer_module, "check_target", other_run_commits_meanwhile)
+    with pytest.raises(FleetsimInputError, match="exists"):
+        writer_module.RunWriter(out, force=False, scenario_sha256="")
+    assert len(looks) == 2 and leftovers(tmp_path) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["race"]

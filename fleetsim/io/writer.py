@@ -53,10 +53,12 @@ class RunWriter:
             self.partial = PartialFolder(self.out_dir)  # locked: no other run writes this target
             check_target(self.out_dir, force, protect)  # again, now that no run can change it
         except OSError as exc:
-            self._release()
+            self._discard()
             raise self.os_error(exc) from None
         except BaseException:
-            self._release()
+            # Refused on the second look too (another run's folder appeared meanwhile): the
+            # partial folder goes, not only its lock.
+            self._discard()
             raise
         self.tmp = self.partial.path
         self.sha = scenario_sha256
@@ -184,6 +186,12 @@ class RunWriter:
         self.io.shutdown(wait=True, cancel_futures=True)
         self.queued.clear()
         self.hashes.clear()
+
+    def _discard(self) -> None:
+        """Remove the partial folder made so far (nothing is written in it yet), then release."""
+        if self.partial is not None:
+            self.partial.remove()
+        self._release()
 
     def _release(self) -> None:
         if self.partial is not None:
