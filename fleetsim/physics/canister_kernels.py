@@ -20,6 +20,24 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reasso
 
 
 @_jit
+def _warmed(load, tvg, direct, capacity_g):
+    """One vehicle's warming hour (report III.b): its new load ``min(L + tvg − direct, f·K)``
+    and its TVV, the overflow plus ``direct``, the TVG a leak vents past the canister. The one
+    statement of the rule the warming kernels share."""
+    total = load + (tvg - direct)
+    new = min(total, capacity_g)
+    return new, (total - new) + direct
+
+
+@_jit
+def _drawn_off(load, keep):
+    """``purged = L·keep`` (keep = 1 − retained) taken off the load: (new load, purged). The
+    rule of every backpurge and drive purge (report III.c)."""
+    purged = load * keep
+    return load - purged, purged
+
+
+@_jit
 def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, daily_tvv,
               block, block_tvg, block_tvv, block_load, leak=None, parked=None,
               block_parked=None):
@@ -48,10 +66,8 @@ def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, dail
                     continue
                 s_parked += weight[i]
             tvg = headspace_gal[i] * (g0 if uniform else per_gal[fuel_index[i]])
-            direct = 0.0 if leak is None else leak[i] * tvg
-            total = load[i] + (tvg - direct)
-            new = min(total, capacity_g[i])
-            tvv = (total - new) + direct
+            new, tvv = _warmed(load[i], tvg, 0.0 if leak is None else leak[i] * tvg,
+                               capacity_g[i])
             load[i] = new
             daily_tvv[i] += tvv
             s_tvg += weight[i] * tvg
@@ -86,8 +102,7 @@ def cool_hour(load, retained, bp_index, weight, daily_backpurge, block, block_ba
                     s_load += weight[i] * load[i]
                     continue
                 s_parked += weight[i]
-            purged = load[i] * (1.0 - (r0 if uniform else retained[bp_index[i]]))
-            new = load[i] - purged
+            new, purged = _drawn_off(load[i], 1.0 - (r0 if uniform else retained[bp_index[i]]))
             load[i] = new
             daily_backpurge[i] += purged
             s_bp += weight[i] * purged
@@ -109,8 +124,7 @@ def cool_hour_uniform(load, retained, daily_backpurge):
     """
     keep = 1.0 - retained
     for i in range(load.shape[0]):
-        purged = load[i] * keep
-        load[i] = load[i] - purged
+        load[i], purged = _drawn_off(load[i], keep)
         daily_backpurge[i] += purged
 
 
@@ -145,8 +159,7 @@ def drive_purges(load, vehicles, retained, weight, daily_drive_purge, block, blo
     :func:`fleetsim.physics.canister.drive_purge`); the blocks' weighted load follows."""
     for j in range(vehicles.shape[0]):
         i = vehicles[j]
-        purged = load[i] * (1.0 - retained[j])
-        load[i] = load[i] - purged
+        load[i], purged = _drawn_off(load[i], 1.0 - retained[j])
         daily_drive_purge[i] += purged
         block_load[i // block] -= weight[i] * purged
 
@@ -182,7 +195,8 @@ def park_loads(load, headspace_gal, per_gal_by_step, fuel_index, capacity_g, lea
     warming (``direction`` 1) or cooling (−1) of the vehicles parked in it, as
     :func:`warm_hour` and :func:`cool_hour` do it, then its drive purges as
     :func:`drive_purges`; a flat step (0) changes nothing. The same operations on each vehicle
-    in the same order, so the same loads bit for bit; nothing is summed or recorded.
+    in the same order (:func:`_warmed`, :func:`_drawn_off`), so the same loads bit for bit;
+    nothing is summed or recorded.
 
     For days no output reports (the spin-up, MODEL.md §8): the hour-by-hour kernels' sums
     and records, and a call per hour, are most of their cost. ``retained_by_step[k]`` holds
@@ -200,17 +214,15 @@ def park_loads(load, headspace_gal, per_gal_by_step, fuel_index, capacity_g, lea
             for i in range(n):
                 if row[i]:
                     tvg = headspace_gal[i] * (g0 if uniform_fuel else g[fuel_index[i]])
-                    direct = 0.0 if leak is None else leak[i] * tvg
-                    total = load[i] + (tvg - direct)
-                    load[i] = min(total, capacity_g[i])
+                    load[i] = _warmed(load[i], tvg, 0.0 if leak is None else leak[i] * tvg,
+                                      capacity_g[i])[0]
         elif direction[k] < 0:
             r = retained_by_step[k]
             r0 = r[0]
             for i in range(n):
                 if row[i]:
-                    purged = load[i] * (1.0 - (r0 if uniform_bp else r[bp_index[i]]))
-                    load[i] = load[i] - purged
+                    load[i] = _drawn_off(load[i],
+                                         1.0 - (r0 if uniform_bp else r[bp_index[i]]))[0]
         for j in range(purge_offsets[k], purge_offsets[k + 1]):
             i = purge_vehicle[j]
-            purged = load[i] * (1.0 - purge_retained[j])
-            load[i] = load[i] - purged
+            load[i] = _drawn_off(load[i], 1.0 - purge_retained[j])[0]
