@@ -177,6 +177,11 @@ def _save(fig, path: Path, title: str | None = None, legend_rows: int = 0) -> No
         fig.suptitle(text, fontsize=11, y=1.0 - MARGIN_IN["title_top"] / fig.get_figheight(),
                      va="top")
     _fixed_layout(fig, lines, legend_rows)
+    _write(fig, path)
+
+
+def _write(fig, path: Path) -> None:
+    """The figure as a PNG at the figures' resolution (:data:`PNG_OPTIONS`), then closed."""
     fig.savefig(path, dpi=110, pil_kwargs=dict(PNG_OPTIONS))
     plt.close(fig)
 
@@ -326,10 +331,10 @@ def _bars(ax, x, height, width: float, color, label: str) -> None:
     benchmarks/README.md). Bars of no finite height are left out, as ``ax.bar`` draws none."""
     keep = np.isfinite(height)
     left, right, top = x[keep] - width / 2, x[keep] + width / 2, height[keep]
-    corners = np.stack([np.column_stack([left, np.zeros_like(top)]), np.column_stack([left, top]),
-                        np.column_stack([right, top]), np.column_stack([right,
-                                                                        np.zeros_like(top)])],
-                       axis=1)
+    bottom = np.zeros_like(top)
+    # Each bar's corners in order (bars × 4 × xy): bottom left, top left, top right, bottom right.
+    corners = np.stack([np.column_stack(xy) for xy in ((left, bottom), (left, top),
+                                                       (right, top), (right, bottom))], axis=1)
     bars = PolyCollection(corners, facecolors=color, edgecolors="none", label=label)
     bars.sticky_edges.y.append(0.0)  # as ax.bar's: the axis starts at 0, no margin below
     ax.add_collection(bars)
@@ -545,6 +550,5 @@ def plot_sweep(fleet: pd.DataFrame, keys: list[str], path: Path) -> Path:
     ax.set_title("Sweep: the fleet's vented mass by method")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=110, pil_kwargs=dict(PNG_OPTIONS))
-    plt.close(fig)
+    _write(fig, path)
     return path
