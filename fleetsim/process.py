@@ -39,13 +39,17 @@ def child_environment(**extra: str) -> dict:
     return env
 
 
-#: glibc's mallopt parameters (malloc.h): M_TRIM_THRESHOLD, M_MMAP_THRESHOLD.
-_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+#: glibc's mallopt parameters (malloc.h): M_TRIM_THRESHOLD, M_MMAP_THRESHOLD, M_ARENA_MAX.
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD, _M_ARENA_MAX = -1, -3, -8
 #: Arrays up to this size [bytes] come from malloc's heap, not a mapping of their own
 #: (glibc's largest allowed on 64-bit); freed memory goes back to the system past the trim
 #: size only.
 MMAP_THRESHOLD_BYTES = 32 * 1024 * 1024
 TRIM_THRESHOLD_BYTES = 1024 * 1024 * 1024
+#: Every thread allocates from the one heap (glibc's default gives each thread an arena of its
+#: own, made of mappings of at most 64 MB that go back to the system as they empty: the chunk
+#: builders' and the writer's arrays were faulted in afresh chunk after chunk).
+ARENAS = 1
 
 
 def keep_freed_memory() -> bool:
@@ -66,7 +70,8 @@ def keep_freed_memory() -> bool:
         return False
     mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
     return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
-                and mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES))
+                and mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
+                and mallopt(_M_ARENA_MAX, ARENAS))
 
 
 @contextmanager
