@@ -4,6 +4,9 @@ run's own process, errors raised where the fit is read, and an abandoned run lea
 from __future__ import annotations
 
 import dataclasses
+import os
+import subprocess
+import threading
 
 import numpy as np
 import pandas as pd
@@ -24,10 +27,17 @@ def _arguments(k: int) -> dict:
     return {"tvg_g": x, "tvv_g": y, "slope_one": bool(k % 2), "name": f"f{k}"}
 
 
-def test_the_child_and_this_process_give_the_same_fits():
+@pytest.fixture(params=[True, False], ids=["forked", "fresh"])
+def fork(request) -> bool:
+    """The child as a fork of this process, and as a fresh interpreter."""
+    return request.param
+
+
+def test_the_child_and_this_process_give_the_same_fits(fork):
     """Fits answered by the child, and those this process takes over while it waits, equal
     fit_hyperbola called here, coefficient for coefficient and score for score."""
-    pool = fit_pool.FitPool()
+    pool = fit_pool.FitPool(fork)
+    assert isinstance(pool.proc, fit_pool.ForkedChild) == fork
     try:
         futures = {f"f{k}": pool.submit(**_arguments(k)) for k in range(8)}
         got = pool.results(futures)
@@ -43,8 +53,8 @@ def test_the_child_and_this_process_give_the_same_fits():
     assert pool.proc.returncode == 0
 
 
-def test_a_fit_that_fails_in_the_child_raises_where_it_is_read():
-    pool = fit_pool.FitPool()
+def test_a_fit_that_fails_in_the_child_raises_where_it_is_read(fork):
+    pool = fit_pool.FitPool(fork)
     try:
         bad = pool.submit(tvg_g=[0.0, 1.0], tvv_g=[0.0, 0.0])
         good = pool.submit(**_arguments(0))
@@ -55,10 +65,10 @@ def test_a_fit_that_fails_in_the_child_raises_where_it_is_read():
         pool.close()
 
 
-def test_a_child_that_dies_loses_no_fit():
+def test_a_child_that_dies_loses_no_fit(fork):
     """The child killed from outside with fits queued and sent: every fit is still answered,
     here, and equals fitting here."""
-    pool = fit_pool.FitPool()
+    pool = fit_pool.FitPool(fork)
     try:
         futures = {f"f{k}": pool.submit(**_arguments(k)) for k in range(12)}
         pool.proc.kill()
@@ -71,8 +81,8 @@ def test_a_child_that_dies_loses_no_fit():
             **_arguments(k)).hyperbola.coefficients
 
 
-def test_kill_stops_the_child_with_fits_unanswered():
-    pool = fit_pool.FitPool()
+def test_kill_stops_the_child_with_fits_unanswered(fork):
+    pool = fit_pool.FitPool(fork)
     for k in range(40):
         pool.submit(**_arguments(k))
     pool.kill()
@@ -80,9 +90,49 @@ def test_kill_stops_the_child_with_fits_unanswered():
     assert not any(t.is_alive() for t in pool.threads)
 
 
-def test_a_run_fits_the_same_on_the_child_as_here(monkeypatch, tmp_path):
+@pytest.mark.skipif(not fit_pool.may_fork(), reason="forks only on Linux, with one thread")
+def test_a_forked_child_keeps_none_of_this_process_files():
+    """A pipe this process opened before the fork closes for its reader when this process
+    closes its end: the child holds no copy (were it to, the figure process would not see its
+    input close while the fits are served)."""
+    import select
+
+    read_end, write_end = os.pipe()
+    pool = fit_pool.FitPool(fork=True)
+    try:
+        os.close(write_end)
+        ready, _, _ = select.select([read_end], [], [], 10.0)
+        assert ready and os.read(read_end, 1) == b""  # end of file, not a wait
+        assert pool.results({"a": pool.submit(**_arguments(0))})["a"].status == "ok"
+    except BaseException:
+        pool.kill()  # a child holding its own input's copy would never see it close
+        raise
+    finally:
+        os.close(read_end)
+    pool.close()
+    assert pool.proc.returncode == 0
+
+
+def test_no_fork_while_another_thread_runs():
+    """A thread besides the caller's may hold a lock mid-way, which a fork would copy held:
+    then the child is a fresh interpreter."""
+    release = threading.Event()
+    other = threading.Thread(target=release.wait)
+    other.start()
+    try:
+        assert not fit_pool.may_fork()
+        pool = fit_pool.FitPool()
+        assert isinstance(pool.proc, subprocess.Popen)
+        pool.close()
+    finally:
+        release.set()
+        other.join()
+
+
+def test_a_run_fits_the_same_on_the_child_as_here(monkeypatch, tmp_path, fork):
     """mixed-cars-pickups' fits (every file but the manifest) with the fits on the child and
     all in this process: the same bytes."""
+    monkeypatch.setattr(fit_pool, "may_fork", lambda: fork)
     text = (SCENARIOS / "mixed-cars-pickups.toml").read_text()
     scenario = parse_scenario(text, SCENARIOS)
     out, chosen, real = {}, [], fit_pool.fit_pool

@@ -8,11 +8,14 @@ its value is needed; what the child has not started by then, this process fits i
 child runs :func:`fleetsim.analysis.fit.fit_hyperbola` on the same inputs, so its results are
 the same bytes as fitting here (a test).
 
-The child is a fresh interpreter (``python -m fleetsim.analysis.fit_pool``), as the figure
-process is: not a fork of this process, whose threads (the Parquet writer's) a fork would copy
-mid-lock, and not :mod:`multiprocessing`, whose children import the caller's ``__main__`` again
-(a user's script without a ``__main__`` guard would run twice). The protocol is pickles on the
-child's standard input and output, one request (a fit's arguments) and one answer (``("ok",
+The child is a fork of this process where that is safe (:func:`may_fork`: Linux, and no
+thread but this one, as at the start of a run, before the chunk builders and the Parquet writer
+start theirs, whose locks a fork would copy mid-hold): it has SciPy, Numba and the compiled fit
+kernels already, which a fresh interpreter spends about 1.2 CPU-seconds importing. Elsewhere it
+is a fresh interpreter (``python -m fleetsim.analysis.fit_pool``), as the figure process is; never
+:mod:`multiprocessing`, whose children import the caller's ``__main__`` again (a user's script
+without a ``__main__`` guard would run twice). The protocol is pickles on two pipes (the fresh
+child's standard input and output), one request (a fit's arguments) and one answer (``("ok",
 FitResult)`` or ``("error", exception)``) at a time. The child ignores Ctrl-C (the terminal
 sends it to the whole process group; the run decides) and exits when its input closes.
 
@@ -23,6 +26,7 @@ core to start, more than a few fits take.
 from __future__ import annotations
 
 import collections
+import gc
 import os
 import pickle
 import signal
@@ -70,10 +74,14 @@ class FitPool:
     #: Requests the child holds at once: the one it fits and the next, already in its pipe.
     IN_FLIGHT = 2
 
-    def __init__(self):
-        self.proc = subprocess.Popen([sys.executable, "-m", "fleetsim.analysis.fit_pool"],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=subprocess.DEVNULL, env=child_environment())
+    def __init__(self, fork: bool | None = None):
+        """``fork``: the child a fork of this process (default: where :func:`may_fork`), else a
+        fresh interpreter."""
+        if fork is None:
+            fork = may_fork()
+        self.proc = ForkedChild() if fork else subprocess.Popen(
+            [sys.executable, "-m", "fleetsim.analysis.fit_pool"], stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=child_environment())
         self.changed = threading.Condition()
         self.queued: collections.deque[tuple[Future, dict]] = collections.deque()
         self.sent: collections.deque[tuple[Future, dict]] = collections.deque()
@@ -174,6 +182,74 @@ class FitPool:
         self.close()
 
 
+def may_fork() -> bool:
+    """A fork of this process may serve the fits: on Linux (macOS' system libraries are not
+    safe to use in a forked child) and with no thread but the calling one, so no lock of
+    Python's or of fleetsim's is held mid-way by a thread the fork leaves behind. (The native
+    threads of jemalloc and Arrow's pools, which pyarrow starts, idle on locks their libraries
+    re-initialise in a forked child; the child uses neither.)"""
+    return sys.platform == "linux" and hasattr(os, "fork") and threading.active_count() == 1
+
+
+class ForkedChild:
+    """The fit child as a fork of this process, with the few of :class:`subprocess.Popen`'s
+    attributes the pool uses (``stdin``, ``stdout``, ``pid``, ``returncode``, ``poll``,
+    ``wait``, ``kill``).
+
+    The fork warms the fit kernels here first, so that the child finds them compiled. The child
+    keeps only its two pipes and /dev/null for its standard streams (no other file of the run:
+    the figure process's input would not close while the child held it), takes nothing the
+    run made for the collector's (:func:`gc.freeze`: a finaliser of the run's garbage, a
+    temporary folder's, must not run here too), and leaves by :func:`os._exit`, which runs no
+    ``atexit`` handler and flushes none of the run's buffers."""
+
+    def __init__(self):
+        warm_up()
+        requests_r, requests_w = os.pipe()
+        answers_r, answers_w = os.pipe()
+        try:
+            pid = os.fork()
+        except OSError:
+            for fd in (requests_r, requests_w, answers_r, answers_w):
+                os.close(fd)
+            raise
+        if pid == 0:  # the child: never returns
+            status = 1
+            try:
+                gc.freeze()
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                null = os.open(os.devnull, os.O_RDWR)
+                for fd in (0, 1, 2):
+                    os.dup2(null, fd)
+                keep = sorted((requests_r, answers_w))
+                os.closerange(3, keep[0])
+                os.closerange(keep[0] + 1, keep[1])
+                os.closerange(keep[1] + 1, os.sysconf("SC_OPEN_MAX"))
+                status = serve(os.fdopen(requests_r, "rb"), os.fdopen(answers_w, "wb"))
+            finally:
+                os._exit(status)
+        os.close(requests_r)
+        os.close(answers_w)
+        self.pid, self.returncode = pid, None
+        self.stdin, self.stdout = os.fdopen(requests_w, "wb"), os.fdopen(answers_r, "rb")
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            if pid:
+                self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def wait(self) -> int:
+        if self.returncode is None:
+            self.returncode = os.waitstatus_to_exitcode(os.waitpid(self.pid, 0)[1])
+        return self.returncode
+
+    def kill(self) -> None:
+        if self.returncode is None:
+            os.kill(self.pid, signal.SIGKILL)
+
+
 def _fit_into(future: Future, arguments: dict) -> None:
     try:
         future.set_result(fit_hyperbola(**arguments))
@@ -201,11 +277,9 @@ def warm_up() -> None:
     fit_kernels.lowest_root_argument(1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0)
 
 
-def serve() -> int:
-    """The child's side: answer each request on standard input until it closes."""
+def serve(requests, answers) -> int:
+    """The child's side: answer each request on ``requests`` until it closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    requests, answers = sys.stdin.buffer, sys.stdout.buffer
-    sys.stdout = sys.stderr  # nothing printed while fitting may corrupt the answers
     warm_up()
     while True:
         try:
@@ -225,7 +299,9 @@ def serve() -> int:
 
 
 if __name__ == "__main__":
-    status = serve()
+    requests, answers = sys.stdin.buffer, sys.stdout.buffer
+    sys.stdout = sys.stderr  # nothing printed while fitting may corrupt the answers
+    status = serve(requests, answers)
     # Leave without the interpreter's teardown (as the figure process does): its last garbage
     # collections walk what SciPy and Numba made, about a fifth of a second that the run spends
     # waiting in FitPool.close. Every answer is flushed by now.
