@@ -385,3 +385,44 @@ def test_each_group_is_analysed_as_soon_as_it_is_stepped(tmp_path, monkeypatch):
     for gi in range(n - 1):  # after its own last chunk, before the next group's first
         at = events.index(("start", gi, True))
         assert events[at - 1] == ("step", gi, True) and events[at + 1] == ("step", gi + 1, True)
+
+
+@pytest.mark.parametrize("bootstrap", [0, 3])
+def test_a_groups_second_half_is_done_while_the_fleet_steps(tmp_path, monkeypatch, bootstrap):
+    """Without a bootstrap, a group whose fits are back has its second half (its fits' rows,
+    the aggregate on its fit) done while the next groups step; with one (its resamples read
+    the run's files) every second half waits for the fleet. Either way the tables are the
+    bytes of doing every second half afterwards."""
+    from fleetsim import runner
+    from fleetsim.analysis import fit_pool
+    from fleetsim.analysis import report as report_module
+
+    from .test_moves_fleet import fleet_text
+
+    path = tmp_path / "mf.toml"
+    path.write_text(fleet_text(n=1200, extra=f"[analysis]\nbootstrap = {bootstrap}\n"))
+    monkeypatch.setattr(fit_pool, "POOL_MIN_FITS", 10**9)  # fits here: answered at once
+    halves, stepping = [], []
+    real_finish, real_simulate = report_module._finish, runner._simulate
+
+    def finish(group, fits):
+        halves.append(bool(stepping))
+        return real_finish(group, fits)
+
+    def simulate(*args, **kwargs):
+        stepping.append(True)
+        try:
+            return real_simulate(*args, **kwargs)
+        finally:
+            stepping.clear()
+
+    monkeypatch.setattr(report_module, "_finish", finish)
+    monkeypatch.setattr(runner, "_simulate", simulate)
+    early = fleetsim.run(path, tmp_path / "early", figures=False, chunk_size=300)
+    n = len(early.scenario.groups)
+    assert n > 2 and len(halves) == n
+    assert halves == ([True] * (n - 1) + [False] if not bootstrap else [False] * n)
+    monkeypatch.setattr(report_module.Analysis, "_finish_answered", lambda self: None)
+    late = fleetsim.run(path, tmp_path / "late", figures=False, chunk_size=300)
+    for name in ("fleet_hourly", "comparison", "curves", "fits", "average_vehicles"):
+        assert _sha(early.path / f"{name}.parquet") == _sha(late.path / f"{name}.parquet"), name

@@ -347,30 +347,44 @@ def _fit_rows(g, fits: dict[str, FitResult], grid, curves, targets, published, p
                                      physical_check(published, reach)))
 
 
-def _method_rows(ctx: _Context, g, paths, soaks, published_paths, published_soaks, shares,
-                 tabulated, main_fit, published, parked_share, weights: dict[str, Weighting],
-                 out: _GroupAnalysis) -> dict[tuple[str, str], dict]:
-    """The aggregate method on the weighted curve, on its fit, and on a published set, under
-    each convention the run computes: fleet_hourly rows. Returns each (method, convention)'s
-    hourly values."""
-    # MOVES' convention resets the tank temperature every day: its rows say so.
-    tank_f = {"moves": step_tank_f(ctx.timeline)} if "moves" in paths else {}
-    computed = {}
+def _methods(paths, tabulated, main_fit, published, published_paths, *,
+             fitted: bool | None = None) -> dict[tuple[str, str], tuple]:
+    """The aggregate methods a group's fleet_hourly rows hold, in their order (each convention:
+    on the weighted curve, on its fit, on a published set), as (method, convention) -> (X path,
+    curve): every one, or only those on the fit (``fitted`` True) or the others (False)."""
+    out = {}
     for convention, path in paths.items():
         methods = {"aggregate": (path, tabulated["weighted"])}
         if main_fit is not None:
             methods["aggregate-fit"] = (path, main_fit.hyperbola)
         if published is not None:
             methods["aggregate-published"] = (published_paths[convention], published)
-        for method, (states, curve) in methods.items():
-            soak = (published_soaks if method == "aggregate-published" else soaks)
-            values = ctx.method_hourly(g, None, curve, shares, convention, weights[convention],
-                                       path=states, soaks=soak.get(convention))
-            computed[method, convention] = values
-            out.hourly.append(_hourly_rows(method_name(method, convention, ctx.scenario),
-                                           g.name, ctx.timeline, values, parked_share,
-                                           tank_f=tank_f.get(convention)))
+        out.update({(method, convention): v for method, v in methods.items()
+                    if fitted is None or (method == "aggregate-fit") == fitted})
+    return out
+
+
+def _method_values(ctx: _Context, g, methods: dict, soaks, published_soaks, shares,
+                   weights: dict[str, Weighting]) -> dict[tuple[str, str], dict]:
+    """Each of ``methods``' (:func:`_methods`) hourly values."""
+    computed = {}
+    for (method, convention), (states, curve) in methods.items():
+        soak = published_soaks if method == "aggregate-published" else soaks
+        computed[method, convention] = ctx.method_hourly(
+            g, None, curve, shares, convention, weights[convention], path=states,
+            soaks=soak.get(convention))
     return computed
+
+
+def _method_rows(ctx: _Context, g, order: dict, computed: dict, parked_share,
+                 out: _GroupAnalysis) -> None:
+    """fleet_hourly rows of the aggregate methods, in ``order`` (:func:`_methods`' keys)."""
+    # MOVES' convention resets the tank temperature every day: its rows say so.
+    tank_f = {"moves": step_tank_f(ctx.timeline)} if any(c == "moves" for _, c in order) else {}
+    for method, convention in order:
+        out.hourly.append(_hourly_rows(method_name(method, convention, ctx.scenario), g.name,
+                                       ctx.timeline, computed[method, convention],
+                                       parked_share, tank_f=tank_f.get(convention)))
 
 
 def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
@@ -466,6 +480,13 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
                for name in FIT_POINTS}
     main = scenario.analysis.fit_curve
     main_fit = None
+    # The aggregate methods that need no fit, and the split of the gap, before the fits are
+    # asked for (their rows are laid out with the fit's, in order, below).
+    computed = _method_values(ctx, g, _methods(paths, tabulated, None, published,
+                                               published_paths, fitted=False),
+                              soaks, published_soaks, shares, weights)
+    out.split = _split_parts(ctx, g, tot, unscaled, computed.get(("aggregate", "moves")),
+                             shares, tabulated["weighted"])
     # The fits are computed while the next groups are analysed (fit_pool): this group goes on
     # when the caller sends them back (analyse).
     fits = yield (_fit_requests(grid, curves, targets, k_bar, published)
@@ -493,10 +514,11 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
         "tvv_p05_g": np.concatenate([b[0] if b is not None else no_band for b in bands]),
         "tvv_p95_g": np.concatenate([b[1] if b is not None else no_band for b in bands])}))
 
-    methods = _method_rows(ctx, g, paths, soaks, published_paths, published_soaks, shares,
-                           tabulated, main_fit, published, parked_share, weights, out)
-    out.split = _split_parts(ctx, g, tot, unscaled, methods.get(("aggregate", "moves")),
-                             shares, tabulated["weighted"])
+    computed.update(_method_values(ctx, g, _methods(paths, tabulated, main_fit, published,
+                                                    published_paths, fitted=True),
+                                   soaks, published_soaks, shares, weights))
+    _method_rows(ctx, g, _methods(paths, tabulated, main_fit, published, published_paths),
+                 computed, parked_share, out)
     if main_fit is not None:
         out.coeffs = coeffs_row(
             g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,
@@ -566,8 +588,10 @@ def start_fits(scenario: Scenario) -> InlineFits | FitPool:
 
 class Analysis:
     """A run's analysis, group by group: :meth:`start` a group's first half (its curves, paths
-    and soak paths; its fits sent to the pool) once the group is stepped, which the run does
-    while it steps the next groups, then :meth:`finish` every group and the fleet's tables.
+    and soak paths, the aggregate methods that need no fit; its fits sent to the pool) once the
+    group is stepped, which the run does while it steps the next groups, and the second half
+    (the rows of its fits and of the aggregate on them) of every group whose fits are back
+    (without a bootstrap); then :meth:`finish` every group left and the fleet's tables.
 
     The curves come from the run's kept curve columns (:class:`~.curves.CurveColumns`) where it
     kept them, else from the vehicles file(s): ``files(table)`` gives a table's files once they
@@ -583,7 +607,8 @@ class Analysis:
         self.ctx = _Context(scenario, timeline, files, self._curve_batches,
                             soak_timeline(scenario))
         self.pool = start_fits(scenario) if pool is None else pool
-        self.halves: dict[int, tuple] = {}
+        self.halves: dict[int, tuple] = {}  # a group's second half and its fits' futures
+        self.parts: dict[int, _GroupAnalysis] = {}  # the groups whose second half is done
 
     def _curve_batches(self, group: str):
         columns = self.curve_columns
@@ -602,9 +627,19 @@ class Analysis:
             asked = next(group)
             self.halves[gi] = (group, {name: self.pool.submit(**arguments)
                                        for name, arguments in asked.items()})
+            if not self.scenario.analysis.bootstrap:
+                self._finish_answered()
         except BaseException:
             self.pool.kill()
             raise
+
+    def _finish_answered(self) -> None:
+        """The second half of every group started whose fits are all back, so that it too is
+        done while the next groups step. Not with a bootstrap: its resamples read the run's
+        files, whole only once the fleet is stepped."""
+        for gi, (group, futures) in self.halves.items():
+            if gi not in self.parts and all(f.done() for f in futures.values()):
+                self.parts[gi] = _finish(group, self.pool.results(futures))
 
     def finish(self, totals, curve_columns: CurveColumns | None = None) -> Report:
         """Every group's first half not yet started, then the second halves in order, each
@@ -614,8 +649,9 @@ class Analysis:
         for gi, tot in enumerate(totals):
             self.start(gi, tot)
         try:
-            parts = [_finish(group, self.pool.results(futures))
-                     for group, futures in (self.halves[gi] for gi in range(len(totals)))]
+            parts = [self.parts[gi] if gi in self.parts else _finish(
+                self.halves[gi][0], self.pool.results(self.halves[gi][1]))
+                for gi in range(len(totals))]
         except BaseException:
             self.pool.kill()
             raise
