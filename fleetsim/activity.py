@@ -417,8 +417,9 @@ def step_events(trips: Trips, n_steps: int, n_days: int, tau_min: float,
              started, minutes)
     soak_table = np.cumsum(soak_change[:-1], axis=0)
     purge_offsets = np.concatenate([[0], np.cumsum(per_step)]).astype(np.int64)
-    purge_vehicle = np.zeros(purge_offsets[-1], dtype=np.int64)
-    purge_retained = np.zeros(purge_offsets[-1])
+    # Not zeroed: _fill_purges writes every slot once (it counts the purges _lay_out counted).
+    purge_vehicle = np.empty(purge_offsets[-1], dtype=np.int64)
+    purge_retained = np.empty(purge_offsets[-1])
     _fill_purges(trips.offsets, purge_step, retained, n_steps, purge_offsets, purge_vehicle,
                  purge_retained)
     return StepEvents(parked, purge_offsets, purge_vehicle, purge_retained, started, minutes,
