@@ -11,9 +11,11 @@ Alternates, in fresh folders, ``fleetsim run`` (figures on, as a user runs it) o
 and prints each run's wall seconds, the manifest's simulation seconds and the run's own
 (``seconds.total``: from the run's start to its folder in place, without the interpreter's start
 and exit), the median ratio moves / plain (the goal: at most 3) and the share of the MOVES run
-after its simulation (the goal: under a third), of its wall time and of the run's own. Each group's
-analysis starts as soon as it is stepped, so most of it falls inside the simulation's seconds;
-what follows is the last groups' analysis, the fleet's tables and the figures.
+after its simulation, of its wall time and of the run's own, and that share split into the
+analysis (the manifest's ``seconds.analysis``: the goal, under a third) and the figures' wait
+(``seconds.figures``). Each group's analysis starts as soon as it is stepped, so most of it falls
+inside the simulation's seconds; what follows is the last groups' analysis, the fleet's tables
+and the figures.
 """
 
 from __future__ import annotations
@@ -46,8 +48,7 @@ def scenario_text(kind: str, vehicles: int, fits: bool) -> tuple[str, Path]:
     return text, ROOT / "scenarios"
 
 
-def one_run(kind: str, vehicles: int, fits: bool, work: Path,
-            i: int) -> tuple[float, float, float]:
+def one_run(kind: str, vehicles: int, fits: bool, work: Path, i: int) -> tuple:
     text, _ = scenario_text(kind, vehicles, fits)
     path = work / f"{kind}-{i}.toml"
     path.write_text(text)
@@ -58,7 +59,8 @@ def one_run(kind: str, vehicles: int, fits: bool, work: Path,
                    check=True, env=env, cwd=work, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     seconds = json.loads((out / "manifest.json").read_text())["seconds"]
-    return wall, float(seconds["simulation"]), float(seconds["total"])
+    return (wall, float(seconds["simulation"]), float(seconds["total"]),
+            float(seconds["analysis"]), float(seconds["figures"]))
 
 
 def main() -> None:
@@ -71,19 +73,23 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.repeat):
             for kind in runs:
-                wall, sim, total = one_run(kind, args.vehicles, args.fits, Path(tmp), i)
-                runs[kind].append((wall, sim, total))
+                run = one_run(kind, args.vehicles, args.fits, Path(tmp), i)
+                runs[kind].append(run)
+                wall, sim, total, analysis, figures = run
                 print(f"{kind:5s} run {i + 1}: {wall:7.2f} s wall, simulation {sim:6.2f} s, "
+                      f"then the analysis {analysis:5.2f} s and the figures {figures:5.2f} s; "
                       f"the run's own {total:6.2f} s", flush=True)
     plain = statistics.median(r[0] for r in runs["plain"])
     moves = statistics.median(r[0] for r in runs["moves"])
     sim = statistics.median(r[1] for r in runs["moves"])
     after = statistics.median((r[2] - r[1]) / r[2] for r in runs["moves"])
+    analysis = statistics.median(r[3] / r[2] for r in runs["moves"])
+    figures = statistics.median(r[4] / r[2] for r in runs["moves"])
     print(f"median: plain {plain:.2f} s, moves {moves:.2f} s: ratio {moves / plain:.2f} "
           f"(goal <= 3); the MOVES run after its simulation: {moves - sim:.2f} s = "
           f"{(moves - sim) / moves:.0%} of its wall time (interpreter start and exit included), "
-          f"{after:.0%} of the run's own time (the manifest's; goal < 33 %); fits "
-          f"{'on' if args.fits else 'off'}")
+          f"{after:.0%} of the run's own time (the manifest's): the analysis {analysis:.0%} "
+          f"(goal < 33 %), the figures {figures:.0%}; fits {'on' if args.fits else 'off'}")
 
 
 if __name__ == "__main__":

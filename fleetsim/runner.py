@@ -254,11 +254,14 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
             plotter.draw(writer.tmp, EARLY_FIGURES)
         report = analysis.finish(totals, kept)
         write_report(writer, report)
+        t_analysis = time.perf_counter() - t0 - t_sim
         if plotter is not None:
             plotter.draw(writer.tmp, [n for n in FIGURE_NAMES if n not in EARLY_FIGURES])
             plotter.wait()
-        path = writer.commit(_manifest(scenario, opts, plan, timeline, t_sim,
-                                       time.perf_counter() - t0))
+        t_total = time.perf_counter() - t0
+        path = writer.commit(_manifest(scenario, opts, plan, timeline, {
+            "simulation": t_sim, "analysis": t_analysis,
+            "figures": t_total - t_sim - t_analysis, "total": t_total}))
     except BaseException as exc:
         with hold_signals(deliver=False):  # cleanup, once started, is not interrupted
             if plotter is not None:
@@ -336,7 +339,7 @@ def _soak_chain(scenario) -> dict | None:
     return {str(d): soak_chain(d).as_dict() for d in (MOVES_WEEKDAY, MOVES_WEEKEND)}
 
 
-def _manifest(scenario, opts: RunOptions, plan, timeline, t_sim, t_total) -> dict:
+def _manifest(scenario, opts: RunOptions, plan, timeline, seconds: dict) -> dict:
     deps = {}
     for dist in ("simpy", "numpy", "pandas", "scipy", "pyarrow", "matplotlib", "numba",
                  "dask", "distributed"):
@@ -373,5 +376,7 @@ def _manifest(scenario, opts: RunOptions, plan, timeline, t_sim, t_total) -> dic
         "backpurge_rule": timeline.backpurge_rule,
         "backpurge_reference_drop_f": scenario.canister.backpurge_reference_drop_f,
         "backpurge_daily_drop_f": [round(float(v), 6) for v in timeline.day_drop_f],
-        "seconds": {"simulation": round(t_sim, 3), "total": round(t_total, 3)},
+        # From the run's start: stepping the fleet (with each group's analysis as it is
+        # stepped), then the rest of the analysis and its tables, then the figures' wait.
+        "seconds": {k: round(v, 3) for k, v in seconds.items()},
     }

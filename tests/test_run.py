@@ -47,6 +47,12 @@ def test_bundled_runs_write_every_file(bundled_runs):
         manifest = json.loads((target / "manifest.json").read_text())
         assert manifest["row_counts"]["vehicles"] == manifest["vehicles"]
         assert set(manifest["files_sha256"]) >= {f"{n}.parquet" for n in PARQUET}
+        # The run's phases, one after another, make up its time (each rounded to 1 ms).
+        seconds = manifest["seconds"]
+        assert list(seconds) == ["simulation", "analysis", "figures", "total"]
+        assert min(seconds.values()) >= 0 and seconds["figures"] > 0  # figures on
+        parts = seconds["simulation"] + seconds["analysis"] + seconds["figures"]
+        assert abs(parts - seconds["total"]) <= 0.002
 
 
 def test_mass_balance_per_vehicle_in_every_bundled_run(bundled_runs):
