@@ -18,6 +18,7 @@ from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
 from fleetsim.config import WHOLE_FLEET  # noqa: E402
 from fleetsim.errors import FleetsimInputError  # noqa: E402
+from fleetsim.figures import FIGURE_TABLES  # noqa: E402
 from fleetsim.io.folders import record_files  # noqa: E402
 from fleetsim.moves.fleet import is_model_year_group, split_model_year_group  # noqa: E402
 
@@ -484,13 +485,13 @@ def _capacity(t: dict) -> dict:
 
 #: Every figure of a run: its file name (``figures/NAME.png``), the small tables it reads, and
 #: the function that draws it (False: nothing to draw for this run).
-FIGURES = {
-    "tvg_tvv_curves": (("curves", "fits", "average_vehicles"), _fig_curves),
-    "normalized_curves": (("curves", "traces", "average_vehicles"), _fig_normalized),
-    "daily_tvv_by_method": (("fleet_hourly", "comparison"), _fig_daily),
-    "load_traces": (("traces",), _fig_traces),
-    "model_years": (("comparison",), lambda t, path: plot_model_years(t["comparison"], path)),
-}
+FIGURES = {name: (FIGURE_TABLES[name], draw) for name, draw in {
+    "tvg_tvv_curves": _fig_curves,
+    "normalized_curves": _fig_normalized,
+    "daily_tvv_by_method": _fig_daily,
+    "load_traces": _fig_traces,
+    "model_years": lambda t, path: plot_model_years(t["comparison"], path),
+}.items()}
 _TABLE_FILES = {"curves": "curves.parquet", "fits": "fits.parquet",
                 "average_vehicles": "average_vehicles.parquet",
                 "fleet_hourly": "fleet_hourly.parquet",

@@ -31,6 +31,7 @@ import sys
 import warnings
 from pathlib import Path
 
+from fleetsim.figures import FIGURE_NAMES, SPLIT
 from fleetsim.process import child_environment as process_environment
 
 
@@ -105,19 +106,6 @@ class PlotProcess:
                 pipe.close()
             except OSError:  # a write to the dead child's input may be pending
                 pass
-
-
-#: The figures (:data:`fleetsim.plot.FIGURES`) in sets: a request's figures of each set are
-#: drawn by a forked copy of their own (:class:`_Drawing`), so both cores draw. A run asks for
-#: the load traces first (:data:`EARLY_FIGURES`), then for the rest, in three sets of about a
-#: third of their time each (a MOVES fleet's: the curves' figure alone is the largest), so
-#: that the two cores finish together rather than one waiting for the longer of two halves
-#: (benchmarks/README.md).
-SPLIT = (("tvg_tvv_curves", "load_traces"), ("normalized_curves", "model_years"),
-         ("daily_tvv_by_method",))
-FIGURE_NAMES = tuple(n for names in SPLIT for n in names)
-#: Drawn from the traces alone, which a run writes before its analysis.
-EARLY_FIGURES = ("load_traces",)
 
 
 def _draw(run_dir: str, names) -> dict:

@@ -33,12 +33,13 @@ from fleetsim.engine.results import snap_chunk_size
 from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
 from fleetsim.errors import FleetsimInputError, warn
+from fleetsim.figures import figures_of
 from fleetsim.fleet import FleetPlan, plan_fleet
 from fleetsim.io.folders import hold_signals, note_left
-from fleetsim.io.report import write_report, write_traces
+from fleetsim.io.report import write_fleet_tables, write_group_tables, write_traces
 from fleetsim.io.rows import HourlyVehicleSink, daily_rows, vehicle_rows, write_chunk_parts
 from fleetsim.io.writer import RunWriter, check_target
-from fleetsim.plot_process import EARLY_FIGURES, FIGURE_NAMES, PlotProcess
+from fleetsim.plot_process import PlotProcess
 from fleetsim.process import plain_pages
 from fleetsim.progress import Progress
 from fleetsim.version import __version__
@@ -247,16 +248,23 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
         # and the kept curve columns; what reads the files back waits for them.
         writer.close_streams(wait=False)
         t_sim = time.perf_counter() - t0
-        # Each figure is drawn as soon as its tables are written: the traces' while the
-        # analysis runs, the others after it.
+        # Each figure is asked for as soon as its tables are written: the traces' while the
+        # analysis finishes, the curves' while the fleet's tables are made, then the rest.
+        written, asked = ["traces"], []
+
+        def draw_ready(tables: list[str]) -> None:
+            written.extend(tables)
+            if plotter is not None and (ready := figures_of(written, asked)):
+                plotter.draw(writer.tmp, ready)
+                asked.extend(ready)
+
         write_traces(writer, traces_table(scenario, timeline, totals))
-        if plotter is not None:
-            plotter.draw(writer.tmp, EARLY_FIGURES)
-        report = analysis.finish(totals, kept)
-        write_report(writer, report)
+        draw_ready([])
+        report = analysis.finish(totals, kept, lambda groups: draw_ready(
+            write_group_tables(writer, groups)))
+        draw_ready(write_fleet_tables(writer, report))
         t_analysis = time.perf_counter() - t0 - t_sim
         if plotter is not None:
-            plotter.draw(writer.tmp, [n for n in FIGURE_NAMES if n not in EARLY_FIGURES])
             plotter.wait()
         t_total = time.perf_counter() - t0
         path = writer.commit(_manifest(scenario, opts, plan, timeline, {

@@ -22,7 +22,7 @@ LAYERS = [
     ["fleetsim.aggregate", "fleetsim.analysis"],
     ["fleetsim.io"],
     ["fleetsim.runner", "fleetsim.sweep", "fleetsim.reconstruct", "fleetsim.plot",
-     "fleetsim.plot_process", "fleetsim.cli", "fleetsim"],
+     "fleetsim.plot_process", "fleetsim.figures", "fleetsim.cli", "fleetsim"],
 ]
 
 

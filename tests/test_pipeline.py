@@ -223,11 +223,13 @@ def test_the_run_restores_numpys_page_advice():
 
 
 def test_the_two_figure_sets_are_every_figure_once_and_the_child_may_fork(tmp_path):
-    from fleetsim import plot_process
+    from fleetsim import figures, plot_process
 
-    names = [n for names in plot_process.SPLIT for n in names]
+    names = [n for names in figures.SPLIT for n in names]
     assert sorted(names) == sorted(plot.FIGURES) and len(names) == len(set(names))
-    assert set(plot_process.EARLY_FIGURES) <= set(names)
+    assert {n: t for n, (t, _) in plot.FIGURES.items()} == figures.FIGURE_TABLES
+    # The traces alone are written before the analysis finishes: their figure is asked first.
+    assert figures.figures_of(["traces"]) == ["load_traces"]
     # The child's environment keeps it single-threaded until it draws, and drawing the early
     # figures (reading their tables) keeps it so: it may still fork for the later request.
     run = fleetsim.run(small(tmp_path, vehicles=20), tmp_path / "run", figures=False)
@@ -243,12 +245,13 @@ def test_the_two_figure_sets_are_every_figure_once_and_the_child_may_fork(tmp_pa
 def test_figures_asked_for_in_two_requests_are_all_answered(tmp_path):
     """The run asks for the load traces before its analysis and for the rest after: the child
     answers both, and wait() returns every file, the bytes plot_run draws."""
-    from fleetsim.plot_process import EARLY_FIGURES, FIGURE_NAMES
+    from fleetsim.figures import FIGURE_NAMES, figures_of
 
     run = fleetsim.run(small(tmp_path, vehicles=30), tmp_path / "run", figures=False)
     child = PlotProcess()
-    child.draw(run.path, EARLY_FIGURES)
-    child.draw(run.path, [n for n in FIGURE_NAMES if n not in EARLY_FIGURES])
+    early = figures_of(["traces"])
+    child.draw(run.path, early)
+    child.draw(run.path, [n for n in FIGURE_NAMES if n not in early])
     files = child.wait()
     assert sorted(p.name for p in files) == sorted(
         ["load_traces.png", "tvg_tvv_curves.png", "normalized_curves.png",
@@ -426,3 +429,31 @@ def test_a_groups_second_half_is_done_while_the_fleet_steps(tmp_path, monkeypatc
     late = fleetsim.run(path, tmp_path / "late", figures=False, chunk_size=300)
     for name in ("fleet_hourly", "comparison", "curves", "fits", "average_vehicles"):
         assert _sha(early.path / f"{name}.parquet") == _sha(late.path / f"{name}.parquet"), name
+
+
+def test_each_figure_is_asked_for_once_its_tables_are_written(tmp_path, monkeypatch):
+    """The run asks for the load traces once traces.parquet is written, for the curves'
+    figures once the groups' tables are (before the fleet's rows exist), then for the rest:
+    every figure once, each when every table it reads is on disk."""
+    from fleetsim.figures import FIGURE_TABLES
+
+    from .test_moves_fleet import fleet_text
+
+    path = tmp_path / "mf.toml"
+    path.write_text(fleet_text(n=600))
+    asked = []
+    real_draw = PlotProcess.draw
+
+    def draw(self, run_dir, names=None):
+        on_disk = {p.stem for p in Path(run_dir).glob("*.parquet")}
+        asked.append((list(names), on_disk))
+        return real_draw(self, run_dir, names)
+
+    monkeypatch.setattr(PlotProcess, "draw", draw)
+    fleetsim.run(path, tmp_path / "run")
+    assert [names for names, _ in asked] == [
+        ["load_traces"], ["tvg_tvv_curves", "normalized_curves"],
+        ["model_years", "daily_tvv_by_method"]]
+    for names, on_disk in asked:
+        assert all(set(FIGURE_TABLES[n]) <= on_disk for n in names)
+    assert "comparison" not in asked[1][1]  # the curves' figures did not wait for the fleet's

@@ -197,18 +197,27 @@ def traces_table(scenario: Scenario, timeline: Timeline, totals) -> pd.DataFrame
 
 
 @dataclass
-class Report:
-    """What the analysis computed, for :func:`fleetsim.io.report.write_report` to write."""
+class GroupTables:
+    """The tables of the groups' own rows, each group's as its analysis made them: written
+    (:func:`fleetsim.io.report.write_group_tables`), and their figures drawn, while the
+    fleet's rows are combined."""
 
-    fleet_hourly: pd.DataFrame
     curves: pd.DataFrame
     fits: pd.DataFrame | None  # None with [analysis] fits = false
-    comparison: pd.DataFrame
     coeffs: list[dict]  # cumtvvcoeffs.csv, one row per group (tvvEquation: the Hyperbola)
     moves_coeffs: list[dict] | None  # cumtvvcoeffs_moves.csv, for runs with MOVES fleets
+    average_vehicles: pd.DataFrame  # average_vehicles.parquet
+
+
+@dataclass
+class Report(GroupTables):
+    """What the analysis computed, for :func:`fleetsim.io.report.write_report` to write: the
+    group tables and the fleet's (the whole fleet's and the combined groups' rows too)."""
+
+    fleet_hourly: pd.DataFrame
+    comparison: pd.DataFrame
     summary: pd.DataFrame
     totals: pd.DataFrame | None = None  # totals.parquet, for groups that give a population
-    average_vehicles: pd.DataFrame | None = None  # average_vehicles.parquet
 
 
 @dataclass
@@ -641,9 +650,11 @@ class Analysis:
             if gi not in self.parts and all(f.done() for f in futures.values()):
                 self.parts[gi] = _finish(group, self.pool.results(futures))
 
-    def finish(self, totals, curve_columns: CurveColumns | None = None) -> Report:
-        """Every group's first half not yet started, then the second halves in order, each
-        waiting for its own fits only; then the fleet's tables."""
+    def finish(self, totals, curve_columns: CurveColumns | None = None,
+               on_group_tables: Callable[[GroupTables], None] | None = None) -> Report:
+        """Every group's first half not yet started, then the second halves not done yet, in
+        order, each waiting for its own fits only; then the group tables, handed to
+        ``on_group_tables`` (the run writes them) before the fleet's tables are made."""
         if curve_columns is not None:
             self.curve_columns = curve_columns
         for gi, tot in enumerate(totals):
@@ -656,7 +667,10 @@ class Analysis:
             self.pool.kill()
             raise
         self.pool.close()
-        return _report(self.scenario, self.ctx, totals, parts)
+        groups = _group_tables(self.scenario, self.ctx, totals, parts)
+        if on_group_tables is not None:
+            on_group_tables(groups)
+        return _report(self.scenario, totals, parts, groups)
 
     def kill(self) -> None:
         """The run is being abandoned: stop the fits."""
@@ -671,9 +685,31 @@ def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str
     return Analysis(scenario, timeline, files, pool).finish(totals, curve_columns)
 
 
-def _report(scenario: Scenario, ctx: _Context, totals, parts: list) -> Report:
-    """The fleet's tables from every group's analysis."""
-    timeline, curve_batches = ctx.timeline, ctx.curve_batches
+def _group_tables(scenario: Scenario, ctx: _Context, totals, parts: list) -> GroupTables:
+    """curves, fits (with the MOVES export's pooled fits), cumtvvcoeffs rows and the average
+    vehicles, from every group's analysis."""
+    fits = pd.DataFrame([f for p in parts for f in p.fits])
+    moves_coeffs = None
+    if not scenario.analysis.fits:
+        fits = None  # [analysis] fits = false: no fits, no cumtvvcoeffs*.csv
+    elif any(g.moves is not None for g in scenario.groups):
+        convention = scenario.aggregate.convention
+        moves_coeffs, exported = moves_rows(
+            scenario, totals, ctx.curve_batches,
+            {g.name: p.main_fit for g, p in zip(scenario.groups, parts)},
+            lambda vehicle: ctx.path(convention, vehicle), ctx.timeline)
+        fits = mark_exported(fits, scenario, exported)
+    else:
+        fits = mark_exported(fits, scenario, [])
+    return GroupTables(
+        curves=pd.concat([c for p in parts for c in p.curves], ignore_index=True),
+        fits=fits, coeffs=[p.coeffs for p in parts if p.coeffs is not None],
+        moves_coeffs=moves_coeffs,
+        average_vehicles=pd.DataFrame([r for p in parts for r in p.average_vehicles]))
+
+
+def _report(scenario: Scenario, totals, parts: list, groups: GroupTables) -> Report:
+    """The fleet's tables from every group's analysis, beside the group tables."""
     bands = {g.name: p.bands for g, p in zip(scenario.groups, parts) if p.bands is not None}
     fleet_hourly = rows_frame([h for p in parts for h in p.hourly])
     combined = combined_groups(scenario)
@@ -693,28 +729,11 @@ def _report(scenario: Scenario, ctx: _Context, totals, parts: list) -> Report:
     summary = pd.DataFrame([p.summary for p in parts])
     sums = ["aggregate_tvv_g", "aggregate_fit_tvv_g", "aggregate_fleetsim_tvv_g"]
     totals_by_group = comparison.groupby("group", sort=False)[sums].sum(min_count=1)
-    fits = pd.DataFrame([f for p in parts for f in p.fits])
-    moves_coeffs = None
-    if not scenario.analysis.fits:
-        fits = None  # [analysis] fits = false: no fits, no cumtvvcoeffs*.csv
-    elif any(g.moves is not None for g in scenario.groups):
-        convention = scenario.aggregate.convention
-        moves_coeffs, exported = moves_rows(
-            scenario, totals, curve_batches,
-            {g.name: p.main_fit for g, p in zip(scenario.groups, parts)},
-            lambda vehicle: ctx.path(convention, vehicle), timeline)
-        fits = mark_exported(fits, scenario, exported)
-    else:
-        fits = mark_exported(fits, scenario, [])
     return Report(
-        fleet_hourly=fleet_hourly,
-        curves=pd.concat([c for p in parts for c in p.curves], ignore_index=True),
-        fits=fits, comparison=comparison,
-        coeffs=[p.coeffs for p in parts if p.coeffs is not None],
-        moves_coeffs=moves_coeffs,
+        **{f.name: getattr(groups, f.name) for f in dataclasses.fields(GroupTables)},
+        fleet_hourly=fleet_hourly, comparison=comparison,
         summary=summary.merge(totals_by_group.reset_index(), on="group", how="left"),
-        totals=inventory_totals(comparison, scenario, combined),
-        average_vehicles=pd.DataFrame([r for p in parts for r in p.average_vehicles]))
+        totals=inventory_totals(comparison, scenario, combined))
 
 
 #: The comparison's columns that split the gap between every vehicle and MOVES.

@@ -15,21 +15,36 @@ def write_traces(writer: RunWriter, traces) -> None:
         writer.write_empty("traces")
 
 
-def write_report(writer: RunWriter, report) -> None:
-    """fleet_hourly, curves, fits, comparison, average_vehicles, cumtvvcoeffs.csv and, for runs
-    with MOVES fleets, cumtvvcoeffs_moves.csv."""
-    writer.write("fleet_hourly", report.fleet_hourly)
-    writer.write("curves", report.curves)
-    if report.fits is not None:
-        writer.write("fits", report.fits)
+def write_group_tables(writer: RunWriter, tables) -> list[str]:
+    """curves, fits, average_vehicles, cumtvvcoeffs.csv and, for runs with MOVES fleets,
+    cumtvvcoeffs_moves.csv (a :class:`~fleetsim.analysis.report.GroupTables`); returns the
+    tables written."""
+    writer.write("curves", tables.curves)
+    if tables.fits is not None:
+        writer.write("fits", tables.fits)
     else:
         writer.write_empty("fits")
+    writer.write("average_vehicles", tables.average_vehicles)
+    if tables.coeffs:  # none with [analysis] fits = false
+        moves_export.write_csv(writer.path(moves_export.FILE_NAME), tables.coeffs)
+    if tables.moves_coeffs is not None:
+        moves_export.write_moves_csv(writer.path(moves_export.MOVES_FILE_NAME),
+                                     tables.moves_coeffs)
+    return ["curves", "fits", "average_vehicles"]
+
+
+def write_fleet_tables(writer: RunWriter, report) -> list[str]:
+    """fleet_hourly, comparison and, where groups give a population, totals; returns the
+    tables written."""
+    writer.write("fleet_hourly", report.fleet_hourly)
     writer.write("comparison", report.comparison)
+    written = ["fleet_hourly", "comparison"]
     if report.totals is not None:
         writer.write("totals", report.totals)
-    writer.write("average_vehicles", report.average_vehicles)
-    if report.coeffs:  # none with [analysis] fits = false
-        moves_export.write_csv(writer.path(moves_export.FILE_NAME), report.coeffs)
-    if report.moves_coeffs is not None:
-        moves_export.write_moves_csv(writer.path(moves_export.MOVES_FILE_NAME),
-                                     report.moves_coeffs)
+        written.append("totals")
+    return written
+
+
+def write_report(writer: RunWriter, report) -> list[str]:
+    """Every table of a :class:`~fleetsim.analysis.report.Report`; returns their names."""
+    return write_group_tables(writer, report) + write_fleet_tables(writer, report)

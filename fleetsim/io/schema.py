@@ -293,15 +293,18 @@ carries `fleetsim_version`, `scenario_sha256` and `table`.
 
 A run folder (`outputs/<scenario name>/` or `--out`) holds `manifest.json` (resolved scenario, its
 TOML and sha256, fleetsim, Python and dependency versions, seed, engine, chunk size, row counts,
-timings, and the sha256 (`files_sha256`) and size in bytes (`files_bytes`) of every file:
+timings (`seconds`, wall seconds from the run's start: `simulation`, stepping the fleet, during
+which each group's analysis starts as soon as the group is stepped; `analysis`, the rest of the
+analysis and its tables after that; `figures`, the wait for the figures after that; `total`, to the
+folder's commit), and the sha256 (`files_sha256`) and size in bytes (`files_bytes`) of every file:
 `--force` replaces the folder only while every file matches them), the Parquet tables below,
-`cumtvvcoeffs.csv` and `figures/*.png`. `vehicle_hourly.parquet` is written only with `--hourly-
-vehicles`. With `--engine dask`, `vehicles` and `vehicle_daily` are folders of parts (`part-gGGG-
-vNNN.parquet`, read as one dataset by pandas, pyarrow, DuckDB or Spark); everything else is the
-same. Rows per vehicle are in vehicle order; row groups hold 2^20 rows, whatever the chunk size.
-`fleetsim reconstruct` writes `shed_points.parquet` and a manifest. Runs with MOVES fleets also
-write `cumtvvcoeffs_moves.csv` (MOVES' own cumTVVCoeffs schema; `docs/conventions.md`) and
-`figures/model_years.png`. A figure of groups draws at most 9 panels, each titled with its
+`cumtvvcoeffs.csv` and `figures/*.png`. `vehicle_hourly.parquet` is written only with
+`--hourly-vehicles`. With `--engine dask`, `vehicles` and `vehicle_daily` are folders of parts
+(`part-gGGG-vNNN.parquet`, read as one dataset by pandas, pyarrow, DuckDB or Spark); everything
+else is the same. Rows per vehicle are in vehicle order; row groups hold 2^20 rows, whatever the
+chunk size. `fleetsim reconstruct` writes `shed_points.parquet` and a manifest. Runs with MOVES
+fleets also write `cumtvvcoeffs_moves.csv` (MOVES' own cumTVVCoeffs schema; `docs/conventions.md`)
+and `figures/model_years.png`. A figure of groups draws at most 9 panels, each titled with its
 group: the whole fleet's `(all)` first, then an even spread of the rest (the daily figure's title
 says how many of how many); every group is in the tables.
 
