@@ -347,6 +347,23 @@ def test_curves_from_the_kept_columns_are_the_curves_read_from_the_file(tmp_path
             assert _sha(kept.path / name) == _sha(read.path / name), (path.stem, name)
 
 
+def _while_stepping(monkeypatch) -> list:
+    """A list that holds an item while the run steps its fleet (runner._simulate runs)."""
+    from fleetsim import runner
+
+    stepping, real_simulate = [], runner._simulate
+
+    def simulate(*args, **kwargs):
+        stepping.append(True)
+        try:
+            return real_simulate(*args, **kwargs)
+        finally:
+            stepping.clear()
+
+    monkeypatch.setattr(runner, "_simulate", simulate)
+    return stepping
+
+
 def test_each_group_is_analysed_as_soon_as_it_is_stepped(tmp_path, monkeypatch):
     """Every group but the last starts its analysis while the run still steps the fleet, in
     order, after its last chunk and before the next group's first (the last starts after);
@@ -358,27 +375,19 @@ def test_each_group_is_analysed_as_soon_as_it_is_stepped(tmp_path, monkeypatch):
 
     path = tmp_path / "mf.toml"
     path.write_text(fleet_text(n=1500))
-    events, stepping = [], []
-    real_start, real_simulate, real_step = Analysis.start, runner._simulate, runner.step_chunk
+    events, stepping = [], _while_stepping(monkeypatch)
+    real_start, real_step = Analysis.start, runner.step_chunk
 
     def start(self, gi, tot, curve_columns=None):
         if gi not in self.halves:  # finish() asks again for every group: started once
             events.append(("start", gi, bool(stepping)))
         return real_start(self, gi, tot, curve_columns)
 
-    def simulate(*args, **kwargs):
-        stepping.append(True)
-        try:
-            return real_simulate(*args, **kwargs)
-        finally:
-            stepping.clear()
-
     def step(scenario, chunk, *args, **kwargs):
         events.append(("step", chunk.group_index, True))
         return real_step(scenario, chunk, *args, **kwargs)
 
     monkeypatch.setattr(Analysis, "start", start)
-    monkeypatch.setattr(runner, "_simulate", simulate)
     monkeypatch.setattr(runner, "step_chunk", step)
     result = fleetsim.run(path, tmp_path / "run", figures=False, chunk_size=300)
     n = len(result.scenario.groups)
@@ -396,7 +405,6 @@ def test_a_groups_second_half_is_done_while_the_fleet_steps(tmp_path, monkeypatc
     the aggregate on its fit) done while the next groups step; with one (its resamples read
     the run's files) every second half waits for the fleet. Either way the tables are the
     bytes of doing every second half afterwards."""
-    from fleetsim import runner
     from fleetsim.analysis import fit_pool
     from fleetsim.analysis import report as report_module
 
@@ -405,22 +413,14 @@ def test_a_groups_second_half_is_done_while_the_fleet_steps(tmp_path, monkeypatc
     path = tmp_path / "mf.toml"
     path.write_text(fleet_text(n=1200, extra=f"[analysis]\nbootstrap = {bootstrap}\n"))
     monkeypatch.setattr(fit_pool, "POOL_MIN_FITS", 10**9)  # fits here: answered at once
-    halves, stepping = [], []
-    real_finish, real_simulate = report_module._finish, runner._simulate
+    halves, stepping = [], _while_stepping(monkeypatch)
+    real_finish = report_module._finish
 
     def finish(group, fits):
         halves.append(bool(stepping))
         return real_finish(group, fits)
 
-    def simulate(*args, **kwargs):
-        stepping.append(True)
-        try:
-            return real_simulate(*args, **kwargs)
-        finally:
-            stepping.clear()
-
     monkeypatch.setattr(report_module, "_finish", finish)
-    monkeypatch.setattr(runner, "_simulate", simulate)
     early = fleetsim.run(path, tmp_path / "early", figures=False, chunk_size=300)
     n = len(early.scenario.groups)
     assert n > 2 and len(halves) == n
