@@ -33,6 +33,7 @@ import signal
 import subprocess
 import sys
 import threading
+import warnings
 from concurrent.futures import Future
 
 import numpy as np
@@ -208,7 +209,12 @@ class ForkedChild:
         requests_r, requests_w = os.pipe()
         answers_r, answers_w = os.pipe()
         try:
-            pid = os.fork()
+            with warnings.catch_warnings():
+                # Python 3.12+ warns of any fork with native threads; this one has only those
+                # of jemalloc and Arrow (may_fork), which re-initialise in the child.
+                warnings.filterwarnings("ignore", "This process .* is multi-threaded",
+                                        DeprecationWarning)
+                pid = os.fork()
         except OSError:
             for fd in (requests_r, requests_w, answers_r, answers_w):
                 os.close(fd)
