@@ -276,9 +276,10 @@ def fit_pool(n_fits: int) -> InlineFits | FitPool:
 
 
 def warm_up() -> None:
-    """Start Numba and load compiled kernels before the first request: a third of a second
-    of the child's start-up, spent while the run still steps its fleet (the run starts the
-    pool then: :func:`fleetsim.analysis.report.start_fits`), not when it waits for a fit."""
+    """Start Numba and load compiled kernels before the first request: a third of a second,
+    spent as the run starts (:func:`fleetsim.analysis.report.start_fits`), not when it waits
+    for a fit; by a fresh child while the run steps its fleet, or here before a fork, which
+    then finds them loaded (this process fits too, where the child has not started a fit)."""
     fit_kernels.coefficients(np.zeros(5), 0.0, False)
     fit_kernels.lowest_root_argument(1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0)
 

@@ -211,8 +211,8 @@ class GroupTables:
 
 @dataclass
 class Report(GroupTables):
-    """What the analysis computed, for :func:`fleetsim.io.report.write_report` to write: the
-    group tables and the fleet's (the whole fleet's and the combined groups' rows too)."""
+    """What the analysis computed: the group tables and the fleet's (the whole fleet's and the
+    combined groups' rows too), for :func:`fleetsim.io.report.write_fleet_tables` to write."""
 
     fleet_hourly: pd.DataFrame
     comparison: pd.DataFrame
@@ -356,20 +356,18 @@ def _fit_rows(g, fits: dict[str, FitResult], grid, curves, targets, published, p
                                      physical_check(published, reach)))
 
 
-def _methods(paths, tabulated, main_fit, published, published_paths, *,
-             fitted: bool | None = None) -> dict[tuple[str, str], tuple]:
+def _methods(paths, tabulated, main_fit, published,
+             published_paths) -> dict[tuple[str, str], tuple]:
     """The aggregate methods a group's fleet_hourly rows hold, in their order (each convention:
-    on the weighted curve, on its fit, on a published set), as (method, convention) -> (X path,
-    curve): every one, or only those on the fit (``fitted`` True) or the others (False)."""
+    on the weighted curve, on its fit unless ``main_fit`` is None, on a published set), as
+    (method, convention) -> (X path, curve)."""
     out = {}
     for convention, path in paths.items():
-        methods = {"aggregate": (path, tabulated["weighted"])}
+        out["aggregate", convention] = (path, tabulated["weighted"])
         if main_fit is not None:
-            methods["aggregate-fit"] = (path, main_fit.hyperbola)
+            out["aggregate-fit", convention] = (path, main_fit.hyperbola)
         if published is not None:
-            methods["aggregate-published"] = (published_paths[convention], published)
-        out.update({(method, convention): v for method, v in methods.items()
-                    if fitted is None or (method == "aggregate-fit") == fitted})
+            out["aggregate-published", convention] = (published_paths[convention], published)
     return out
 
 
@@ -492,7 +490,7 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
     # The aggregate methods that need no fit, and the split of the gap, before the fits are
     # asked for (their rows are laid out with the fit's, in order, below).
     computed = _method_values(ctx, g, _methods(paths, tabulated, None, published,
-                                               published_paths, fitted=False),
+                                               published_paths),
                               soaks, published_soaks, shares, weights)
     out.split = _split_parts(ctx, g, tot, unscaled, computed.get(("aggregate", "moves")),
                              shares, tabulated["weighted"])
@@ -523,11 +521,10 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
         "tvv_p05_g": np.concatenate([b[0] if b is not None else no_band for b in bands]),
         "tvv_p95_g": np.concatenate([b[1] if b is not None else no_band for b in bands])}))
 
-    computed.update(_method_values(ctx, g, _methods(paths, tabulated, main_fit, published,
-                                                    published_paths, fitted=True),
+    order = _methods(paths, tabulated, main_fit, published, published_paths)
+    computed.update(_method_values(ctx, g, {k: v for k, v in order.items() if k not in computed},
                                    soaks, published_soaks, shares, weights))
-    _method_rows(ctx, g, _methods(paths, tabulated, main_fit, published, published_paths),
-                 computed, parked_share, out)
+    _method_rows(ctx, g, order, computed, parked_share, out)
     if main_fit is not None:
         out.coeffs = coeffs_row(
             g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,

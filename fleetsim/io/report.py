@@ -43,8 +43,3 @@ def write_fleet_tables(writer: RunWriter, report) -> list[str]:
         writer.write("totals", report.totals)
         written.append("totals")
     return written
-
-
-def write_report(writer: RunWriter, report) -> list[str]:
-    """Every table of a :class:`~fleetsim.analysis.report.Report`; returns their names."""
-    return write_group_tables(writer, report) + write_fleet_tables(writer, report)
