@@ -14,6 +14,7 @@ import warnings
 from pathlib import Path
 
 from fleetsim import process
+from fleetsim.interrupts import Interrupted
 from fleetsim.threads import one_thread_by_default
 
 DESCRIPTION = """\
@@ -33,16 +34,11 @@ EXIT_BAD_INPUT = 2
 EXIT_INTERNAL = 1
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where the program is, so a run unwinds as it does for Ctrl-C."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-
-
-def _on_sigterm(signum, frame):
-    raise Terminated(signum)
+def _on_signal(signum, frame):
+    """The first SIGINT or SIGTERM: from now on both are ignored (the command is ending, and
+    its cleanup must not be cut short by a second one), and the command unwinds."""
+    _ignore_signals()
+    raise Interrupted(signum)
 
 
 def _ignore_signals() -> None:
@@ -51,6 +47,14 @@ def _ignore_signals() -> None:
             signal.signal(s, signal.SIG_IGN)
         except ValueError:  # not the main thread
             return
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, with a usage error as one line naming the option and where help is."""
+
+    def error(self, message: str):
+        print(f"fleetsim: error: {message} (see `{self.prog} --help`)", file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
 
 
 class _OneLineWarnings:
@@ -96,7 +100,7 @@ def cmd_run(args) -> int:
 
         scenario = load_scenario(args.scenario)
         check_run_options(scenario, args.engine, args.chunk_size, args.workers, args.scheduler)
-        out = Path(args.out) if args.out else default_out_dir(scenario)
+        out = Path(args.out) if args.out is not None else default_out_dir(scenario)
         result = run(scenario, out, force=args.force, engine=args.engine,
                      hourly_vehicles=True if args.hourly_vehicles else None,
                      chunk_size=args.chunk_size, figures=not args.no_figures,
@@ -147,9 +151,9 @@ def _is_sweep_file(path) -> bool:
 
 
 def cmd_plot(args) -> int:
-    from fleetsim.plot import plot_run
+    from fleetsim.plot import replot
 
-    for path in plot_run(args.run_dir):
+    for path in replot(args.run_dir):
         print(path)
     return 0
 
@@ -190,7 +194,7 @@ def cmd_sweep(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from fleetsim.version import __version__
 
-    p = argparse.ArgumentParser(prog="fleetsim", description=DESCRIPTION, epilog=EPILOG,
+    p = OneLineParser(prog="fleetsim", description=DESCRIPTION, epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"fleetsim {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -276,21 +280,70 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
-    # Here, not at the top: importing this module loads no NumPy (see console()).
-    from fleetsim.errors import FleetsimInputError, FleetsimWarning, one_line
+#: What each command writes, for the line an interrupt prints: (what, where it stands).
+_WRITES = {"run": "--out", "sweep": "--out", "reconstruct": "--out", "plot": "RUN_DIR"}
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if getattr(args, "chunk_size", None) is not None and args.chunk_size < 1:
-        print("fleetsim: error: --chunk-size: must be a whole number >= 1", file=sys.stderr)
-        return EXIT_BAD_INPUT
+
+def _interrupted_line(exc: KeyboardInterrupt, command: str | None) -> str:
+    """The last line after a signal: what it was, and what is on disk now."""
+    from fleetsim.errors import one_line
+    from fleetsim.interrupts import Committed
+
+    what = "terminated (SIGTERM)" if getattr(exc, "signum", None) == signal.SIGTERM else \
+        "interrupted"
+    left = getattr(exc, "fleetsim_left", None)
+    if isinstance(exc, Committed):
+        return f"fleetsim: {what} once {one_line(exc.path)} was complete: it is in place"
+    if left:
+        return f"fleetsim: {what}; the partial output {one_line(left)} could not be removed"
+    if command == "plot":
+        return f"fleetsim: {what}; the run folder is as it was (nothing was written)"
+    if command in _WRITES:
+        done = ("the partial output was removed" if getattr(exc, "fleetsim_removed", False)
+                else "nothing was written")
+        return f"fleetsim: {what}; {done} and any earlier folder at {_WRITES[command]} is " \
+               "untouched"
+    return f"fleetsim: {what}"
+
+
+def main(argv=None) -> int:
+    """The command line, with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    previous = {}
+    for s in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[s] = signal.signal(s, _on_signal)
+        except ValueError:  # not the main thread (main() called from a thread): leave it alone
+            break
+    status = None
     try:
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    except ValueError:  # not the main thread (main() called from a thread): leave it alone
-        previous = None
-    interrupted = False
+        status = _main(argv)
+        return status
+    finally:
+        # After an interrupt (status 128 + N) the command is ending: its signals stay ignored
+        # (a late second SIGTERM must not kill it between its last line and its exit status).
+        if not (_OWNS_PROCESS and (status is None or status > 128)):
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+
+
+def _main(argv) -> int:
+    command = None
     try:
+        # Here, not at the top: importing this module loads no NumPy (see console()).
+        from fleetsim.errors import FleetsimInputError, FleetsimWarning, one_line
+
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        command = args.command
+        for option in ("chunk_size", "workers"):
+            if getattr(args, option, None) is not None and getattr(args, option) < 1:
+                print(f"fleetsim: error: --{option.replace('_', '-')}: must be a whole number "
+                      ">= 1", file=sys.stderr)
+                return EXIT_BAD_INPUT
+        if getattr(args, "out", None) == "":
+            print("fleetsim: error: --out: must not be empty (leave it out for the default "
+                  "folder)", file=sys.stderr)
+            return EXIT_BAD_INPUT
         with warnings.catch_warnings():
             warnings.simplefilter("always", FleetsimWarning)
             warnings.showwarning = _OneLineWarnings()
@@ -299,17 +352,11 @@ def main(argv=None) -> int:
         print(f"fleetsim: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
-        # The run has cleaned up (with further signals ignored); the process is ending, so a
-        # third Ctrl-C must not turn this line into a traceback.
+        # The run has cleaned up (with further signals ignored since the first); the process
+        # is ending, so a third Ctrl-C must not turn this line into a traceback.
         _ignore_signals()
-        interrupted = True
-        what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
-        left = getattr(exc, "fleetsim_left", None)
-        done = (f"the partial output {one_line(left)} could not be removed" if left else
-                "the partial output was removed")
-        print(f"fleetsim: {what}; {done} and any earlier run folder is untouched",
-              file=sys.stderr)
-        return 128 + (exc.signum if isinstance(exc, Terminated) else signal.SIGINT)
+        print(_interrupted_line(exc, command), file=sys.stderr)
+        return 128 + (getattr(exc, "signum", None) or signal.SIGINT)
     except OSError as exc:  # the file system said no: name the path it refused
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"fleetsim: error: {one_line(where)}{one_line(exc.strerror or exc)}",
@@ -321,11 +368,6 @@ def main(argv=None) -> int:
         print(f"fleetsim: internal error: {type(exc).__name__}: {exc} (a bug: please report "
               "it; FLEETSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
         return EXIT_INTERNAL
-    finally:
-        # After an interrupt the command is ending: its signals stay ignored (a late second
-        # SIGTERM must not kill it between its last line and its exit status).
-        if previous is not None and not (_OWNS_PROCESS and interrupted):
-            signal.signal(signal.SIGTERM, previous)
 
 
 def console() -> None:
@@ -347,10 +389,15 @@ def console() -> None:
     """
     global _OWNS_PROCESS
     _OWNS_PROCESS = True
-    # Before main() imports NumPy: the native thread pools read their settings as they load.
-    one_thread_by_default()
-    process.keep_freed_memory()
-    status = main()
+    try:
+        # Before main() imports NumPy: the native thread pools read their settings as they load.
+        one_thread_by_default()
+        process.keep_freed_memory()
+        status = main()
+    except KeyboardInterrupt:  # before main() took the signals over: nothing was started
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        print("fleetsim: interrupted; nothing was written", file=sys.stderr)
+        status = 128 + signal.SIGINT
     gc.freeze()
     sys.exit(status)
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import io
+import os
 import textwrap
+import uuid
 from pathlib import Path
 
 import matplotlib
@@ -19,7 +21,8 @@ from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from fleetsim.config import WHOLE_FLEET  # noqa: E402
 from fleetsim.errors import FleetsimInputError  # noqa: E402
 from fleetsim.figures import FIGURE_TABLES  # noqa: E402
-from fleetsim.io.folders import record_files  # noqa: E402
+from fleetsim.io.folders import note_left  # noqa: E402
+from fleetsim.io.writer import rewrite  # noqa: E402
 from fleetsim.moves.fleet import is_model_year_group, split_model_year_group  # noqa: E402
 
 STYLE = {
@@ -182,9 +185,18 @@ def _save(fig, path: Path, title: str | None = None, legend_rows: int = 0) -> No
 
 
 def _write(fig, path: Path) -> None:
-    """The figure as a PNG at the figures' resolution (:data:`PNG_OPTIONS`), then closed."""
-    fig.savefig(path, dpi=110, pil_kwargs=dict(PNG_OPTIONS))
-    plt.close(fig)
+    """The figure as a PNG at the figures' resolution (:data:`PNG_OPTIONS`), then closed.
+
+    Written beside its name and renamed in: a figure is whole or absent, and a link at its
+    name is replaced, never written through."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}")
+    try:
+        fig.savefig(tmp, format="png", dpi=110, pil_kwargs=dict(PNG_OPTIONS))
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
 
 
 #: Drawing order: the curves the figure is about last, on top.
@@ -499,8 +511,10 @@ _TABLE_FILES = {"curves": "curves.parquet", "fits": "fits.parquet",
 
 
 def plot_run(run_dir, names=None) -> list[Path]:
-    """Draw the figures of a run folder into ``run_dir/figures``; return the files.
+    """Draw the figures of a run's tables into ``run_dir/figures``; return the files.
 
+    The run draws into its partial folder, and ``fleetsim plot`` into the new version of the
+    run folder (:func:`replot`); neither touches the manifest (its commit lists the figures).
     ``names`` picks some of :data:`FIGURES` (default: all). Reads only the small tables
     (curves, fits, fleet_hourly, comparison, traces, average_vehicles), never the per-vehicle
     files, so its memory does not grow with the fleet; all are read before anything is written,
@@ -514,18 +528,32 @@ def plot_run(run_dir, names=None) -> list[Path]:
     tables = {t: _read(run_dir, _TABLE_FILES[t], pd.read_csv if _TABLE_FILES[t].endswith(".csv")
                        else _read_parquet) for t in needed}
     out = run_dir / "figures"
+    if out.is_symlink():
+        raise FleetsimInputError(f"RUN_DIR: {out} is a link; fleetsim writes only into folders "
+                                 "it made")
     out.mkdir(exist_ok=True)
-    drawn = []
+    return [out / f"{name}.png" for name in names
+            if FIGURES[name][1](tables, out / f"{name}.png")]
+
+
+def replot(run_dir) -> list[Path]:
+    """``fleetsim plot``: redraw every figure of a finished run folder; return the files.
+
+    The folder is replaced as a run's ``--force`` replaces it (:func:`fleetsim.io.writer.rewrite`):
+    it must be a run folder exactly as fleetsim wrote it, no run may be writing it, and the new
+    version (its tables, the new figures and a manifest listing exactly those) is moved into
+    place whole, so an interrupted or failed plot leaves the folder as it was.
+    """
+    writer, manifest = rewrite(run_dir)
     try:
-        for name in names:
-            if FIGURES[name][1](tables, out / f"{name}.png"):
-                drawn.append(out / f"{name}.png")
-    finally:
-        # A finished run folder lists what was drawn into it (its own figures must never make
-        # --force refuse it); a run's partial folder has no manifest yet: the run lists them.
-        record_files(run_dir, [out / f"{name}.png" for name in names
-                               if (out / f"{name}.png").is_file()])
-    return drawn
+        drawn = plot_run(writer.tmp, None)
+        writer.commit(manifest)
+    except BaseException as exc:
+        note_left(exc, writer.abort())
+        if isinstance(exc, OSError) and not isinstance(exc, FleetsimInputError):
+            raise writer.os_error(exc) from None
+        raise
+    return [writer.out_dir / p.relative_to(writer.tmp) for p in drawn]
 
 
 def plot_sweep(fleet: pd.DataFrame, keys: list[str], path: Path) -> Path:

@@ -37,6 +37,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from fleetsim.errors import RELATIVE_HINT, FleetsimInputError, input_file
+from fleetsim.interrupts import Committed, Interrupted
 from fleetsim.io.folders import note_left
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.moves.fleet import is_model_year_group
@@ -255,8 +256,12 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
         path = writer.commit({"sweep": str(sweep_path), "points": len(points),
                               "engine": engine or "scenario's"})
     except BaseException as exc:
-        note_left(exc, writer.abort())
+        left = writer.abort()
+        if isinstance(exc, Committed) and exc.path != out:
+            # A point's folder was complete when the signal came; the sweep's is not.
+            exc = Interrupted(exc.signum)
+        note_left(exc, left)
         if isinstance(exc, OSError):
             raise writer.os_error(exc) from None
-        raise
+        raise exc
     return SweepResult(path, summary, pd.concat(fleet_rows, ignore_index=True))

@@ -12,6 +12,7 @@ PACKAGE = ROOT / "fleetsim"
 #: docs/architecture.md's layers, top (0) first; a module may import its own layer or above.
 LAYERS = [
     ["fleetsim.version", "fleetsim.errors", "fleetsim.threads", "fleetsim.process",
+     "fleetsim.interrupts",
      "fleetsim.progress"],
     ["fleetsim.physics", "fleetsim.params"],
     ["fleetsim.config", "fleetsim.draws", "fleetsim.tables"],

@@ -391,7 +391,9 @@ def test_figures_read_only_the_small_tables(tmp_path, capsys):
     assert main(["run", str(scenario), "--out", str(out), "--no-figures"]) == 0
     (out / "vehicles.parquet").unlink()
     (out / "vehicle_daily.parquet").unlink()
-    assert main(["plot", str(out)]) == 0
+    from fleetsim.plot import plot_run
+
+    plot_run(out)  # the drawing itself: `fleetsim plot` refuses a folder missing its files
     assert (out / "figures" / "normalized_curves.png").stat().st_size > 10_000
     assert (out / "figures" / "load_traces.png").stat().st_size > 10_000
 
@@ -877,12 +879,12 @@ def test_a_target_that_appears_while_the_partial_is_made_leaves_no_partial(tmp_p
     out, looks = tmp_path / "race", []
     real = writer_module.check_target
 
-    def other_run_commits_meanwhile(target, force, protect=()):
+    def other_run_commits_meanwhile(target, force, protect=(), key="--out"):
         looks.append(target)
         if len(looks) == 2:  # the second look: the other run's folder is in place by now
             target.mkdir()
             (target / "manifest.json").write_text("{}")
-        return real(target, force, protect)
+        return real(target, force, protect, key)
 
     monkeypatch.setattr(writer_module, "check_target", other_run_commits_meanwhile)
     with pytest.raises(FleetsimInputError, match="exists"):

@@ -2,11 +2,13 @@
 
 The rules (README, "Bad input never costs you data"):
 
-* ``--force`` replaces only a fleetsim run folder as fleetsim wrote it: one with fleetsim's
-  ``manifest.json`` in which every file has the size and sha256 its manifest records, and that
-  holds nothing else. A folder holding the working directory or the scenario file is never a
-  target.
-* A run writes into ``.<name>.partial-<pid>-<hex8>`` beside the target. The first thing it does
+* ``--force`` replaces only a fleetsim run folder exactly as fleetsim wrote it
+  (:func:`not_a_run_folder`): only names fleetsim writes, no extra file or folder, every file
+  of the size and sha256 its ``manifest.json`` records, and that manifest sealed with the
+  sha256 of its own text. A folder holding the working directory or the scenario file is never
+  a target. ``fleetsim plot`` replaces a run folder by the same rules (:mod:`fleetsim.io.writer`).
+* A run writes into ``.<name>.partial-<pid>-<hex8>`` beside the target (a long name shortened
+  to fit, :func:`leftover_stem`). The first thing it does
   there, before writing anything, is take an exclusive ``flock`` on the folder itself and write a
   marker file (:data:`MARKER`) naming the target, the pid, the process's start time and the hex
   token. Nothing else is ever created beside the target: no lock file.
@@ -20,6 +22,9 @@ The rules (README, "Bad input never costs you data"):
 * The finished folder is moved into place with ``renameat2``: ``RENAME_NOREPLACE`` when the
   target is new (a folder that appeared meanwhile is never replaced), ``RENAME_EXCHANGE`` when an
   old run folder is replaced (the target is always either the old complete folder or the new one).
+  The marker goes with the folder and is removed last, after the replaced folder: a SIGKILL at
+  any instant leaves something the next run into the target can prove is its own
+  (:func:`finish_commit`).
 * Cleanup after a failure or a signal runs with SIGINT and SIGTERM ignored (:func:`hold_signals`),
   so a second Ctrl-C cannot leave half a folder behind.
 """
@@ -42,6 +47,7 @@ import uuid
 from pathlib import Path
 
 from fleetsim.errors import FleetsimInputError
+from fleetsim.interrupts import Committed, Interrupted  # noqa: F401 - raised by commits
 
 MANIFEST = "manifest.json"
 #: Written first inside every partial folder (and inside an old run folder moved aside): the proof
@@ -51,9 +57,43 @@ _RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
 _AT_FDCWD = -100
 
 
+#: The longest file name the kernel takes (NAME_MAX on Linux and macOS), in bytes.
+NAME_MAX = 255
+#: What a leftover's name adds to its target's: ``.``, ``.partial-``, a pid of up to 10 digits,
+#: ``-`` and an 8-digit token.
+_LEFTOVER_EXTRA = len(".") + len(".partial-") + 10 + 1 + 8
+
+
+def leftover_stem(name: str) -> str:
+    """The part of a leftover folder's name that names its target: the target's own name, or,
+    where the whole would pass :data:`NAME_MAX` bytes, its first characters and ``~`` and eight
+    hex digits of its sha256 (the marker inside still names the whole target)."""
+    if len(os.fsencode(name)) + _LEFTOVER_EXTRA <= NAME_MAX:
+        return name
+    digest = hashlib.sha256(os.fsencode(name)).hexdigest()[:8]
+    keep = NAME_MAX - _LEFTOVER_EXTRA - 9
+    head = os.fsencode(name)[:keep].decode("utf-8", errors="ignore")
+    return f"{head}~{digest}"
+
+
+def leftover_name(out: Path, kind: str, pid: int, token: str) -> str:
+    return f".{leftover_stem(Path(out).name)}.{kind}-{pid}-{token}"
+
+
 def _leftover_pattern(name: str) -> re.Pattern:
-    return re.compile(rf"^\.{re.escape(name)}\.(?P<kind>partial|old)-(?P<pid>\d+)"
+    return re.compile(rf"^\.{re.escape(leftover_stem(name))}\.(?P<kind>partial|old)-(?P<pid>\d+)"
                       r"-(?P<token>[0-9a-f]{8})$")
+
+
+def checkpoint(name: str) -> None:
+    """A point of the commit where a test may deliver a signal, deterministically: the
+    environment's ``FLEETSIM_TEST_SIGNAL_AT`` names the point and ``FLEETSIM_TEST_SIGNAL`` the
+    signal (``KILL``, ``INT`` or ``TERM``; default ``KILL``). Does nothing otherwise."""
+    if os.environ.get("FLEETSIM_TEST_SIGNAL_AT") == name:
+        signum = getattr(signal, "SIG" + os.environ.get("FLEETSIM_TEST_SIGNAL", "KILL"))
+        os.kill(os.getpid(), signum)
+        if signum != signal.SIGKILL:
+            time.sleep(0.05)  # let the handler run here, as a real signal would
 
 
 def process_start_time(pid: int | None = None) -> int | None:
@@ -73,96 +113,169 @@ def sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
-def _files_of(path: Path):
-    """Every entry of a folder tree that is not a folder (links to folders included), relative."""
+#: A name fleetsim gives a file or folder of its output, each part of its path: lower-case
+#: letters, digits, ``_``, ``-``, ``=`` and ``.``; a file ends in one of :data:`FILE_SUFFIXES`.
+_NAME = re.compile(r"^[a-z0-9][a-z0-9_=.\-]*$")
+#: The suffixes of the files fleetsim writes.
+FILE_SUFFIXES = (".parquet", ".csv", ".png", ".pdf", ".svg", ".json")
+#: The manifest's own seal: the sha256 of its text without this key (:func:`sealed_manifest`).
+SEAL = "manifest_sha256"
+
+
+def sealed_manifest(data: dict) -> str:
+    """``manifest.json``'s text as fleetsim writes it: ``data`` and, last, :data:`SEAL`, the
+    sha256 of the text without it. A manifest edited by hand, or written by anyone else, does
+    not carry the seal of its own text, so ``--force`` refuses its folder."""
+    data = {k: v for k, v in data.items() if k != SEAL}
+    digest = hashlib.sha256(manifest_text(data).encode("utf-8")).hexdigest()
+    return manifest_text({**data, SEAL: digest})
+
+
+def read_sealed_manifest(path: Path) -> dict | None:
+    """The manifest of a folder if fleetsim wrote it exactly (a plain file whose text is what
+    :func:`sealed_manifest` writes for its data), else None."""
+    manifest = Path(path) / MANIFEST
+    try:
+        if manifest.is_symlink() or not manifest.is_file():
+            return None
+        text = manifest.read_text(encoding="utf-8")
+        data = json.loads(text)
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or not isinstance(data.get("files_sha256"), dict) or not \
+            isinstance(data.get("files_bytes"), dict) or "fleetsim_version" not in data:
+        return None
+    return data if text == sealed_manifest(data) and data.get(SEAL) else None
+
+
+def _tree(path: Path):
+    """(folders, other entries) of a tree, relative, without following any link."""
+    folders, entries = [], []
     for root, dirs, files in os.walk(path):
-        for name in sorted(files + [d for d in dirs if os.path.islink(os.path.join(root, d))]):
-            yield os.path.relpath(os.path.join(root, name), path)
+        for name in sorted(dirs):
+            rel = os.path.relpath(os.path.join(root, name), path)
+            (entries if os.path.islink(os.path.join(root, name)) else folders).append(rel)
+        entries.extend(os.path.relpath(os.path.join(root, n), path) for n in sorted(files))
+    return folders, entries
 
 
 def not_a_run_folder(path: Path) -> str | None:
-    """Why ``path`` is not a fleetsim run folder exactly as fleetsim wrote it, or None if it is.
+    """Why ``path`` is not a folder exactly as fleetsim wrote it, or None if it is.
 
-    Every file but the manifest must be listed in it, be a plain file (not a link), and have the
-    size (where the manifest records sizes) and the sha256 it records.
+    Exactly: every entry is a plain file or folder (no link, pipe or device) with a name
+    fleetsim gives (:data:`_NAME`, :data:`FILE_SUFFIXES`); every file is listed in the manifest
+    with its size and sha256, and every listed file is there; every folder holds a listed file
+    (no empty or extra folder); and the manifest carries its own seal (:func:`sealed_manifest`).
+    The reason names the first thing that differs.
     """
     manifest = path / MANIFEST
     if manifest.is_symlink() or not manifest.is_file():
         return "it has no fleetsim manifest.json"
     try:
         data = json.loads(manifest.read_text(encoding="utf-8"))
-        listed = data["files_sha256"]
-        sizes = data.get("files_bytes") or {}
-        data["fleetsim_version"]  # noqa: B018 - present in every fleetsim manifest
+        listed, sizes = data["files_sha256"], data.get("files_bytes") or {}
         if not isinstance(listed, dict) or not isinstance(sizes, dict):
             raise TypeError
     except (OSError, ValueError, KeyError, TypeError):
         return "its manifest.json is not a fleetsim manifest"
-    for rel in _files_of(path):
+    folders, entries = _tree(path)
+    for rel in entries:
+        full = path / rel
         if rel == MANIFEST:
             continue
         if rel not in listed:
             return f"it holds files its manifest does not list ({rel})"
-        full = path / rel
         if full.is_symlink() or not full.is_file():
             return f"{rel} is not a plain file"
-        if rel in sizes and full.stat().st_size != sizes[rel]:
+        if not _fleetsim_name(rel):
+            return f"{rel} is not a name fleetsim writes"
+        if rel not in sizes or full.stat().st_size != sizes[rel]:
             return f"{rel} differs from its manifest (size)"
         if sha256_file(full) != listed[rel]:
             return f"{rel} differs from its manifest (sha256)"
+    present = set(entries)
+    for rel in listed:
+        if rel not in present:
+            return f"{rel}, listed in its manifest, is missing"
+    holding = {str(parent) for rel in listed for parent in Path(rel).parents}
+    for rel in folders:
+        if rel not in holding:
+            return f"it holds a folder fleetsim did not write ({rel})"
+    if read_sealed_manifest(path) is None:
+        return "its manifest.json is not as fleetsim wrote it"
     return None
 
 
+def _fleetsim_name(rel: str) -> bool:
+    parts = Path(rel).parts
+    return all(_NAME.match(p) for p in parts) and parts[-1].endswith(FILE_SUFFIXES)
+
+
 def manifest_text(data: dict) -> str:
-    """``manifest.json`` as fleetsim writes it (commit and :func:`record_files` alike)."""
+    """JSON as fleetsim writes its manifests (:func:`sealed_manifest` seals it)."""
     return json.dumps(data, indent=2, default=str) + "\n"
 
 
-def record_files(run_dir: Path, paths) -> None:
-    """Enter ``paths`` (files inside ``run_dir``) with their sha256 and size in the run folder's
-    manifest, replacing it atomically; a folder without a fleetsim manifest is left as it is."""
-    run_dir = Path(run_dir)
-    manifest = run_dir / MANIFEST
-    if manifest.is_symlink() or not manifest.is_file():
-        return
-    try:
-        data = json.loads(manifest.read_text(encoding="utf-8"))
-        files, sizes = data["files_sha256"], data.setdefault("files_bytes", {})
-    except (OSError, ValueError, KeyError, TypeError):
-        return
-    for p in paths:
-        rel = str(Path(p).relative_to(run_dir))
-        files[rel], sizes[rel] = sha256_file(Path(p)), Path(p).stat().st_size
-    tmp = manifest.with_name(f".{MANIFEST}.{os.getpid()}-{uuid.uuid4().hex[:8]}")
-    try:
-        tmp.write_text(manifest_text(data), encoding="utf-8")
-        os.replace(tmp, manifest)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def check_target(out_dir: Path, force: bool, protect=()) -> None:
+def check_target(out_dir: Path, force: bool, protect=(), key: str = "--out") -> None:
     """Refuse a target that is not ours to write: see the module docstring.
 
-    ``protect`` are paths (the scenario file, its tables) that must not lie inside the target.
+    ``protect`` are paths (the scenario file, its tables) that must not lie inside the target;
+    ``key`` is how the messages name the folder (the option or argument that gave it). A
+    commit that was interrupted in this target is finished first (:func:`finish_commit`).
     """
     out = Path(out_dir)
     resolved = out.resolve()
     for keep, what in [(Path.cwd().resolve(), "the working folder"),
                        *((Path(p).resolve(), f"{Path(p).name}") for p in protect)]:
         if resolved == keep or resolved in keep.parents:
-            raise FleetsimInputError(f"--out: {out} holds {what}; give a folder of its own for "
+            raise FleetsimInputError(f"{key}: {out} holds {what}; give a folder of its own for "
                                      "the run")
     if not (out.exists() or out.is_symlink()):
         return
     if not out.is_dir() or out.is_symlink():
-        raise FleetsimInputError(f"--out: {out} exists and is not a folder")
+        raise FleetsimInputError(f"{key}: {out} exists and is not a folder")
+    finish_commit(out, key)
     if not force:
-        raise FleetsimInputError(f"--out: {out} exists; pass --force to replace it")
+        raise FleetsimInputError(f"{key}: {out} exists; pass --force to replace it")
     reason = not_a_run_folder(out)
     if reason:
-        raise FleetsimInputError(f"--out: {out} is not a fleetsim run folder ({reason}); "
+        raise FleetsimInputError(f"{key}: {out} is not a fleetsim run folder ({reason}); "
                                  "--force replaces only run folders, so nothing was touched")
+
+
+def finish_commit(out: Path, key: str = "--out") -> None:
+    """Finish the commit of a run killed between its rename and its last step.
+
+    Such a folder still holds its partial's marker (:data:`MARKER`, naming ``out``), and, where
+    it replaced an earlier run folder, that folder (or what its removal left) is beside it under
+    the exact name the marker gives, the partial's. With no live process holding the folder's
+    lock, that folder is removed and then the marker: what is left is the complete run.
+    Raises :class:`FleetsimInputError` while the committing run is alive.
+    """
+    marker = out / MARKER
+    if marker.is_symlink() or not marker.is_file():
+        return
+    try:
+        data = json.loads(marker.read_text(encoding="utf-8"))
+        pid, token = int(data["pid"]), str(data["token"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return
+    if data.get("target") != str(_absolute(out)):
+        return
+    try:
+        fd = _lock_folder(out)
+    except OSError:
+        return
+    if fd is None:
+        raise FleetsimInputError(f"{key}: {out} is being written by another run (pid {pid})")
+    try:
+        old = out.parent / leftover_name(out, "partial", pid, token)
+        if old.is_dir() and not old.is_symlink():
+            shutil.rmtree(old, ignore_errors=True)
+        if not old.exists():
+            marker.unlink(missing_ok=True)
+    finally:
+        os.close(fd)
 
 
 def make_parents(folder: Path, key: str = "--out") -> list[Path]:
@@ -266,7 +379,7 @@ def _lock_folder(folder: Path) -> int | None:
     return fd
 
 
-def sweep_leftovers(out: Path, mine: Path | None = None) -> list[Path]:
+def sweep_leftovers(out: Path, mine: Path | None = None, key: str = "--out") -> list[Path]:
     """Remove the partial folders of dead runs into ``out``; put back an interrupted replace.
 
     Only folders that fleetsim can prove it made for this target are touched (module docstring).
@@ -311,7 +424,7 @@ def sweep_leftovers(out: Path, mine: Path | None = None) -> list[Path]:
                 # when it sees it), so two live runs never both refuse; a run that went on
                 # beside a younger one still meets it at the commit, which never overwrites.
                 continue
-            raise FleetsimInputError(f"--out: {out} is being written by another run "
+            raise FleetsimInputError(f"{key}: {out} is being written by another run "
                                      f"(pid {pid})")
         try:
             shutil.rmtree(entry, ignore_errors=True)
@@ -325,27 +438,31 @@ class PartialFolder:
     """The folder a run writes into, beside its target, locked and marked as fleetsim's own.
 
     Created, locked (``flock`` on the folder itself) and marked before anything is written in
-    it; then any other partial of the same target is checked: a live one marked before this one
-    refuses this run (of two runs started together exactly the first-marked goes on, or both
-    do and the commit, which never overwrites, refuses the second), a dead one is removed.
+    it, with SIGINT and SIGTERM held until it is (a signal then removes it whole); then any
+    other partial of the same target is checked: a live one marked before this one refuses
+    this run (of two runs started together exactly the first-marked goes on, or both do and
+    the commit, which never overwrites, refuses the second), a dead one is removed.
     """
 
-    def __init__(self, out: Path):
+    def __init__(self, out: Path, key: str = "--out"):
         self.out = Path(out)
+        self.fd = None
         token = uuid.uuid4().hex[:8]
-        self.path = self.out.parent / f".{self.out.name}.partial-{os.getpid()}-{token}"
-        self.path.mkdir(mode=0o755)
+        self.token = token
+        self.path = self.out.parent / leftover_name(self.out, "partial", os.getpid(), token)
+        made = False
         try:
-            self.fd = _lock_folder(self.path)
-            _write_marker(self.path, self.out, token)
-            sweep_leftovers(self.out, mine=self.path)
+            with hold_signals():
+                self.path.mkdir(mode=0o755)
+                made = True
+                checkpoint("partial-made")
+                self.fd = _lock_folder(self.path)
+                _write_marker(self.path, self.out, token)
+            sweep_leftovers(self.out, mine=self.path, key=key)
         except BaseException:
-            self.remove()
+            if made:
+                self.remove()
             raise
-
-    def unmark(self) -> None:
-        """Remove the marker: the folder is about to become the run folder."""
-        (self.path / MARKER).unlink(missing_ok=True)
 
     def remove(self) -> bool:
         """Remove the folder (if still here) and drop the lock; True if nothing is left."""
@@ -378,10 +495,12 @@ def _renameat2(src: Path, dst: Path, flags: int) -> None:
 
 
 def note_left(exc: BaseException, left: Path | None) -> None:
-    """Record on the exception being unwound the partial folder that could not be removed, so the
-    command's last line says so instead of claiming it was removed."""
+    """Record on the exception being unwound what became of the partial folder: removed, or the
+    folder that could not be removed, so the command's last line says what is on disk."""
     if left is not None:
         exc.fleetsim_left = left
+    else:
+        exc.fleetsim_removed = True
 
 
 #: The signals a run unwinds on (Ctrl-C, and SIGTERM through the command's handler).
@@ -392,60 +511,111 @@ HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 def hold_signals(deliver: bool = True):
     """Let no SIGINT or SIGTERM interrupt the block: while it runs, each is only noted.
 
-    With ``deliver`` the first one noted is delivered once the block is done (the folder swap:
-    it ends in one piece, then the run unwinds); without, they are dropped (cleanup: once it has
-    started, further signals are ignored until it is done). Python runs signal handlers in the
-    main thread whatever thread the kernel hands the signal to, so replacing the handlers holds
-    them for every thread; outside the main thread handlers cannot be set and nothing changes.
+    Yields the list of signals noted. With ``deliver`` the first one noted is delivered once the
+    block is done (the folder swap: it ends in one piece, then the run unwinds); without, they
+    are dropped (cleanup: once it has started, further signals are ignored until it is done),
+    or left to the caller, which reads the list. Python runs signal handlers in the main
+    thread whatever thread the kernel hands the signal to, so replacing the handlers holds them
+    for every thread; outside the main thread handlers cannot be set and nothing changes.
     """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
     noted: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield noted
+        return
     previous = {s: signal.getsignal(s) for s in HELD_SIGNALS}
     for s in HELD_SIGNALS:
         signal.signal(s, lambda signum, frame: noted.append(signum))
     try:
-        yield
+        yield noted
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler if handler is not None else signal.SIG_DFL)
         if deliver and noted:
-            handler = previous.get(noted[0])
-            if callable(handler):
-                handler(noted[0], None)
-            elif handler != signal.SIG_IGN:
-                os.kill(os.getpid(), noted[0])
+            deliver_signal(noted[0], previous.get(noted[0]))
 
 
-def move_into_place(tmp: Path, out: Path, force: bool) -> None:
-    """Rename the finished ``tmp`` folder to ``out`` (see the module docstring)."""
-    with hold_signals():
+def deliver_signal(signum: int, handler=None) -> None:
+    """Deliver a signal that was held: to ``handler`` (the one in force before it was held),
+    else to the process."""
+    handler = signal.getsignal(signum) if handler is None else handler
+    if callable(handler):
+        handler(signum, None)
+    elif handler != signal.SIG_IGN:
+        os.kill(os.getpid(), signum)
+
+
+def move_into_place(tmp: Path, out: Path, force: bool, key: str = "--out",
+                    expect_manifest: bytes | None = None) -> list[int]:
+    """Rename the finished ``tmp`` folder to ``out`` (see the module docstring), with SIGINT and
+    SIGTERM held until it is in place and whatever it replaced is gone; returns the signals
+    that came meanwhile (the caller ends as they ask, saying the folder is complete).
+
+    ``tmp`` keeps its marker through the rename: a SIGKILL at any instant leaves either a
+    marked partial beside the target or a target holding the marker, and the next run into
+    the target (:func:`sweep_leftovers`, :func:`finish_commit`) finishes or removes it.
+    ``expect_manifest`` is the replaced folder's manifest as it was when the caller read it:
+    it must not have changed since (``fleetsim plot`` replaces the folder it read).
+    """
+    with hold_signals(deliver=False) as noted:
         if out.exists() or out.is_symlink():
-            check_target(out, force)  # it appeared, or changed, while the run was writing
+            check_target(out, force, key=key)  # it appeared, or changed, while this wrote
+            if expect_manifest is not None and _manifest_bytes(out) != expect_manifest:
+                raise FleetsimInputError(f"{key}: {out} changed while fleetsim wrote its new "
+                                         "version; nothing was replaced")
+            checkpoint("before-rename")
             try:
                 _renameat2(tmp, out, _RENAME_EXCHANGE)
             except OSError as exc:
                 if exc.errno not in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
                     raise
-                token = uuid.uuid4().hex[:8]
-                old = out.parent / f".{out.name}.old-{os.getpid()}-{token}"
-                out.rename(old)
-                _write_marker(old, out, token)
+                _replace_by_two_renames(tmp, out, key)
+                return noted
+            checkpoint("after-rename")
+            _remove_replaced(tmp, key)  # tmp now holds the old folder
+        else:
+            checkpoint("before-rename")
+            try:
+                _renameat2(tmp, out, _RENAME_NOREPLACE)
+            except OSError as exc:
+                if exc.errno == errno.EEXIST:
+                    raise FleetsimInputError(f"{key}: {out} exists (it appeared while this "
+                                             "run was writing); nothing was replaced") from None
+                if exc.errno not in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+                    raise
+                if out.exists():
+                    raise FleetsimInputError(f"{key}: {out} exists (it appeared while this run "
+                                             "was writing); nothing was replaced") from None
                 tmp.rename(out)
-                shutil.rmtree(old, ignore_errors=True)
-                return
-            shutil.rmtree(tmp, ignore_errors=True)  # tmp now holds the old folder
-            return
-        try:
-            _renameat2(tmp, out, _RENAME_NOREPLACE)
-        except OSError as exc:
-            if exc.errno == errno.EEXIST:
-                raise FleetsimInputError(f"--out: {out} exists (it appeared while this run was "
-                                         "writing); nothing was replaced") from None
-            if exc.errno not in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
-                raise
-            if out.exists():
-                raise FleetsimInputError(f"--out: {out} exists (it appeared while this run "
-                                         "was writing); nothing was replaced") from None
-            tmp.rename(out)
+            checkpoint("after-rename")
+        (out / MARKER).unlink(missing_ok=True)
+    return noted
+
+
+def _manifest_bytes(folder: Path) -> bytes | None:
+    try:
+        return (folder / MANIFEST).read_bytes()
+    except OSError:
+        return None
+
+
+def _replace_by_two_renames(tmp: Path, out: Path, key: str) -> None:
+    """Where ``RENAME_EXCHANGE`` is unsupported: the old folder aside (marked), the new one in."""
+    token = uuid.uuid4().hex[:8]
+    old = out.parent / leftover_name(out, "old", os.getpid(), token)
+    out.rename(old)
+    _write_marker(old, out, token)
+    tmp.rename(out)
+    _remove_replaced(old, key)
+    (out / MARKER).unlink(missing_ok=True)
+
+
+def _remove_replaced(old: Path, key: str) -> None:
+    """Remove the folder a commit replaced; one that cannot be removed whole is named in a
+    warning (it is the earlier run, beside the new one)."""
+    shutil.rmtree(old, ignore_errors=True)
+    checkpoint("after-old-removed")
+    if old.exists() or old.is_symlink():
+        from fleetsim.errors import warn
+
+        warn(f"{key}: the run folder it replaced could not be removed whole; what is left of it "
+             f"is in {old}")

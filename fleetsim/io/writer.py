@@ -6,7 +6,9 @@ only if it is a fleetsim run folder (the rules live in :mod:`fleetsim.io.folders
 
 from __future__ import annotations
 
+import json
 import os
+import shutil
 import uuid
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
@@ -14,22 +16,26 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from fleetsim.errors import FleetsimOutputError
+from fleetsim.errors import FleetsimInputError, FleetsimOutputError
+from fleetsim.interrupts import Committed
 from fleetsim.io import schema as sch
 from fleetsim.io.folders import (
     MANIFEST,
+    MARKER,
+    SEAL,
     PartialFolder,
     check_target,
     hold_signals,
     make_parents,
-    manifest_text,
     move_into_place,
+    not_a_run_folder,
     remove_empty,
+    sealed_manifest,
     sha256_file,
 )
 from fleetsim.version import __version__
 
-__all__ = ["RunWriter", "check_target", "table_files", "write_part"]
+__all__ = ["RunWriter", "check_target", "rewrite", "table_files", "write_part"]
 
 
 #: Rows per Parquet row group of a streamed table. Rows are re-cut to this size as they arrive,
@@ -43,15 +49,20 @@ IN_FLIGHT = 2
 class RunWriter:
     """Streams Parquet tables into a hidden sibling folder and renames it into place on commit."""
 
-    def __init__(self, out_dir: Path, *, force: bool, scenario_sha256: str, protect=()):
+    def __init__(self, out_dir: Path, *, force: bool, scenario_sha256: str, protect=(),
+                 key: str = "--out"):
         self.out_dir = Path(out_dir)
-        self.force = force
-        check_target(self.out_dir, force, protect)
-        self.created = make_parents(self.out_dir.parent)
+        self.force, self.key = force, key
+        #: The replaced folder's manifest as read once this writer held the target's lock: the
+        #: commit replaces that folder only if it is unchanged (:func:`rewrite`).
+        self.expect_manifest: bytes | None = None
+        check_target(self.out_dir, force, protect, key=key)
+        self.created = make_parents(self.out_dir.parent, key)
         self.partial = self.tmp = None
         try:
-            self.partial = PartialFolder(self.out_dir)  # locked: no other run writes this target
-            check_target(self.out_dir, force, protect)  # again, now that no run can change it
+            # locked: no other run writes this target
+            self.partial = PartialFolder(self.out_dir, key=key)
+            check_target(self.out_dir, force, protect, key=key)  # again, now no run can change it
         except OSError as exc:
             self._discard()
             raise self.os_error(exc) from None
@@ -161,10 +172,9 @@ class RunWriter:
     def commit(self, manifest: dict) -> Path:
         """Close everything, write the manifest with file hashes, and move the folder into place."""
         self.close_streams()
-        self.partial.unmark()
         files, sizes = {}, {}
         for p in sorted(self.tmp.rglob("*")):
-            if p.is_file():
+            if p.is_file() and p != self.tmp / MARKER:
                 done = self.hashes.get(p)
                 if isinstance(done, Future):
                     done = done.result()
@@ -176,10 +186,15 @@ class RunWriter:
         # and size: --force may replace it only while every file is as written.
         manifest = {"fleetsim_version": __version__, **manifest, "row_counts": self.rows,
                     "files_sha256": files, "files_bytes": sizes}
-        (self.tmp / MANIFEST).write_text(manifest_text(manifest))
-        move_into_place(self.tmp, self.out_dir, self.force)
-        self.created = []  # they hold the run now
+        (self.tmp / MANIFEST).write_text(sealed_manifest(manifest), encoding="utf-8")
+        noted = move_into_place(self.tmp, self.out_dir, self.force, self.key,
+                                self.expect_manifest)
+        # Folders made for a path such as y/../z hold nothing of the run: they go.
+        held = self.out_dir.resolve()
+        self.created = [d for d in self.created if d.resolve() not in held.parents]
         self._release()
+        if noted:  # a signal came during the rename: the folder is complete, and says so
+            raise Committed(noted[0], self.out_dir)
         return self.out_dir
 
     def _stop_io(self) -> None:
@@ -210,7 +225,7 @@ class RunWriter:
             except ValueError:
                 where = ""
         reason = exc.strerror or (str(exc).splitlines() or [type(exc).__name__])[0]
-        error = FleetsimOutputError(f"--out: cannot write {self.out_dir}{where}: {reason}")
+        error = FleetsimOutputError(f"{self.key}: cannot write {self.out_dir}{where}: {reason}")
         error.errno = exc.errno
         return error
 
@@ -231,6 +246,52 @@ class RunWriter:
             left = None if self.partial is None or self.partial.remove() else self.tmp
             self._release()
         return left
+
+
+def rewrite(run_dir, key: str = "RUN_DIR") -> tuple[RunWriter, dict]:
+    """A writer that replaces a finished run folder by a new version of it (``fleetsim plot``),
+    by the rules a run's ``--force`` follows, and the folder's manifest.
+
+    The folder must be a run folder exactly as fleetsim wrote it (:func:`not_a_run_folder`);
+    the writer holds the target's lock (no run writes it meanwhile, and none starts), and its
+    partial folder holds the run's files except its figures (hard links where the file system
+    allows them, else copies: nothing is ever written into them). The caller adds what it
+    writes and commits; the commit replaces the folder only if it is still what was read.
+    """
+    run_dir = Path(run_dir)
+    if run_dir.is_symlink() or not run_dir.is_dir():
+        raise FleetsimInputError(f"{key}: {run_dir} is not a folder")
+    if not run_dir.name or run_dir.name in (".", ".."):
+        run_dir = run_dir.absolute().parent if run_dir.name == ".." else run_dir.absolute()
+        run_dir = Path(os.path.normpath(run_dir))
+    check_target(run_dir, True, key=key)  # finishes an interrupted commit; not the working folder
+    reason = not_a_run_folder(run_dir)
+    if reason:
+        raise FleetsimInputError(f"{key}: {run_dir} is not a fleetsim run folder as fleetsim "
+                                 f"wrote it ({reason}); nothing was written")
+    writer = RunWriter(run_dir, force=True, scenario_sha256="", key=key)
+    try:
+        writer.expect_manifest = (run_dir / MANIFEST).read_bytes()
+        data = json.loads(writer.expect_manifest)
+        for rel, digest in data["files_sha256"].items():
+            if Path(rel).parts[0] == "figures":
+                continue
+            target = writer.tmp / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                os.link(run_dir / rel, target, follow_symlinks=False)
+            except OSError:
+                shutil.copyfile(run_dir / rel, target, follow_symlinks=False)
+            writer.hashes[target] = digest
+        writer.rows = dict(data.get("row_counts") or {})
+    except BaseException as exc:
+        writer.abort()
+        if isinstance(exc, OSError):
+            raise writer.os_error(exc) from None
+        raise
+    kept = {k: v for k, v in data.items()
+            if k not in ("fleetsim_version", "row_counts", "files_sha256", "files_bytes", SEAL)}
+    return writer, kept
 
 
 def write_part(folder: Path, table: str, name: str, data, scenario_sha256: str) -> Path:
