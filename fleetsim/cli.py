@@ -64,6 +64,10 @@ class _OneLineWarnings:
         self.seen: set[str] = set()
 
     def __call__(self, message, category, filename, lineno, file=None, line=None):
+        from fleetsim.errors import FleetsimWarning
+
+        if not issubclass(category, FleetsimWarning) and not os.environ.get("FLEETSIM_DEBUG"):
+            return  # a library's own warning (NumPy's overflow) is not the user's to read
         text = str(message).splitlines()[0] if str(message) else category.__name__
         if text not in self.seen:
             self.seen.add(text)
@@ -144,6 +148,9 @@ def cmd_validate(args) -> int:
 def _is_sweep_file(path) -> bool:
     import tomllib
 
+    from fleetsim.errors import input_file
+
+    path = input_file("scenario", path)  # a file: a named pipe is refused, never read
     try:
         return "sweep" in tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):

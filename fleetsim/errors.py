@@ -19,6 +19,23 @@ class FleetsimInputError(ValueError):
     """
 
 
+class FleetsimTypeError(FleetsimInputError, TypeError):
+    """An argument of the Python API of the wrong type: the message names the argument and
+    what it accepts. A :class:`TypeError` too, as Python's own would be."""
+
+
+def check_type(name: str, value, types, accepts: str) -> None:
+    """Refuse ``value`` for argument ``name`` unless it is one of ``types`` (bools are never
+    numbers here), naming the argument and what it ``accepts``."""
+    if isinstance(value, bool) and bool not in (types if isinstance(types, tuple) else (types,)):
+        ok = False
+    else:
+        ok = isinstance(value, types)
+    if not ok:
+        raise FleetsimTypeError(f"{name}: must be {accepts}, got {type(value).__name__} "
+                                f"{value!r:.60}")
+
+
 class FleetsimOutputError(OSError, FleetsimInputError):
     """The file system refused the output (read-only, full, no permission): one line naming
     ``--out`` and the file, exit status 2 like bad input. It is an :class:`OSError` too, so code

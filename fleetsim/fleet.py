@@ -226,6 +226,9 @@ def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
     try:
         if path.suffix.lower() == ".parquet":
             df = pd.read_parquet(path)
+            # A column written as pandas' index (``set_index("vehicle_id")``) is that column.
+            if any(name is not None for name in df.index.names):
+                df = df.reset_index()
         else:
             check_csv_rows(path, key)
             # index_col=False: pandas would otherwise make a ragged row's first field the index.
@@ -277,29 +280,38 @@ def read_vehicle_table(group: Group, gi: int) -> pd.DataFrame:
     return df.reset_index(drop=True)
 
 
-_WHOLE_NUMBER = re.compile(r"^[+-]?\d{1,18}$")
+#: A plain integer as an id: an optional minus, then digits without leading zeros, that fits
+#: int64 ("+5", "007", "5.0" and "1e3" are text, kept as written).
+_PLAIN_INTEGER = re.compile(r"^-?(?:0|[1-9]\d{0,18})\Z")
+_INT64 = np.iinfo(np.int64)
 
 
 def table_ids(ids: pd.Series, key: str, file_name: str) -> pd.Series:
-    """A table's own vehicle ids: whole numbers as int64, anything else as text; no repeats."""
+    """A table's own vehicle ids: kept as text unless every value is a plain integer (then
+    int64); an empty id, or two ids that are the same, are refused with their rows."""
+    if ids.dtype.kind == "u" and len(ids) and int(ids.max()) > _INT64.max:
+        row = int(np.argmax(ids.to_numpy() > _INT64.max))
+        raise FleetsimInputError(f"{key}: {file_name}: row {row + 2} column vehicle_id: "
+                                 f"{int(ids.iloc[row])} is larger than {_INT64.max} (int64); "
+                                 "give such ids as text")
     text = ids.map(lambda v: "" if v is None or (isinstance(v, float) and math.isnan(v))
                    else str(v).strip())
     blank = np.flatnonzero((text == "").to_numpy())
     if len(blank):
         raise FleetsimInputError(f"{key}: {file_name}: row {blank[0] + 2} column vehicle_id: "
                                  "is empty; every vehicle needs an id")
-    repeats = text.duplicated(keep=False).to_numpy()
+    plain = ids.dtype.kind in "iu" or all(
+        _PLAIN_INTEGER.match(v) and _INT64.min <= int(v) <= _INT64.max for v in text)
+    # Ids that read alike are the same id: as numbers when every one is a plain integer.
+    same = text.map(int) if plain else text
+    repeats = same.duplicated(keep=False).to_numpy()
     if repeats.any():
         rows = np.flatnonzero(repeats)
-        first = rows[text.to_numpy()[rows] == text.to_numpy()[rows[0]]]
+        first = rows[same.to_numpy()[rows] == same.to_numpy()[rows[0]]]
         raise FleetsimInputError(f"{key}: {file_name}: column vehicle_id: {text.iloc[rows[0]]!r} "
                                  f"repeats (rows {first[0] + 2} and {first[1] + 2}); ids must be "
                                  "unique in a table")
-    # Whole numbers written canonically stay numbers; "007" or "E77-7558" stay text as written.
-    if ids.dtype.kind in "iu" or all(_WHOLE_NUMBER.match(v) and str(int(v)) == v.lstrip("+")
-                                     for v in text):
-        return text.astype(np.int64)
-    return text.astype(object)
+    return same.astype(np.int64) if plain else text.astype(object)
 
 
 def _sample(group: Group, gi: int, start: int, stop: int, seed: int) -> dict[str, np.ndarray]:

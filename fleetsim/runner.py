@@ -15,6 +15,7 @@ import dataclasses
 import json
 import os
 import platform
+import re
 import tempfile
 import time
 from dataclasses import dataclass
@@ -32,7 +33,7 @@ from fleetsim.engine.chunks import STEPPERS, prepared_chunks, step_chunk
 from fleetsim.engine.results import snap_chunk_size
 from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
-from fleetsim.errors import FleetsimInputError, warn
+from fleetsim.errors import FleetsimInputError, FleetsimTypeError, warn
 from fleetsim.figures import figures_of
 from fleetsim.fleet import FleetPlan, plan_fleet
 from fleetsim.io.folders import hold_signals, note_left
@@ -58,8 +59,9 @@ class RunResult:
 
     def table(self, name: str) -> pd.DataFrame:
         """A result table; the dask engine writes the vehicle tables as folders of parts."""
-        path = self.path / f"{name}.parquet"
-        return pd.read_parquet(path if path.exists() else self.path / name)
+        folder = Path(self.path).absolute()  # pandas would read "~" as the home folder
+        path = folder / f"{name}.parquet"
+        return pd.read_parquet(path if path.exists() else folder / name)
 
     vehicles = property(lambda self: self.table("vehicles"))
     vehicle_daily = property(lambda self: self.table("vehicle_daily"))
@@ -89,6 +91,13 @@ def protected_paths(scenario: Scenario) -> list[Path]:
     return [p for p in (scenario.path, *(g.table for g in scenario.groups)) if p is not None]
 
 
+#: A Dask scheduler's address: a protocol (tcp, tls, ws, wss, ucx; tcp if none), a host (a
+#: name, an IPv4 address or an IPv6 one in brackets) and a port; or inproc://NAME.
+SCHEDULER_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ws|wss|ucx)://)?(?:[A-Za-z0-9_.-]+|\[[0-9A-Fa-f:.]+\])"
+                               r":(?:6553[0-5]|655[0-2]\d|65[0-4]\d\d|6[0-4]\d{3}|[1-5]?\d{1,4})\Z"
+                               r"|^inproc://\S+\Z")
+
+
 def check_run_options(scenario: Scenario, engine, chunk_size, workers, scheduler):
     """The run's engine and chunk size, after refusing options that would do nothing."""
     engine = engine or scenario.engine
@@ -103,6 +112,10 @@ def check_run_options(scenario: Scenario, engine, chunk_size, workers, scheduler
             workers, int | np.integer) or workers < 1):
         raise FleetsimInputError(f"workers (--workers): must be a whole number >= 1, "
                                  f"got {workers!r}")
+    if scheduler is not None and (not isinstance(scheduler, str)
+                                  or not SCHEDULER_ADDRESS.match(scheduler)):
+        raise FleetsimTypeError(f"scheduler (--scheduler): must be a Dask scheduler's address "
+                                f"such as 'tcp://host:8786', got {scheduler!r}")
     for name, value in (("workers", workers), ("scheduler", scheduler)):
         if value is not None and engine != "dask":
             raise FleetsimInputError(f"{name} (--{name}): only used with --engine dask "

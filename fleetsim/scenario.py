@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import os
 import re
 import tomllib
 from pathlib import Path
@@ -37,6 +38,7 @@ from fleetsim.errors import (
     RELATIVE_HINT,
     FleetsimInputError,
     check_finite_sum,
+    check_type,
     describe_range,
     input_file,
     out_of_range,
@@ -62,7 +64,15 @@ DISTRIBUTIONS = {
     "uniform": ("low", "high"),
     "empirical": ("values",),
 }
-NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+$")
+#: Every key a distribution's table can take: its kind, every kind's parameters, bounds.
+DISTRIBUTION_KEYS = ("dist", "weights", "min", "max",
+                     *dict.fromkeys(p for ps in DISTRIBUTIONS.values() for p in ps))
+#: Every key an [[events]] table can take.
+EVENT_KEYS = ("type", "hours", "purge_fraction")
+#: The longest timeline: ten years of days, and of hours (``days``, ``[[events]] hours``).
+MAX_DAYS = 3650
+MAX_HOURS = 24 * MAX_DAYS
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+\Z")
 
 #: Vehicle attributes a group may give as a number or a distribution: (low, high, low_open).
 #: Upper bounds: :mod:`fleetsim.params.limits`.
@@ -112,12 +122,24 @@ class _Table:
         self.used.add(name)
         return self.data.get(name, default)
 
+    def required(self, name: str, what: str) -> FleetsimInputError:
+        """The error for a missing key ``name``, whose allowed values are ``what``; but first a
+        key of this table that is not known and reads like ``name`` (``sdev`` for ``sd``): the
+        typo is named, not the key it hides."""
+        self.asked.add(name)
+        unknown = [k for k in self.data if k not in self.used | self.asked]
+        near = difflib.get_close_matches(name, unknown, n=1, cutoff=0.6)
+        if near:
+            return FleetsimInputError(f"{self.key(near[0])}: unknown key (did you mean "
+                                      f"{name!r}?)")
+        sep = " " if what.startswith(("with", "for ")) else ", "  # "required without a table"
+        return FleetsimInputError(f"{self.key(name)}: required{sep}{what}")
+
     def number(self, name, default=None, *, low=None, high=None, low_open=False, high_open=False,
                required=False) -> float | None:
         if name not in self.data:
             if required:
-                raise FleetsimInputError(f"{self.key(name)}: required, "
-                                         f"{describe_range(low, high, low_open, high_open)}")
+                raise self.required(name, describe_range(low, high, low_open, high_open))
             self.used.add(name)
             return default
         return check_number(self.key(name), self.raw(name), low, high, low_open, high_open)
@@ -234,6 +256,7 @@ def _environment(t: _Table) -> Environment:
         from fleetsim.moves.weather import zone_weather
 
         z = _Table(t.raw("moves_zone"), t.key("moves_zone"))
+        z.expect(("state", "county", "month"))
         weather = zone_weather(state=z.raw("state"), county=z.raw("county"),
                                month=z.raw("month"), key=z.path)
         z.finish()
@@ -251,6 +274,7 @@ def _environment(t: _Table) -> Environment:
         ambient = tuple(check_number(f"{key}[{i}]", v, *TEMP_RANGE_F) for i, v in enumerate(values))
     else:
         d = _Table(t.raw("diurnal"), t.key("diurnal"))
+        d.expect(("min_f", "max_f", "shape"))
         low = d.number("min_f", required=True, low=TEMP_RANGE_F[0], high=TEMP_RANGE_F[1])
         high = d.number("max_f", required=True, low=TEMP_RANGE_F[0], high=TEMP_RANGE_F[1])
         shape = d.string("shape", "sine", choices=DIURNAL_SHAPES)
@@ -291,21 +315,25 @@ def _events(raw, days: int) -> tuple[Event, ...]:
     for i, item in enumerate(raw):
         t = _Table(item, f"events[{i}]")
         kind = t.string("type", None, choices=("park", "drive"))
+        t.expect(EVENT_KEYS)
         if kind is None:
-            raise FleetsimInputError(f"events[{i}].type: required, one of 'park', 'drive'")
+            raise t.required("type", "one of 'park', 'drive'")
         if kind == "park":
-            hours = t.integer("hours", None, low=1)
+            hours = t.integer("hours", None, low=1, high=MAX_HOURS)
             if hours is None:
-                raise FleetsimInputError(f"events[{i}].hours: required for a park, "
-                                         "a whole number >= 1")
+                raise t.required("hours", "a whole number >= 1 for a park")
             events.append(Event("park", hours))
         else:
             if i == 0:
                 raise FleetsimInputError("events[0].type: the timeline must start with a park, "
                                          "got 'drive'")
             purge = t.number("purge_fraction", required=True, low=0.0, high=1.0)
-            events.append(Event("drive", t.integer("hours", 0, low=0), purge))
+            events.append(Event("drive", t.integer("hours", 0, low=0, high=MAX_HOURS), purge))
         t.finish()
+    total = sum(e.hours for e in events)
+    if total > MAX_HOURS:
+        raise FleetsimInputError(f"events: {total:,} hours in all; a timeline is at most "
+                                 f"{MAX_HOURS:,} hours ({MAX_DAYS} days)")
     return tuple(events)
 
 
@@ -316,9 +344,10 @@ def _attribute(key: str, value, name: str) -> Attribute:
         check_plausible(key, number, name)
         return number
     t = _Table(value, key)
+    t.expect(DISTRIBUTION_KEYS)
     dist = t.string("dist", None, choices=tuple(DISTRIBUTIONS))
     if dist is None:
-        raise FleetsimInputError(f"{key}.dist: required, one of {', '.join(DISTRIBUTIONS)}")
+        raise t.required("dist", f"one of {', '.join(DISTRIBUTIONS)}")
     params: list[tuple[str, Any]] = []
     if dist == "empirical":
         values = t.raw("values")
@@ -347,6 +376,9 @@ def _attribute(key: str, value, name: str) -> Attribute:
         if dist == "lognormal" and params[0][1] <= 0:
             raise FleetsimInputError(f"{key}.mean: must be > 0 for a lognormal, "
                                      f"got {params[0][1]:g}")
+        if dist == "lognormal" and params[1][1] > 1e6 * params[0][1]:  # its σ² overflows
+            raise FleetsimInputError(f"{key}.sd: must be at most 10^6 × mean for a lognormal "
+                                     f"(mean {params[0][1]:g}), got {params[1][1]:g}")
     lo = t.number("min", None, **{k: v for k, v in bounds.items()})
     hi = t.number("max", None, **{k: v for k, v in bounds.items()})
     if lo is not None and hi is not None and hi < lo:
@@ -366,7 +398,9 @@ TOP_KEYS = ("scenario", "environment", "fuel", "canister", "events", "activity",
 def _group(t: _Table, base_dir: Path) -> Group:
     t.expect(GROUP_KEYS)
     name = t.string("name", None)
-    if name is None or not NAME_PATTERN.match(name):
+    if name is None:
+        raise t.required("name", "letters, digits, '-' and '_'")
+    if not NAME_PATTERN.match(name):
         raise FleetsimInputError(f"{t.key('name')}: required, letters, digits, '-' and '_', "
                                  f"got {name!r}")
     if t.has("weight") and t.raw("weight") == 0 and not isinstance(t.raw("weight"), bool):
@@ -380,8 +414,11 @@ def _group(t: _Table, base_dir: Path) -> Group:
         table = input_file(t.key("table"), base_dir / rel, TABLE_SUFFIXES, written=rel,
                            hint=RELATIVE_HINT)
     published = t.string("published_curve", None, choices=tuple(PUBLISHED_CURVES))
-    published_capacity = t.number("published_capacity_g", None, low=0.0, low_open=True)
-    average_capacity = t.number("average_capacity_g", None, low=0.0, low_open=True)
+    # A capacity, like a canister's: > 0 and no larger than any canister (MAX_CANISTER_G).
+    published_capacity = t.number("published_capacity_g", None, low=0.0, low_open=True,
+                                  high=MAX_CANISTER_G)
+    average_capacity = t.number("average_capacity_g", None, low=0.0, low_open=True,
+                                high=MAX_CANISTER_G)
     attributes = []
     for attr in VEHICLE_ATTRIBUTES:
         if t.has(attr):
@@ -392,27 +429,24 @@ def _group(t: _Table, base_dir: Path) -> Group:
             raise FleetsimInputError(f"{t.key('moves_fleet')}: give moves_fleet (MOVES' default "
                                      "fleet) or a table, not both")
         m = _Table(t.raw("moves_fleet"), t.key("moves_fleet"))
+        m.expect(("source_type", "year"))
         moves_fleet = (m.integer("source_type", None), m.integer("year", None))
         m.finish()
         if None in moves_fleet:
-            raise FleetsimInputError(f"{m.key('source_type' if moves_fleet[0] is None else 'year')}"
-                                     ": required, e.g. moves_fleet = { source_type = 21, year = "
-                                     "2020 }")
+            raise m.required("source_type" if moves_fleet[0] is None else "year",
+                             "e.g. moves_fleet = { source_type = 21, year = 2020 }")
         vehicles = t.integer("vehicles", None, low=1, high=MAX_VEHICLES)
         if vehicles is None:
-            raise FleetsimInputError(f"{t.key('vehicles')}: required, a whole number >= 1")
+            raise t.required("vehicles", "a whole number >= 1")
     elif table is None:
         vehicles = t.integer("vehicles", None, low=1, high=MAX_VEHICLES)
         if vehicles is None:
-            raise FleetsimInputError(f"{t.key('vehicles')}: required without a table, "
-                                     "a whole number >= 1")
+            raise t.required("vehicles", "without a table, a whole number >= 1")
         names = dict(attributes)
         if "canister_g" not in names:
-            raise FleetsimInputError(f"{t.key('canister_g')}: required without a table, "
-                                     "a number > 0 or a distribution")
+            raise t.required("canister_g", "without a table, a number > 0 or a distribution")
         if "tank_gal" not in names and "headspace_gal" not in names:
-            raise FleetsimInputError(f"{t.key('tank_gal')}: required without a table "
-                                     "(or give headspace_gal)")
+            raise t.required("tank_gal", "without a table (or give headspace_gal)")
     else:
         vehicles = 0  # counted when the table is read
     population = t.number("population", None, low=0.0, low_open=True, high=1e12)
@@ -472,6 +506,9 @@ def _activity(t: _Table, base_dir: Path) -> Activity:
 
 def parse_scenario(text: str, base_dir: Path = Path(".")) -> Scenario:
     """Parse and validate scenario TOML text (paths resolve against ``base_dir``)."""
+    check_type("text", text, str, "the scenario's TOML text (a str)")
+    check_type("base_dir", base_dir, (str, os.PathLike), "a path (str or os.PathLike)")
+    base_dir = Path(base_dir)
     return scenario_from_data(read_toml(text, "scenario"), text, base_dir)
 
 
@@ -493,9 +530,9 @@ def _canister(c: _Table) -> Canister:
     rule = c.string("backpurge_rule", "nightly", choices=BACKPURGE_RULES)
     reference = c.number("backpurge_reference_drop_f", None, low=0.0, low_open=True, high=180.0)
     if rule == "drop" and reference is None:
-        raise FleetsimInputError("canister.backpurge_reference_drop_f: required with "
-                                 "backpurge_rule = 'drop', the cooling (°F) that removes "
-                                 "backpurge_fraction of the load (40 for the E77 tests' 35 %)")
+        raise c.required("backpurge_reference_drop_f", "with backpurge_rule = 'drop', the "
+                         "cooling (°F) that removes backpurge_fraction of the load (40 for the "
+                         "E77 tests' 35 %)")
     if rule != "drop" and reference is not None:
         raise FleetsimInputError("canister.backpurge_reference_drop_f: only used with "
                                  "backpurge_rule = 'drop'; the 'nightly' rule takes each day's "
@@ -548,14 +585,17 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
     top = _Table(data, "")
     top.expect(TOP_KEYS)
     s = _Table(top.raw("scenario", {}), "scenario")
+    s.expect(("name", "description", "seed", "engine", "days"))
     name = s.string("name", None)
-    if name is None or not NAME_PATTERN.match(name):
+    if name is None:
+        raise s.required("name", "letters, digits, '-' and '_'")
+    if not NAME_PATTERN.match(name):
         raise FleetsimInputError(f"scenario.name: required, letters, digits, '-' and '_', "
                                  f"got {name!r}")
     description = s.string("description", "")
     seed = s.integer("seed", 0, low=0)
     engine = s.string("engine", "vectorized", choices=ENGINES)
-    days = s.integer("days", 3, low=1, high=3650)
+    days = s.integer("days", 3, low=1, high=MAX_DAYS)
     s.finish()
 
     environment = _environment(_Table(top.raw("environment", {}), "environment"))
@@ -597,6 +637,8 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
 
 def load_scenario(path) -> Scenario:
     """Read and validate a scenario file; vehicle tables are checked when the fleet is built."""
+    check_type("path", path, (str, os.PathLike), "the path of a scenario file (str or "
+               "os.PathLike)")
     path = input_file("scenario", path)
     try:
         text = path.read_text(encoding="utf-8")

@@ -17,6 +17,7 @@ from pathlib import Path
 import pandas as pd
 
 from fleetsim.config import WHOLE_FLEET
+from fleetsim.errors import FleetsimInputError
 
 #: Values below this print as 0.00, so a percentage of them says nothing.
 DISPLAY_PRECISION_G = 0.005
@@ -68,13 +69,31 @@ class RunFolder:
     """A run folder's small tables, read once."""
 
     def __init__(self, path):
-        self.path = Path(path)
-        self.manifest = json.loads((self.path / "manifest.json").read_text(encoding="utf-8"))
-        self.comparison = pd.read_parquet(self.path / "comparison.parquet")
-        self.fits = pd.read_parquet(self.path / "fits.parquet")
-        self.hourly = pd.read_parquet(self.path / "fleet_hourly.parquet")
-        self.groups = self.manifest["scenario"]["groups"]
-        self.parents = list(dict.fromkeys(g["parent"] for g in self.groups if g.get("parent")))
+        # Absolute: pandas would read "~" as the home folder; the path is taken as written.
+        self.path = Path(path).absolute()
+        self.manifest = self._read("manifest.json", lambda p: json.loads(
+            p.read_text(encoding="utf-8")))
+        self.comparison = self._read("comparison.parquet", pd.read_parquet)
+        self.fits = self._read("fits.parquet", pd.read_parquet)
+        self.hourly = self._read("fleet_hourly.parquet", pd.read_parquet)
+        try:
+            self.groups = self.manifest["scenario"]["groups"]
+            self.parents = list(dict.fromkeys(g["parent"] for g in self.groups
+                                              if g.get("parent")))
+        except (KeyError, TypeError, AttributeError):
+            raise FleetsimInputError(f"RUN_DIR: {path}: manifest.json has no scenario groups; "
+                                     "is it a fleetsim run folder? (rerun the scenario to "
+                                     "rewrite it)") from None
+
+    def _read(self, name: str, reader):
+        """A file of the folder, or one line naming it and why it cannot be read."""
+        try:
+            return reader(self.path / name)
+        except Exception as exc:  # noqa: BLE001 - a truncated or foreign file is the user's input
+            first = (str(exc).splitlines() or [type(exc).__name__])[0]
+            raise FleetsimInputError(f"RUN_DIR: {self.path / name}: cannot read it "
+                                     f"({first}); rerun the scenario to rewrite the folder"
+                                     ) from None
 
     @property
     def moves(self) -> bool:

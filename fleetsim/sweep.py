@@ -36,7 +36,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from fleetsim.errors import RELATIVE_HINT, FleetsimInputError, input_file
+from fleetsim.errors import FleetsimInputError, input_file
 from fleetsim.interrupts import Committed, Interrupted
 from fleetsim.io.folders import note_left
 from fleetsim.io.writer import RunWriter, check_target
@@ -44,7 +44,7 @@ from fleetsim.moves.fleet import is_model_year_group
 from fleetsim.scenario import NAME_PATTERN, _Table, read_toml, scenario_from_data
 from fleetsim.summary_text import METHODS, fleet_row_names
 
-_STEP = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
+_STEP = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?\Z")
 
 
 @dataclass(frozen=True)
@@ -116,28 +116,33 @@ def apply_override(data: dict, path: str, value, where: str) -> None:
 
 def load_sweep(path) -> tuple[str, Path, list[dict], dict, str, str]:
     """Read a sweep file: (name, base path, points, fixed overrides, base text, sweep text)."""
-    path = Path(path)
+    path = input_file("sweep", path)  # a file: a named pipe or a folder is refused, not read
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise FleetsimInputError(f"sweep: cannot read {path}: {exc}") from None
     top = _Table(read_toml(text, "sweep"), "")
     s = _Table(top.raw("sweep", {}), "sweep")
+    s.expect(("name", "base", "mode", "description"))
+    top.expect(("sweep", "set", "grid", "points"))
     name = s.string("name", None)
-    if name is None or not NAME_PATTERN.match(name):
+    if name is None:
+        raise s.required("name", "letters, digits, '-' and '_'")
+    if not NAME_PATTERN.match(name):
         raise FleetsimInputError(f"sweep.name: required, letters, digits, '-' and '_', "
                                  f"got {name!r}")
     base = s.string("base", None)
     if base is None:
-        raise FleetsimInputError("sweep.base: required, the base scenario file")
+        raise s.required("base", "the base scenario file")
     base_path = input_file("sweep.base", path.parent / base, written=base,
-                           hint=RELATIVE_HINT)
+                           hint=" (paths are relative to the sweep file)")
     mode = s.string("mode", "grid", choices=("grid", "list"))
     s.string("description", "")
     s.finish()
     fixed = top.raw("set", {})
     if not isinstance(fixed, dict):
         raise FleetsimInputError("set: must be a table of key path = value")
+    check_distinct_keys(fixed, "set")
     if mode == "grid":
         grid = top.raw("grid", None)
         if not isinstance(grid, dict) or not grid:
@@ -148,6 +153,7 @@ def load_sweep(path) -> tuple[str, Path, list[dict], dict, str, str]:
                 raise FleetsimInputError(f"grid.{key!r}: must be a non-empty list of values")
         sizes = [len(v) for v in grid.values()]
         check_point_count("grid", math.prod(sizes), " × ".join(map(str, sizes)))
+        check_distinct_keys(grid, "grid")
         keys = list(grid)
         points = [dict(zip(keys, combo)) for combo in itertools.product(*grid.values())]
     else:
@@ -156,9 +162,32 @@ def load_sweep(path) -> tuple[str, Path, list[dict], dict, str, str]:
             raise FleetsimInputError("points: required in list mode, an array of [[points]] "
                                      "tables")
         check_point_count("points", len(raw), "[[points]] tables")
+        for i, point in enumerate(raw):
+            check_distinct_keys(point, f"points[{i}]")
         points = raw
     top.finish()
     return name, base_path, points, fixed, base_path.read_text(encoding="utf-8"), text
+
+
+def _leaf_paths(key: str, value) -> list[str]:
+    """The key paths a key of an override table sets: a table's value sets each of its keys."""
+    path = ".".join(step.strip() for step in key.split("."))
+    if isinstance(value, dict) and value:
+        return [p for k, v in value.items() for p in _leaf_paths(f"{path}.{k}", v)]
+    return [path]
+
+
+def check_distinct_keys(table: dict, where: str) -> None:
+    """Refuse an override table that sets one key twice (``"fuel.rvp_psi" = 7`` beside
+    ``fuel = { rvp_psi = 11 }``): which value a run took would depend on the order."""
+    seen: dict[str, str] = {}
+    for key, value in table.items():
+        for path in _leaf_paths(key, value):
+            for other, by in seen.items():
+                if path == other or path.startswith(other + ".") or other.startswith(path + "."):
+                    raise FleetsimInputError(f"{where}: {key!r} sets {path!r}, which {by!r} sets "
+                                             "too; give each key once")
+            seen[path] = key
 
 
 #: The most points one sweep may run: each is a run folder of its own. Counted from the grid's

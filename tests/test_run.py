@@ -230,7 +230,7 @@ def test_plot_command_redraws_figures(tmp_path, capsys):
     assert main(["plot", str(out)]) == 0
     assert (out / "figures" / "tvg_tvv_curves.png").stat().st_size > 10_000
     assert main(["plot", str(tmp_path)]) == 2
-    assert "is it a fleetsim run folder?" in capsys.readouterr().err
+    assert "is not a fleetsim run folder" in capsys.readouterr().err
 
 
 def test_progress_bar_appears_on_long_runs():
@@ -285,12 +285,11 @@ def test_constant_text_is_n_copies_of_the_string(value, n):
 def _drawn_figures(bundled_runs, monkeypatch):
     """(path, figure, renderer) of every figure of every bundled run, drawn as saved."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
     from fleetsim import plot
 
     figures = []
-    monkeypatch.setattr(Figure, "savefig", lambda fig, path, **kw: figures.append((path, fig)))
+    monkeypatch.setattr(plot, "_write", lambda fig, path: figures.append((path, fig)))
     for run in bundled_runs.values():
         plot.plot_run(run)
     assert len(figures) >= 4 * len(bundled_runs)

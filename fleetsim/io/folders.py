@@ -82,7 +82,7 @@ def leftover_name(out: Path, kind: str, pid: int, token: str) -> str:
 
 def _leftover_pattern(name: str) -> re.Pattern:
     return re.compile(rf"^\.{re.escape(leftover_stem(name))}\.(?P<kind>partial|old)-(?P<pid>\d+)"
-                      r"-(?P<token>[0-9a-f]{8})$")
+                      r"-(?P<token>[0-9a-f]{8})\Z")
 
 
 def checkpoint(name: str) -> None:
@@ -115,7 +115,7 @@ def sha256_file(path: Path) -> str:
 
 #: A name fleetsim gives a file or folder of its output, each part of its path: lower-case
 #: letters, digits, ``_``, ``-``, ``=`` and ``.``; a file ends in one of :data:`FILE_SUFFIXES`.
-_NAME = re.compile(r"^[a-z0-9][a-z0-9_=.\-]*$")
+_NAME = re.compile(r"^[a-z0-9][a-z0-9_=.\-]*\Z")
 #: The suffixes of the files fleetsim writes.
 FILE_SUFFIXES = (".parquet", ".csv", ".png", ".pdf", ".svg", ".json")
 #: The manifest's own seal: the sha256 of its text without this key (:func:`sealed_manifest`).
@@ -224,6 +224,19 @@ def check_target(out_dir: Path, force: bool, protect=(), key: str = "--out") -> 
     commit that was interrupted in this target is finished first (:func:`finish_commit`).
     """
     out = Path(out_dir)
+    if not check_place(out, protect, key):
+        return
+    if not force:
+        raise FleetsimInputError(f"{key}: {out} exists; pass --force to replace it")
+    reason = not_a_run_folder(out)
+    if reason:
+        raise FleetsimInputError(f"{key}: {out} is not a fleetsim run folder ({reason}); "
+                                 "--force replaces only run folders, so nothing was touched")
+
+
+def check_place(out: Path, protect=(), key: str = "--out") -> bool:
+    """Refuse a target that holds the working folder or a ``protect`` path, or that is not a
+    folder; finish a commit interrupted there (:func:`finish_commit`). True if it exists."""
     resolved = out.resolve()
     for keep, what in [(Path.cwd().resolve(), "the working folder"),
                        *((Path(p).resolve(), f"{Path(p).name}") for p in protect)]:
@@ -231,16 +244,11 @@ def check_target(out_dir: Path, force: bool, protect=(), key: str = "--out") -> 
             raise FleetsimInputError(f"{key}: {out} holds {what}; give a folder of its own for "
                                      "the run")
     if not (out.exists() or out.is_symlink()):
-        return
+        return False
     if not out.is_dir() or out.is_symlink():
         raise FleetsimInputError(f"{key}: {out} exists and is not a folder")
     finish_commit(out, key)
-    if not force:
-        raise FleetsimInputError(f"{key}: {out} exists; pass --force to replace it")
-    reason = not_a_run_folder(out)
-    if reason:
-        raise FleetsimInputError(f"{key}: {out} is not a fleetsim run folder ({reason}); "
-                                 "--force replaces only run folders, so nothing was touched")
+    return True
 
 
 def finish_commit(out: Path, key: str = "--out") -> None:

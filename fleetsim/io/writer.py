@@ -24,6 +24,7 @@ from fleetsim.io.folders import (
     MARKER,
     SEAL,
     PartialFolder,
+    check_place,
     check_target,
     hold_signals,
     make_parents,
@@ -189,9 +190,13 @@ class RunWriter:
         (self.tmp / MANIFEST).write_text(sealed_manifest(manifest), encoding="utf-8")
         noted = move_into_place(self.tmp, self.out_dir, self.force, self.key,
                                 self.expect_manifest)
-        # Folders made for a path such as y/../z hold nothing of the run: they go.
+        # Folders made for a path such as y/../z hold nothing of the run: they go, and the
+        # run's path is then given without them.
         held = self.out_dir.resolve()
-        self.created = [d for d in self.created if d.resolve() not in held.parents]
+        spare = [d for d in self.created if d.resolve() not in held.parents]
+        if spare:
+            self.out_dir = self.out_dir.parent.resolve() / self.out_dir.name
+        self.created = spare
         self._release()
         if noted:  # a signal came during the rename: the folder is complete, and says so
             raise Committed(noted[0], self.out_dir)
@@ -261,10 +266,9 @@ def rewrite(run_dir, key: str = "RUN_DIR") -> tuple[RunWriter, dict]:
     run_dir = Path(run_dir)
     if run_dir.is_symlink() or not run_dir.is_dir():
         raise FleetsimInputError(f"{key}: {run_dir} is not a folder")
-    if not run_dir.name or run_dir.name in (".", ".."):
-        run_dir = run_dir.absolute().parent if run_dir.name == ".." else run_dir.absolute()
-        run_dir = Path(os.path.normpath(run_dir))
-    check_target(run_dir, True, key=key)  # finishes an interrupted commit; not the working folder
+    if run_dir.name in ("", ".."):  # "." or "..": the folder's own name, for its partial's
+        run_dir = Path(os.path.normpath(run_dir.absolute()))
+    check_place(run_dir, key=key)  # not the working folder; an interrupted commit finished
     reason = not_a_run_folder(run_dir)
     if reason:
         raise FleetsimInputError(f"{key}: {run_dir} is not a fleetsim run folder as fleetsim "
