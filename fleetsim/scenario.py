@@ -105,6 +105,7 @@ class _Table:
         if not isinstance(data, dict):
             raise FleetsimInputError(f"{path}: must be a table, got {type(data).__name__}")
         self.data, self.path, self.used, self.asked = data, path, set(), set()
+        self.known: tuple | None = None  # every key the table takes, once :meth:`expect` said
 
     def key(self, name: str) -> str:
         return f"{self.path}.{name}" if self.path else name
@@ -116,6 +117,7 @@ class _Table:
     def expect(self, known) -> None:
         """Reject at once any key not in ``known`` (every key this table can take), so that a
         typo is named before an error it causes (``tank_gall``: "tank_gal required")."""
+        self.known = tuple(known)
         self._reject([name for name in self.data if name not in known], known)
 
     def raw(self, name: str, default=None):
@@ -127,11 +129,8 @@ class _Table:
         key of this table that is not known and reads like ``name`` (``sdev`` for ``sd``): the
         typo is named, not the key it hides."""
         self.asked.add(name)
-        unknown = [k for k in self.data if k not in self.used | self.asked]
-        near = difflib.get_close_matches(name, unknown, n=1, cutoff=0.6)
-        if near:
-            return FleetsimInputError(f"{self.key(near[0])}: unknown key (did you mean "
-                                      f"{name!r}?)")
+        if self.known is not None:  # else a key not read yet could look unknown
+            self._reject([k for k in self.data if k not in self.known], self.known)
         sep = " " if what.startswith(("with", "for ")) else ", "  # "required without a table"
         return FleetsimInputError(f"{self.key(name)}: required{sep}{what}")
 
@@ -520,6 +519,7 @@ def read_toml(text: str, what: str) -> dict:
 
 
 def _fuel(f: _Table) -> Fuel:
+    f.expect(("rvp_psi", "ethanol_pct"))
     fuel = Fuel(f.number("rvp_psi", required=True, low=RVP_RANGE_PSI[0], high=RVP_RANGE_PSI[1]),
                 f.number("ethanol_pct", 0.0, low=0.0, high=100.0))
     f.finish()
@@ -527,6 +527,8 @@ def _fuel(f: _Table) -> Fuel:
 
 
 def _canister(c: _Table) -> Canister:
+    c.expect(("backpurge_fraction", "backpurge_reference_drop_f", "initial_load_g",
+              "backpurge_rule"))
     rule = c.string("backpurge_rule", "nightly", choices=BACKPURGE_RULES)
     reference = c.number("backpurge_reference_drop_f", None, low=0.0, low_open=True, high=180.0)
     if rule == "drop" and reference is None:
@@ -547,6 +549,7 @@ def _canister(c: _Table) -> Canister:
 
 
 def _aggregate(a: _Table) -> Aggregate:
+    a.expect(("published_capacity_g", "convention", "published_curve"))
     aggregate = Aggregate(
         published_curve=a.string("published_curve", None, choices=tuple(PUBLISHED_CURVES)),
         published_capacity_g=a.number("published_capacity_g", None, low=0.0, low_open=True),
@@ -557,6 +560,7 @@ def _aggregate(a: _Table) -> Aggregate:
 
 
 def _output(o: _Table) -> Output:
+    o.expect(("hourly_vehicles", "chunk_size", "trace_vehicles"))
     output = Output(hourly_vehicles=o.boolean("hourly_vehicles", False),
                     trace_vehicles=o.integer("trace_vehicles", 200, low=0, high=100_000),
                     chunk_size=o.integer("chunk_size", 250_000, low=1))
@@ -565,6 +569,7 @@ def _output(o: _Table) -> Output:
 
 
 def _analysis(an: _Table) -> Analysis:
+    an.expect(("fits", "bootstrap", "curve_points", "curve_max_tvg_g", "fit_curve"))
     # A grid must reach past the knee to say anything; 1 g is far below any canister.
     analysis = Analysis(curve_max_tvg_g=an.number("curve_max_tvg_g", None, low=1.0,
                                                   high=100 * MAX_CANISTER_G),
