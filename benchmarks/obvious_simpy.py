@@ -1,7 +1,7 @@
 """The obvious SimPy model of a parked fleet: the peer fleetsim's speed is measured against.
 
 One SimPy process per vehicle, an hourly ``timeout``, Python floats, the same Wade–Reddy and
-canister rules as fleetsim (MODEL.md §1, §3: warming loads and breaks through at f·K, cooling
+canister rules as fleetsim (docs/model.md §1, §3: warming loads and breaks through at f·K, cooling
 backpurges by each day's own drops), and it records nothing but each vehicle's totals. It is
 what a modeller would write first; fleetsim must beat it by two orders of magnitude end to end.
 

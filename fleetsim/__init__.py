@@ -1,6 +1,7 @@
 """fleetsim: agent-based simulation of evaporative emissions from parked vehicle fleets.
 
-Public API: :func:`tank_vapor_generated`, :class:`Hyperbola`, :func:`load_scenario`, :func:`run`.
+Public API: :func:`tank_vapor_generated`, :class:`Hyperbola`, :func:`load_scenario`, :func:`run`,
+:func:`open_run` (a finished run's result, from its folder) and :func:`run_sweep`.
 """
 
 import importlib
@@ -14,7 +15,8 @@ from fleetsim.version import __version__  # noqa: F401 - the package's version
 _PUBLIC = {"FleetsimInputError": "fleetsim.errors", "Hyperbola": "fleetsim.physics.hyperbola",
            "HyperbolaBlend": "fleetsim.physics.hyperbola",
            "tank_vapor_generated": "fleetsim.physics.vapor",
-           "load_scenario": "fleetsim.scenario", "parse_scenario": "fleetsim.scenario"}
+           "load_scenario": "fleetsim.scenario", "parse_scenario": "fleetsim.scenario",
+           "open_run": "fleetsim.runner"}
 
 
 def __getattr__(name: str):
@@ -47,5 +49,14 @@ def run(scenario, out_dir=None, **options):
     return _run(scenario, out_dir, **options)
 
 
-__all__ = ["FleetsimInputError", "Hyperbola", "HyperbolaBlend", "load_scenario",
-           "parse_scenario", "run", "tank_vapor_generated"]
+def run_sweep(sweep, out=None, **options):
+    """Run a sweep file (every point, then the sweep's summary) from Python: the options of
+    :func:`fleetsim.sweep.run_sweep_file` (``force``, ``engine``, ``workers``, ``scheduler``,
+    ``figures``). Returns a :class:`~fleetsim.sweep.SweepResult` (``path``, ``summary``)."""
+    from fleetsim.sweep import run_sweep_file
+
+    return run_sweep_file(sweep, out=out, **options)
+
+
+__all__ = ["FleetsimInputError", "Hyperbola", "HyperbolaBlend", "load_scenario", "open_run",
+           "parse_scenario", "run", "run_sweep", "tank_vapor_generated"]

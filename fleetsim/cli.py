@@ -6,6 +6,7 @@ Bad input of any kind is one line on stderr naming the key, exit status 2, no tr
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import os
 import signal
@@ -102,6 +103,8 @@ def cmd_run(args) -> int:
 
             load_compiled()  # Numba's one-time setup, here with the imports
 
+        if _is_sweep_file(args.scenario):
+            raise _wrong_file(args.scenario, "a sweep file (it has [sweep])", "sweep")
         scenario = load_scenario(args.scenario)
         check_run_options(scenario, args.engine, args.chunk_size, args.workers, args.scheduler)
         out = Path(args.out) if args.out is not None else default_out_dir(scenario)
@@ -145,6 +148,13 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def _wrong_file(path, what: str, command: str):
+    from fleetsim.errors import FleetsimInputError, one_line
+
+    return FleetsimInputError(f"{one_line(path)} is {what}; run it with `fleetsim {command} "
+                              f"{one_line(path)}`")
+
+
 def _is_sweep_file(path) -> bool:
     import tomllib
 
@@ -172,6 +182,11 @@ def cmd_show(args) -> int:
     if not (Path(args.run_dir) / "manifest.json").is_file():
         raise FleetsimInputError(f"RUN_DIR: {args.run_dir} is not a fleetsim run folder (no "
                                  "manifest.json)")
+    if (Path(args.run_dir) / "summary.parquet").is_file() and not (
+            Path(args.run_dir) / "comparison.parquet").exists():
+        raise FleetsimInputError(f"RUN_DIR: {args.run_dir} is a sweep folder: its table is "
+                                 "summary.parquet (what `fleetsim sweep` printed), each point's "
+                                 f"run `fleetsim show {args.run_dir}/runs/point-000`")
     what = "fits" if args.fits else "groups" if args.groups else None
     print(show_text(args.run_dir, what) if what else summary_text(args.run_dir))
     return 0
@@ -231,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
     engine_options(r)
     r.add_argument("--hourly-vehicles", action="store_true",
                    help="also write vehicle_hourly.parquet, one row per vehicle and hour "
-                        "(large: 8 columns × vehicles × hours)")
+                        "(large: 9 columns × vehicles × hours)")
     r.add_argument("--chunk-size", type=int, metavar="N",
                    help="vehicles simulated at a time (memory; results do not depend on it; "
                         "default 250,000)")
@@ -272,7 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="tank headspace = tank size × (1 − fill) [gal]")
     rc.add_argument("--canister-g", type=float, required=True, metavar="G",
                     help="rated canister capacity [g]")
-    out_options(rc, "beside the record, <name>-tvg-tvv")
+    out_options(rc, "<record name>-tvg-tvv in the current folder")
     rc.set_defaults(func=cmd_reconstruct)
 
     sw = sub.add_parser("sweep", help="run a base scenario over a grid of overrides",
@@ -358,6 +373,13 @@ def _main(argv) -> int:
     except FleetsimInputError as exc:
         print(f"fleetsim: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # The reader went away (`fleetsim show RUN | head`): nothing more to say, no error.
+        # Python would complain again flushing stdout at exit: point it at /dev/null.
+        with contextlib.suppress(OSError, ValueError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt as exc:
         # The run has cleaned up (with further signals ignored since the first); the process
         # is ending, so a third Ctrl-C must not turn this line into a traceback.

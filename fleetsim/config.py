@@ -40,7 +40,7 @@ class MovesKey:
     #: (fuelTypeID, share of the model year's vehicles) from sampleVehiclePopulation
     fuel_shares: tuple[tuple[int, float], ...] = ((1, 1.0),)
     #: MOVES' gasoline terms: (regClassFraction of fuel type 1, that regClass's cumTVVCoeffs
-    #: row) for each regClass; the fractions sum to gasoline's share (MODEL.md §8)
+    #: row) for each regClass; the fractions sum to gasoline's share (docs/model.md §8)
     gasoline_rows: tuple[tuple[float, tuple], ...] = ()
     #: the vehicle attributes the group gave itself (they replace MOVES' values)
     given: frozenset[str] = frozenset()
@@ -122,7 +122,7 @@ class Canister:
     backpurge_fraction: float
     initial_load_g: float = 0.0
     backpurge_reference_drop_f: float | None = None
-    backpurge_rule: str = "nightly"  # MODEL.md §3: "nightly" (D_d of each day) or "drop"
+    backpurge_rule: str = "nightly"  # docs/model.md §3: "nightly" (D_d of each day) or "drop"
 
 
 @dataclass(frozen=True)
@@ -142,7 +142,7 @@ class Activity:
     source: str | None = None  # "moves-sample"
     first_day: str = "monday"
     purge_time_constant_min: float = DEFAULT_PURGE_TIME_CONSTANT_MIN
-    #: moves-sample: whole days simulated before day 1 and not reported (MODEL.md §8)
+    #: moves-sample: whole days simulated before day 1 and not reported (docs/model.md §8)
     spin_up_days: int = 0
 
 

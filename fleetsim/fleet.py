@@ -117,7 +117,7 @@ class FleetChunk:
     @property
     def vents(self) -> np.ndarray:
         """True for a vehicle that burns the scenario's fuel and so generates vapor (gasoline
-        and E85 flex-fuel); False for diesel and electric vehicles (MODEL.md §8)."""
+        and E85 flex-fuel); False for diesel and electric vehicles (docs/model.md §8)."""
         if self.fuel_type_id is None:
             return np.ones(len(self), dtype=bool)
         return np.isin(self.fuel_type_id, VENTING_FUELS)

@@ -49,7 +49,8 @@ def reconstruct_file(record, *, out=None, force: bool = False, **test) -> ShedRe
     """Read a record CSV, reconstruct it, and write ``shed_points.parquet`` and a manifest."""
     record = Path(record)
     df = read_record(record)
-    out = Path(out) if out else record.with_name(f"{record.stem}-tvg-tvv")
+    # In the current folder, like every other output: never beside a bundled record.
+    out = Path(out) if out else Path(f"{record.stem}-tvg-tvv")
     check_target(out, force, [record])
     result = reconstruct(df["time_h"], df["temp_f"], df["breakthrough_g"], **test)
     writer = RunWriter(out, force=force, scenario_sha256="", protect=[record])

@@ -33,7 +33,7 @@ from fleetsim.engine.chunks import STEPPERS, prepared_chunks, step_chunk
 from fleetsim.engine.results import snap_chunk_size
 from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
-from fleetsim.errors import FleetsimInputError, FleetsimTypeError, warn
+from fleetsim.errors import FleetsimInputError, FleetsimTypeError, check_type, warn
 from fleetsim.figures import figures_of
 from fleetsim.fleet import FleetPlan, plan_fleet
 from fleetsim.io.folders import hold_signals, note_left
@@ -70,7 +70,14 @@ class RunResult:
     fits = property(lambda self: self.table("fits"))
     comparison = property(lambda self: self.table("comparison"))
     traces = property(lambda self: self.table("traces"))
-    totals = property(lambda self: self.table("totals"))
+    @property
+    def totals(self) -> pd.DataFrame | None:
+        """kg per day of the groups that give a population (``totals.parquet``), or None when
+        no group of the run gives one (there is no inventory without a population)."""
+        if not (Path(self.path).absolute() / "totals.parquet").exists():
+            return None
+        return self.table("totals")
+
     average_vehicles = property(lambda self: self.table("average_vehicles"))
 
     @property
@@ -200,6 +207,47 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
         raise
 
 
+def open_run(path) -> RunResult:
+    """The result of a finished run, from its folder: the object :func:`run` returned.
+
+    Parameters
+    ----------
+    path : path
+        A run folder written by ``fleetsim run`` or :func:`run`.
+
+    Returns
+    -------
+    RunResult
+        Its scenario is rebuilt from the TOML the manifest holds (its tables, if any, must
+        still be where the run read them); its tables are read from the folder when asked.
+    """
+    from fleetsim.scenario import parse_scenario
+
+    check_type("path", path, (str, os.PathLike), "the path of a run folder (str or os.PathLike)")
+    path = Path(path)
+    manifest = path.absolute() / "manifest.json"
+    try:
+        data = json.loads(manifest.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise FleetsimInputError(f"path: {path} is not a fleetsim run folder (its manifest.json: "
+                                 f"{getattr(exc, 'strerror', None) or exc})") from None
+    if "sweep" in data:
+        raise FleetsimInputError(f"path: {path} is a sweep folder; open one of its points "
+                                 f"(open_run('{path}/runs/point-000'))")
+    if not isinstance(data, dict) or "scenario_toml" not in data or "summary" not in data:
+        raise FleetsimInputError(f"path: {path}: its manifest.json has no scenario or summary "
+                                 "(written by another program or an earlier fleetsim; rerun "
+                                 "the scenario)")
+    base = Path((data.get("scenario") or {}).get("base_dir") or path)
+    scenario = parse_scenario(data["scenario_toml"], base_dir=base)
+    origin = (data.get("scenario") or {}).get("path")
+    if origin:
+        scenario = dataclasses.replace(scenario, path=Path(origin))
+    # JSON's null is a missing number (a method the run has not): NaN, as run() gave it.
+    summary = pd.DataFrame(data["summary"]).fillna(np.nan).infer_objects()
+    return RunResult(path=path, scenario=scenario, summary=summary)
+
+
 def check_api_arguments(scenario, out_dir, **flags) -> None:
     """Refuse, in the one input-error type naming the argument, what a caller from Python could
     pass that the command line cannot: another object for the scenario or the folder, a string
@@ -280,9 +328,12 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
         if plotter is not None:
             plotter.wait()
         t_total = time.perf_counter() - t0
-        path = writer.commit(_manifest(scenario, opts, plan, timeline, {
+        manifest = _manifest(scenario, opts, plan, timeline, {
             "simulation": t_sim, "analysis": t_analysis,
-            "figures": t_total - t_sim - t_analysis, "total": t_total}))
+            "figures": t_total - t_sim - t_analysis, "total": t_total})
+        # The run's summary rows, so open_run() gives back what run() returned.
+        manifest["summary"] = json.loads(report.summary.to_json(orient="records"))
+        path = writer.commit(manifest)
     except BaseException as exc:
         with hold_signals(deliver=False):  # cleanup, once started, is not interrupted
             if plotter is not None:

@@ -226,7 +226,7 @@ ENVIRONMENT_KEYS = ("ambient_f", "diurnal", "moves_zone", "pressure_inhg", "alti
                     "tank_temperature")
 ACTIVITY_KEYS = ("trips", "source", "first_day", "purge_time_constant_min", "spin_up_days")
 #: moves-sample's default spin-up: a week, so a car parked five days and more (MOVES' last soak
-#: day) arrives with the load of the days it has been parked (MODEL.md §8).
+#: day) arrives with the load of the days it has been parked (docs/model.md §8).
 DEFAULT_SPIN_UP_DAYS = 7
 MAX_SPIN_UP_DAYS = 60
 
@@ -259,7 +259,7 @@ def _environment(t: _Table) -> Environment:
         weather = zone_weather(state=z.raw("state"), county=z.raw("county"),
                                month=z.raw("month"), key=z.path)
         z.finish()
-        # MOVES' clock (MODEL.md §8): instant t carries hourID ((t − 1) mod 24) + 1, so the
+        # MOVES' clock (docs/model.md §8): instant t carries hourID ((t − 1) mod 24) + 1, so the
         # profile starts at instant 0 with hourID 24 and step t is hourID t's hour.
         ambient, humidity, zone_label = (on_moves_clock(weather.temperature_f),
                                          on_moves_clock(weather.relative_humidity_pct),
@@ -289,7 +289,7 @@ def _environment(t: _Table) -> Environment:
 
 def on_moves_clock(values_by_hour_id: tuple[float, ...]) -> tuple[float, ...]:
     """A zone's 24 values by hourID 1..24 laid on the run's instants 0..23: instant 0 takes
-    hourID 24, instant k (k = 1..23) hourID k (MODEL.md §8, MOVES' clock)."""
+    hourID 24, instant k (k = 1..23) hourID k (docs/model.md §8, MOVES' clock)."""
     return (values_by_hour_id[-1], *values_by_hour_id[:-1])
 
 
@@ -538,7 +538,7 @@ def _canister(c: _Table) -> Canister:
     if rule != "drop" and reference is not None:
         raise FleetsimInputError("canister.backpurge_reference_drop_f: only used with "
                                  "backpurge_rule = 'drop'; the 'nightly' rule takes each day's "
-                                 "own drops (MODEL.md §3)")
+                                 "own drops (docs/model.md §3)")
     canister = Canister(
         backpurge_fraction=c.number("backpurge_fraction", 0.238, low=0.0, high=1.0),
         initial_load_g=c.number("initial_load_g", 0.0, low=0.0, high=MAX_CANISTER_G),

@@ -121,7 +121,11 @@ def load_sweep(path) -> tuple[str, Path, list[dict], dict, str, str]:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise FleetsimInputError(f"sweep: cannot read {path}: {exc}") from None
-    top = _Table(read_toml(text, "sweep"), "")
+    data = read_toml(text, "sweep")
+    if "sweep" not in data and ("scenario" in data or "groups" in data):
+        raise FleetsimInputError(f"{path} is a scenario file (it has no [sweep]); run it with "
+                                 f"`fleetsim run {path}`")
+    top = _Table(data, "")
     s = _Table(top.raw("sweep", {}), "sweep")
     s.expect(("name", "base", "mode", "description"))
     top.expect(("sweep", "set", "grid", "points"))

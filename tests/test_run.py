@@ -1,6 +1,11 @@
 """Tier 3: whole runs through the CLI and the Python API; the run folder's guarantees."""
 
 import json
+import os
+import re
+import shlex
+import subprocess
+import sys
 import textwrap
 from pathlib import Path
 
@@ -18,7 +23,7 @@ from fleetsim.io.schema import TABLES, constant_text
 from fleetsim.scenario import parse_scenario
 from fleetsim.summary_text import summary_text
 
-from .conftest import SCENARIOS, scenario_text
+from .conftest import ROOT, SCENARIOS, scenario_text
 
 BUNDLED = sorted(SCENARIOS.glob("*.toml"))
 PARQUET = ("vehicles", "vehicle_daily", "fleet_hourly", "curves", "fits", "comparison", "traces")
@@ -474,3 +479,47 @@ def test_fits_false_skips_the_fits_and_keeps_every_other_number(tmp_path):
         np.testing.assert_array_equal(a[col], b[col], err_msg=col)
     assert (without.path / "figures" / "tvg_tvv_curves.png").is_file()
     assert "fleetsim run" in summary_text(without.path)
+
+
+# ------------------------------------------------------------------------------------------------
+# The README's output blocks are what the commands print (apart from seconds)
+
+
+def _readme_blocks() -> list[str]:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    return re.findall(r"```text\n(.*?)```", text, flags=re.S)
+
+
+def _printed(path: Path, name: str) -> str:
+    """What `fleetsim run` printed for a bundled run, as the README shows it: the run folder
+    at outputs/NAME, the seconds as 0.0."""
+    text = summary_text(path, seconds=0.0).replace(str(path), f"outputs/{name}")
+    return text.strip() + "\n"
+
+
+def _seconds_out(text: str) -> str:
+    return re.sub(r"(engine \w+), \d+(\.\d+)? s$", r"\1, 0.0 s", text, flags=re.M)
+
+
+def test_every_readme_output_block_is_what_the_commands_print(bundled_runs, tmp_path,
+                                                              monkeypatch):
+    """A block that starts with `fleetsim run NAME:` is that run's whole summary; a block of
+    tables is found, line for line, in one run's summary; `$ fleetsim ...` blocks are run."""
+    printed = {name: _printed(path, name) for name, path in bundled_runs.items()}
+    blocks = _readme_blocks()
+    assert len(blocks) >= 5
+    for block in blocks:
+        block = _seconds_out(block)
+        first = block.splitlines()[0]
+        if first.startswith("$ fleetsim "):
+            monkeypatch.chdir(tmp_path)
+            args = shlex.split(first[len("$ fleetsim "):])
+            args = [str(ROOT / a) if (ROOT / a).is_file() else a for a in args]
+            done = subprocess.run([sys.executable, "-m", "fleetsim.cli", *args], cwd=tmp_path,
+                                  env={**os.environ, "PYTHONPATH": str(ROOT)},
+                                  capture_output=True, text=True, check=True)
+            assert done.stdout == block.split("\n", 1)[1], first
+        elif m := re.match(r"fleetsim run ([\w-]+):", first):
+            assert printed[m.group(1)] == block, m.group(1)
+        else:
+            assert any(block in text for text in printed.values()), block[:200]

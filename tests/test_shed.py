@@ -53,7 +53,8 @@ def test_backpurge_in_the_record_counts_as_capacity():
     assert b.capacity_fraction > a.capacity_fraction + 0.05
 
 
-def test_cli_writes_points_and_manifest(tmp_path, capsys):
+def test_cli_writes_points_and_manifest(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the default folder is in the current folder
     rec = synthetic_record(0.6, 120.0, backpurge=0.0)
     path = tmp_path / "test7099.csv"
     rec.to_csv(path, index=False)

@@ -93,7 +93,7 @@ def vented(states: dict[str, np.ndarray], curve: Curve,
     which take a share of the day's peak-hour TVV (MOVES' tail); fleetsim's own path warms
     where it generates vapor and has no tail. ``leak = (lf, k)`` blends MOVES' leakers in,
     ``(1 − lf)·TVV + lf·k·TVG``, before the tail takes its share of the peak hour (MOVES
-    multiplies the blended peak hour; MODEL.md §8). States may be stacked (one row a path,
+    multiplies the blended peak hour; docs/model.md §8). States may be stacked (one row a path,
     steps along the last axis; the tail, the clock's, is the same for every row): the curve is
     then called once for all of them.
     """
@@ -147,7 +147,7 @@ def moves_daily_x(tvg_day_g: float, average_capacity_g: float, backpurge_fractio
                   days: int) -> np.ndarray:
     """MOVES' daily recurrence ``X₁ = TVG_day``, ``Xₙ = (1 − bp)·min(Xₙ₋₁, K̄) + TVG_day``.
 
-    Valid for a diurnal profile whose minimum is its first hour (MODEL.md §6).
+    Valid for a diurnal profile whose minimum is its first hour (docs/model.md §6).
     """
     x = np.empty(days)
     x[0] = tvg_day_g

@@ -1,6 +1,6 @@
 """Which average vehicle each convention walks, and how its vented mass is weighted.
 
-MODEL.md §8 ("MOVES' average vehicle", "Fuel types"):
+docs/model.md §8 ("MOVES' average vehicle", "Fuel types"):
 
 * ``fleetsim``: the weighted means over the group's vehicles that burn the scenario's fuel
   (gasoline and E85 flex-fuel; diesel and electric vehicles generate no vapor), unscaled; the

@@ -3,7 +3,7 @@
 ``[aggregate] convention = "moves"`` runs this instead of fleetsim's hour-by-hour path
 (:mod:`fleetsim.aggregate`). MOVES' rules, from MOVES5's SQL as ``shared/moves/README.md`` gives it:
 
-* MOVES' clock (MODEL.md §8): the park step (t − 1, t] is soak day ``(t − 1) // 24 + 1`` and
+* MOVES' clock (docs/model.md §8): the park step (t − 1, t] is soak day ``(t − 1) // 24 + 1`` and
   hourID ``(t − 1) % 24 + 1``; the temperature at instant t is that hourID's (instant 0 takes
   hourID 24). The run starts at day 1, hourID 1. :attr:`Timeline.moves_hour_id` is the rule.
 * Each day's tank temperatures are its own 24 hourly values (``moves-cold-soak``: MOVES' one-day

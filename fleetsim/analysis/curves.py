@@ -1,4 +1,4 @@
-"""Fleet TVG–TVV curves of one group of a run (report IV.a, V.b, VI; MODEL.md §4)."""
+"""Fleet TVG–TVV curves of one group of a run (report IV.a, V.b, VI; docs/model.md §4)."""
 
 from __future__ import annotations
 
@@ -101,7 +101,7 @@ def group_batches(vehicle_files, group: str, columns: list[str], rows: int = BAT
 
 #: A vehicle that burns the scenario's fuel (FleetChunk.vents), read back from ``fuel_type``.
 VENTS, FUEL_COLUMN = "vents", "fuel_type"
-#: fuel_type names that generate vapor (gasoline and E85 flex-fuel; MODEL.md §8).
+#: fuel_type names that generate vapor (gasoline and E85 flex-fuel; docs/model.md §8).
 VENTING_NAMES = tuple(FUEL_TYPES[f] for f in VENTING_FUELS)
 #: The vehicle columns the fleet curves need.
 CURVE_COLUMNS = ["weight", "effective_capacity_g", "capacity_fraction", VENTS]
@@ -114,7 +114,7 @@ def vents_of(fuel_type) -> np.ndarray:
 
 def venting_weights(weight: np.ndarray, vents: np.ndarray) -> np.ndarray:
     """The weights the fleet's curves and average vehicle take: the vehicles that burn the
-    fuel (MODEL.md §8), or every vehicle where none does (a group of diesel and electric
+    fuel (docs/model.md §8), or every vehicle where none does (a group of diesel and electric
     vehicles only, whose aggregate is then weighted by its venting share, 0)."""
     masked = np.where(vents, weight, 0.0)
     return masked if masked.sum() > 0 else weight

@@ -1,4 +1,4 @@
-"""Least-squares fits of the rotated hyperbola to TVG–TVV points (report IV.c; MODEL.md §5).
+"""Least-squares fits of the rotated hyperbola to TVG–TVV points (report IV.c; docs/model.md §5).
 
 The report warns that a plain iterative fit is poor below 200 g TVG, so points there weigh more
 (:data:`BELOW_200_WEIGHT`), the solver starts from several good guesses (an algebraic conic fit
@@ -39,7 +39,7 @@ from fleetsim.physics.hyperbola import Hyperbola
 
 BELOW_200_WEIGHT = 6.0
 LOW_TVG_LIMIT_G = 200.0
-#: C of fits whose group names no published set with one: MOVES T1's (MODEL.md §5).
+#: C of fits whose group names no published set with one: MOVES T1's (docs/model.md §5).
 DEFAULT_C = 1.15
 #: The physical constraint holds over X from 0 to this many times the points' largest TVG.
 PHYSICAL_SPAN = 3.0

@@ -1,4 +1,4 @@
-"""Measured SHED records as TVG–TVV points (report V.b, Appendix B; V.c; MODEL.md §7).
+"""Measured SHED records as TVG–TVV points (report V.b, Appendix B; V.c; docs/model.md §7).
 
 A record is a time series of temperature and cumulative canister breakthrough. TVG is computed
 for every step with the Wade–Reddy equation; the cooling steps are dropped and the warming steps

@@ -15,7 +15,7 @@ from fleetsim.engine.results import HOURLY_FIELDS, ChunkResult, block_sums
 from fleetsim.fleet import FleetChunk
 
 #: Vehicle attributes whose weighted means the aggregate method and the MOVES export need:
-#: means over the vehicles that burn the scenario's fuel (MODEL.md §8: the average vehicle is
+#: means over the vehicles that burn the scenario's fuel (docs/model.md §8: the average vehicle is
 #: a gasoline one), where the attribute is known.
 MEAN_COLUMNS = ("tank_gal", "fill_fraction", "headspace_gal", "canister_g", "rvp_psi",
                 "ethanol_pct", "backpurge_fraction", "leaking")
@@ -63,7 +63,7 @@ def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
     leak_excess = None
     if chunk.leak_share is not None and (chunk.leak_share > 0).any():
         # What a leaker vents beyond k·TVG: the breakthrough of the (1 − k)·TVG its canister
-        # takes in fleetsim's model and not in MOVES' blend (MODEL.md §8, Leakers).
+        # takes in fleetsim's model and not in MOVES' blend (docs/model.md §8, Leakers).
         leaks = chunk.leak_share
         excess = np.where(leaks > 0, res.daily["tvv_g"] - leaks * res.daily["tvg_g"], 0.0)
         leak_excess = np.stack([block_sums(w * day) for day in excess])
@@ -136,7 +136,8 @@ class GroupTotals:
 
     @property
     def venting_share(self) -> float:
-        """Weighted share of the group's vehicles that burn the scenario's fuel (MODEL.md §8)."""
+        """Weighted share of the group's vehicles that burn the scenario's fuel
+        (docs/model.md §8)."""
         return self.mean(VENTING_SHARE)
 
     @property

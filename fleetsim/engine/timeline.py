@@ -7,7 +7,7 @@ temperature from hour ``t − 1`` to hour ``t`` and belongs to day ``(t − 1) /
 outputs count days from 1). A drive happens at the clock's current hour, purges at once, and then
 lets ``hours`` pass with no park steps; the diurnal clock runs on.
 
-Backpurge (MODEL.md §3): a cooling step retains ``(1 − bp)^(drop / ΔT_ref)``, with ΔT_ref the
+Backpurge (docs/model.md §3): a cooling step retains ``(1 − bp)^(drop / ΔT_ref)``, with ΔT_ref the
 sum of its clock day's drops D_d (rule ``nightly``, computed on the whole day's profile whether
 or not a vehicle is parked in it) or the scenario's fixed reference (rule ``drop``).
 """
@@ -63,7 +63,7 @@ class Timeline:
     @property
     def moves_hour_id(self) -> np.ndarray:
         """MOVES' hourID (1..24) of each park step (t − 1, t]: ``(t − 1) mod 24 + 1``, the hour
-        from h − 1 to h o'clock of its day (MODEL.md §8, MOVES' clock)."""
+        from h − 1 to h o'clock of its day (docs/model.md §8, MOVES' clock)."""
         return ((self.step_hour - 1) % 24 + 1).astype(np.int32)
 
     @property
@@ -120,7 +120,7 @@ def build_timeline(scenario: Scenario) -> Timeline:
 
 
 def spin_up_timeline(scenario: Scenario) -> Timeline | None:
-    """The clock of ``[activity] spin_up_days`` (MODEL.md §8): that many whole days of one park
+    """The clock of ``[activity] spin_up_days`` (docs/model.md §8): that many whole days of one park
     on the first day's profile, ending where the run's clock starts (instant 0 of the run is
     the spin-up's last instant). None without a spin-up."""
     return _with_spin_up(scenario, run=False)

@@ -58,7 +58,7 @@ def unit_tvg_by_fuel(chunk: FleetChunk, timeline: Timeline, pressure_inhg: float
     fuel_index = fuel_index.ravel()
     vents = chunk.vents
     if not vents.all():
-        # Diesel and electric vehicles (MODEL.md §8): a "fuel" of their own that generates
+        # Diesel and electric vehicles (docs/model.md §8): a "fuel" of their own that generates
         # nothing, so both steppers give them 0 g without a branch of their own.
         per_gal = np.vstack([per_gal, np.zeros((1, per_gal.shape[1]))])
         fuel_index = np.where(vents, fuel_index, len(fuels))
@@ -97,7 +97,7 @@ def _initial(initial_load_g, n: int) -> np.ndarray:
 def final_loads(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
                 initial_load_g: float | np.ndarray, events: StepEvents) -> np.ndarray:
     """Each vehicle's canister load [g] at the end of a park timeline with per-vehicle
-    activity, nothing else recorded: the spin-up days (MODEL.md §8), which no output reports.
+    activity, nothing else recorded: the spin-up days (docs/model.md §8), which no output reports.
 
     The loads :func:`run_chunk` ends with, bit for bit (tests/test_engine.py): the same
     operations on each vehicle in the same order (:func:`~fleetsim.physics.canister_kernels.

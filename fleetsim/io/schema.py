@@ -26,7 +26,7 @@ _DAY = ("day", I32, "day", "day of the run, from 1; day d covers clock hours 24(
 _HOUR = ("hour", I32, "h", "global clock hour at the end of the park step (from 1)")
 _HOUR_ID = ("moves_hour_id", I32, "-", "MOVES' hourID of the step, ((hour − 1) mod 24) + 1: the "
                                        "hour from hourID − 1 to hourID o'clock of its day "
-                                       "(MODEL.md §8)")
+                                       "(docs/model.md §8)")
 
 TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
     "vehicles": _VEHICLE_KEYS + [

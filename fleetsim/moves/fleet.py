@@ -14,7 +14,7 @@ report's section VI does). A vehicle leaks with its key's leakFraction (a Bernou
 leaker loses the share k of its leak label of every warming hour's TVG straight to the air.
 
 Each vehicle draws its fuel type from sampleVehiclePopulation (stmyFraction of the source type
-and model year, summed by fuelTypeID; MODEL.md §8): gasoline and E85 flex-fuel vehicles burn
+and model year, summed by fuelTypeID; docs/model.md §8): gasoline and E85 flex-fuel vehicles burn
 the scenario's fuel; diesel and electric vehicles generate and vent no gasoline vapor (they
 stay in the fleet's per-vehicle means as vehicles with 0 g) and do not leak.
 """

@@ -63,7 +63,7 @@ def soak_persistence() -> np.ndarray:
 @dataclass(frozen=True)
 class SoakChain:
     """MOVES' soak shares of one day type as a daily Markov chain (shared/moves/README.md, "The
-    soak chain"; MODEL.md §8). States: drove today, or parked exactly 1, 2, 3, 4, 5+ days.
+    soak chain"; docs/model.md §8). States: drove today, or parked exactly 1, 2, 3, 4, 5+ days.
 
     ``G(k) = F1·…·Fk`` is the share parked at least k whole days ending today; ``E_k = G(k) −
     G(k+1)`` (k = 1…4) and ``E_5+ = G(5)`` are MOVES' shares parked exactly k days. The chain

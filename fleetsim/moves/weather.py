@@ -5,7 +5,7 @@ hourly temperatures of that state's zone (zoneID = FIPS × 10000) and month;
 ``moves_zone = { county = "17031", month = 8 }`` a county zone (zoneID = county FIPS × 10).
 ``ZoneWeather`` holds the values by hourID 1..24 (hourID h is the hour from h − 1 to h o'clock);
 the scenario lays them on the run's clock so that instant t is hourID ((t − 1) mod 24) + 1's
-(:func:`fleetsim.scenario.on_moves_clock`, MODEL.md §8). Relative humidity comes along as
+(:func:`fleetsim.scenario.on_moves_clock`, docs/model.md §8). Relative humidity comes along as
 information only.
 """
 

@@ -1,4 +1,4 @@
-"""Published rotated-hyperbola coefficient sets (MODEL.md §5), each named for its source."""
+"""Published rotated-hyperbola coefficient sets (docs/model.md §5), each named for its source."""
 
 from __future__ import annotations
 

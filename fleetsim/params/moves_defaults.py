@@ -1,4 +1,4 @@
-"""MOVES5 default light-duty evaporative inputs (MODEL.md §5, from MOVES' cumTVVCoeffs)."""
+"""MOVES5 default light-duty evaporative inputs (docs/model.md §5, from MOVES' cumTVVCoeffs)."""
 
 BACKPURGE_FRACTION = 0.238
 TANK_FILL_FRACTION = 0.4

@@ -1,8 +1,8 @@
 """Wade–Reddy tank vapor generation coefficients as MOVES uses them.
 
 Source: EPA MOVES5 default database table ``TankVaporGenCoeffs`` (grams per gallon of headspace),
-as quoted in fleetsim's MODEL.md §1; the equation is the DELTA report's Equation 1 (section III.a),
-after Reddy, SAE 892089.
+as quoted in fleetsim's docs/model.md §1; the equation is the DELTA report's Equation 1
+(section III.a), after Reddy, SAE 892089.
 """
 
 from __future__ import annotations

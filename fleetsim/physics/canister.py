@@ -84,7 +84,7 @@ def backpurge_factor(backpurge_fraction, drop_f, reference_drop_f):
     ``(1 − bp) ^ (drop / ΔT_ref)``. Under the ``nightly`` rule ΔT_ref is the day's own sum of
     drops D_d (:func:`daily_drop_sums`), so each day removes exactly ``bp`` of the load however its
     cooling is split, as MOVES' ``(1 − bp)·min(X, K)`` does once a night; under the ``drop`` rule
-    it is the scenario's fixed ``backpurge_reference_drop_f`` (MODEL.md §3).
+    it is the scenario's fixed ``backpurge_reference_drop_f`` (docs/model.md §3).
 
     Parameters
     ----------
@@ -109,7 +109,7 @@ def backpurge_factor(backpurge_fraction, drop_f, reference_drop_f):
 
 
 def daily_drop_sums(tank_f, steps_per_day: int = 24):
-    """D_d of MODEL.md §3's ``nightly`` rule: the sum of a profile's hourly drops per clock day.
+    """D_d of docs/model.md §3's ``nightly`` rule: a profile's hourly drops summed per clock day.
 
     Parameters
     ----------
@@ -124,7 +124,7 @@ def daily_drop_sums(tank_f, steps_per_day: int = 24):
 
     References
     ----------
-    .. [1] DELTA report, section III.c; fleetsim MODEL.md §3 (backpurge per diurnal).
+    .. [1] DELTA report, section III.c; fleetsim docs/model.md §3 (backpurge per diurnal).
     """
     t = np.asarray(tank_f, dtype=float)
     drops = np.maximum(0.0, t[:-1] - t[1:])
@@ -207,7 +207,7 @@ def hour_step(load_g, effective_capacity_g, tvg_g, t_prev_f, t_now_f, backpurge_
 
     References
     ----------
-    .. [1] DELTA report, sections III.b–III.d; fleetsim MODEL.md §3.
+    .. [1] DELTA report, sections III.b–III.d; fleetsim docs/model.md §3.
     """
     load = np.asarray(load_g, dtype=float)
     zeros = np.zeros_like(load)

@@ -198,7 +198,7 @@ def park_loads(load, headspace_gal, per_gal_by_step, fuel_index, capacity_g, lea
     in the same order (:func:`_warmed`, :func:`_drawn_off`), so the same loads bit for bit;
     nothing is summed or recorded.
 
-    For days no output reports (the spin-up, MODEL.md §8): the hour-by-hour kernels' sums
+    For days no output reports (the spin-up, docs/model.md §8): the hour-by-hour kernels' sums
     and records, and a call per hour, are most of their cost. ``retained_by_step[k]`` holds
     step k's retained share for each distinct backpurge fraction (``bp_index``),
     ``per_gal_by_step[k]`` its TVG per gallon for each distinct fuel (``fuel_index``).

@@ -1,4 +1,4 @@
-"""Tank temperature models (MODEL.md §2)."""
+"""Tank temperature models (docs/model.md §2)."""
 
 from __future__ import annotations
 

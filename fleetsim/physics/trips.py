@@ -4,7 +4,7 @@ A trip occupies clock hours [a, b), a = 24·(day − 1) + start_min/60, b = a + 
 A park step (t − 1, t] that lies wholly inside [a, b] is skipped: no TVG, no vent, no backpurge,
 the car is driving. After the step whose interval holds b (the step itself, or the skipped
 step), the load is multiplied by ``exp(−duration_min / τ)``; trips ending in the same step apply
-in their order. The other hours run as MODEL.md §3, with the backpurge retention of the day's
+in their order. The other hours run as docs/model.md §3, with the backpurge retention of the day's
 profile (not of the hours the car was parked). Hot soak and running loss are out of scope.
 
 :func:`trip_step` is the rule for one trip, compiled so that the activity layout
