@@ -51,7 +51,12 @@ from fleetsim.params.wade_reddy import (
     HIGH_ALTITUDE_PRESSURE_INHG,
     LOW_ALTITUDE_PRESSURE_INHG,
 )
-from fleetsim.physics.vapor import PRESSURE_RANGE_INHG, RVP_RANGE_PSI, TEMP_RANGE_F
+from fleetsim.physics.vapor import (
+    ETHANOL_WARN_PCT,
+    PRESSURE_RANGE_INHG,
+    RVP_RANGE_PSI,
+    TEMP_RANGE_F,
+)
 
 ENGINES = ("vectorized", "agents", "dask")
 TANK_TEMPERATURE_MODELS = ("ambient", "moves-cold-soak")
@@ -341,6 +346,8 @@ def _attribute(key: str, value, name: str) -> Attribute:
     if not isinstance(value, dict):
         number = check_number(key, value, **bounds)
         check_plausible(key, number, name)
+        if name == "ethanol_pct":
+            check_ethanol(key, number)
         return number
     t = _Table(value, key)
     t.expect(DISTRIBUTION_KEYS)
@@ -518,11 +525,20 @@ def read_toml(text: str, what: str) -> dict:
         raise FleetsimInputError(f"{what}: not valid TOML: {exc}") from None
 
 
+def check_ethanol(key: str, ethanol_pct: float) -> None:
+    """Warn, naming ``key``, of an ethanol share past E15: MOVES' Wade–Reddy coefficients stop
+    at E10, so the blend is computed as E10 (docs/model.md §1)."""
+    if ethanol_pct > ETHANOL_WARN_PCT:
+        warn(f"{key}: {ethanol_pct:g} % is above E{ETHANOL_WARN_PCT:g}; MOVES' Wade–Reddy "
+             "coefficients stop at E10, so the blend is treated as E10")
+
+
 def _fuel(f: _Table) -> Fuel:
     f.expect(("rvp_psi", "ethanol_pct"))
     fuel = Fuel(f.number("rvp_psi", required=True, low=RVP_RANGE_PSI[0], high=RVP_RANGE_PSI[1]),
                 f.number("ethanol_pct", 0.0, low=0.0, high=100.0))
     f.finish()
+    check_ethanol(f.key("ethanol_pct"), fuel.ethanol_pct)
     return fuel
 
 

@@ -110,3 +110,24 @@ def test_run_help_counts_the_hourly_columns_of_the_schema(capsys):
     columns = len(schema("vehicle_hourly", "").names)
     assert columns == 9  # vehicle_id, group, hour, day, hour_id, tvg_g, tvv_g, backpurge_g, load_g
     assert f"{columns} columns" in capsys.readouterr().out.replace("\n", " ").replace("  ", " ")
+
+
+def test_validate_and_run_print_the_same_keyed_warnings(tmp_path, capsys):
+    """docs/conventions.md's warning format, with its section: the same lines from both."""
+    import re
+
+    from .test_safety import small as small_scenario
+
+    path = small_scenario(tmp_path, extra="")
+    text = path.read_text().replace("rvp_psi = 10.0", "rvp_psi = 10.0\nethanol_pct = 20.0")
+    text = text.replace("[canister]\n", "[canister]\ninitial_load_g = 500.0\n")
+    path.write_text(text)
+    assert main(["validate", str(path)]) == 0
+    validated = capsys.readouterr().err.splitlines()
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-figures"]) == 0
+    ran = capsys.readouterr().err.splitlines()
+    assert sorted(validated) == sorted(ran) and len(ran) == 2, (validated, ran)
+    for line in ran:
+        assert re.match(r"fleetsim: warning: (fuel|canister)\.[a-z_]+: ", line), line
+    assert any(line.startswith("fleetsim: warning: fuel.ethanol_pct: 20 % is above E15")
+               for line in ran)

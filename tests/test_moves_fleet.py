@@ -200,3 +200,28 @@ def test_bad_moves_input_is_one_keyed_line(tmp_path, capsys, text, key):
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith(f"fleetsim: error: {key}"), err
+
+
+def test_the_calendar_years_scenarios_readme_lists_are_the_ones_that_run(tmp_path, capsys):
+    """scenarios/README.md says which calendar years a moves_fleet takes: its first runs, the
+    year before it is refused in one line naming the key, and so is 1990 (MOVES has it)."""
+    import re
+
+    from fleetsim.cli import main
+
+    from .conftest import ROOT
+
+    text = " ".join((ROOT / "scenarios" / "README.md").read_text(encoding="utf-8").split())
+    first, last = map(int, re.search(r"calendar years (\d{4})–(\d{4}):", text).groups())
+    for year, status in ((first, 0), (last, 0), (first - 1, 2), (1990, 2)):
+        for source_type in (21, 31, 32):
+            path = tmp_path / "y.toml"
+            path.write_text(f'[scenario]\nname = "y"\n[environment]\nmoves_zone = {{ state = '
+                            f'"AZ", month = 7 }}\n[fuel]\nrvp_psi = 9\nethanol_pct = 10\n'
+                            f'[[groups]]\nname = "c"\nmoves_fleet = {{ source_type = '
+                            f'{source_type}, year = {year} }}\nvehicles = 50\n')
+            assert main(["validate", str(path)]) == status, (year, source_type)
+            err = capsys.readouterr().err
+            if status:
+                assert err.startswith("fleetsim: error: groups[0].moves_fleet.year: ") and \
+                    err.count("\n") == 1, err

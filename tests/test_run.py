@@ -523,3 +523,14 @@ def test_every_readme_output_block_is_what_the_commands_print(bundled_runs, tmp_
             assert printed[m.group(1)] == block, m.group(1)
         else:
             assert any(block in text for text in printed.values()), block[:200]
+
+
+def test_the_readme_fuel_shares_of_the_az_run_are_the_runs(bundled_runs):
+    text = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    m = re.search(r"([\d.]+) % of the cars are diesel and ([\d.]+) % electric, which vent "
+                  r"nothing, and ([\d.]+) % E85", text)
+    assert m, "the README's fuel-type sentence moved"
+    vehicles = pd.read_parquet(bundled_runs["az-july-2020-cars"] / "vehicles.parquet")
+    share = vehicles.groupby("fuel_type")["weight"].sum() / vehicles["weight"].sum() * 100
+    assert [round(share[f], 2) for f in ("diesel", "electric", "e85")] == [
+        float(v) for v in m.groups()]

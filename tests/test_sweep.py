@@ -150,3 +150,26 @@ def test_the_rows_that_stand_for_the_whole_fleet():
     # No (all) rows and several MOVES fleets (a table without them): the fleets.
     assert fleet_row_names({"cars", "trucks"}, [("a", "cars"), ("b", "trucks")]) == ["cars",
                                                                                      "trucks"]
+
+
+def test_the_tau_numbers_docs_conventions_quotes_are_the_bundled_sweeps(tmp_path):
+    """docs/conventions.md quotes the purge-time-constant sweep: run it and read them back."""
+    import re
+
+    from .conftest import ROOT
+
+    text = " ".join((ROOT / "docs" / "conventions.md").read_text(encoding="utf-8").split())
+    m = re.search(r"the week's TVV per vehicle is ([\d., and]+) g for τ = ([\d, and]+) min, "
+                  r"while the aggregate \(MOVES' convention\) stays at ([\d.]+) g .*?the gap "
+                  r"between the methods, ([\d.]+) g at τ = 5 min, halves to ([\d.]+) g", text)
+    assert m, "the τ sentence of docs/conventions.md moved"
+    quoted = [float(v) for v in re.findall(r"\d+\.\d+", m.group(1))]
+    taus = [float(v) for v in re.findall(r"\d+", m.group(2))]
+    r = run_sweep_file(SCENARIOS / "sweeps" / "purge-time-constant.toml", out=tmp_path / "tau",
+                       figures=False)
+    rows = r.summary.sort_values("activity__purge_time_constant_min")
+    assert rows["activity__purge_time_constant_min"].tolist() == taus
+    assert [round(v, 2) for v in rows["tvv_g"]] == quoted
+    assert set(rows["aggregate_tvv_g"].round(2)) == {float(m.group(3))}
+    gap = (rows["aggregate_tvv_g"] - rows["tvv_g"]).round(2).tolist()
+    assert [gap[0], gap[-1]] == [float(m.group(4)), float(m.group(5))]

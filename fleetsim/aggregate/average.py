@@ -47,7 +47,7 @@ def aggregate_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_in
     """
     tvg = np.atleast_1d(tank_vapor_generated(
         vehicle.rvp_psi, timeline.t_prev_f, timeline.t_now_f, headspace_gal=vehicle.headspace_gal,
-        ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg))
+        ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg, warn_key=None))
     n = timeline.n_steps
     out = {k: np.zeros(n) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
     k_bar = vehicle.average_capacity_g
@@ -226,7 +226,7 @@ def aggregate_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: n
     steps: the same operations in the same order on each soak's X, so the same numbers."""
     tvg = np.atleast_1d(tank_vapor_generated(
         vehicle.rvp_psi, timeline.t_prev_f, timeline.t_now_f, headspace_gal=vehicle.headspace_gal,
-        ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg))
+        ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg, warn_key=None))
     starts = np.asarray(starts, dtype=np.int64)
     m, n = len(starts), timeline.n_steps
     out = {k: np.zeros((m, n)) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}

@@ -147,7 +147,7 @@ def day_windows(vehicle: AverageVehicle, profiles: np.ndarray, peaks: np.ndarray
     after = (hour[None, None, :] > peaks[:, None, None]) & (peaks[:, None, None] > start[None])
     cum = np.where(counted | after, np.asarray(tank_vapor_generated(
         vehicle.rvp_psi, t_from, t_to, headspace_gal=vehicle.headspace_gal,
-        ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg)), 0.0)
+        ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg, warn_key=None)), 0.0)
     return np.cumsum(np.maximum(0.0, np.diff(cum, axis=2, prepend=0.0)), axis=2)
 
 

@@ -54,7 +54,7 @@ def unit_tvg_by_fuel(chunk: FleetChunk, timeline: Timeline, pressure_inhg: float
     fuels, fuel_index = distinct_rows(chunk.rvp_psi, chunk.ethanol_pct)
     per_gal = np.atleast_2d(tank_vapor_generated(
         fuels[:, :1], timeline.t_prev_f[None, :], timeline.t_now_f[None, :],
-        ethanol_pct=fuels[:, 1:], pressure_inhg=pressure_inhg))
+        ethanol_pct=fuels[:, 1:], pressure_inhg=pressure_inhg, warn_key=None))
     fuel_index = fuel_index.ravel()
     vents = chunk.vents
     if not vents.all():
