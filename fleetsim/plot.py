@@ -64,7 +64,12 @@ def _drawn_note(groups: list) -> str:
     drawn = _spread(list(groups))
     if len(drawn) == len(groups):
         return ""
-    return f" ({len(drawn)} of {len(groups)} groups drawn, evenly spread; every group: the Parquet)"
+    # The whole fleet's row is not one of the scenario's groups: counted apart.
+    rest = [g for g in groups if g != WHOLE_FLEET]
+    fleet = ", and the whole fleet" if WHOLE_FLEET in groups else ""
+    shown = len([g for g in drawn if g != WHOLE_FLEET])
+    return (f" ({shown} of {len(rest)} groups drawn, evenly spread{fleet}; every group: the "
+            "Parquet)")
 
 
 def _panels(groups, height: float):

@@ -33,12 +33,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
-import pyarrow as pa
 import pyarrow.parquet as pq
 
 from fleetsim.errors import FleetsimInputError, input_file
 from fleetsim.interrupts import Committed, Interrupted
 from fleetsim.io.folders import note_left
+from fleetsim.io.schema import sweep_table
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.moves.fleet import is_model_year_group
 from fleetsim.scenario import NAME_PATTERN, _Table, read_toml, scenario_from_data
@@ -65,7 +65,8 @@ class SweepResult:
             table = fleet[lead + [c for c in fleet.columns if c not in lead]].to_string(**fmt)
             return (f"The fleet's TVV per vehicle over the run [g] (each model year: "
                     f"summary.parquet):\n{table}\n\nWrote {self.path}")
-        cols = [c for c in self.summary.columns if c not in ("aggregate_fit_tvv_g",)]
+        cols = [c for c in self.summary.dropna(axis=1, how="all").columns
+                if c not in ("aggregate_fit_tvv_g",)]
         return f"{self.summary[cols].to_string(**fmt)}\n\nWrote {self.path}"
 
 
@@ -263,12 +264,11 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
                              figures=figures, workers=None if engine == "dask" else workers,
                              scheduler=address if engine == "dask" else None)
                 values = {column_name(k): v for k, v in overrides.items()}
-                daily = result.comparison.assign(point=i, **values)
+                keys = {column_name(k): k for k in overrides}
                 folder = writer.tmp / "daily" / f"point={i:03d}"
                 folder.mkdir(parents=True)
-                pq.write_table(pa.Table.from_pandas(daily.drop(columns="point"),
-                                                    preserve_index=False),
-                               folder / "part-0.parquet")
+                pq.write_table(sweep_table(result.comparison.assign(**values), "sweep_daily",
+                                           keys, base="comparison"), folder / "part-0.parquet")
                 summary = result.summary.assign(point=i, **values)
                 rows.append(summary)
                 fleet_rows.append(fleet_totals(result.comparison, scenario.groups)
@@ -277,7 +277,7 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
         lead = ["point", *[c for c in rows[0].columns if c not in result.summary.columns
                            and c != "point"]]
         summary = summary[lead + [c for c in summary.columns if c not in lead]]
-        pq.write_table(pa.Table.from_pandas(summary, preserve_index=False),
+        pq.write_table(sweep_table(summary, "sweep_summary", keys),
                        writer.tmp / "summary.parquet")
         if figures:
             from fleetsim.plot import plot_sweep

@@ -173,3 +173,32 @@ def test_the_tau_numbers_docs_conventions_quotes_are_the_bundled_sweeps(tmp_path
     assert set(rows["aggregate_tvv_g"].round(2)) == {float(m.group(3))}
     gap = (rows["aggregate_tvv_g"] - rows["tvv_g"]).round(2).tolist()
     assert [gap[0], gap[-1]] == [float(m.group(4)), float(m.group(5))]
+
+
+def test_sweep_tables_carry_units_and_every_method(tmp_path):
+    """outputs.md's promise for the sweep folder: units and descriptions on every column, the
+    version and table name on every file, and every method in summary.parquet (MOVES' own,
+    aggregate-published, included), so the printed table can be rebuilt from it."""
+    import pyarrow.parquet as pq
+
+    r = run_sweep_file(small_sweep(tmp_path), out=tmp_path / "sw", figures=False)
+    files = [tmp_path / "sw" / "summary.parquet",
+             *sorted((tmp_path / "sw" / "daily").glob("point=*/part-0.parquet"))]
+    assert len(files) == 3
+    for path in files:
+        schema = pq.read_schema(path)
+        assert schema.metadata[b"fleetsim_version"] and schema.metadata[b"table"] in (
+            b"sweep_summary", b"sweep_daily")
+        for field in schema:
+            assert field.metadata[b"unit"] and field.metadata[b"description"], (path, field)
+    summary = pq.read_schema(files[0])
+    assert summary.field("fuel__rvp_psi").metadata[b"unit"] == b"psi"
+    for method in ("aggregate_tvv_g", "aggregate_fit_tvv_g", "aggregate_published_tvv_g"):
+        assert method in summary.names
+    printed = r.describe().splitlines()[0].split()
+    assert set(printed) <= set(summary.names)
+    stored = pd.read_parquet(files[0])
+    published = stored["aggregate_published_tvv_g"].to_numpy()
+    comparison = pd.read_parquet(tmp_path / "sw" / "runs" / "point-000" / "comparison.parquet")
+    own = comparison[comparison.group == stored.group[0]]["aggregate_published_tvv_g"].sum()
+    assert published[0] == pytest.approx(own, rel=1e-12)

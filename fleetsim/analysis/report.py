@@ -724,7 +724,8 @@ def _report(scenario: Scenario, totals, parts: list, groups: GroupTables) -> Rep
                                                                     combined[WHOLE_FLEET])],
                                  ignore_index=True)
     summary = pd.DataFrame([p.summary for p in parts])
-    sums = ["aggregate_tvv_g", "aggregate_fit_tvv_g", "aggregate_fleetsim_tvv_g"]
+    sums = [f"aggregate{m}{c}_tvv_g" for c in ("", "_fleetsim")
+            for m in ("", "_fit", "_published")]
     totals_by_group = comparison.groupby("group", sort=False)[sums].sum(min_count=1)
     return Report(
         **{f.name: getattr(groups, f.name) for f in dataclasses.fields(GroupTables)},

@@ -226,6 +226,26 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
           for stem in ("per_vehicle", "aggregate", "aggregate_fit", "aggregate_published")
           for q in ("p05", "p95")],
     ],
+    # The sweep folder's tables: each point's override values come first, as columns named for
+    # their key paths (:func:`sweep_table`), then these.
+    "sweep_summary": [
+        ("point", I64, "-", "the sweep point, from 0 (runs/point-NNN)"),
+        ("group", STR, "-", "fleet group name"),
+        ("vehicles", I64, "vehicles", "vehicles simulated in the group"),
+        ("tvg_g", F64, "g", "weighted mean TVG per vehicle over the run, every vehicle simulated"),
+        ("tvv_g", F64, "g", "weighted mean TVV per vehicle over the run, every vehicle simulated"),
+        ("vented_share", F64, "-", "tvv_g / tvg_g"),
+        *[(f"{stem}_tvv_g", F64, "g", f"{what}, summed over the run's days")
+          for stem, what in (
+              ("aggregate", "aggregate method on the group's weighted curve"),
+              ("aggregate_fit", "aggregate method on the group's fitted hyperbola"),
+              ("aggregate_published", "aggregate method on the published curve (under "
+                                      "convention 'moves': MOVES' own method; NaN if none)"),
+              ("aggregate_fleetsim", "convention 'moves' only: the aggregate under fleetsim's "
+                                     "own convention (NaN otherwise)"),
+              ("aggregate_fit_fleetsim", "likewise for aggregate-fit"),
+              ("aggregate_published_fleetsim", "likewise for aggregate-published"))],
+    ],
 }
 
 
@@ -276,6 +296,46 @@ def to_arrow(table: str, data, scenario_sha256: str = "") -> pa.Table:
     return pa.Table.from_arrays(arrays, schema=sch)
 
 
+#: The unit a key path's last part names (``fuel.rvp_psi`` -> psi): fleetsim's names carry it.
+_KEY_UNITS = {"_psi": "psi", "_f": "°F", "_min": "min", "_g": "g", "_gal": "gal", "_pct": "%",
+              "_inhg": "inHg", "_fraction": "-", "_share": "-"}
+
+
+def key_unit(key: str) -> str:
+    """The unit of a scenario key path, from the suffix its name carries ('-' if none)."""
+    last = key.rsplit(".", 1)[-1]
+    return next((u for suffix, u in _KEY_UNITS.items() if last.endswith(suffix)), "-")
+
+
+def sweep_table(frame, table: str, overrides: dict[str, str], *, base: str | None = None):
+    """A sweep folder's table as Arrow, with units and descriptions like every other table:
+    ``overrides`` maps each override column to the key path it holds (first, in that order);
+    the rest are the columns of ``table`` (or, with ``base``, of that run table, such as the
+    daily parts' ``comparison``) that ``frame`` has, in their order."""
+    cols = {c[0]: c for c in TABLES[base or table]}
+    if base is None:
+        cols.pop("point", None)
+    fields = [pa.field(name, pa.float64() if frame[name].dtype.kind == "f" else
+                       pa.from_numpy_dtype(frame[name].dtype) if frame[name].dtype.kind in "iub"
+                       else STR, metadata={"unit": key_unit(key),
+                                           "description": f"the point's value of {key}"})
+              for name, key in overrides.items()]
+    if base is None:
+        fields.insert(0, pa.field("point", I64, metadata={"unit": "-", "description": TABLES[
+            table][0][3]}))
+    fields += [pa.field(n, t, metadata={"unit": u, "description": d})
+               for n, t, u, d in cols.values() if n in frame.columns]
+    sch = pa.schema(fields, metadata={"fleetsim_version": __version__, "scenario_sha256": "",
+                                      "table": table})
+    unknown = set(frame.columns) - set(sch.names)
+    if unknown:  # a column the schema does not describe: the schema is the one place for it
+        raise ValueError(f"{table}: columns without a schema entry: {sorted(unknown)}")
+    return pa.Table.from_arrays([pa.array(frame[f.name].to_numpy(), type=f.type)
+                                 if frame[f.name].dtype != object else
+                                 pa.array(frame[f.name].tolist(), type=f.type) for f in sch],
+                                schema=sch)
+
+
 def _is_text(values) -> bool:
     """Text vehicle ids (a table's own, like ``E77-7558``) are written as a string column."""
     dtype = getattr(values, "dtype", None)
@@ -307,17 +367,19 @@ else is the same. Rows per vehicle are in vehicle order; row groups hold 2^20 ro
 chunk size. `fleetsim reconstruct` writes `shed_points.parquet` and a manifest. Runs with MOVES
 fleets also write `cumtvvcoeffs_moves.csv` (MOVES' own cumTVVCoeffs schema; `docs/conventions.md`)
 and `figures/model_years.png`. A figure of groups draws at most 9 panels, each titled with its
-group: the whole fleet's `(all)` first, then an even spread of the rest (the daily figure's title
-says how many of how many); every group is in the tables.
+group, an even spread of the groups; the daily figure puts the whole fleet's `(all)` first, and
+its title says how many of the scenario's groups it draws; every group is in the tables.
 
 A sweep folder (`fleetsim sweep`, `outputs/<sweep name>/` or `--out`) holds `manifest.json`,
-`summary.parquet` (one row per point and group: `point`, the override values as columns named
-for their key paths with `.`/`[`/`]` as `__`, e.g. `fuel__rvp_psi`, then the run summary's
-`group`, `vehicles`, `tvg_g`, `tvv_g`, `vented_share`, `aggregate_tvv_g`, `aggregate_fit_tvv_g`
-and `aggregate_fleetsim_tvv_g`), `daily/point=NNN/part-0.parquet` (one Parquet dataset,
-partitioned by point, of each point's `comparison` rows with the override columns; read it
-whole with `pandas.read_parquet("daily")`), and `runs/point-NNN/`, each point's complete run
-folder as below.
+`summary.parquet` (table `sweep_summary` below: one row per point and group, `point`, then the
+override values as columns named for their key paths with `.`/`[`/`]` as `__`, e.g.
+`fuel__rvp_psi`, each with the unit its key names, then the run summary's columns: every method,
+MOVES' own `aggregate_published` included), `daily/point=NNN/part-0.parquet` (table
+`sweep_daily`: one Parquet dataset, partitioned by point, of each point's `comparison` rows, the
+override columns first; read it whole with `pandas.read_parquet("daily")`), `figures/sweep.png`
+(unless `--no-figures`), and `runs/point-NNN/`, each point's complete run folder as above. Their
+columns carry units and descriptions, and their files `fleetsim_version` and `table`, like every
+other table.
 
 """
 
