@@ -111,7 +111,8 @@ def cmd_run(args) -> int:
         result = run(scenario, out, force=args.force, engine=args.engine,
                      hourly_vehicles=True if args.hourly_vehicles else None,
                      chunk_size=args.chunk_size, figures=not args.no_figures,
-                     workers=args.workers, scheduler=args.scheduler, plotter=plotter)
+                     workers=args.workers, scheduler=args.scheduler, plotter=plotter,
+                     figure_formats=args.figure_format, dpi=args.dpi)
     except BaseException:
         if plotter is not None:
             plotter.kill()
@@ -168,9 +169,10 @@ def _is_sweep_file(path) -> bool:
 
 
 def cmd_plot(args) -> int:
+    from fleetsim.figures import check_figure_output
     from fleetsim.plot import replot
 
-    for path in replot(args.run_dir):
+    for path in replot(args.run_dir, check_figure_output(args.figure_format, args.dpi)):
         print(path)
     return 0
 
@@ -208,7 +210,8 @@ def cmd_sweep(args) -> int:
 
     result = run_sweep_file(args.sweep, out=args.out, force=args.force, engine=args.engine,
                             workers=args.workers, scheduler=args.scheduler,
-                            figures=not args.no_figures)
+                            figures=not args.no_figures, figure_formats=args.figure_format,
+                            dpi=args.dpi)
     print(result.describe())
     return 0
 
@@ -231,6 +234,14 @@ def build_parser() -> argparse.ArgumentParser:
                         help="with --engine dask: address of an existing scheduler, e.g. "
                              "tcp://host:8786")
 
+    def figure_options(sp):
+        sp.add_argument("--figure-format", metavar="FORMATS",
+                        help="the figures' formats, a comma list of png, pdf, svg (default png; "
+                             "pdf and svg are vector, for papers)")
+        sp.add_argument("--dpi", type=int, metavar="N",
+                        help="the PNGs' resolution in dots per inch (default 110; 300 for "
+                             "print)")
+
     def out_options(sp, default: str):
         sp.add_argument("--out", metavar="DIR", help=f"output folder (default {default}); "
                         "it must not exist, unless --force")
@@ -250,7 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--chunk-size", type=int, metavar="N",
                    help="vehicles simulated at a time (memory; results do not depend on it; "
                         "default 250,000)")
-    r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--no-figures", action="store_true", help="skip the figures")
+    figure_options(r)
     r.set_defaults(func=cmd_run)
 
     v = sub.add_parser("validate", help="check a scenario (or sweep) file without running it")
@@ -259,6 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser("plot", help="(re)draw the figures of a run folder")
     pl.add_argument("run_dir", help="a run folder written by fleetsim run")
+    figure_options(pl)
     pl.set_defaults(func=cmd_plot)
 
     sh = sub.add_parser("show", help="print a run folder's summary, or its tables",
@@ -297,7 +310,8 @@ def build_parser() -> argparse.ArgumentParser:
     out_options(sw, "outputs/<sweep name>")
     engine_options(sw)
     sw.add_argument("--no-figures", action="store_true",
-                    help="skip the PNG figures (each point's and the sweep's own)")
+                    help="skip the figures (each point's and the sweep's own)")
+    figure_options(sw)
     sw.set_defaults(func=cmd_sweep)
     return p
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import io
 import os
 import textwrap
@@ -20,7 +22,7 @@ from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
 from fleetsim.config import WHOLE_FLEET  # noqa: E402
 from fleetsim.errors import FleetsimInputError  # noqa: E402
-from fleetsim.figures import FIGURE_TABLES  # noqa: E402
+from fleetsim.figures import DEFAULT_DPI, FIGURE_TABLES, FigureOutput  # noqa: E402
 from fleetsim.io.folders import note_left  # noqa: E402
 from fleetsim.io.writer import rewrite  # noqa: E402
 from fleetsim.moves.fleet import is_model_year_group, split_model_year_group  # noqa: E402
@@ -189,19 +191,45 @@ def _save(fig, path: Path, title: str | None = None, legend_rows: int = 0) -> No
     _write(fig, path)
 
 
-def _write(fig, path: Path) -> None:
-    """The figure as a PNG at the figures' resolution (:data:`PNG_OPTIONS`), then closed.
+#: The output of the figures being drawn (:func:`figure_output`).
+_OUTPUT: contextvars.ContextVar[FigureOutput] = contextvars.ContextVar(
+    "fleetsim_figure_output", default=FigureOutput())  # noqa: B039 - frozen, never mutated
 
-    Written beside its name and renamed in: a figure is whole or absent, and a link at its
-    name is replaced, never written through."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}")
+
+@contextlib.contextmanager
+def figure_output(output: FigureOutput | None):
+    """Draw the figures of the block in ``output``'s formats and resolution."""
+    token = _OUTPUT.set(output or FigureOutput())
     try:
-        fig.savefig(tmp, format="png", dpi=110, pil_kwargs=dict(PNG_OPTIONS))
-        os.replace(tmp, path)
+        yield
+    finally:
+        _OUTPUT.reset(token)
+
+
+def _write(fig, path: Path) -> None:
+    """The figure in each format of the drawing's :class:`FigureOutput` (a PNG at its
+    resolution, :data:`PNG_OPTIONS`), then closed.
+
+    Each file is written beside its name and renamed in: a figure is whole or absent, and a
+    link at its name is replaced, never written through."""
+    output = _OUTPUT.get()
+    try:
+        for target in output.files(path):
+            tmp = target.with_name(f".{target.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}")
+            try:
+                fmt = target.suffix[1:]
+                options = dict(dpi=output.dpi or DEFAULT_DPI, pil_kwargs=dict(PNG_OPTIONS)) \
+                    if fmt == "png" else {}
+                if fmt == "svg":
+                    options["metadata"] = {"Date": None}  # the same figure, the same bytes
+                if fmt == "pdf":
+                    options["metadata"] = {"CreationDate": None}
+                fig.savefig(tmp, format=fmt, **options)
+                os.replace(tmp, target)
+            finally:
+                tmp.unlink(missing_ok=True)
     finally:
         plt.close(fig)
-        tmp.unlink(missing_ok=True)
 
 
 #: Drawing order: the curves the figure is about last, on top.
@@ -537,11 +565,11 @@ def plot_run(run_dir, names=None) -> list[Path]:
         raise FleetsimInputError(f"RUN_DIR: {out} is a link; fleetsim writes only into folders "
                                  "it made")
     out.mkdir(exist_ok=True)
-    return [out / f"{name}.png" for name in names
-            if FIGURES[name][1](tables, out / f"{name}.png")]
+    return [file for name in names if FIGURES[name][1](tables, out / f"{name}.png")
+            for file in _OUTPUT.get().files(out / f"{name}.png")]
 
 
-def replot(run_dir) -> list[Path]:
+def replot(run_dir, output: FigureOutput | None = None) -> list[Path]:
     """``fleetsim plot``: redraw every figure of a finished run folder; return the files.
 
     The folder is replaced as a run's ``--force`` replaces it (:func:`fleetsim.io.writer.rewrite`):
@@ -551,7 +579,8 @@ def replot(run_dir) -> list[Path]:
     """
     writer, manifest = rewrite(run_dir)
     try:
-        drawn = plot_run(writer.tmp, None)
+        with figure_output(output):
+            drawn = plot_run(writer.tmp, None)
         writer.commit(manifest)
     except BaseException as exc:
         note_left(exc, writer.abort())

@@ -31,7 +31,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from fleetsim.figures import FIGURE_NAMES, SPLIT
+from fleetsim.figures import FIGURE_NAMES, SPLIT, FigureOutput
 from fleetsim.process import child_environment as process_environment
 
 
@@ -57,10 +57,12 @@ class PlotProcess:
                                      text=True, **group)
         self.asked = 0
 
-    def draw(self, run_dir: Path, names=None) -> None:
+    def draw(self, run_dir: Path, names=None, output: FigureOutput | None = None) -> None:
         """Ask the child to draw ``names`` (default: every figure) of ``run_dir``, whose tables
-        must be written; returns at once."""
-        request = {"run_dir": str(run_dir), "names": None if names is None else list(names)}
+        must be written, in ``output``'s formats and resolution; returns at once."""
+        output = output or FigureOutput()
+        request = {"run_dir": str(run_dir), "names": None if names is None else list(names),
+                   "formats": list(output.formats), "dpi": output.dpi}
         self.asked += 1
         try:
             self.proc.stdin.write(json.dumps(request) + "\n")
@@ -108,16 +110,17 @@ class PlotProcess:
                 pass
 
 
-def _draw(run_dir: str, names) -> dict:
+def _draw(run_dir: str, names, output: FigureOutput) -> dict:
     """Draw ``names``; the answer for the parent: files, error, warnings."""
     import traceback
 
-    from fleetsim.plot import plot_run
+    from fleetsim.plot import figure_output, plot_run
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            files, error = [str(p) for p in plot_run(run_dir, names)], None
+            with figure_output(output):
+                files, error = [str(p) for p in plot_run(run_dir, names)], None
         except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
             files = []
             error = (traceback.format_exc() if os.environ.get("FLEETSIM_DEBUG")
@@ -146,16 +149,17 @@ class _Drawing:
     process where forking is safe (:func:`_can_fork`), so that this process is free to take the
     next request at once; else all of them here, before it returns."""
 
-    def __init__(self, run_dir: str, names=None):
+    def __init__(self, run_dir: str, names=None, output: FigureOutput | None = None):
         names = list(FIGURE_NAMES if names is None else names)
+        output = output or FigureOutput()
         self.answers: list = []  # an answer, or the (pid, fd) of the copy drawing it
         if not _can_fork():
-            self.answers = [_draw(run_dir, names)]
+            self.answers = [_draw(run_dir, names, output)]
             return
         parts = [[n for n in names if n in names_set] for names_set in SPLIT]
         # A name in no set is drawn (and refused) with the first.
         parts[0] += [n for n in names if not any(n in names_set for names_set in SPLIT)]
-        self.answers = [_fork_draw(run_dir, part) for part in parts if part]
+        self.answers = [_fork_draw(run_dir, part, output) for part in parts if part]
 
     def fds(self) -> list[int]:
         return [a[1] for a in self.answers if isinstance(a, tuple)]
@@ -188,7 +192,7 @@ class _Drawing:
                 os.close(a[1])
 
 
-def _fork_draw(run_dir: str, names: list) -> tuple[int, int]:
+def _fork_draw(run_dir: str, names: list, output: FigureOutput) -> tuple[int, int]:
     """A forked copy of this process draws ``names`` and writes its answer to a pipe; returns
     the copy's pid and the pipe's reading end."""
     read_end, write_end = os.pipe()
@@ -197,7 +201,7 @@ def _fork_draw(run_dir: str, names: list) -> tuple[int, int]:
         try:
             os.close(read_end)
             with os.fdopen(write_end, "w") as out:
-                out.write(json.dumps(_draw(run_dir, names)))
+                out.write(json.dumps(_draw(run_dir, names, output)))
         finally:
             os._exit(0)
     os.close(write_end)
@@ -243,7 +247,8 @@ def serve() -> int:
             while b"\n" in buffered:
                 line, buffered = buffered.split(b"\n", 1)
                 request = json.loads(line)
-                pending.append(_Drawing(request["run_dir"], request["names"]))
+                pending.append(_Drawing(request["run_dir"], request["names"], FigureOutput(
+                    tuple(request.get("formats") or ("png",)), int(request.get("dpi") or 0))))
     return 0
 
 

@@ -34,7 +34,7 @@ from fleetsim.engine.results import snap_chunk_size
 from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
 from fleetsim.errors import FleetsimInputError, FleetsimTypeError, check_type, warn
-from fleetsim.figures import figures_of
+from fleetsim.figures import FigureOutput, check_figure_output, figures_of
 from fleetsim.fleet import FleetPlan, plan_fleet
 from fleetsim.io.folders import hold_signals, note_left
 from fleetsim.io.report import write_fleet_tables, write_group_tables, write_traces
@@ -159,7 +159,8 @@ def check_initial_load(scenario: Scenario, largest_capacity_g: float) -> None:
 def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | None = None,
         hourly_vehicles: bool | None = None, chunk_size: int | None = None,
         figures: bool = True, progress: bool | None = None, workers: int | None = None,
-        scheduler: str | None = None, plotter: PlotProcess | None = None) -> RunResult:
+        scheduler: str | None = None, plotter: PlotProcess | None = None,
+        figure_formats=None, dpi: int | None = None) -> RunResult:
     """Run a scenario and write its folder.
 
     Parameters
@@ -185,6 +186,11 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
     plotter : PlotProcess, optional
         A figure process already started (the ``fleetsim run`` command starts one before its
         own imports); the run takes it over. Default: one is started here when ``figures``.
+    figure_formats : str or sequence of str, optional
+        The figures' formats: ``"png"`` (default), ``"pdf"``, ``"svg"``, or several
+        (``"png,pdf"``); PDF and SVG are vector, for papers.
+    dpi : int, optional
+        The PNGs' resolution [dots per inch], 50–1200 (default 110; 300 for print).
 
     Returns
     -------
@@ -200,6 +206,8 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
                 out_dir = Path(tmp.name) / scenario.name
             opts = _options(scenario, Path(out_dir), force, engine, hourly_vehicles, chunk_size,
                             figures, progress, workers, scheduler)
+            opts = dataclasses.replace(opts, figure_output=check_figure_output(
+                figure_formats, dpi))
             return _run(scenario, opts, plotter, tmp)
     except BaseException:
         if plotter is not None:  # taken over: a run that fails, even before it starts, stops it
@@ -278,6 +286,7 @@ class RunOptions:
     progress: bool | None
     workers: int | None
     scheduler: str | None
+    figure_output: FigureOutput = FigureOutput()
 
 
 def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp) -> RunResult:
@@ -316,7 +325,7 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
         def draw_ready(tables: list[str]) -> None:
             written.extend(tables)
             if plotter is not None and (ready := figures_of(written, asked)):
-                plotter.draw(writer.tmp, ready)
+                plotter.draw(writer.tmp, ready, opts.figure_output)
                 asked.extend(ready)
 
         write_traces(writer, traces_table(scenario, timeline, totals))
@@ -387,7 +396,13 @@ def _simulate(scenario, plan, timeline, writer, opts: RunOptions, on_group=None)
             on_group(previous, totals[previous], kept)
         previous = gi
         sink = HourlyVehicleSink(writer, chunk, timeline) if opts.hourly_vehicles else None
-        res = step_chunk(scenario, chunk, timeline, opts.engine, sink, events)
+        ticked = [0]  # vehicle-steps the stepper reported as it went (the agents do)
+
+        def tick(n, ticked=ticked):
+            bar.advance(n)
+            ticked[0] += n
+
+        res = step_chunk(scenario, chunk, timeline, opts.engine, sink, events, on_step=tick)
         if sink is not None:
             sink.flush()
         # Laid out on the I/O thread; nothing here changes the chunk or its results afterwards.
@@ -396,7 +411,7 @@ def _simulate(scenario, plan, timeline, writer, opts: RunOptions, on_group=None)
         writer.append("vehicle_daily", partial(daily_rows, chunk, res, timeline.n_days, events))
         totals[gi].add(summarize(chunk, res, events))
         kept.keep(chunk)
-        bar.advance(len(chunk) * timeline.n_steps)
+        bar.advance(len(chunk) * timeline.n_steps - ticked[0])
         del chunk, res, events
     bar.close()
     return totals, kept

@@ -41,6 +41,7 @@ from fleetsim.io.folders import note_left
 from fleetsim.io.schema import sweep_table
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.moves.fleet import is_model_year_group
+from fleetsim.progress import Progress
 from fleetsim.scenario import NAME_PATTERN, _Table, read_toml, scenario_from_data
 from fleetsim.summary_text import METHODS, fleet_row_names
 
@@ -243,8 +244,14 @@ def _shared_cluster(engine, workers, scheduler):
 
 def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | None = None,
                    workers: int | None = None, scheduler: str | None = None,
-                   figures: bool = True) -> SweepResult:
-    """Run every point of a sweep and collect the results (see the module docstring)."""
+                   figures: bool = True, figure_formats=None, dpi: int | None = None
+                   ) -> SweepResult:
+    """Run every point of a sweep and collect the results (see the module docstring);
+    ``figure_formats`` and ``dpi`` as :func:`fleetsim.runner.run` takes them, for each point's
+    figures and the sweep's own."""
+    from fleetsim.figures import check_figure_output
+
+    output = check_figure_output(figure_formats, dpi)
     from fleetsim.runner import check_run_options, protected_paths, run
 
     name, points = point_scenarios(sweep_path)
@@ -254,14 +261,20 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
     protect = [Path(sweep_path), *protected_paths(points[0][0])]
     check_target(out, force, protect)
     writer = RunWriter(out, force=force, scenario_sha256="", protect=protect)
-    rows, fleet_rows = [], []
+    rows, fleet_rows, bar = [], [], None
     try:
         context = _shared_cluster(engine, workers, scheduler) if engine == "dask" else nullcontext()
+        # One bar for the sweep: points done, the current one, the time left (each point's
+        # own bar would only flash by).
+        bar = Progress(len(points), f"{name}", delay_s=0.0, unit="point")
         with context as address:
             for i, (scenario, overrides) in enumerate(points):
+                bar.label(f"{name}: point {i + 1}/{len(points)} {json.dumps(overrides)}")
                 # On Dask every point uses the sweep's one cluster: its address, no workers.
                 result = run(scenario, writer.tmp / "runs" / f"point-{i:03d}", engine=engine,
+                             progress=False,
                              figures=figures, workers=None if engine == "dask" else workers,
+                             figure_formats=output.formats, dpi=output.dpi or None,
                              scheduler=address if engine == "dask" else None)
                 values = {column_name(k): v for k, v in overrides.items()}
                 keys = {column_name(k): k for k in overrides}
@@ -273,6 +286,8 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
                 rows.append(summary)
                 fleet_rows.append(fleet_totals(result.comparison, scenario.groups)
                                   .assign(point=i, **values))
+                bar.advance(1)
+        bar.close()
         summary = pd.concat(rows, ignore_index=True)
         lead = ["point", *[c for c in rows[0].columns if c not in result.summary.columns
                            and c != "point"]]
@@ -280,15 +295,18 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
         pq.write_table(sweep_table(summary, "sweep_summary", keys),
                        writer.tmp / "summary.parquet")
         if figures:
-            from fleetsim.plot import plot_sweep
+            from fleetsim.plot import figure_output, plot_sweep
 
             (writer.tmp / "figures").mkdir()
-            plot_sweep(pd.concat(fleet_rows, ignore_index=True),
-                       [column_name(k) for k in points[0][1]],
-                       writer.tmp / "figures" / "sweep.png")
+            with figure_output(output):
+                plot_sweep(pd.concat(fleet_rows, ignore_index=True),
+                           [column_name(k) for k in points[0][1]],
+                           writer.tmp / "figures" / "sweep.png")
         path = writer.commit({"sweep": str(sweep_path), "points": len(points),
                               "engine": engine or "scenario's"})
     except BaseException as exc:
+        if bar is not None:
+            bar.close()
         left = writer.abort()
         if isinstance(exc, Committed) and exc.path != out:
             # A point's folder was complete when the signal came; the sweep's is not.

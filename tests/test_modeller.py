@@ -142,3 +142,98 @@ def test_a_figure_title_counts_the_scenarios_groups_not_the_fleet_row():
     assert f"{MAX_PANELS - 1} of 41 groups drawn" in note and "whole fleet" in note
     assert _drawn_note([f"g{i}" for i in range(12)]).startswith(f" ({MAX_PANELS} of 12 groups")
     assert _drawn_note(["a", "b"]) == ""
+
+
+def test_figures_in_pdf_and_svg_open_and_the_manifest_lists_them(tmp_path, capsys):
+    import xml.etree.ElementTree as ET
+
+    from PIL import Image
+    from pypdf import PdfReader
+
+    from fleetsim.io.folders import not_a_run_folder
+
+    out = tmp_path / "run"
+    assert main(["run", str(small(tmp_path)), "--out", str(out), "--figure-format",
+                 "png,pdf,svg", "--dpi", "300"]) == 0
+    names = ("tvg_tvv_curves", "normalized_curves", "daily_tvv_by_method", "load_traces")
+    manifest = __import__("json").loads((out / "manifest.json").read_text())
+    for name in names:
+        pdf = PdfReader(out / "figures" / f"{name}.pdf")
+        assert len(pdf.pages) == 1 and pdf.pages[0].mediabox.width > 100
+        assert ET.parse(out / "figures" / f"{name}.svg").getroot().tag.endswith("svg")
+        with Image.open(out / "figures" / f"{name}.png") as png:
+            # 300 dots per inch of a figure whose size is in inches: the width a multiple of
+            # 300 within a pixel (a 5.2-inch panel, three to a row at most)
+            assert png.size[0] >= 5.2 * 300 - 1
+        for fmt in ("png", "pdf", "svg"):
+            assert f"figures/{name}.{fmt}" in manifest["files_sha256"]
+    capsys.readouterr()
+    assert main(["plot", str(out), "--figure-format", "svg"]) == 0
+    assert sorted(p.suffix for p in (out / "figures").iterdir()) == [".svg"] * 4
+    assert not_a_run_folder(out) is None
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--figure-format", "gif"], "--figure-format"),
+    (["--figure-format", "png,"], "--figure-format"),
+    (["--dpi", "10"], "--dpi"),
+])
+def test_bad_figure_options_are_one_keyed_line(tmp_path, capsys, args, key):
+    assert main(["run", str(small(tmp_path)), "--out", str(tmp_path / "o"), *args]) == 2
+    one_error_line(capsys.readouterr().err, key)
+    assert not (tmp_path / "o").exists()
+
+
+def _under_a_terminal(args, cwd) -> str:
+    """What a command writes to its terminal's stderr (a pseudo-terminal), and its status."""
+    import os
+    import pty
+    import select
+
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "fleetsim.cli", *map(str, args)], cwd=cwd,
+                            env=ENV, stdout=subprocess.DEVNULL, stderr=slave)
+    os.close(slave)
+    chunks = []
+    while True:
+        ready, _, _ = select.select([master], [], [], 1.0)
+        if ready:
+            try:
+                data = os.read(master, 1 << 16)
+            except OSError:  # the child closed its end
+                break
+            if not data:
+                break
+            chunks.append(data)
+        elif proc.poll() is not None:
+            break
+    proc.wait(timeout=300)
+    os.close(master)
+    assert proc.returncode == 0
+    return b"".join(chunks).decode(errors="replace")
+
+
+def test_an_agents_run_shows_its_progress_within_the_chunk(tmp_path):
+    """20,000 SimPy agents in one chunk: the bar moves as the hours are struck, not only once
+    the chunk is done (at least five distinct values before the end)."""
+    import re
+
+    path = tmp_path / "ag.toml"
+    path.write_text('[scenario]\nname = "ag"\nengine = "agents"\ndays = 3\n[environment]\n'
+                    'diurnal = { min_f = 65.0, max_f = 105.0 }\n[fuel]\nrvp_psi = 9.0\n'
+                    '[[groups]]\nname = "g"\nvehicles = 20000\nheadspace_gal = 10.5\n'
+                    'canister_g = { dist = "uniform", low = 40.0, high = 90.0 }\n')
+    err = _under_a_terminal(["run", path, "--out", tmp_path / "o", "--no-figures"], tmp_path)
+    shown = [float(v) for v in re.findall(r"(\d+\.\d)%", err)]
+    before_end = {v for v in shown if v < 100.0}
+    assert len(before_end) >= 5, err[-2000:]
+
+
+def test_a_sweep_shows_each_point_under_a_terminal(tmp_path):
+    import re
+
+    sweep = _sweep(tmp_path, small(tmp_path))
+    err = _under_a_terminal(["sweep", sweep, "--out", tmp_path / "sw", "--no-figures"], tmp_path)
+    assert re.search(r"point 1/2 \{\"fuel.rvp_psi\": 7.0\}", err), err[-1000:]
+    assert re.search(r"point 2/2 \{\"fuel.rvp_psi\": 11.5\}", err), err[-1000:]
+    assert "left" in err  # the estimate of the time left

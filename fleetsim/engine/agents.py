@@ -196,14 +196,15 @@ class VehicleAgent:
             k = stop
 
 
-def hour_clock(env: simpy.Environment, timeline: Timeline) -> list[simpy.Event]:
+def hour_clock(env: simpy.Environment, timeline: Timeline, on_step=None) -> list[simpy.Event]:
     """One event per park step, each triggered by a clock process at the step's end (a fleet
     drive's hours pass between two steps), for every agent to wait on.
 
     The agents share the hour as they share its temperatures: one event per hour for the
     fleet, where one timeout per agent per hour would make SimPy schedule, order and pop an
     event per agent per hour, costing more than the agents' own work. Each agent still computes
-    its own hour, in the same order, so the numbers are the same.
+    its own hour, in the same order, so the numbers are the same. ``on_step()``, if given, is
+    called as each step is struck (a progress bar).
     """
     strikes = [env.event() for _ in range(timeline.n_steps)]
 
@@ -216,6 +217,8 @@ def hour_clock(env: simpy.Environment, timeline: Timeline) -> list[simpy.Event]:
                 for k in range(segment[1], segment[2]):
                     yield env.timeout(1)
                     strikes[k].succeed(k)
+                    if on_step is not None:
+                        on_step()
 
     env.process(clock())
     return strikes
@@ -224,8 +227,9 @@ def hour_clock(env: simpy.Environment, timeline: Timeline) -> list[simpy.Event]:
 def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
               initial_load_g: float | np.ndarray, trace_vehicles: int = 0,
               on_hour: HourCallback | None = None,
-              events: StepEvents | None = None) -> ChunkResult:
-    """Simulate one chunk with one SimPy process per vehicle; same contract as vectorized."""
+              events: StepEvents | None = None, on_step=None) -> ChunkResult:
+    """Simulate one chunk with one SimPy process per vehicle; same contract as vectorized,
+    and ``on_step(n)`` called with the chunk's n vehicles as each park step is struck."""
     n, n_steps = len(chunk), timeline.n_steps
     res = ChunkResult.empty(timeline.n_days, n, n_steps,
                             trace_count(chunk.start, n, trace_vehicles), chunk.weight)
@@ -235,7 +239,7 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     initial = np.broadcast_to(np.asarray(initial_load_g, dtype=float), (n,))
     agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, float(initial[i]),
                            events, purges[i], hours) for i in range(n)]
-    strikes = hour_clock(env, timeline)
+    strikes = hour_clock(env, timeline, None if on_step is None else lambda: on_step(n))
     for agent in agents:
         env.process(agent.run(env, strikes))
     with process.fewer_young_collections():  # speed only: see fleetsim.process

@@ -54,15 +54,17 @@ def prepared_chunks(scenario: Scenario, plan: FleetPlan, timeline: Timeline, chu
 
 
 def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine: str,
-               on_hour=None, events: StepEvents | None = None) -> ChunkResult:
+               on_hour=None, events: StepEvents | None = None, on_step=None) -> ChunkResult:
     """Run one chunk of vehicles through the chosen stepper (after its spin-up days, where
-    the activity has them: each vehicle then starts day 1 with its own load)."""
+    the activity has them: each vehicle then starts day 1 with its own load). ``on_step(n)``,
+    where the stepper takes it (the agents'), is called as each park step of the run is
+    struck, with the chunk's n vehicles: a progress bar moves within a chunk."""
     initial = np.full(len(chunk), scenario.canister.initial_load_g)
     if events is not None and events.spin_up is not None:
         initial = spin_up_loads(scenario, chunk, engine, events.spin_up)
     chunk.initial_load_g = initial  # vehicles.parquet records it
     return _step(scenario, chunk, timeline, engine, initial, on_hour, events,
-                 scenario.output.trace_vehicles)
+                 scenario.output.trace_vehicles, on_step)
 
 
 def spin_up_loads(scenario: Scenario, chunk: FleetChunk, engine: str,
@@ -79,11 +81,15 @@ def spin_up_loads(scenario: Scenario, chunk: FleetChunk, engine: str,
     return res.daily["load_end_g"][-1].copy()
 
 
-def _step(scenario, chunk, timeline, engine, initial_load_g, on_hour, events, trace_vehicles):
+def _step(scenario, chunk, timeline, engine, initial_load_g, on_hour, events, trace_vehicles,
+          on_step=None):
     # A chunk whose vehicles all stay parked runs the parked path: the same numbers, exactly.
+    # The vectorized stepper steps a chunk in well under a second: it takes no on_step.
+    ticks = {"on_step": on_step} if on_step is not None and engine == "agents" else {}
     return STEPPERS[engine](chunk, timeline, pressure_inhg=scenario.environment.pressure_inhg,
                             initial_load_g=initial_load_g, trace_vehicles=trace_vehicles,
                             on_hour=on_hour,
-                            events=None if events is None or events.trivial else events)
+                            events=None if events is None or events.trivial else events,
+                            **ticks)
 
 

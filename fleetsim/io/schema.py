@@ -360,8 +360,10 @@ folder's commit), the sha256 (`files_sha256`) and size in bytes (`files_bytes`) 
 and last `manifest_sha256`, the sha256 of the manifest's own text without that key: `--force`
 and `fleetsim plot` replace the folder only while its whole tree is exactly what fleetsim wrote,
 every file matching them and the manifest its own seal), the Parquet tables below,
-`cumtvvcoeffs.csv` and `figures/*.png`. `vehicle_hourly.parquet` is written only with
-`--hourly-vehicles`. With `--engine dask`, `vehicles` and `vehicle_daily` are folders of parts
+`cumtvvcoeffs.csv` and `figures/NAME.png` (PNG at 110 dpi by default, `--dpi N` for print;
+`--figure-format png,pdf,svg` adds vector PDF and SVG files of each figure, for papers).
+`vehicle_hourly.parquet` is written only with `--hourly-vehicles`. With `--engine dask`,
+`vehicles` and `vehicle_daily` are folders of parts
 (`part-gGGG-vNNN.parquet`, read as one dataset by pandas, pyarrow, DuckDB or Spark); everything
 else is the same. Rows per vehicle are in vehicle order; row groups hold 2^20 rows, whatever the
 chunk size. `fleetsim reconstruct` writes `shed_points.parquet` and a manifest. Runs with MOVES
