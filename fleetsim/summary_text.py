@@ -12,6 +12,7 @@ with ``-fleetsim`` the same under fleetsim's own convention in a run of MOVES' c
 from __future__ import annotations
 
 import json
+import textwrap
 from pathlib import Path
 
 import pandas as pd
@@ -35,16 +36,45 @@ def count(n: int, noun: str) -> str:
     return f"{n:,} {noun}{'s' * (n != 1)}"
 
 
-def fmt_table(df: pd.DataFrame, floats: str = "{:,.2f}") -> str:
+#: The summary's width: every line fits a terminal of this many columns. A table wider than
+#: this is wrapped: its label columns (group, day …) repeated, its other columns in turn.
+WIDTH = 100
+#: Columns that label a row: repeated in each part of a wrapped table.
+LABELS = ("group", "day", "kind", "curve", "model year", "point")
+
+
+def fmt_table(df: pd.DataFrame, floats: str = "{:,.2f}", width: int = WIDTH) -> str:
+    """A table as text, right-aligned numbers, at most ``width`` columns: a wider one is
+    wrapped into parts that each repeat the row labels (:data:`LABELS`)."""
     cols = list(df.columns)
     cells = [[str(c) for c in cols]]
     for _, r in df.iterrows():
         cells.append([floats.format(v) if isinstance(v, float) else str(v) for v in r])
     widths = [max(len(row[i]) for row in cells) for i in range(len(cols))]
-    lines = ["  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(row, widths)))
-             for row in cells]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
+    labels = [i for i, c in enumerate(cols) if c in LABELS and i == cols.index(c)]
+    labels = labels[:next((k for k, i in enumerate(labels) if i != k), len(labels))]
+    parts, part = [], []
+    used = sum(widths[i] + 2 for i in labels)
+    for i in range(len(labels), len(cols)):
+        if part and used + widths[i] > width:
+            parts.append(part)
+            part, used = [], sum(widths[j] + 2 for j in labels)
+        part.append(i)
+        used += widths[i] + 2
+    parts.append(part)
+    out = []
+    for part in parts:
+        shown = labels + part
+        lines = ["  ".join(row[i].ljust(widths[i]) if i == 0 else row[i].rjust(widths[i])
+                           for i in shown) for row in cells]
+        lines.insert(1, "  ".join("-" * widths[i] for i in shown))
+        out.append("\n".join(lines))
+    return "\n\n".join(out)
+
+
+def title(text: str, width: int = WIDTH) -> str:
+    """A line of prose, wrapped to ``width`` columns (paths and words never broken)."""
+    return textwrap.fill(text, width, break_long_words=False, break_on_hyphens=False)
 
 
 def percent(diff, base) -> list:
@@ -69,8 +99,10 @@ class RunFolder:
     """A run folder's small tables, read once."""
 
     def __init__(self, path):
-        # Absolute: pandas would read "~" as the home folder; the path is taken as written.
-        self.path = Path(path).absolute()
+        # Shown as given; read through its absolute form: pandas would read "~" as the home
+        # folder, and the path is taken as written.
+        self.path = Path(path)
+        self.folder = self.path.absolute()
         self.manifest = self._read("manifest.json", lambda p: json.loads(
             p.read_text(encoding="utf-8")))
         self.comparison = self._read("comparison.parquet", pd.read_parquet)
@@ -88,7 +120,7 @@ class RunFolder:
     def _read(self, name: str, reader):
         """A file of the folder, or one line naming it and why it cannot be read."""
         try:
-            return reader(self.path / name)
+            return reader(self.folder / name)
         except Exception as exc:  # noqa: BLE001 - a truncated or foreign file is the user's input
             first = (str(exc).splitlines() or [type(exc).__name__])[0]
             raise FleetsimInputError(f"RUN_DIR: {self.path / name}: cannot read it "
@@ -176,7 +208,11 @@ def worst_model_years(folder: RunFolder) -> pd.DataFrame:
         "group": "model year", **{k: v for k, v in METHODS.items()}})
     diff = mean["aggregate-published"] - mean["per-vehicle"]
     mean["aggregate-published vs per-vehicle %"] = percent(diff, mean["per-vehicle"])
-    order = diff.abs().sort_values(ascending=False).index[:WORST]
+    # Furthest by the number shown: the percentage (a model year below the display's
+    # precision has none, and comes last).
+    share = (diff / mean["per-vehicle"]).where(mean["per-vehicle"].abs()
+                                               >= DISPLAY_PRECISION_G)
+    order = share.abs().sort_values(ascending=False, na_position="last").index[:WORST]
     return mean.loc[order]
 
 
@@ -209,8 +245,8 @@ def summary_text(path, seconds: float | None = None) -> str:
         lines += [f"The {WORST} model years furthest from every vehicle (TVV per vehicle per "
                   "day [g]; all of them: fleetsim show RUN --groups):",
                   fmt_table(worst_model_years(f)), ""]
-    if (f.path / "totals.parquet").is_file():
-        totals = pd.read_parquet(f.path / "totals.parquet")
+    if (f.folder / "totals.parquet").is_file():
+        totals = pd.read_parquet(f.folder / "totals.parquet")
         rows = totals[totals.group.isin(fleet)]
         if len(rows):
             table = rows[["group", "day", "population", *[c for c in rows.columns
@@ -228,7 +264,7 @@ def summary_text(path, seconds: float | None = None) -> str:
                   "aggregate's path):", fmt_table(fits, floats="{:.4g}"), ""]
     lines += [f"Wrote {f.path} (fleetsim show {f.path} --groups | --fits for the tables not "
               "shown)"]
-    return "\n".join(lines)
+    return "\n".join(title(line) if "\n" not in line else line for line in lines)
 
 
 def fits_table(f: RunFolder) -> pd.DataFrame:

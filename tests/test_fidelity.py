@@ -317,7 +317,7 @@ def test_e85_warning_is_one_line_once(tmp_path, capsys):
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-figures"]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len([ln for ln in err if "ethanol_pct" in ln]) == 1
-    assert err[0].startswith("fleetsim: warning: ethanol_pct: ") and "Warning" not in err[0]
+    assert err[0].startswith("fleetsim: warning: fuel.ethanol_pct: ") and "Warning" not in err[0]
 
 
 def test_the_moves_tables_are_where_the_tests_read_them():

@@ -492,13 +492,23 @@ def _readme_blocks() -> list[str]:
 
 def _printed(path: Path, name: str) -> str:
     """What `fleetsim run` printed for a bundled run, as the README shows it: the run folder
-    at outputs/NAME, the seconds as 0.0."""
-    text = summary_text(path, seconds=0.0).replace(str(path), f"outputs/{name}")
+    at outputs/NAME (read through a link of that name, so the lines wrap as the README's), the
+    seconds as 0.0."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as where:
+        (Path(where) / "outputs").symlink_to(path.parent)
+        cwd = os.getcwd()
+        os.chdir(where)
+        try:
+            text = summary_text(Path("outputs") / name, seconds=0.0)
+        finally:
+            os.chdir(cwd)
     return text.strip() + "\n"
 
 
 def _seconds_out(text: str) -> str:
-    return re.sub(r"(engine \w+), \d+(\.\d+)? s$", r"\1, 0.0 s", text, flags=re.M)
+    return re.sub(r"(engine \w+,)(\s)\d+(\.\d+)? s$", r"\1\g<2>0.0 s", text, flags=re.M)
 
 
 def test_every_readme_output_block_is_what_the_commands_print(bundled_runs, tmp_path,
@@ -534,3 +544,28 @@ def test_the_readme_fuel_shares_of_the_az_run_are_the_runs(bundled_runs):
     share = vehicles.groupby("fuel_type")["weight"].sum() / vehicles["weight"].sum() * 100
     assert [round(share[f], 2) for f in ("diesel", "electric", "e85")] == [
         float(v) for v in m.groups()]
+
+
+def test_every_bundled_summary_fits_a_terminal_of_100_columns(bundled_runs):
+    """`fleetsim show` (and what `fleetsim run` printed) at most 100 columns wide: tables
+    wrapped with their labels repeated, prose wrapped; shown here with the README's paths."""
+    for name, path in bundled_runs.items():
+        text = _printed(path, name)
+        widest = max(text.splitlines(), key=len)
+        assert len(widest) <= 100, (name, widest)
+
+
+def test_a_wrapped_table_repeats_its_labels_and_keeps_every_cell():
+    from fleetsim.summary_text import fmt_table
+
+    df = pd.DataFrame({"group": ["a", "b"], "day": [1, 2],
+                       **{f"column number {i}": [float(i), i + 0.5] for i in range(8)}})
+    text = fmt_table(df, width=60)
+    parts = text.split("\n\n")
+    assert len(parts) > 1
+    for part in parts:
+        lines = part.splitlines()
+        assert lines[0].startswith("group  day") and max(map(len, lines)) <= 60
+    cells = " ".join(parts)
+    for i in range(8):
+        assert f"column number {i}" in cells and f"{i + 0.5:.2f}" in cells

@@ -46,6 +46,14 @@ class ShedResult:
         return self.onset_g / self.canister_g
 
     def describe(self) -> str:
+        """What ``fleetsim reconstruct`` prints, each line at most 100 columns."""
+        import textwrap
+
+        return "\n".join(textwrap.fill(line, 100, break_long_words=False,
+                                        break_on_hyphens=False)
+                          for line in self._describe().splitlines())
+
+    def _describe(self) -> str:
         where = f"\nWrote {self.path}" if self.path else ""
         if np.isnan(self.breakthrough_point_g):
             return (f"{len(self.points)} TVG–TVV points; breakthrough never passed 2 % of "
