@@ -568,7 +568,8 @@ def _aggregate(a: _Table) -> Aggregate:
     a.expect(("published_capacity_g", "convention", "published_curve"))
     aggregate = Aggregate(
         published_curve=a.string("published_curve", None, choices=tuple(PUBLISHED_CURVES)),
-        published_capacity_g=a.number("published_capacity_g", None, low=0.0, low_open=True),
+        published_capacity_g=a.number("published_capacity_g", None, low=0.0, low_open=True,
+                                      high=MAX_CANISTER_G),
         convention=a.string("convention", "fleetsim", choices=AGGREGATE_CONVENTIONS),
     )
     a.finish()

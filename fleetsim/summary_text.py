@@ -119,8 +119,12 @@ class RunFolder:
 
     def _read(self, name: str, reader):
         """A file of the folder, or one line naming it and why it cannot be read."""
+        path = self.folder / name
+        if path.exists() and not path.is_file():  # a named pipe would hang the reader
+            raise FleetsimInputError(f"RUN_DIR: {path}: not a plain file; rerun the scenario "
+                                     "to rewrite the folder")
         try:
-            return reader(self.folder / name)
+            return reader(path)
         except Exception as exc:  # noqa: BLE001 - a truncated or foreign file is the user's input
             first = (str(exc).splitlines() or [type(exc).__name__])[0]
             raise FleetsimInputError(f"RUN_DIR: {self.path / name}: cannot read it "

@@ -27,6 +27,7 @@ import copy
 import itertools
 import json
 import math
+import os
 import re
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
@@ -35,7 +36,7 @@ from pathlib import Path
 import pandas as pd
 import pyarrow.parquet as pq
 
-from fleetsim.errors import FleetsimInputError, input_file
+from fleetsim.errors import FleetsimInputError, check_type, input_file
 from fleetsim.interrupts import Committed, Interrupted
 from fleetsim.io.folders import note_left
 from fleetsim.io.schema import sweep_table
@@ -118,6 +119,8 @@ def apply_override(data: dict, path: str, value, where: str) -> None:
 
 def load_sweep(path) -> tuple[str, Path, list[dict], dict, str, str]:
     """Read a sweep file: (name, base path, points, fixed overrides, base text, sweep text)."""
+    check_type("sweep", path, (str, os.PathLike), "the path of a sweep file (str or "
+               "os.PathLike)")
     path = input_file("sweep", path)  # a file: a named pipe or a folder is refused, not read
     try:
         text = path.read_text(encoding="utf-8")

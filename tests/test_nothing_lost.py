@@ -678,3 +678,25 @@ def test_ctrl_c_before_the_command_starts_is_one_line(tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 130, done.stderr
     assert done.stderr.strip().count("\n") == 0 and "Traceback" not in done.stderr
+
+
+def test_show_never_reads_a_named_pipe_in_a_run_folder(tmp_path):
+    _, out = _run(tmp_path, figures=False)
+    (out / "comparison.parquet").unlink()
+    os.mkfifo(out / "comparison.parquet")
+    done = subprocess.run([sys.executable, "-m", "fleetsim.cli", "show", str(out)], env=ENV,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    one_error_line(done.stderr, "RUN_DIR")
+
+
+def test_the_aggregate_published_capacity_is_bounded_like_a_canister(tmp_path, capsys):
+    _both(tmp_path, _scenario(tmp_path, extra="[aggregate]\npublished_capacity_g = 1e308\n"),
+          capsys, "aggregate.published_capacity_g")
+
+
+def test_run_sweep_names_its_argument(tmp_path):
+    import fleetsim
+
+    with pytest.raises(TypeError, match="^sweep: "):
+        fleetsim.run_sweep(None)
