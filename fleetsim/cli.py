@@ -216,6 +216,15 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+#: The figures' options of run, sweep and plot.
+FIGURE_OPTIONS = (
+    ("--figure-format", {"metavar": "FORMATS", "help": "the figures' formats, a comma list of "
+                         "png, pdf, svg (default png; pdf and svg are vector, for papers)"}),
+    ("--dpi", {"type": int, "metavar": "N", "help": "the PNGs' resolution in dots per inch "
+               "(default 110; 300 for print)"}),
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from fleetsim.version import __version__
 
@@ -235,12 +244,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "tcp://host:8786")
 
     def figure_options(sp):
-        sp.add_argument("--figure-format", metavar="FORMATS",
-                        help="the figures' formats, a comma list of png, pdf, svg (default png; "
-                             "pdf and svg are vector, for papers)")
-        sp.add_argument("--dpi", type=int, metavar="N",
-                        help="the PNGs' resolution in dots per inch (default 110; 300 for "
-                             "print)")
+        for flag, options in FIGURE_OPTIONS:
+            sp.add_argument(flag, **options)
 
     def out_options(sp, default: str):
         sp.add_argument("--out", metavar="DIR", help=f"output folder (default {default}); "
