@@ -700,3 +700,22 @@ def test_run_sweep_names_its_argument(tmp_path):
 
     with pytest.raises(TypeError, match="^sweep: "):
         fleetsim.run_sweep(None)
+
+
+def test_the_first_signal_makes_the_command_ignore_the_next(tmp_path):
+    """The window the flaky second-signal test fell into: between a first Ctrl-C and the
+    cleanup's own hold, a second one could cut the cleanup short. Now the first one's handler
+    ignores both signals before the command unwinds at all."""
+    from fleetsim import cli
+    from fleetsim.interrupts import Interrupted
+
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        with pytest.raises(Interrupted) as caught:
+            cli._on_signal(signal.SIGINT, None)
+        assert caught.value.signum == signal.SIGINT
+        assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) == signal.SIG_IGN
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler)
