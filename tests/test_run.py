@@ -569,3 +569,23 @@ def test_a_wrapped_table_repeats_its_labels_and_keeps_every_cell():
     cells = " ".join(parts)
     for i in range(8):
         assert f"column number {i}" in cells and f"{i + 0.5:.2f}" in cells
+
+
+def test_the_comparisons_difference_columns_are_what_their_names_say(bundled_runs):
+    """diff_g, rel_diff, fit_diff_g and fit_rel_diff against the subtraction and division
+    their descriptions state (docs/outputs.md), written out here: a flipped sign fails."""
+    for name, path in bundled_runs.items():
+        c = pd.read_parquet(path / "comparison.parquet")
+        pv, agg, fit = c.per_vehicle_tvv_g, c.aggregate_tvv_g, c.aggregate_fit_tvv_g
+        np.testing.assert_allclose(c.diff_g, agg - pv, rtol=0, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(c.fit_diff_g, fit - pv, rtol=0, atol=1e-12, err_msg=name)
+        some = pv.abs() > 1e-9
+        # (differences of 1e-15 g are rounding: an absolute tolerance for those)
+        np.testing.assert_allclose(c.rel_diff[some], ((agg - pv) / pv)[some], rtol=1e-9,
+                                   atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(c.fit_rel_diff[some], ((fit - pv) / pv)[some], rtol=1e-9,
+                                   atol=1e-12, err_msg=name)
+        # e77-nonideal, day 3, tier2: the aggregate vents more than every vehicle (README)
+        if name == "e77-nonideal":
+            row = c[(c.group == "tier2") & (c.day == 3)].iloc[0]
+            assert row.rel_diff > 0.2 and row.diff_g > 2.0
