@@ -74,10 +74,19 @@ def _drawn_note(groups: list) -> str:
             "Parquet)")
 
 
+def panel_columns(n: int) -> int:
+    """Panels to a row for ``n`` panels: three, or two where that leaves fewer blank panels
+    (four panels are a 2 × 2 grid, not a row of three and one panel alone)."""
+    if n <= 3:
+        return n
+    return min((3, 2), key=lambda cols: -n % cols)
+
+
 def _panels(groups, height: float):
-    """One panel per group (an even spread of at most MAX_PANELS), three to a row."""
+    """One panel per group (an even spread of at most MAX_PANELS), in rows of
+    :func:`panel_columns`."""
     groups = _spread(list(groups))
-    cols = min(len(groups), 3)
+    cols = panel_columns(len(groups))
     rows = (len(groups) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, height * rows), squeeze=False)
     for ax in list(axes.flat)[len(groups):]:
@@ -232,8 +241,9 @@ def _write(fig, path: Path) -> None:
         plt.close(fig)
 
 
-#: Drawing order: the curves the figure is about last, on top.
-_ORDER = ("simulated", "published", "fit-slope1", "fit", "normalized", "weighted")
+#: Drawing order: the curves, then the fits on top of them (dashed, so the curve they fit
+#: shows through: a fit that matches its curve is still seen).
+_ORDER = ("simulated", "published", "normalized", "weighted", "fit-slope1", "fit")
 
 
 def _draw_curves(ax, sub: pd.DataFrame, published: str | None, limit: float | None = None):
@@ -275,7 +285,7 @@ def plot_curves(curves: pd.DataFrame, path: Path, published: dict | None = None,
             _draw_curves(inset, sub, name, limit=2.5 * k_bar)
             inset.set_xlim(0, 2.5 * k_bar)
             _title(inset, f"knee, to 2.5 K̄ = {2.5 * k_bar:.0f} g", fontsize=7)
-            inset.tick_params(labelsize=6)
+            inset.tick_params(labelsize=7)
             inset.grid(alpha=0.3)
         # One legend serves every panel, so each names its own published set.
         _title(ax, f"{group} (published set {name})" if name else group)

@@ -237,3 +237,14 @@ def test_a_sweep_shows_each_point_under_a_terminal(tmp_path):
     assert re.search(r"point 1/2 \{\"fuel.rvp_psi\": 7.0\}", err), err[-1000:]
     assert re.search(r"point 2/2 \{\"fuel.rvp_psi\": 11.5\}", err), err[-1000:]
     assert "left" in err  # the estimate of the time left
+
+
+def test_panels_leave_no_blank_where_a_grid_can_avoid_it_and_fits_draw_on_top():
+    from fleetsim.plot import _ORDER, panel_columns
+
+    for n, blank in ((1, 0), (2, 0), (3, 0), (4, 0), (5, 1), (6, 0), (8, 0), (9, 0)):
+        assert -n % panel_columns(n) == blank, n
+    assert panel_columns(4) == 2  # the e77 runs' three groups and the whole fleet: 2 x 2
+    # a fitted line is drawn over the curve it fits (dashed, so both are seen)
+    for fit in ("fit", "fit-slope1"):
+        assert _ORDER.index(fit) > max(_ORDER.index("weighted"), _ORDER.index("normalized"))
