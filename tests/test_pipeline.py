@@ -444,10 +444,10 @@ def test_each_figure_is_asked_for_once_its_tables_are_written(tmp_path, monkeypa
     asked = []
     real_draw = PlotProcess.draw
 
-    def draw(self, run_dir, names=None):
+    def draw(self, run_dir, names=None, output=None):
         on_disk = {p.stem for p in Path(run_dir).glob("*.parquet")}
         asked.append((list(names), on_disk))
-        return real_draw(self, run_dir, names)
+        return real_draw(self, run_dir, names, output)
 
     monkeypatch.setattr(PlotProcess, "draw", draw)
     fleetsim.run(path, tmp_path / "run")

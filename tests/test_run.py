@@ -417,7 +417,10 @@ def test_the_summary_of_a_moves_fleet_fits_a_screen_and_show_prints_the_rest(tmp
     assert sum(line.startswith("fleet/MY") for line in groups.splitlines()) >= n_groups
     assert main(["show", str(tmp_path / "o"), "--fits"]) == 0
     fits = capsys.readouterr().out
-    assert sum(" free " in line for line in fits.splitlines()) == n_groups
+    # a wide table wraps into parts that repeat the labels: each fit once in the first part
+    first = fits.split("\n\n")[0]
+    assert sum(" free " in line for line in first.splitlines()) == n_groups
+    assert max(map(len, fits.splitlines())) <= 100
     assert main(["show", str(tmp_path / "o")]) == 0
     assert capsys.readouterr().out.splitlines()[0] == out.splitlines()[0]
     assert main(["show", str(tmp_path)]) == 2
