@@ -169,14 +169,21 @@ def check_canisters(source_type: int, year: int, ages, key: str) -> None:
     year up to 2010): fleetsim does not simulate vehicles without a canister yet. Checked on
     every age MOVES' distribution has, not only those drawn, so the answer does not depend on
     the number of vehicles."""
-    bare = [year - int(a) for a in ages
-            if float(moves_key(source_type, year, int(a)).value("averageCanisterCapacity")) <= 0]
+    bare = _without_canister(source_type, year, tuple(int(a) for a in ages))
     if bare:
         years = f"{min(bare)}–{max(bare)}" if min(bare) < max(bare) else f"{min(bare)}"
         raise FleetsimInputError(
             f"{key}.year: calendar year {year} holds model years {years}, which "
             "MOVES gives no canister (averageCanisterCapacity 0); fleetsim does not simulate "
             f"vehicles without a canister yet: calendar years {MIN_CANISTER_YEAR}–2060 run")
+
+
+@functools.lru_cache(maxsize=256)
+def _without_canister(source_type: int, year: int, ages: tuple[int, ...]) -> list[int]:
+    """The model years among ``ages`` MOVES gives no canister (looked up once per fleet: a
+    key's lookup is not cheap, and a run asks for each fleet more than once)."""
+    return [year - a for a in ages
+            if float(moves_key(source_type, year, a).value("averageCanisterCapacity")) <= 0]
 
 
 #: The first calendar year all of whose model years (up to 40 years old) have a canister.
