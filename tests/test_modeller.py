@@ -135,12 +135,13 @@ def test_validate_and_run_print_the_same_keyed_warnings(tmp_path, capsys):
 
 def test_a_figure_title_counts_the_scenarios_groups_not_the_fleet_row():
     from fleetsim.config import WHOLE_FLEET
-    from fleetsim.plot import MAX_PANELS, _drawn_note
+    from fleetsim.plot import _drawn_note
 
+    # nine panels a figure (outputs.md): the whole fleet's and eight of the 41 model years
     groups = [WHOLE_FLEET, *[f"cars/MY{y}" for y in range(1980, 2021)]]  # 41 model years
     note = _drawn_note(groups)
-    assert f"{MAX_PANELS - 1} of 41 groups drawn" in note and "whole fleet" in note
-    assert _drawn_note([f"g{i}" for i in range(12)]).startswith(f" ({MAX_PANELS} of 12 groups")
+    assert "8 of 41 groups drawn" in note and "whole fleet" in note
+    assert _drawn_note([f"g{i}" for i in range(12)]).startswith(" (9 of 12 groups")
     assert _drawn_note(["a", "b"]) == ""
 
 
