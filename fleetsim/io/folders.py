@@ -47,7 +47,6 @@ import uuid
 from pathlib import Path
 
 from fleetsim.errors import FleetsimInputError
-from fleetsim.interrupts import Committed, Interrupted  # noqa: F401 - raised by commits
 
 MANIFEST = "manifest.json"
 #: Written first inside every partial folder (and inside an old run folder moved aside): the proof
@@ -131,21 +130,9 @@ def sealed_manifest(data: dict) -> str:
     return manifest_text({**data, SEAL: digest})
 
 
-def read_sealed_manifest(path: Path) -> dict | None:
-    """The manifest of a folder if fleetsim wrote it exactly (a plain file whose text is what
-    :func:`sealed_manifest` writes for its data), else None."""
-    manifest = Path(path) / MANIFEST
-    try:
-        if manifest.is_symlink() or not manifest.is_file():
-            return None
-        text = manifest.read_text(encoding="utf-8")
-        data = json.loads(text)
-    except (OSError, ValueError):
-        return None
-    if not isinstance(data, dict) or not isinstance(data.get("files_sha256"), dict) or not \
-            isinstance(data.get("files_bytes"), dict) or "fleetsim_version" not in data:
-        return None
-    return data if text == sealed_manifest(data) and data.get(SEAL) else None
+def _sealed(text: str, data: dict) -> bool:
+    """True if ``text`` (parsed as ``data``) is exactly what :func:`sealed_manifest` writes."""
+    return bool(data.get(SEAL)) and text == sealed_manifest(data)
 
 
 def _tree(path: Path):
@@ -172,7 +159,8 @@ def not_a_run_folder(path: Path) -> str | None:
     if manifest.is_symlink() or not manifest.is_file():
         return "it has no fleetsim manifest.json"
     try:
-        data = json.loads(manifest.read_text(encoding="utf-8"))
+        text = manifest.read_text(encoding="utf-8")
+        data = json.loads(text)
         listed, sizes = data["files_sha256"], data.get("files_bytes") or {}
         if not isinstance(listed, dict) or not isinstance(sizes, dict):
             raise TypeError
@@ -201,7 +189,9 @@ def not_a_run_folder(path: Path) -> str | None:
     for rel in folders:
         if rel not in holding:
             return f"it holds a folder fleetsim did not write ({rel})"
-    if read_sealed_manifest(path) is None:
+    # Last, so that a forged manifest is named by the file it lies about (the manifest read
+    # above, once: not read again).
+    if "fleetsim_version" not in data or not _sealed(text, data):
         return "its manifest.json is not as fleetsim wrote it"
     return None
 
