@@ -4,9 +4,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fleetsim.engine import kernels
 from fleetsim.engine.results import REDUCTION_BLOCK, block_sums
 from fleetsim.physics import canister
-from fleetsim.physics import canister_kernels as kernels
 
 
 def _arrays(seed, n):

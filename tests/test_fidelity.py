@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 import fleetsim
 from fleetsim.aggregate import AverageVehicle, vented
-from fleetsim.aggregate.moves import TAIL_FACTORS, moves_states
+from fleetsim.aggregate.moves import moves_states
 from fleetsim.engine.timeline import build_timeline
 from fleetsim.errors import FleetsimInputError
 from fleetsim.params import hyperbola_sets as sets
@@ -155,7 +155,9 @@ def moves_by_hand(temps, vehicle: AverageVehicle, curve, days: int):
             prev_t = t[h - 1] if h else t[23]
             if t[h] > prev_t:
                 tvv[n, h] = max(0.0, curve(x[n, h]) - curve(prev_x))
-        for j, factor in enumerate(TAIL_FACTORS, start=1):
+        # MOVES5 MultidayTankVaporVentingCalculator.sql's post-peak shares, written out here
+        # (shared/moves/README.md), not read from fleetsim: a changed factor fails this test.
+        for j, factor in enumerate((0.02, 0.01, 0.004, 0.0005), start=1):
             if peak + j < 24:
                 tvv[n, peak + j] = tvv[n, peak] * factor
     return x, tvv
@@ -190,6 +192,8 @@ def test_moves_convention_against_a_hand_calculation(zone, month):
         assert states["load_g"][k] == pytest.approx(x_hand[n, h], rel=1e-12, abs=1e-12)
         assert tvv[k] == pytest.approx(tvv_hand[n, h], rel=1e-12, abs=1e-12)
     assert states["tvg_g"].sum() > 1.0  # vapor is generated: the comparison is not vacuous
+    if zone == 40000:  # July in Arizona fills K̄ = 60 g: the overnight cap is exercised
+        assert x_hand[:days, 23].max() > 60.0
 
 
 def test_moves_cold_soak_repeats_the_one_day_profile():

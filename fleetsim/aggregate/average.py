@@ -16,6 +16,7 @@ import numba
 import numpy as np
 
 from fleetsim.engine.timeline import Drive, Timeline
+from fleetsim.physics.average_vehicle import capped_purge, x_hour
 from fleetsim.physics.canister import backpurge_factor
 from fleetsim.physics.vapor import tank_vapor_generated
 
@@ -51,25 +52,34 @@ def aggregate_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_in
     n = timeline.n_steps
     out = {k: np.zeros(n) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
     k_bar = vehicle.average_capacity_g
+    warms, retained = _hour_terms(vehicle, timeline)
     x = float(initial_x_g)
     for segment in timeline.segments:
         if isinstance(segment, Drive):
-            x = min(x, k_bar) * (1.0 - segment.purge_fraction)
+            x = drive_purged(x, k_bar, segment.purge_fraction)
             continue
         for k in range(segment[1], segment[2]):
-            t_prev, t_now = timeline.t_prev_f[k], timeline.t_now_f[k]
             out["x_start_g"][k] = x
-            if t_now > t_prev:
-                out["tvg_g"][k] = tvg[k]
-                x += tvg[k]
-            elif t_now < t_prev:
-                held = min(x, k_bar)
-                retained = float(backpurge_factor(vehicle.backpurge_fraction, t_prev - t_now,
-                                                  timeline.reference_drop_f[k]))
-                out["backpurge_g"][k] = held * (1.0 - retained)
-                x = held * retained
+            x, out["tvg_g"][k], out["backpurge_g"][k] = x_hour(x, warms[k], tvg[k], retained[k],
+                                                               k_bar)
             out["load_g"][k] = x
     return out
+
+
+def drive_purged(x_g: float, k_bar_g: float, purge_fraction: float) -> float:
+    """X after a fleet-wide drive: ``min(X, K̄)·(1 − purge fraction)`` (docs/model.md §6)."""
+    return capped_purge(x_g, k_bar_g, 1.0 - purge_fraction, purge_fraction)[0]
+
+
+def _hour_terms(vehicle: AverageVehicle, timeline: Timeline) -> tuple[np.ndarray, np.ndarray]:
+    """Each step's direction (1 warming, −1 cooling, 0 flat) and retained share (1 where it
+    does not cool), the terms :func:`~fleetsim.physics.average_vehicle.x_hour` takes."""
+    t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
+    retained = np.ones(timeline.n_steps)
+    for k in np.flatnonzero(t_now < t_prev):
+        retained[k] = float(backpurge_factor(vehicle.backpurge_fraction, t_prev[k] - t_now[k],
+                                             timeline.reference_drop_f[k]))
+    return np.sign(t_now - t_prev).astype(np.int64), retained
 
 
 def warming_steps(states: dict[str, np.ndarray]) -> np.ndarray:
@@ -152,7 +162,8 @@ def moves_daily_x(tvg_day_g: float, average_capacity_g: float, backpurge_fractio
     x = np.empty(days)
     x[0] = tvg_day_g
     for n in range(1, days):
-        x[n] = (1.0 - backpurge_fraction) * min(x[n - 1], average_capacity_g) + tvg_day_g
+        x[n] = capped_purge(x[n - 1], average_capacity_g, 1.0 - backpurge_fraction,
+                            backpurge_fraction)[0] + tvg_day_g
     return x
 
 
@@ -230,37 +241,27 @@ def aggregate_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: n
     starts = np.asarray(starts, dtype=np.int64)
     m, n = len(starts), timeline.n_steps
     out = {k: np.zeros((m, n)) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
-    t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
-    # Each cooling step's retained share, computed as aggregate_states computes it (one step at
-    # a time), so the walk below gives its numbers exactly.
-    retained = np.ones(n)
-    for k in np.flatnonzero(t_now < t_prev):
-        retained[k] = float(backpurge_factor(vehicle.backpurge_fraction, t_prev[k] - t_now[k],
-                                             timeline.reference_drop_f[k]))
-    _walk_soaks(starts, np.sign(t_now - t_prev).astype(np.int64), tvg, retained,
-                float(initial_x_g), float(vehicle.average_capacity_g), out["x_start_g"],
-                out["tvg_g"], out["backpurge_g"], out["load_g"])
+    warms, retained = _hour_terms(vehicle, timeline)
+    _walk_soaks(starts, (warms, tvg, retained), float(initial_x_g),
+                float(vehicle.average_capacity_g),
+                (out["x_start_g"], out["tvg_g"], out["backpurge_g"], out["load_g"]))
     return SoakPaths(starts, out)
 
 
 @numba.njit(cache=True, nogil=True)
-def _walk_soaks(starts, warms, tvg, retained, initial_x_g, k_bar, x_start, tvg_out, backpurge,
-                load):
-    """:func:`aggregate_states_many`'s walk, soak by soak (rows), step by step: a warming step
-    (``warms`` 1) adds its TVG, a cooling one (−1) caps X at K̄ and keeps ``retained`` of it."""
+def _walk_soaks(starts, hours, initial_x_g, k_bar, out):
+    """:func:`aggregate_states_many`'s walk, soak by soak (rows), step by step, each step
+    :func:`~fleetsim.physics.average_vehicle.x_hour`. ``hours`` is (direction, TVG, retained)
+    per step; ``out`` the (x_start, tvg, backpurge, load) rows to fill."""
+    warms, tvg, retained = hours
+    x_start, tvg_out, backpurge, load = out
     n = warms.shape[0]
     for i in range(starts.shape[0]):
         k0 = starts[i]
         x = initial_x_g if k0 == 0 else 0.0
         for k in range(k0, n):
             x_start[i, k] = x
-            if warms[k] > 0:
-                tvg_out[i, k] = tvg[k]
-                x += tvg[k]
-            elif warms[k] < 0:
-                held = min(x, k_bar)
-                backpurge[i, k] = held * (1.0 - retained[k])
-                x = held * retained[k]
+            x, tvg_out[i, k], backpurge[i, k] = x_hour(x, warms[k], tvg[k], retained[k], k_bar)
             load[i, k] = x
 
 

@@ -29,13 +29,11 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from fleetsim.aggregate.average import BATCHED, AverageVehicle, SoakPaths
+from fleetsim.aggregate.average import BATCHED, AverageVehicle, SoakPaths, drive_purged
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.physics import tank_temperature
+from fleetsim.physics.average_vehicle import TAIL_FACTORS, capped_purge, moves_x_hour
 from fleetsim.physics.vapor import tank_vapor_generated
-
-#: Share of the peak hour's TVV that MOVES gives hours peak+1 … peak+4.
-TAIL_FACTORS = (0.02, 0.01, 0.004, 0.0005)
 
 
 def day_profiles(timeline: Timeline) -> np.ndarray:
@@ -178,7 +176,7 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
     tvg_cum, window_day, resumed = None, -1, False
     for segment in timeline.segments:
         if isinstance(segment, Drive):
-            x = min(x, k_bar) * (1.0 - segment.purge_fraction)
+            x = drive_purged(x, k_bar, segment.purge_fraction)
             resumed = True
             continue
         for k in range(segment[1], segment[2]):
@@ -190,12 +188,10 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
                 base, start = x, max(0, h - 1)
                 tvg_cum, window_day, resumed = windows[day, start], day, False
             elif day != window_day:
-                held = min(x, k_bar)  # the cap applies to the load carried overnight
-                out["backpurge_g"][k] = held * bp
-                base = held * (1.0 - bp)
+                # The cap applies to the load carried overnight, then the night's backpurge.
+                base, out["backpurge_g"][k] = capped_purge(x, k_bar, 1.0 - bp, bp)
                 tvg_cum, window_day = windows[day, 0], day
-            out["tvg_g"][k] = tvg_cum[h] - (tvg_cum[h - 1] if h else 0.0)
-            x = base + tvg_cum[h]
+            x, out["tvg_g"][k] = moves_x_hour(base, tvg_cum, h)
             out["load_g"][k] = x
             out["warming"][k] = warms[k]
     out["tail_of"], out["tail_factor"] = clock.tail_of, clock.tail_factor
@@ -260,12 +256,9 @@ def _walk_soaks(starts, day, h, windows, warm, initial_x_g, k_bar, bp, x_start, 
             if k == k0:
                 base, window_day, first_hour = x, d, max(0, hour - 1)
             elif window_day != d:
-                held = min(x, k_bar)  # the cap applies to the load carried overnight
-                backpurge[i, k] = held * bp
-                base, window_day, first_hour = held * (1.0 - bp), d, 0
-            cum = windows[window_day, first_hour]
-            tvg[i, k] = cum[hour] - (cum[hour - 1] if hour else 0.0)
-            x = base + cum[hour]
+                base, backpurge[i, k] = capped_purge(x, k_bar, 1.0 - bp, bp)
+                window_day, first_hour = d, 0
+            x, tvg[i, k] = moves_x_hour(base, windows[window_day, first_hour], hour)
             load[i, k] = x
             warming[i, k] = warm[k]
 

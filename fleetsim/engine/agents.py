@@ -17,6 +17,7 @@ import simpy
 
 from fleetsim import process
 from fleetsim.activity import StepEvents
+from fleetsim.engine import kernels
 from fleetsim.engine.results import (
     HOURLY_FIELDS,
     ChunkResult,
@@ -28,7 +29,6 @@ from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.engine.vectorized import HourCallback, distinct_rows, unit_tvg_by_fuel
 from fleetsim.fleet import FleetChunk
 from fleetsim.physics import canister
-from fleetsim.physics import canister_kernels as kernels
 
 #: Daily fields an agent adds up hour by hour (load_end_g is set, not summed).
 SUMMED_DAILY = ("tvg_g", "tvv_g", "backpurge_g", "drive_purge_g")
@@ -102,13 +102,9 @@ class VehicleAgent:
         if kind > 0:
             # Wade–Reddy (vapor.tank_vapor_generated) per gallon for this fuel, times S.
             tvg = self.headspace_gal * per_gal[self.fuel]
-            if self.leak_share:
-                to_canister, direct = canister.leak(tvg, self.leak_share)
-                self.load_g, tvv = canister.warm(self.load_g, to_canister,
-                                                 self.effective_capacity_g)
-                tvv = tvv + direct
-            else:
-                self.load_g, tvv = canister.warm(self.load_g, tvg, self.effective_capacity_g)
+            # The one canister rule, as the fleet kernels call it (a leak's share goes direct).
+            self.load_g, tvv = canister.warmed(self.load_g, tvg, self.leak_share * tvg,
+                                               self.effective_capacity_g)
             # Recorded in the agent's own arrays (cheap per hour; bound once in __init__, the
             # same arrays as self.hourly and self.daily); run_chunk gathers them.
             self.day_tvg[d] += tvg  # (activity runs redo tvg_g at the end)
@@ -120,7 +116,7 @@ class VehicleAgent:
                 traces["tvg_g"][self.i, k] = tvg
                 traces["tvv_g"][self.i, k] = tvv
         elif kind < 0:
-            self.load_g, purged = canister.cool(self.load_g, retained[self.bp])
+            self.load_g, purged = canister.drawn_off(self.load_g, 1.0 - retained[self.bp])
             self.day_backpurge[d] += purged
             self.hour_backpurge[k] = purged
         self.hour_load[k] = self.load_g
@@ -133,7 +129,7 @@ class VehicleAgent:
         """The drive purges of this vehicle's trips ending in step k, in order."""
         d = self.timeline.step_day[k]
         for retained in self.purges.get(k, ()):
-            self.load_g, purged = canister.drive_purge(self.load_g, 1.0 - retained)
+            self.load_g, purged = canister.drawn_off(self.load_g, 1.0 - retained)
             self.daily["drive_purge_g"][d] += purged
         self.hourly["load_g"][k] = self.load_g
         if self.traced:
@@ -148,7 +144,7 @@ class VehicleAgent:
             self.res.traces["load_g"][self.i, k] = self.load_g
 
     def drive(self, event: Drive) -> None:
-        self.load_g, purged = canister.drive_purge(self.load_g, event.purge_fraction)
+        self.load_g, purged = canister.drawn_off(self.load_g, event.purge_fraction)
         self.daily["drive_purge_g"][event.day] += purged
         self.end_of_day(event.day)
 

@@ -16,6 +16,7 @@ import numpy as np
 import simpy
 
 from fleetsim.activity import StepEvents
+from fleetsim.engine import kernels
 from fleetsim.engine.results import (
     REDUCTION_BLOCK,
     ChunkResult,
@@ -26,7 +27,6 @@ from fleetsim.engine.results import (
 from fleetsim.engine.timeline import Drive, Timeline
 from fleetsim.fleet import FleetChunk
 from fleetsim.physics import canister
-from fleetsim.physics import canister_kernels as kernels
 from fleetsim.physics.vapor import tank_vapor_generated
 
 #: on_hour(step_index, tvg_g, tvv_g, backpurge_g, load_g), arrays over the chunk's vehicles.
@@ -100,7 +100,7 @@ def final_loads(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     activity, nothing else recorded: the spin-up days (docs/model.md §8), which no output reports.
 
     The loads :func:`run_chunk` ends with, bit for bit (tests/test_engine.py): the same
-    operations on each vehicle in the same order (:func:`~fleetsim.physics.canister_kernels.
+    operations on each vehicle in the same order (:func:`~fleetsim.engine.kernels.
     park_loads`), without the sums and records of every hour. One SimPy process steps it, a
     day at a time.
     """

@@ -1,15 +1,24 @@
-"""The carbon canister, one hour at a time, for arrays of vehicles (DELTA report III.b–III.d).
+"""The carbon canister's rule, stated once (DELTA report III.b–III.d; docs/model.md §3).
 
-Each function is pure by default. The vectorized stepper passes ``out_*`` buffers to update its
-state arrays in place (no per-hour allocation); the results are the same floating-point
-operations either way, which is what lets the two steppers agree to rounding.
+Two scalar functions compiled with Numba are the whole rule: :func:`warmed`, a warming hour
+(load, breakthrough past f·K, a leak's direct share), and :func:`drawn_off`, the removal of a
+share of the load (backpurge in a cooling hour, and the active purge of a drive). Every stepper
+calls them: the fused fleet kernels (:mod:`fleetsim.engine.kernels`), the SimPy agents (one
+vehicle's hour, called from Python) and the array functions below (:func:`warm`, :func:`cool`,
+:func:`drive_purge`, :func:`hour_step`), which loop over arrays calling the same two functions.
+Change the physics here and every engine follows.
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
+
+# "reassoc" lets LLVM vectorise the fleet kernels' block sums that inline these rules; no
+# "contract": no fused multiply-adds, so every engine rounds the same (tested bit for bit).
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
 
 
 class HourStep(NamedTuple):
@@ -21,11 +30,99 @@ class HourStep(NamedTuple):
     load_g: np.ndarray
 
 
-def warm(load_g, tvg_g, effective_capacity_g, *, out_load=None, out_tvv=None, scratch=None):
-    """Load a warming hour's vapor; what exceeds the effective capacity breaks through.
+@_jit
+def warmed(load_g, tvg_g, direct_g, capacity_g):
+    """Load one vehicle's warming hour; what exceeds the effective capacity breaks through.
 
-    ``L ← L + g``; ``TVV = max(0, L − f·K)``; ``L ← L − TVV`` (report III.b, III.d.i: an ideal
-    canister holds everything up to its capacity and vents every gram beyond it).
+    ``total = L + (TVG − direct)``; ``L' = min(total, f·K)``; ``TVV = (total − L') + direct``.
+    An ideal canister holds everything up to its capacity and vents every gram beyond it; a
+    leaking vehicle's ``direct`` share of TVG goes straight to the air (MOVES' leak labels).
+
+    Parameters
+    ----------
+    load_g : float
+        Canister load before the hour [g].
+    tvg_g : float
+        Tank vapor generated this hour [g], >= 0.
+    direct_g : float
+        Vapor a leak vents past the canister [g], 0 <= direct_g <= tvg_g.
+    capacity_g : float
+        Effective capacity f·K [g], >= 0.
+
+    Returns
+    -------
+    load_g, tvv_g : float
+        New load [g] and tank vapor vented this hour [g].
+
+    References
+    ----------
+    .. [1] DELTA report, sections III.b and III.d.i (Figure 2).
+    .. [2] EPA MOVES5 cumTVVCoeffs leakEquation / leakFraction (docs/model.md §8).
+    """
+    total = load_g + (tvg_g - direct_g)
+    new = min(total, capacity_g)
+    return new, (total - new) + direct_g
+
+
+@_jit
+def drawn_off(load_g, share):
+    """Take a share of one vehicle's load off: backpurge, or a drive's active purge.
+
+    ``removed = L·share``; ``L' = L − removed``. A cooling hour's share is ``1 − retained``
+    (:func:`backpurge_factor`); a drive's is its purge fraction. Vapor already vented is never
+    recovered: only the stored load shrinks.
+
+    Parameters
+    ----------
+    load_g : float
+        Canister load before [g].
+    share : float
+        Share of the load removed, in [0, 1].
+
+    Returns
+    -------
+    load_g, removed_g : float
+        New load [g] and the mass removed [g] (returned to the tank, or drawn into the engine).
+
+    References
+    ----------
+    .. [1] DELTA report, sections III.c and III.d.ii (Figures 4 and 6).
+    """
+    removed = load_g * share
+    return load_g - removed, removed
+
+
+@_jit
+def _warm_each(load, tvg, direct, capacity, out_load, out_tvv):
+    for i in range(load.shape[0]):
+        out_load[i], out_tvv[i] = warmed(load[i], tvg[i], direct[i], capacity[i])
+
+
+@_jit
+def _draw_each(load, share, out_load, out_removed):
+    for i in range(load.shape[0]):
+        out_load[i], out_removed[i] = drawn_off(load[i], share[i])
+
+
+def _flat(*arrays):
+    """The arrays broadcast together, each as a contiguous 1-D float array, and their shape."""
+    arrays = [np.asarray(a, dtype=float) for a in arrays]
+    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    return [np.ascontiguousarray(a if a.shape == shape else np.broadcast_to(a, shape))
+            .reshape(-1) for a in arrays], shape
+
+
+def _outputs(shape, *outs):
+    """The caller's ``out`` buffers (written in place: they must be contiguous), or new
+    arrays of ``shape``."""
+    for out in outs:
+        if out is not None and not out.flags.c_contiguous:
+            raise ValueError("an out buffer must be a contiguous array")
+    return [np.empty(shape) if out is None else out for out in outs]
+
+
+def warm(load_g, tvg_g, effective_capacity_g, *, out_load=None, out_tvv=None):
+    """Load a warming hour's vapor into arrays of canisters (:func:`warmed` for each).
 
     Parameters
     ----------
@@ -35,8 +132,8 @@ def warm(load_g, tvg_g, effective_capacity_g, *, out_load=None, out_tvv=None, sc
         Tank vapor generated this hour [g], >= 0.
     effective_capacity_g : array_like
         Real-world capacity f·K [g], >= 0.
-    out_load, out_tvv, scratch : numpy.ndarray, optional
-        Buffers for the new load, the vented mass and the pre-breakthrough total (in-place use).
+    out_load, out_tvv : numpy.ndarray, optional
+        Buffers for the new load and the vented mass (in-place use).
 
     Returns
     -------
@@ -47,20 +144,24 @@ def warm(load_g, tvg_g, effective_capacity_g, *, out_load=None, out_tvv=None, sc
     ----------
     .. [1] DELTA report, sections III.b and III.d.i (Figure 2).
     """
-    if type(load_g) is float and type(tvg_g) is float and type(effective_capacity_g) is float:
-        # One vehicle's hour (the agents stepper): the same IEEE operations on Python floats.
-        total = load_g + tvg_g
-        new = min(total, effective_capacity_g)
-        return new, total - new
-    total = np.add(load_g, tvg_g, out=scratch)
-    new_load = np.minimum(total, effective_capacity_g, out=out_load)
-    tvv = np.subtract(total, new_load, out=out_tvv)
-    return new_load, tvv
+    (load, tvg, cap), shape = _flat(load_g, tvg_g, effective_capacity_g)
+    new, tvv = _outputs(shape, out_load, out_tvv)
+    _warm_each(load, tvg, np.zeros_like(tvg), cap, new.reshape(-1), tvv.reshape(-1))
+    return new, tvv
 
 
 def leak(tvg_g, leak_share):
-    """A leaking vehicle's warming hour: ``direct = k·TVG`` goes straight to the air, the rest
-    ``TVG − direct`` loads the canister as usual (MOVES' leak labels L0…L11 give k).
+    """Split a leaking vehicle's warming-hour vapor into what loads and what leaks.
+
+    ``direct = k·TVG`` goes straight to the air, the rest ``TVG − direct`` loads the canister
+    (MOVES' leak labels L0…L11 give k); :func:`warmed` takes ``direct`` as it is.
+
+    Parameters
+    ----------
+    tvg_g : array_like
+        Tank vapor generated this hour [g].
+    leak_share : array_like
+        Share k of TVG vented directly, in [0, 1].
 
     Returns
     -------
@@ -69,11 +170,8 @@ def leak(tvg_g, leak_share):
 
     References
     ----------
-    .. [1] EPA MOVES5 cumTVVCoeffs leakEquation / leakFraction (shared/moves/README.md).
+    .. [1] EPA MOVES5 cumTVVCoeffs leakEquation / leakFraction (docs/model.md §8).
     """
-    if type(tvg_g) is float and type(leak_share) is float:
-        direct = leak_share * tvg_g
-        return tvg_g - direct, direct
     direct = np.multiply(leak_share, tvg_g)
     return np.subtract(tvg_g, direct), direct
 
@@ -131,19 +229,24 @@ def daily_drop_sums(tank_f, steps_per_day: int = 24):
     return drops.reshape(-1, steps_per_day).sum(axis=1)
 
 
-def cool(load_g, retained_fraction, *, out_load=None, out_backpurge=None):
-    """Backpurge during a cooling hour: fresh air strips ``1 − retained`` of the load.
+def _draw(load_g, share, out_load, out_removed):
+    (load, share), shape = _flat(load_g, share)
+    new, removed = _outputs(shape, out_load, out_removed)
+    _draw_each(load, share, new.reshape(-1), removed.reshape(-1))
+    return new, removed
 
-    Vapor already vented is never recovered (report III.d.ii); only the stored load shrinks.
+
+def cool(load_g, retained_fraction, *, out_load=None, out_backpurge=None):
+    """Backpurge arrays of canisters in a cooling hour (:func:`drawn_off` of ``1 − retained``).
 
     Parameters
     ----------
     load_g : array_like
         Canister load before the hour [g].
     retained_fraction : array_like
-        From :func:`backpurge_factor`.
+        Retained share of the load, from :func:`backpurge_factor`.
     out_load, out_backpurge : numpy.ndarray, optional
-        Buffers for in-place use (``out_load`` may be ``load_g`` itself).
+        Contiguous buffers for in-place use (``out_load`` may be ``load_g`` itself).
 
     Returns
     -------
@@ -154,28 +257,31 @@ def cool(load_g, retained_fraction, *, out_load=None, out_backpurge=None):
     ----------
     .. [1] DELTA report, sections III.c and III.d.ii (Figures 4 and 6).
     """
-    if type(load_g) is float and type(retained_fraction) is float:
-        purged = load_g * (1.0 - retained_fraction)
-        return load_g - purged, purged
-    purged = np.multiply(load_g, np.subtract(1.0, retained_fraction), out=out_backpurge)
-    new_load = np.subtract(load_g, purged, out=out_load)
-    return new_load, purged
+    return _draw(load_g, np.subtract(1.0, retained_fraction), out_load, out_backpurge)
 
 
 def drive_purge(load_g, purge_fraction, *, out_load=None, out_purged=None):
-    """Active purge by a drive between parks: ``L ← L · (1 − purge_fraction)``.
+    """Purge arrays of canisters by a drive between parks (:func:`drawn_off` of the fraction).
+
+    Parameters
+    ----------
+    load_g : array_like
+        Canister load before the drive [g].
+    purge_fraction : array_like
+        Share of the load the drive draws into the engine, in [0, 1].
+    out_load, out_purged : numpy.ndarray, optional
+        Contiguous buffers for in-place use (``out_load`` may be ``load_g`` itself).
 
     Returns
     -------
     load_g, purged_g : numpy.ndarray
         New load [g] and the mass drawn into the engine [g].
+
+    References
+    ----------
+    .. [1] DELTA report, section III.c (active purge); docs/model.md §3.
     """
-    if type(load_g) is float and type(purge_fraction) is float:
-        purged = load_g * purge_fraction
-        return load_g - purged, purged
-    purged = np.multiply(load_g, purge_fraction, out=out_purged)
-    new_load = np.subtract(load_g, purged, out=out_load)
-    return new_load, purged
+    return _draw(load_g, purge_fraction, out_load, out_purged)
 
 
 def hour_step(load_g, effective_capacity_g, tvg_g, t_prev_f, t_now_f, backpurge_fraction,

@@ -1,4 +1,8 @@
-"""The canister hour of :mod:`fleetsim.physics.canister`, fused into one compiled pass.
+"""The canister hour of :mod:`fleetsim.physics.canister`, fused into one pass over a chunk.
+
+The rule itself is :func:`~fleetsim.physics.canister.warmed` and
+:func:`~fleetsim.physics.canister.drawn_off`; these kernels only walk a chunk's vehicles,
+gather each one's fuel and backpurge share, and reduce the weighted block sums on the way.
 
 The vectorized stepper spends its time streaming fleet-sized arrays through memory; NumPy needs
 a pass per operation (TVG, load, clamp, vented, daily total, two weighted sums), these kernels do
@@ -13,28 +17,12 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from fleetsim.physics.canister import drawn_off, warmed
+
 # "reassoc" lets LLVM vectorise the block sums (their order is fixed by the block layout, so
 # still deterministic and chunk-independent); no "contract": no fused multiply-adds, so the
 # element-wise results round exactly as the NumPy functions do (tested bit for bit).
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
-
-
-@_jit
-def _warmed(load, tvg, direct, capacity_g):
-    """One vehicle's warming hour (report III.b): its new load ``min(L + tvg − direct, f·K)``
-    and its TVV, the overflow plus ``direct``, the TVG a leak vents past the canister. The one
-    statement of the rule the warming kernels share."""
-    total = load + (tvg - direct)
-    new = min(total, capacity_g)
-    return new, (total - new) + direct
-
-
-@_jit
-def _drawn_off(load, keep):
-    """``purged = L·keep`` (keep = 1 − retained) taken off the load: (new load, purged). The
-    rule of every backpurge and drive purge (report III.c)."""
-    purged = load * keep
-    return load - purged, purged
 
 
 @_jit
@@ -66,7 +54,7 @@ def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, dail
                     continue
                 s_parked += weight[i]
             tvg = headspace_gal[i] * (g0 if uniform else per_gal[fuel_index[i]])
-            new, tvv = _warmed(load[i], tvg, 0.0 if leak is None else leak[i] * tvg,
+            new, tvv = warmed(load[i], tvg, 0.0 if leak is None else leak[i] * tvg,
                                capacity_g[i])
             load[i] = new
             daily_tvv[i] += tvv
@@ -102,7 +90,7 @@ def cool_hour(load, retained, bp_index, weight, daily_backpurge, block, block_ba
                     s_load += weight[i] * load[i]
                     continue
                 s_parked += weight[i]
-            new, purged = _drawn_off(load[i], 1.0 - (r0 if uniform else retained[bp_index[i]]))
+            new, purged = drawn_off(load[i], 1.0 - (r0 if uniform else retained[bp_index[i]]))
             load[i] = new
             daily_backpurge[i] += purged
             s_bp += weight[i] * purged
@@ -124,7 +112,7 @@ def cool_hour_uniform(load, retained, daily_backpurge):
     """
     keep = 1.0 - retained
     for i in range(load.shape[0]):
-        load[i], purged = _drawn_off(load[i], keep)
+        load[i], purged = drawn_off(load[i], keep)
         daily_backpurge[i] += purged
 
 
@@ -159,7 +147,7 @@ def drive_purges(load, vehicles, retained, weight, daily_drive_purge, block, blo
     :func:`fleetsim.physics.canister.drive_purge`); the blocks' weighted load follows."""
     for j in range(vehicles.shape[0]):
         i = vehicles[j]
-        load[i], purged = _drawn_off(load[i], 1.0 - retained[j])
+        load[i], purged = drawn_off(load[i], 1.0 - retained[j])
         daily_drive_purge[i] += purged
         block_load[i // block] -= weight[i] * purged
 
@@ -214,15 +202,15 @@ def park_loads(load, headspace_gal, per_gal_by_step, fuel_index, capacity_g, lea
             for i in range(n):
                 if row[i]:
                     tvg = headspace_gal[i] * (g0 if uniform_fuel else g[fuel_index[i]])
-                    load[i] = _warmed(load[i], tvg, 0.0 if leak is None else leak[i] * tvg,
+                    load[i] = warmed(load[i], tvg, 0.0 if leak is None else leak[i] * tvg,
                                       capacity_g[i])[0]
         elif direction[k] < 0:
             r = retained_by_step[k]
             r0 = r[0]
             for i in range(n):
                 if row[i]:
-                    load[i] = _drawn_off(load[i],
+                    load[i] = drawn_off(load[i],
                                          1.0 - (r0 if uniform_bp else r[bp_index[i]]))[0]
         for j in range(purge_offsets[k], purge_offsets[k + 1]):
             i = purge_vehicle[j]
-            load[i] = _drawn_off(load[i], 1.0 - purge_retained[j])[0]
+            load[i] = drawn_off(load[i], 1.0 - purge_retained[j])[0]
