@@ -429,8 +429,9 @@ def console() -> None:
     the operating system. Only the command does this: :func:`main` called from Python leaves
     the caller's collector alone.
 
-    The command also holds BLAS and OpenMP to one thread unless the user set them
-    (:mod:`fleetsim.threads`), keeps the memory a chunk frees for the next
+    The command also holds BLAS and OpenMP to one thread and turns NumPy's huge-page advice off,
+    unless the user set them (:mod:`fleetsim.threads`, :func:`fleetsim.process.
+    plain_pages_by_default`), keeps the memory a chunk frees for the next
     (:func:`fleetsim.process.keep_freed_memory`), and ``run`` freezes what its imports made
     once they are done (:func:`fleetsim.process.imports_without_collector`); :func:`main`
     called from Python leaves those alone too.
@@ -440,6 +441,7 @@ def console() -> None:
     try:
         # Before main() imports NumPy: the native thread pools read their settings as they load.
         one_thread_by_default()
+        process.plain_pages_by_default()
         process.keep_freed_memory()
         status = main()
     except KeyboardInterrupt:  # before main() took the signals over: nothing was started

@@ -5,15 +5,16 @@ Three switches, each restored on the way out (so a caller from Python keeps its 
 * :func:`imports_without_collector`: the command's heavy imports without the garbage collector,
   then what they made frozen out of its reach (:func:`gc.freeze`);
 * :func:`fewer_young_collections`: a larger youngest generation while a SimPy loop runs (the
-  ``agents`` stepper);
-* :func:`plain_pages`: NumPy's transparent-huge-page advice off while a run fills its arrays.
+  ``agents`` stepper).
 
-And two that are not restored, for the ``fleetsim`` command's own process only:
-:func:`keep_freed_memory` (glibc's malloc keeps the arrays a chunk frees for the next one), and
-:func:`child_environment`, the environment of the worker processes a run starts.
+And three that are not restored, for the ``fleetsim`` command's own process only:
+:func:`keep_freed_memory` (glibc's malloc keeps the arrays a chunk frees for the next one),
+:func:`plain_pages_by_default` (NumPy's transparent-huge-page advice off, through NumPy's
+documented ``NUMPY_MADVISE_HUGEPAGE``), and :func:`child_environment`, the environment of the
+worker processes a run starts.
 
 The figure process lives in :mod:`fleetsim.plot_process` and the native thread pools' settings in
-:mod:`fleetsim.threads`. This module loads no NumPy until :func:`plain_pages` is entered. What
+:mod:`fleetsim.threads`. This module loads no NumPy. What
 each switch measured is in ``benchmarks/README.md``.
 """
 
@@ -37,6 +38,25 @@ def child_environment(**extra: str) -> dict:
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
     return env
+
+
+#: NumPy's documented switch for its huge-page advice, read once, when NumPy loads.
+PLAIN_PAGES = {"NUMPY_MADVISE_HUGEPAGE": "0"}
+
+
+def plain_pages_by_default(environ=os.environ) -> None:
+    """Turn NumPy's transparent-huge-page advice off unless the user set it, before NumPy loads.
+
+    NumPy advises Linux to back every array of 4 MB and more with huge pages (``madvise``).
+    Where the kernel compacts memory to find a huge page on the first touch
+    (``transparent_hugepage/defrag`` = ``madvise``, as on the machine of ``benchmarks/``),
+    filling a fresh array is several times slower, and a run fills a fresh array for every
+    column of every chunk's rows. Only where memory comes from changes; no number does. The
+    ``fleetsim`` command calls it for itself (:func:`fleetsim.cli.console`); Python code that
+    imports fleetsim keeps its own setting.
+    """
+    for name, value in PLAIN_PAGES.items():
+        environ.setdefault(name, value)
 
 
 #: glibc's mallopt parameters (malloc.h): M_TRIM_THRESHOLD, M_MMAP_THRESHOLD, M_ARENA_MAX.
@@ -113,30 +133,3 @@ def fewer_young_collections():
         yield
     finally:
         gc.set_threshold(*before)
-
-
-
-@contextmanager
-def plain_pages():
-    """Turn off NumPy's transparent-huge-page advice for the run, then restore it.
-
-    NumPy advises Linux to back every array of 4 MB and more with huge pages (``madvise``;
-    ``NUMPY_MADVISE_HUGEPAGE`` is its documented switch, read at import). Where the kernel
-    compacts memory to find a huge page on the first touch (``transparent_hugepage/defrag`` =
-    ``madvise``, as on the machine of ``benchmarks/``), filling a fresh array is several times
-    slower, and a run fills a fresh array for every column of every chunk's rows.
-    Only where memory comes from changes; no number does. The switch is process-wide: runs in
-    two threads of one process may restore it out of order, which affects speed only.
-    """
-    import numpy as np
-
-    toggle = getattr(getattr(np, "_core", None), "multiarray", None)
-    toggle = getattr(toggle, "_set_madvise_hugepage", None)
-    if toggle is None:  # a NumPy without the switch: nothing to do
-        yield
-        return
-    before = toggle(False)
-    try:
-        yield
-    finally:
-        toggle(before)

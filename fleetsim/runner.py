@@ -41,7 +41,6 @@ from fleetsim.io.report import write_fleet_tables, write_group_tables, write_tra
 from fleetsim.io.rows import HourlyVehicleSink, daily_rows, vehicle_rows, write_chunk_parts
 from fleetsim.io.writer import RunWriter, check_target
 from fleetsim.plot_process import PlotProcess
-from fleetsim.process import plain_pages
 from fleetsim.progress import Progress
 from fleetsim.version import __version__
 
@@ -199,16 +198,15 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
     try:
         check_api_arguments(scenario, out_dir, force=force, hourly_vehicles=hourly_vehicles,
                             figures=figures, progress=progress)
-        with plain_pages():
-            tmp = None
-            if out_dir is None:  # a temporary folder that lives as long as the result
-                tmp = tempfile.TemporaryDirectory(prefix=f"fleetsim-{scenario.name}-")
-                out_dir = Path(tmp.name) / scenario.name
-            opts = _options(scenario, Path(out_dir), force, engine, hourly_vehicles, chunk_size,
-                            figures, progress, workers, scheduler)
-            opts = dataclasses.replace(opts, figure_output=check_figure_output(
-                figure_formats, dpi))
-            return _run(scenario, opts, plotter, tmp)
+        tmp = None
+        if out_dir is None:  # a temporary folder that lives as long as the result
+            tmp = tempfile.TemporaryDirectory(prefix=f"fleetsim-{scenario.name}-")
+            out_dir = Path(tmp.name) / scenario.name
+        opts = _options(scenario, Path(out_dir), force, engine, hourly_vehicles, chunk_size,
+                        figures, progress, workers, scheduler)
+        opts = dataclasses.replace(opts, figure_output=check_figure_output(
+            figure_formats, dpi))
+        return _run(scenario, opts, plotter, tmp)
     except BaseException:
         if plotter is not None:  # taken over: a run that fails, even before it starts, stops it
             plotter.kill()

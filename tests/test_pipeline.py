@@ -5,6 +5,7 @@ nothing behind when the run fails or is killed."""
 from __future__ import annotations
 
 import hashlib
+import os
 import shutil
 import signal
 import subprocess
@@ -25,7 +26,6 @@ from fleetsim import plot
 from fleetsim.analysis import curves as curves_module
 from fleetsim.io import writer as writer_module
 from fleetsim.plot_process import PlotProcess
-from fleetsim.process import plain_pages
 
 from .test_safety import ENV, _wait_for_partial, cli, leftovers, slow, small
 
@@ -211,15 +211,21 @@ def test_streamed_files_do_not_depend_on_the_io_thread_or_its_queue(tmp_path, mo
         assert first.manifest["files_sha256"][name] == _sha(first.path / name)
 
 
-def test_the_run_restores_numpys_page_advice():
-    toggle = np._core.multiarray._set_madvise_hugepage
-    before = toggle(True)
-    try:
-        with plain_pages():
-            assert toggle(False) is False  # off inside the run
-        assert toggle(True) is True  # restored after
-    finally:
-        toggle(before)
+def test_the_command_turns_numpys_page_advice_off_through_its_documented_switch():
+    from fleetsim import process
+
+    environ = {}
+    process.plain_pages_by_default(environ)
+    assert environ == {"NUMPY_MADVISE_HUGEPAGE": "0"}
+    environ = {"NUMPY_MADVISE_HUGEPAGE": "1"}  # the user's own choice stays
+    process.plain_pages_by_default(environ)
+    assert environ == {"NUMPY_MADVISE_HUGEPAGE": "1"}
+    # NumPy reads it when it loads: a fresh interpreter with it set has the advice off.
+    out = subprocess.run([sys.executable, "-c", "import numpy as np; "
+                          "print(np._core.multiarray._get_madvise_hugepage())"],
+                         env=dict(os.environ, NUMPY_MADVISE_HUGEPAGE="0"), capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip() == "False"
 
 
 def test_the_two_figure_sets_are_every_figure_once_and_the_child_may_fork(tmp_path):
