@@ -186,3 +186,47 @@ def test_the_exported_curves_are_the_runs_own_fits(export):
         coeffs = mine[list("ABCDEF")].to_numpy()[0]
         np.testing.assert_allclose(r.curve.coefficients, coeffs, rtol=1e-15)
         assert mine.physical.iloc[0]
+
+
+def _cold_soak_profiles():
+    """Every bundled zone-month's cold-soak tank temperature at hourIDs 1..24 (fleetsim's
+    MOVES recurrence on the zone's day, its hourID 1 following hourID 24)."""
+    from fleetsim.moves.tables import moves_table
+    from fleetsim.physics.tank_temperature import moves_cold_soak
+
+    zmh = moves_table("zonemonthhour.csv").sort_values(["zoneID", "monthID", "hourID"])
+    keys, profiles = [], []
+    for (zone, month), rows in zmh.groupby(["zoneID", "monthID"], sort=True):
+        t = rows.temperature.to_numpy(dtype=float)
+        profiles.append(moves_cold_soak(np.append(t, t[0]))[:24])
+        keys.append((int(zone), int(month)))
+    return keys, np.array(profiles)
+
+
+def test_the_peak_hour_is_movess_tvv2_in_every_zone_month(db, tmp_path):
+    from fleetsim.aggregate.moves import peak_hours
+
+    keys, profiles = _cold_soak_profiles()
+    assert len(keys) == 639
+    rows = tmp_path / "coldsoak.tsv"
+    rows.write_text("".join(f"{z}\t{m}\t{h + 1}\t{float(profiles[i, h])!r}\n"
+                            for i, (z, m) in enumerate(keys) for h in range(24)))
+    # MOVES' DDL (database/CreateDefault.sql) and TVV-2 verbatim
+    # (MultidayTankVaporVentingCalculator.sql), grouped by zone too: MOVES runs one zone at a time.
+    got = db.sql(f"""
+        CREATE TABLE ColdSoakTankTemperature (
+          zoneID int(11) NOT NULL, monthID smallint(6) NOT NULL, hourID smallint(6) NOT NULL,
+          coldSoakTankTemperature float NOT NULL, PRIMARY KEY (zoneID, monthID, hourID)
+        ) ENGINE=MyISAM;
+        LOAD DATA LOCAL INFILE '{rows}' INTO TABLE ColdSoakTankTemperature;
+        select zoneID, monthID,
+        999-mod(max(round(coldSoakTankTemperature,2)*100000+(999-hourID)),1000) as peakHourID
+        from ColdSoakTankTemperature
+        group by zoneID, monthID
+        order by zoneID, monthID;
+        DROP TABLE ColdSoakTankTemperature;""", "movesinput")
+    moves = {(int(z), int(m)): int(float(p)) for z, m, p in got}
+    assert len(moves) == 639
+    ours = peak_hours(profiles) + 1  # hour index -> hourID
+    differ = [(k, moves[k], int(p)) for k, p in zip(keys, ours) if moves[k] != p]
+    assert differ == []

@@ -94,3 +94,15 @@ def test_hour_id_rule_on_every_hourly_table(tmp_path, hour):
     k = hour - 1 + 24  # day 2
     assert tl.moves_hour_id[k] == hour
     assert tl.step_hour[k] == 24 + hour
+
+
+def test_the_peak_hour_is_the_earliest_of_the_rounded_maximum():
+    from fleetsim.aggregate.moves import peak_hours
+
+    # MOVES' TVV-2: max(round(T, 2)) and the earliest hour of it. 95.004 and 95.001 round to
+    # 95.00, a tie the earlier hour wins, though the later is hotter unrounded.
+    day = np.full(24, 70.0)
+    day[14], day[15] = 95.001, 95.004
+    assert int(peak_hours(day[None])[0]) == 14
+    day[15] = 95.006  # 95.01 after rounding: now the later hour is the peak
+    assert int(peak_hours(day[None])[0]) == 15

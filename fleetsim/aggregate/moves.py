@@ -93,7 +93,7 @@ def moves_clock(timeline: Timeline) -> MovesClock:
     if hit is not None and hit[0]() is timeline:
         return hit[1]
     profiles = day_profiles(timeline)
-    peaks = profiles.argmax(axis=1)  # the first hour of the day's highest temperature
+    peaks = peak_hours(profiles)
     clock = MovesClock(profiles, peaks, *step_hours(timeline, profiles),
                        *moves_tail(timeline, peaks))
     for value in (clock.profiles, clock.peaks, clock.day, clock.h, clock.warms, clock.tail_of,
@@ -103,6 +103,33 @@ def moves_clock(timeline: Timeline) -> MovesClock:
         del _CLOCKS[key]  # clocks of timelines that are gone
     _CLOCKS[id(timeline)] = (weakref.ref(timeline), clock)
     return clock
+
+
+def peak_hours(profiles: np.ndarray) -> np.ndarray:
+    """Each day's peak hour index (hourID − 1) as MOVES' TVV-2 finds it.
+
+    MOVES stores ``coldSoakTankTemperature`` as a FLOAT (single precision) and takes
+    ``999 − mod(max(round(T, 2)·100000 + (999 − hourID)), 1000)``: the earliest hour of the
+    highest temperature rounded to 0.01 °F. Two hours within 0.005 °F of each other are a tie,
+    which the earlier wins (the argmax of the unrounded temperature may pick the later).
+
+    Parameters
+    ----------
+    profiles : numpy.ndarray, shape (n_days, 24)
+        Each day's tank temperature at hourIDs 1..24 [°F] (:func:`day_profiles`).
+
+    Returns
+    -------
+    numpy.ndarray of int, shape (n_days,)
+        The peak's hour index, 0..23.
+
+    References
+    ----------
+    .. [1] EPA MOVES5 MultidayTankVaporVentingCalculator.sql, TVV-2 (PeakHourOfColdSoak);
+       database/CreateDefault.sql (ColdSoakTankTemperature.coldSoakTankTemperature float).
+    """
+    stored = np.asarray(profiles, dtype=np.float32).astype(np.float64)
+    return np.round(stored, 2).argmax(axis=1)  # argmax: the first of equal maxima
 
 
 def step_tank_f(timeline: Timeline) -> np.ndarray:
