@@ -15,6 +15,7 @@ import warnings
 from pathlib import Path
 
 from fleetsim import process
+from fleetsim.config import ENGINES
 from fleetsim.interrupts import Interrupted
 from fleetsim.threads import one_thread_by_default
 
@@ -234,7 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def engine_options(sp):
-        sp.add_argument("--engine", choices=("vectorized", "agents", "dask"),
+        sp.add_argument("--engine", choices=ENGINES,
                         help="override the scenario's engine: vectorized (fast, default), "
                              "agents (one SimPy process per vehicle) or dask (a cluster)")
         sp.add_argument("--workers", type=int, metavar="N",

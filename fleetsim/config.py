@@ -7,10 +7,13 @@ field names or their comments (°F, psi, inHg, gal, g, min, h).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from fleetsim.params.moves_defaults import BACKPURGE_FRACTION
 
 #: Drive purge time constant τ [min] (load *= exp(−minutes/τ)); docs/conventions.md: its basis.
 DEFAULT_PURGE_TIME_CONSTANT_MIN = 20.0
@@ -19,6 +22,16 @@ DEFAULT_PURGE_TIME_CONSTANT_MIN = 20.0
 WHOLE_FLEET = "(all)"
 #: ``[activity] first_day``: the weekday of the run's day 1.
 WEEKDAYS = ("monday", "tuesday", "wednesday", "thursday", "friday", "saturday", "sunday")
+#: ``[scenario] engine`` (and ``--engine``): the two steppers of one process, and Dask.
+ENGINES = ("vectorized", "agents", "dask")
+#: ``[scenario]``'s defaults (the other sections' are their dataclasses' field defaults).
+DEFAULT_ENGINE, DEFAULT_SEED, DEFAULT_DAYS = "vectorized", 0, 3
+
+
+def default(cls, name: str):
+    """The default of field ``name`` of config dataclass ``cls``: each default is written once,
+    in the field, and :mod:`fleetsim.scenario` reads it from there."""
+    return next(f.default for f in dataclasses.fields(cls) if f.name == name)
 
 
 @dataclass(frozen=True)
@@ -119,7 +132,7 @@ class Fuel:
 
 @dataclass(frozen=True)
 class Canister:
-    backpurge_fraction: float
+    backpurge_fraction: float = BACKPURGE_FRACTION  # MOVES' light-duty backPurgeFactor
     initial_load_g: float = 0.0
     backpurge_reference_drop_f: float | None = None
     backpurge_rule: str = "nightly"  # docs/model.md §3: "nightly" (D_d of each day) or "drop"

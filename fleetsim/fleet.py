@@ -27,7 +27,7 @@ from fleetsim.errors import (
     out_of_range,
 )
 from fleetsim.moves.fleet import VENTING_FUELS
-from fleetsim.scenario import VEHICLE_ATTRIBUTES, attribute_bounds, check_plausible
+from fleetsim.params.limits import VEHICLE_ATTRIBUTES, attribute_bounds, check_plausible
 from fleetsim.tables import check_csv_rows
 
 DEFAULT_FILL_FRACTION = 0.4  # MOVES' light-duty tankFillFraction

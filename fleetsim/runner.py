@@ -28,8 +28,8 @@ import pandas as pd
 
 from fleetsim import activity
 from fleetsim.analysis.curves import CurveColumns
-from fleetsim.config import Scenario
-from fleetsim.engine.chunks import STEPPERS, prepared_chunks, step_chunk
+from fleetsim.config import ENGINES, Scenario
+from fleetsim.engine.chunks import prepared_chunks, step_chunk
 from fleetsim.engine.results import snap_chunk_size
 from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
@@ -107,8 +107,8 @@ SCHEDULER_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ws|wss|ucx)://)?(?:[A-Za-z0-9_.-
 def check_run_options(scenario: Scenario, engine, chunk_size, workers, scheduler):
     """The run's engine and chunk size, after refusing options that would do nothing."""
     engine = engine or scenario.engine
-    if engine not in (*STEPPERS, "dask"):
-        raise FleetsimInputError(f"engine (--engine): must be one of vectorized, agents, dask, "
+    if engine not in ENGINES:
+        raise FleetsimInputError(f"engine (--engine): must be one of {', '.join(ENGINES)}, "
                                  f"got {engine!r}")
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(
             chunk_size, int | np.integer) or chunk_size < 1):

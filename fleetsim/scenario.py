@@ -16,10 +16,12 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from fleetsim.config import (
+    DEFAULT_DAYS,
+    DEFAULT_ENGINE,
     DEFAULT_PURGE_TIME_CONSTANT_MIN,
+    DEFAULT_SEED,
+    ENGINES,
     WEEKDAYS,
     Activity,
     Aggregate,
@@ -33,6 +35,7 @@ from fleetsim.config import (
     Group,
     Output,
     Scenario,
+    default,
 )
 from fleetsim.errors import (
     RELATIVE_HINT,
@@ -44,13 +47,18 @@ from fleetsim.errors import (
     out_of_range,
     warn,
 )
-from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
-from fleetsim.params.limits import MAX_CANISTER_G, MAX_TANK_GAL
+from fleetsim.params.limits import (
+    MAX_CANISTER_G,
+    VEHICLE_ATTRIBUTES,
+    attribute_bounds,
+    check_plausible,
+)
 from fleetsim.params.wade_reddy import (
     ALTITUDE_PRESSURE_INHG,
     HIGH_ALTITUDE_PRESSURE_INHG,
     LOW_ALTITUDE_PRESSURE_INHG,
 )
+from fleetsim.physics.published import PUBLISHED_CURVES
 from fleetsim.physics.vapor import (
     ETHANOL_WARN_PCT,
     PRESSURE_RANGE_INHG,
@@ -58,7 +66,6 @@ from fleetsim.physics.vapor import (
     TEMP_RANGE_F,
 )
 
-ENGINES = ("vectorized", "agents", "dask")
 TANK_TEMPERATURE_MODELS = ("ambient", "moves-cold-soak")
 DIURNAL_SHAPES = ("sine", "triangle")
 BACKPURGE_RULES = ("nightly", "drop")
@@ -82,20 +89,6 @@ NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+\Z")
 #: Vehicle attributes a group may give as a number or a distribution: (low, high, low_open).
 #: Upper bounds: :mod:`fleetsim.params.limits`.
 MAX_VEHICLES = 10**9  # ~80 GB of vehicle_daily for a 5-day run: beyond one run's reach
-VEHICLE_ATTRIBUTES: dict[str, tuple[float | None, float | None, bool]] = {
-    "tank_gal": (0.0, None, True),
-    "fill_fraction": (0.0, 1.0, False),  # upper bound checked as open below
-    "headspace_gal": (0.0, None, True),
-    "canister_g": (0.0, None, True),
-    "capacity_fraction": (0.0, 2.0, False),
-    "rvp_psi": (RVP_RANGE_PSI[0], RVP_RANGE_PSI[1], False),
-    "ethanol_pct": (0.0, 100.0, False),
-    "backpurge_fraction": (0.0, 1.0, False),
-}
-HIGH_OPEN = {"fill_fraction"}
-#: Largest plausible value of the open-ended attributes, checked after the range above.
-SANITY_MAX = {"tank_gal": MAX_TANK_GAL, "headspace_gal": MAX_TANK_GAL,
-              "canister_g": MAX_CANISTER_G}
 TABLE_SUFFIXES = (".csv", ".parquet")
 
 
@@ -207,22 +200,6 @@ def check_number(key, value, low=None, high=None, low_open=False, high_open=Fals
     return value
 
 
-def check_plausible(key: str, values, name: str) -> None:
-    """Refuse values past :data:`SANITY_MAX` (a typo like 1e308 g, not a vehicle)."""
-    limit = SANITY_MAX.get(name)
-    if limit is None:
-        return
-    arr = np.asarray(values, dtype=float)
-    if np.any(arr > limit):
-        raise FleetsimInputError(f"{key}: must be <= {limit:g} (no vehicle comes near it), "
-                                 f"got {float(arr.max()):g}")
-
-
-def attribute_bounds(name: str) -> dict:
-    low, high, low_open = VEHICLE_ATTRIBUTES[name]
-    return dict(low=low, high=high, low_open=low_open, high_open=name in HIGH_OPEN)
-
-
 # ------------------------------------------------------------------------------------------------
 # Sections
 
@@ -286,7 +263,8 @@ def _environment(t: _Table) -> Environment:
         if high < low:
             raise FleetsimInputError(f"{d.key('max_f')}: must be >= min_f ({low:g}), got {high:g}")
         ambient = diurnal_profile(low, high, shape)
-    model = t.string("tank_temperature", "ambient", choices=TANK_TEMPERATURE_MODELS)
+    model = t.string("tank_temperature", default(Environment, "tank_temperature"),
+                     choices=TANK_TEMPERATURE_MODELS)
     t.finish()
     return Environment(pressure_inhg=pressure, ambient_f=ambient, tank_temperature=model,
                        relative_humidity_pct=humidity, moves_zone=zone_label)
@@ -412,8 +390,9 @@ def _group(t: _Table, base_dir: Path) -> Group:
     if t.has("weight") and t.raw("weight") == 0 and not isinstance(t.raw("weight"), bool):
         raise FleetsimInputError(f"{t.key('weight')}: must be > 0; a group of weight 0 would "
                                  "contribute nothing, so remove the group instead")
-    weight = t.number("weight", 1.0, low=0.0, low_open=True)
-    correlation = t.number("tank_canister_correlation", 0.0, low=-1.0, high=1.0)
+    weight = t.number("weight", 1.0, low=0.0, low_open=True)  # every group counts alike
+    correlation = t.number("tank_canister_correlation",
+                           default(Group, "tank_canister_correlation"), low=-1.0, high=1.0)
     table = None
     if t.has("table"):
         rel = t.string("table")
@@ -497,7 +476,7 @@ def _activity(t: _Table, base_dir: Path) -> Activity:
         trips = input_file("activity.trips", base_dir / rel, (".csv",), written=rel,
                            hint=RELATIVE_HINT)
     source = t.string("source", None, choices=ACTIVITY_SOURCES)
-    first_day = t.string("first_day", "monday", choices=WEEKDAYS)
+    first_day = t.string("first_day", default(Activity, "first_day"), choices=WEEKDAYS)
     tau = t.number("purge_time_constant_min", DEFAULT_PURGE_TIME_CONSTANT_MIN, low=0.0,
                    low_open=True, high=100_000.0)
     if t.has("spin_up_days") and source is None:
@@ -536,7 +515,7 @@ def check_ethanol(key: str, ethanol_pct: float) -> None:
 def _fuel(f: _Table) -> Fuel:
     f.expect(("rvp_psi", "ethanol_pct"))
     fuel = Fuel(f.number("rvp_psi", required=True, low=RVP_RANGE_PSI[0], high=RVP_RANGE_PSI[1]),
-                f.number("ethanol_pct", 0.0, low=0.0, high=100.0))
+                f.number("ethanol_pct", default(Fuel, "ethanol_pct"), low=0.0, high=100.0))
     f.finish()
     check_ethanol(f.key("ethanol_pct"), fuel.ethanol_pct)
     return fuel
@@ -545,7 +524,7 @@ def _fuel(f: _Table) -> Fuel:
 def _canister(c: _Table) -> Canister:
     c.expect(("backpurge_fraction", "backpurge_reference_drop_f", "initial_load_g",
               "backpurge_rule"))
-    rule = c.string("backpurge_rule", "nightly", choices=BACKPURGE_RULES)
+    rule = c.string("backpurge_rule", default(Canister, "backpurge_rule"), choices=BACKPURGE_RULES)
     reference = c.number("backpurge_reference_drop_f", None, low=0.0, low_open=True, high=180.0)
     if rule == "drop" and reference is None:
         raise c.required("backpurge_reference_drop_f", "with backpurge_rule = 'drop', the "
@@ -556,8 +535,10 @@ def _canister(c: _Table) -> Canister:
                                  "backpurge_rule = 'drop'; the 'nightly' rule takes each day's "
                                  "own drops (docs/model.md §3)")
     canister = Canister(
-        backpurge_fraction=c.number("backpurge_fraction", 0.238, low=0.0, high=1.0),
-        initial_load_g=c.number("initial_load_g", 0.0, low=0.0, high=MAX_CANISTER_G),
+        backpurge_fraction=c.number("backpurge_fraction", default(Canister, "backpurge_fraction"),
+                                    low=0.0, high=1.0),
+        initial_load_g=c.number("initial_load_g", default(Canister, "initial_load_g"), low=0.0,
+                                high=MAX_CANISTER_G),
         backpurge_reference_drop_f=reference, backpurge_rule=rule,
     )
     c.finish()
@@ -570,7 +551,8 @@ def _aggregate(a: _Table) -> Aggregate:
         published_curve=a.string("published_curve", None, choices=tuple(PUBLISHED_CURVES)),
         published_capacity_g=a.number("published_capacity_g", None, low=0.0, low_open=True,
                                       high=MAX_CANISTER_G),
-        convention=a.string("convention", "fleetsim", choices=AGGREGATE_CONVENTIONS),
+        convention=a.string("convention", default(Aggregate, "convention"),
+                            choices=AGGREGATE_CONVENTIONS),
     )
     a.finish()
     return aggregate
@@ -578,9 +560,11 @@ def _aggregate(a: _Table) -> Aggregate:
 
 def _output(o: _Table) -> Output:
     o.expect(("hourly_vehicles", "chunk_size", "trace_vehicles"))
-    output = Output(hourly_vehicles=o.boolean("hourly_vehicles", False),
-                    trace_vehicles=o.integer("trace_vehicles", 200, low=0, high=100_000),
-                    chunk_size=o.integer("chunk_size", 250_000, low=1))
+    output = Output(hourly_vehicles=o.boolean("hourly_vehicles",
+                                              default(Output, "hourly_vehicles")),
+                    trace_vehicles=o.integer("trace_vehicles", default(Output, "trace_vehicles"),
+                                             low=0, high=100_000),
+                    chunk_size=o.integer("chunk_size", default(Output, "chunk_size"), low=1))
     o.finish()
     return output
 
@@ -590,11 +574,14 @@ def _analysis(an: _Table) -> Analysis:
     # A grid must reach past the knee to say anything; 1 g is far below any canister.
     analysis = Analysis(curve_max_tvg_g=an.number("curve_max_tvg_g", None, low=1.0,
                                                   high=100 * MAX_CANISTER_G),
-                        curve_points=an.integer("curve_points", 201, low=10, high=100_000),
-                        fit_curve=an.string("fit_curve", "weighted",
+                        curve_points=an.integer("curve_points",
+                                                default(Analysis, "curve_points"), low=10,
+                                                high=100_000),
+                        fit_curve=an.string("fit_curve", default(Analysis, "fit_curve"),
                                             choices=("weighted", "normalized")),
-                        bootstrap=an.integer("bootstrap", 0, low=0, high=10_000),
-                        fits=an.boolean("fits", True))
+                        bootstrap=an.integer("bootstrap", default(Analysis, "bootstrap"), low=0,
+                                             high=10_000),
+                        fits=an.boolean("fits", default(Analysis, "fits")))
     if analysis.bootstrap == 1:
         raise FleetsimInputError("analysis.bootstrap: 0 (off) or at least 2 resamples "
                                  "(200 gives steady 5–95 % bands), got 1")
@@ -615,9 +602,9 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
         raise FleetsimInputError(f"scenario.name: required, letters, digits, '-' and '_', "
                                  f"got {name!r}")
     description = s.string("description", "")
-    seed = s.integer("seed", 0, low=0)
-    engine = s.string("engine", "vectorized", choices=ENGINES)
-    days = s.integer("days", 3, low=1, high=MAX_DAYS)
+    seed = s.integer("seed", DEFAULT_SEED, low=0)
+    engine = s.string("engine", DEFAULT_ENGINE, choices=ENGINES)
+    days = s.integer("days", DEFAULT_DAYS, low=1, high=MAX_DAYS)
     s.finish()
 
     environment = _environment(_Table(top.raw("environment", {}), "environment"))

@@ -5,7 +5,7 @@ import pytest
 
 from fleetsim.aggregate import AverageVehicle, moves_daily_x, run_aggregate
 from fleetsim.engine.timeline import build_timeline
-from fleetsim.params.hyperbola_sets import MOVES_T1
+from fleetsim.physics.published import MOVES_T1
 from fleetsim.physics.vapor import tank_vapor_generated
 from fleetsim.scenario import parse_scenario
 

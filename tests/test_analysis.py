@@ -13,13 +13,13 @@ from fleetsim.analysis.fit import Objective, PathTarget, fit_hyperbola, rescale,
 from fleetsim.engine.timeline import build_timeline
 from fleetsim.io.moves_export import evaluate_expression, parse_expression
 from fleetsim.params import e77
-from fleetsim.params.hyperbola_sets import (
+from fleetsim.physics.hyperbola import Hyperbola
+from fleetsim.physics.published import (
     DELTA_PRE_ENHANCED,
     DELTA_TIER2,
     MOVES_T1,
     PUBLISHED_CURVES,
 )
-from fleetsim.physics.hyperbola import Hyperbola
 from fleetsim.scenario import parse_scenario
 
 from .conftest import SCENARIOS, park_drive_park, scenario_text

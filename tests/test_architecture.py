@@ -10,11 +10,13 @@ from .conftest import ROOT
 PACKAGE = ROOT / "fleetsim"
 
 #: docs/architecture.md's layers, top (0) first; a module may import its own layer or above.
+#: The parameter sets are data: physics reads them, they import no physics.
 LAYERS = [
     ["fleetsim.version", "fleetsim.errors", "fleetsim.threads", "fleetsim.process",
      "fleetsim.interrupts",
      "fleetsim.progress"],
-    ["fleetsim.physics", "fleetsim.params"],
+    ["fleetsim.params"],
+    ["fleetsim.physics"],
     ["fleetsim.config", "fleetsim.draws", "fleetsim.tables"],
     ["fleetsim.moves"],
     ["fleetsim.scenario"],

@@ -18,7 +18,7 @@ from fleetsim.aggregate import AverageVehicle, vented
 from fleetsim.aggregate.moves import moves_states
 from fleetsim.engine.timeline import build_timeline
 from fleetsim.errors import FleetsimInputError
-from fleetsim.params import hyperbola_sets as sets
+from fleetsim.physics import published as sets
 from fleetsim.physics.vapor import tank_vapor_generated
 from fleetsim.scenario import diurnal_profile, on_moves_clock, parse_scenario
 

@@ -17,8 +17,8 @@ from fleetsim.analysis.fit import (
     rescale,
     screen,
 )
-from fleetsim.params.hyperbola_sets import DELTA_TIER2, MOVES_T1
 from fleetsim.physics.hyperbola import Hyperbola
+from fleetsim.physics.published import DELTA_TIER2, MOVES_T1
 
 
 def _params(h: Hyperbola) -> np.ndarray:

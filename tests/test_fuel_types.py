@@ -19,7 +19,7 @@ from fleetsim.aggregate import AverageVehicle, vented
 from fleetsim.aggregate.moves import moves_states
 from fleetsim.engine.timeline import build_timeline
 from fleetsim.fleet import plan_fleet
-from fleetsim.params import hyperbola_sets as sets
+from fleetsim.physics import published as sets
 from fleetsim.scenario import parse_scenario
 
 from .conftest import MOVES_DIR

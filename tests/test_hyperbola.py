@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fleetsim import Hyperbola
-from fleetsim.params import hyperbola_sets as sets
+from fleetsim.physics import published as sets
 
 
 @pytest.mark.parametrize("curve, x, y", [

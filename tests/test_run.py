@@ -367,7 +367,7 @@ def test_every_fit_of_every_bundled_scenario_is_physical_with_c_fixed(bundled_ru
     """Issue 21: over X from 0 to well past the group's largest TVG every fit starts at 0
     (within 0.05 g), never decreases and never rises faster than X; its C is the group's
     published set's, else 1.15; the published sets keep their shape and say what it does."""
-    from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
+    from fleetsim.physics.published import PUBLISHED_CURVES
     from fleetsim.scenario import load_scenario
 
     for stem, target in bundled_runs.items():

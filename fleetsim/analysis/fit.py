@@ -29,13 +29,14 @@ from scipy.optimize import least_squares
 from fleetsim.aggregate import warming_steps
 from fleetsim.analysis import fit_kernels
 from fleetsim.params.e77 import AVERAGE_CAPACITY_G
-from fleetsim.params.hyperbola_sets import (
+from fleetsim.params.moves_defaults import AVERAGE_CANISTER_CAPACITY_G as MOVES_AVERAGE_CAPACITY_G
+from fleetsim.physics.hyperbola import Hyperbola
+from fleetsim.physics.published import (
     DELTA_ENHANCED_TIER1,
     DELTA_PRE_ENHANCED,
     DELTA_TIER2,
     MOVES_T1,
 )
-from fleetsim.physics.hyperbola import Hyperbola
 
 BELOW_200_WEIGHT = 6.0
 LOW_TVG_LIMIT_G = 200.0
@@ -59,7 +60,7 @@ FALL_TOLERANCE_G, SLOPE_TOLERANCE = 1e-9, 1e-9
 _SEEDS = ((DELTA_TIER2, AVERAGE_CAPACITY_G["tier2"]),
           (DELTA_ENHANCED_TIER1, AVERAGE_CAPACITY_G["tier1"]),
           (DELTA_PRE_ENHANCED, AVERAGE_CAPACITY_G["pre-enhanced"]),
-          (MOVES_T1, 137.5))
+          (MOVES_T1, MOVES_AVERAGE_CAPACITY_G["2010+"]))
 
 
 #: Weight of the daily-increment residuals against the curve's (see :class:`PathTarget`),

@@ -21,8 +21,8 @@ import numpy as np
 from fleetsim.aggregate import AverageVehicle, daily_vented
 from fleetsim.analysis.curves import curve_grid, group_curves
 from fleetsim.analysis.fit import FitResult, PathTarget, fit_hyperbola, fixed_c
-from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
 from fleetsim.physics.curves import TabulatedCurve
+from fleetsim.physics.published import PUBLISHED_CURVES
 
 #: cumTVVCoeffs columns that are MOVES' own and the vehicle attribute whose mean the run has.
 MOVES_OWN = {"backPurgeFactor": "backpurge_fraction", "averageCanisterCapacity": "canister_g",

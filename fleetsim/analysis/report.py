@@ -47,8 +47,8 @@ from fleetsim.analysis.fit_pool import FitPool, InlineFits, fit_pool
 from fleetsim.analysis.moves_coeffs import moves_rows
 from fleetsim.config import WHOLE_FLEET, Scenario
 from fleetsim.engine.timeline import Timeline, soak_timeline
-from fleetsim.params.hyperbola_sets import PUBLISHED_CURVES
 from fleetsim.physics.curves import TabulatedCurve
+from fleetsim.physics.published import PUBLISHED_CURVES
 
 FIT_POINTS = ("weighted", "normalized")
 #: The aggregate's X path under each convention (fleetsim's hour by hour, or MOVES5's own).

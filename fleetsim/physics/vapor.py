@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from fleetsim.errors import check_range, warn
+from fleetsim.params.limits import PRESSURE_RANGE_INHG, RVP_RANGE_PSI, TEMP_RANGE_F
 from fleetsim.params.wade_reddy import (
     ETHANOL_WARN_PCT,
     HIGH_ALTITUDE_PRESSURE_INHG,
@@ -12,10 +13,7 @@ from fleetsim.params.wade_reddy import (
     TANK_VAPOR_GEN_COEFFS,
 )
 
-#: Physical ranges fleetsim accepts (SCENARIOS.md "Validation").
-RVP_RANGE_PSI = (4.0, 16.0)
-TEMP_RANGE_F = (-40.0, 140.0)
-PRESSURE_RANGE_INHG = (15.0, 32.0)
+__all__ = ["PRESSURE_RANGE_INHG", "RVP_RANGE_PSI", "TEMP_RANGE_F", "tank_vapor_generated"]
 
 
 def _rise_g_per_gal(coeffs, rvp_psi, t_start_f, t_end_f):
