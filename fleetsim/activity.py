@@ -124,20 +124,24 @@ def _sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
     first = np.cumsum([[1.0 - c.f[0], *c.e] for c in chains], axis=1)
     chosen = np.empty((stop - start, n_days), dtype=np.int64)
     counts = np.zeros(stop - start + 1, dtype=np.int64)
-    _choose_days(u, kind, n_started, day_base.astype(np.int64), stay, first,
-                 all_offsets.astype(np.int64), chosen, counts)
+    _choose_days(u, kind, (n_started, day_base.astype(np.int64), all_offsets.astype(np.int64)),
+                 (stay, first), chosen, counts)
     offsets = np.cumsum(counts).astype(np.int64)
     a, b, duration = np.empty(offsets[-1]), np.empty(offsets[-1]), np.empty(offsets[-1])
-    _copy_trips(chosen, all_offsets.astype(np.int64), all_start, all_duration, offsets,
-                float(cut_h), a, b, duration)
+    _copy_trips(chosen, (all_offsets.astype(np.int64), all_start, all_duration), offsets,
+                float(cut_h), (a, b, duration))
     return Trips(offsets, a, b, duration)
 
 
 @numba.njit(cache=True, nogil=True)
-def _choose_days(u, kind, n_started, day_base, stay, first, all_offsets, chosen, counts):
+def _choose_days(u, kind, sample, chain, chosen, counts):
     """Each vehicle's days along MOVES' soak chain (:class:`SoakChain`): day 1 drawn from the
     stationary shares, then start or stay parked with the chain's probabilities; a started day
-    takes a started sample day of its type. ``counts[v + 1]`` is the vehicle's trips."""
+    takes a started sample day of its type. ``counts[v + 1]`` is the vehicle's trips.
+    ``sample`` is (n_started, day_base, all_offsets) of :func:`_sample_trips`, ``chain`` its
+    (stay, first)."""
+    n_started, day_base, all_offsets = sample
+    stay, first = chain
     n, n_days = chosen.shape
     for v in range(n):
         parked_days = 0
@@ -164,11 +168,13 @@ def _choose_days(u, kind, n_started, day_base, stay, first, all_offsets, chosen,
 
 
 @numba.njit(cache=True, nogil=True)
-def _copy_trips(chosen, all_offsets, all_start, all_duration, offsets, cut_h, start_h, end_h,
-                duration):
+def _copy_trips(chosen, sample, offsets, cut_h, out):
     """The chosen days' trips, vehicle by vehicle, days in order: a = 24·d + key-on/60,
     b = a + minutes/60; a trip under way at ``cut_h`` ends there (b = cut_h, its minutes
-    (cut_h − a)·60)."""
+    (cut_h − a)·60). ``sample`` is the sample's (all_offsets, all_start, all_duration),
+    ``out`` the (start_h, end_h, duration) to fill."""
+    all_offsets, all_start, all_duration = sample
+    start_h, end_h, duration = out
     n, n_days = chosen.shape
     for v in range(n):
         j = offsets[v]
@@ -333,8 +339,7 @@ def _day_of(hour):
 
 
 @numba.njit(cache=True, nogil=True)
-def _lay_out(offsets, start_h, end_h, duration_min, tau, weight_q, n_steps, n_days, parked,
-             purges_per_step, purge_step, retained, soak_change, started, minutes):
+def _lay_out(trips, tau, weight_q, shape, out):
     """One pass over each vehicle's trips (in time order), by the rule of
     :func:`fleetsim.physics.trips.trip_step` (its retention from a table of whole minutes): mark
     the skipped steps, note each trip's purge step and retention, count the purges of each
@@ -347,8 +352,13 @@ def _lay_out(offsets, start_h, end_h, duration_min, tau, weight_q, n_steps, n_da
     off where it ends, and a skipped step inside it is taken off and put back, so the work per
     vehicle is per trip, not per step. The weights are integers (``SOAK_WEIGHT_SCALE``) and no
     partial sum reaches 2^53, so every sum is exact and the table is the one a step-by-step
-    count gives.
+    count gives. ``trips`` is the chunk's (offsets, start_h, end_h, duration_min), ``shape``
+    (n_steps, n_days), ``out`` the (parked, purges_per_step, purge_step, retained,
+    soak_change, started, minutes) to fill.
     """
+    offsets, start_h, end_h, duration_min = trips
+    n_steps, n_days = shape
+    parked, purges_per_step, purge_step, retained, soak_change, started, minutes = out
     n = offsets.shape[0] - 1
     table = retention_table(tau, TABLE_MINUTES)
     for v in range(n):
@@ -410,11 +420,11 @@ def step_events(trips: Trips, n_steps: int, n_days: int, tau_min: float,
     soak_change = np.zeros((n_steps + 1, n_steps))
     started, minutes = np.zeros((n_days, n)), np.zeros((n_days, n))
     weight_q = np.round((weight if weight is not None else np.zeros(n)) * SOAK_WEIGHT_SCALE)
-    _lay_out(trips.offsets, np.ascontiguousarray(trips.start_h, dtype=float),
-             np.ascontiguousarray(trips.end_h, dtype=float),
-             np.ascontiguousarray(trips.duration_min, dtype=float), float(tau_min), weight_q,
-             n_steps, n_days, parked, per_step, purge_step, retained, soak_change,
-             started, minutes)
+    _lay_out((trips.offsets, np.ascontiguousarray(trips.start_h, dtype=float),
+              np.ascontiguousarray(trips.end_h, dtype=float),
+              np.ascontiguousarray(trips.duration_min, dtype=float)), float(tau_min), weight_q,
+             (n_steps, n_days), (parked, per_step, purge_step, retained, soak_change,
+                                 started, minutes))
     soak_table = np.cumsum(soak_change[:-1], axis=0)
     purge_offsets = np.concatenate([[0], np.cumsum(per_step)]).astype(np.int64)
     # Not zeroed: _fill_purges writes every slot once (it counts the purges _lay_out counted).

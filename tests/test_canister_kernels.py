@@ -15,6 +15,16 @@ def _arrays(seed, n):
             rng.uniform(0, 1, n))
 
 
+def fleet(load, headspace=None, fuel=None, cap=None, weight=None, bp_index=None):
+    """The kernels' fleet tuple (kernels.fleet_arrays); a kernel reads only its own members."""
+    n = len(load)
+    return kernels.fleet_arrays(
+        load, np.ones(n) if headspace is None else headspace,
+        np.zeros(n, np.uint8) if fuel is None else fuel,
+        np.zeros(n, np.uint8) if bp_index is None else bp_index,
+        np.ones(n) if cap is None else cap, np.ones(n) if weight is None else weight)
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 3 * REDUCTION_BLOCK + 17), st.integers(1, 4))
 def test_warm_hour_matches_numpy(seed, n, n_fuels):
@@ -29,8 +39,8 @@ def test_warm_hour_matches_numpy(seed, n, n_fuels):
     load, daily = load0.copy(), np.full(n, 1.5)
     nb = -(-n // REDUCTION_BLOCK)
     b_tvg, b_tvv, b_load = np.zeros(nb), np.zeros(nb), np.zeros(nb)
-    kernels.warm_hour(load, headspace, per_gal, fuel, cap, w, daily, REDUCTION_BLOCK,
-                      b_tvg, b_tvv, b_load)
+    kernels.warm_hour(fleet(load, headspace, fuel, cap, w), per_gal, daily,
+                      (REDUCTION_BLOCK, b_tvg, b_tvv, b_load))
     np.testing.assert_array_equal(load, expect_load)
     np.testing.assert_array_equal(daily, 1.5 + expect_tvv)
     np.testing.assert_allclose(b_tvv, block_sums(w * expect_tvv), rtol=1e-12, atol=1e-12)
@@ -49,7 +59,8 @@ def test_cool_hour_matches_numpy(seed, n, n_bp):
     load, daily = load0.copy(), np.zeros(n)
     nb = -(-n // REDUCTION_BLOCK)
     b_bp, b_load = np.zeros(nb), np.zeros(nb)
-    kernels.cool_hour(load, retained, idx, w, daily, REDUCTION_BLOCK, b_bp, b_load)
+    kernels.cool_hour(fleet(load, bp_index=idx, weight=w), retained, daily,
+                      (REDUCTION_BLOCK, b_bp, b_load))
     np.testing.assert_array_equal(load, expect_load)
     np.testing.assert_array_equal(daily, expect_bp)
     np.testing.assert_allclose(b_bp, block_sums(w * expect_bp), rtol=1e-12, atol=1e-12)
@@ -71,12 +82,12 @@ def test_block_sums_do_not_depend_on_the_rest_of_the_array():
     load0, headspace, cap, w = _arrays(3, 3 * REDUCTION_BLOCK)
     per_gal, fuel = np.array([0.7]), np.zeros(len(w), np.uint8)
     whole = [np.zeros(3) for _ in range(3)]
-    kernels.warm_hour(load0.copy(), headspace, per_gal, fuel, cap, w, np.zeros(len(w)),
-                      REDUCTION_BLOCK, *whole)
+    kernels.warm_hour(fleet(load0.copy(), headspace, fuel, cap, w), per_gal, np.zeros(len(w)),
+                      (REDUCTION_BLOCK, *whole))
     s = slice(REDUCTION_BLOCK, 2 * REDUCTION_BLOCK)
     part = [np.zeros(1) for _ in range(3)]
-    kernels.warm_hour(load0[s].copy(), headspace[s], per_gal, fuel[s], cap[s], w[s],
-                      np.zeros(REDUCTION_BLOCK), REDUCTION_BLOCK, *part)
+    kernels.warm_hour(fleet(load0[s].copy(), headspace[s], fuel[s], cap[s], w[s]), per_gal,
+                      np.zeros(REDUCTION_BLOCK), (REDUCTION_BLOCK, *part))
     for a, b in zip(whole, part):
         assert a[1] == b[0]
 
@@ -96,8 +107,8 @@ def test_warm_hour_with_leaks_matches_numpy(seed, n):
     load, daily = load0.copy(), np.zeros(n)
     nb = -(-n // REDUCTION_BLOCK)
     b_tvg, b_tvv, b_load = np.zeros(nb), np.zeros(nb), np.zeros(nb)
-    kernels.warm_hour(load, headspace, per_gal, np.zeros(n, np.uint8), cap, w, daily,
-                      REDUCTION_BLOCK, b_tvg, b_tvv, b_load, leak)
+    kernels.warm_hour(fleet(load, headspace, np.zeros(n, np.uint8), cap, w), per_gal, daily,
+                      (REDUCTION_BLOCK, b_tvg, b_tvv, b_load), leak)
     np.testing.assert_array_equal(load, expect_load)
     np.testing.assert_array_equal(daily, expect_tvv + direct)
     assert np.all(daily >= direct)

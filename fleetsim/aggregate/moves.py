@@ -258,20 +258,24 @@ def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.nd
     out = {k: np.zeros((m, n)) for k in ("tvg_g", "backpurge_g", "x_start_g", "load_g")}
     warming = np.zeros((m, n), dtype=bool)
     k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
-    _walk_soaks(starts, clock.day, clock.h, windows, clock.warms, float(initial_x_g),
-                float(k_bar), float(bp), out["x_start_g"], out["tvg_g"], out["backpurge_g"],
-                out["load_g"], warming)
+    _walk_soaks(starts, (clock.day, clock.h, clock.warms), windows,
+                (float(initial_x_g), float(k_bar), float(bp)),
+                (out["x_start_g"], out["tvg_g"], out["backpurge_g"], out["load_g"], warming))
     # The tail is the clock's, not a soak's: every soak path has the same.
     return SoakPaths(starts, {**out, "warming": warming},
                      {"tail_of": clock.tail_of, "tail_factor": clock.tail_factor})
 
 
 @numba.njit(cache=True, nogil=True)
-def _walk_soaks(starts, day, h, windows, warm, initial_x_g, k_bar, bp, x_start, tvg, backpurge,
-                load, warming):
+def _walk_soaks(starts, clock, windows, vehicle, out):
     """:func:`moves_states_many`'s walk, soak by soak (rows), step by step: MOVES' soak day 1
     from the hour the park began, each later day its window from hourID 1 after the overnight
-    cap and backpurge. The operations of :func:`moves_states`, in its order."""
+    cap and backpurge. The operations of :func:`moves_states`, in its order. ``clock`` is each
+    step's (day, hour index, warms), ``vehicle`` (initial X, K̄, bp), ``out`` the (x_start,
+    tvg, backpurge, load, warming) rows to fill."""
+    day, h, warm = clock
+    initial_x_g, k_bar, bp = vehicle
+    x_start, tvg, backpurge, load, warming = out
     n = day.shape[0]
     for i in range(starts.shape[0]):
         k0 = starts[i]

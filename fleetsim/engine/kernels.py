@@ -26,11 +26,13 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reasso
 
 
 @_jit
-def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, daily_tvv,
-              block, block_tvg, block_tvv, block_load, leak=None, parked=None,
-              block_parked=None):
+def warm_hour(fleet, per_gal, daily_tvv, sums, leak=None, parked=None, block_parked=None):
     """One warming hour, in place: ``tvg = S·g``; ``total = L + tvg``; ``L = min(total, f·K)``;
     ``tvv = total − L``; ``daily_tvv += tvv``; block sums of w·tvg, w·tvv and w·L.
+
+    ``fleet`` is the chunk's ``(load, headspace_gal, fuel_index, bp_index, capacity_g,
+    weight)`` (:func:`fleet_arrays`), ``sums`` the ``(block, block_tvg, block_tvv,
+    block_load)`` to fill.
 
     ``per_gal`` holds this hour's TVG per gallon for each distinct fuel, ``fuel_index`` each
     vehicle's fuel (report III.b, III.d.i; see :func:`fleetsim.physics.canister.warm`).
@@ -39,6 +41,8 @@ def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, dail
     it, and ``block_parked`` gets the parked weight. Without them (nothing leaks, everyone is
     parked) Numba compiles the loop without that arithmetic.
     """
+    load, headspace_gal, fuel_index, _, capacity_g, weight = fleet
+    block, block_tvg, block_tvv, block_load = sums
     n = load.shape[0]
     # A loop-invariant test: LLVM unswitches it, so one fuel gets a loop without the gather.
     uniform, g0 = per_gal.shape[0] == 1, per_gal[0]
@@ -69,15 +73,17 @@ def warm_hour(load, headspace_gal, per_gal, fuel_index, capacity_g, weight, dail
 
 
 @_jit
-def cool_hour(load, retained, bp_index, weight, daily_backpurge, block, block_backpurge,
-              block_load, parked=None, block_parked=None):
+def cool_hour(fleet, retained, daily_backpurge, sums, parked=None, block_parked=None):
     """One cooling hour, in place: ``purged = L·(1 − r)``; ``L = L − purged``;
     ``daily_backpurge += purged``; block sums of w·purged and w·L.
 
-    ``retained`` holds the retained share for each distinct backpurge fraction, ``bp_index``
-    each vehicle's (report III.c; see :func:`fleetsim.physics.canister.cool`); ``parked`` and
-    ``block_parked`` as in :func:`warm_hour`.
+    ``retained`` holds the retained share for each distinct backpurge fraction, the fleet's
+    ``bp_index`` each vehicle's (report III.c; see :func:`fleetsim.physics.canister.cool`);
+    ``fleet`` as in :func:`warm_hour`, ``sums`` the ``(block, block_backpurge, block_load)`` to
+    fill; ``parked`` and ``block_parked`` as in :func:`warm_hour`.
     """
+    load, _, _, bp_index, _, weight = fleet
+    block, block_backpurge, block_load = sums
     n = load.shape[0]
     uniform, r0 = retained.shape[0] == 1, retained[0]
     for b in range(block_load.shape[0]):
@@ -114,6 +120,11 @@ def cool_hour_uniform(load, retained, daily_backpurge):
     for i in range(load.shape[0]):
         load[i], purged = drawn_off(load[i], keep)
         daily_backpurge[i] += purged
+
+
+def fleet_arrays(load, headspace_gal, fuel_index, bp_index, capacity_g, weight) -> tuple:
+    """The chunk's per-vehicle arrays as the kernels take them, in their order."""
+    return (load, headspace_gal, fuel_index, bp_index, capacity_g, weight)
 
 
 def small_index(index: np.ndarray, n_values: int) -> np.ndarray:
@@ -176,9 +187,7 @@ def parked_daily_tvg(headspace_gal, per_gal_by_step, fuel_index, parked, step_da
 
 
 @_jit
-def park_loads(load, headspace_gal, per_gal_by_step, fuel_index, capacity_g, leak, direction,
-               retained_by_step, bp_index, parked, purge_offsets, purge_vehicle, purge_retained,
-               k0, k1):
+def park_loads(fleet, leak, steps, parked, purges, k0, k1):
     """Steps ``k0 .. k1`` of per-vehicle activity for the loads alone, in place: each step's
     warming (``direction`` 1) or cooling (−1) of the vehicles parked in it, as
     :func:`warm_hour` and :func:`cool_hour` do it, then its drive purges as
@@ -190,7 +199,13 @@ def park_loads(load, headspace_gal, per_gal_by_step, fuel_index, capacity_g, lea
     and records, and a call per hour, are most of their cost. ``retained_by_step[k]`` holds
     step k's retained share for each distinct backpurge fraction (``bp_index``),
     ``per_gal_by_step[k]`` its TVG per gallon for each distinct fuel (``fuel_index``).
+    ``fleet`` as in :func:`warm_hour`; ``steps`` is ``(direction, per_gal_by_step,
+    retained_by_step)``, ``purges`` the activity's ``(purge_offsets, purge_vehicle,
+    purge_retained)``.
     """
+    load, headspace_gal, fuel_index, bp_index, capacity_g, _ = fleet
+    direction, per_gal_by_step, retained_by_step = steps
+    purge_offsets, purge_vehicle, purge_retained = purges
     n = load.shape[0]
     uniform_fuel = per_gal_by_step.shape[1] == 1
     uniform_bp = retained_by_step.shape[1] == 1

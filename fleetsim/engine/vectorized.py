@@ -114,16 +114,17 @@ def final_loads(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
         retained[k] = canister.backpurge_factor(terms.bp_values, t_prev[k] - t_now[k],
                                                 timeline.reference_drop_f[k])
     load = _initial(initial_load_g, len(chunk))
+    fleet_arrays = kernels.fleet_arrays(load, chunk.headspace_gal, terms.fuel_index,
+                                        terms.bp_index, chunk.effective_capacity_g, chunk.weight)
     days = np.flatnonzero(timeline.day_last_step) + 1  # each day's steps end here
 
     def fleet(env: simpy.Environment):
         for k0, k1 in zip(np.concatenate([[0], days[:-1]]), days):
             yield env.timeout(int(k1 - k0))
-            kernels.park_loads(load, chunk.headspace_gal, terms.per_gal_by_step,
-                               terms.fuel_index, chunk.effective_capacity_g, terms.leak,
-                               direction, retained, terms.bp_index, events.parked,
-                               events.purge_offsets, events.purge_vehicle,
-                               events.purge_retained, int(k0), int(k1))
+            kernels.park_loads(fleet_arrays, terms.leak,
+                               (direction, terms.per_gal_by_step, retained), events.parked,
+                               (events.purge_offsets, events.purge_vehicle,
+                                events.purge_retained), int(k0), int(k1))
 
     env = simpy.Environment()
     env.process(fleet(env))
@@ -140,130 +141,161 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     With ``events`` (per-vehicle activity) a vehicle driving through a step skips it, and the
     drive purges of the trips ending in a step follow that step (fleetsim.physics.trips).
     """
-    n, n_steps = len(chunk), timeline.n_steps
-    n_trace = trace_count(chunk.start, n, trace_vehicles)
-    w = chunk.weight
-    res = ChunkResult.empty(timeline.n_days, n, n_steps, n_trace, w)
-    headspace, capacity = chunk.headspace_gal, chunk.effective_capacity_g
-    terms = _ChunkTerms.of(chunk, timeline, pressure_inhg)
-    per_gal, per_gal_by_step, fuel_index = terms.per_gal, terms.per_gal_by_step, terms.fuel_index
-    bp_values, bp_index, leak = terms.bp_values, terms.bp_index, terms.leak
-    one_bp = len(bp_values) == 1
-    t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
-    day, day_end = timeline.step_day, timeline.day_last_step
+    stepper = _Stepper(chunk, timeline, pressure_inhg, initial_load_g, trace_vehicles,
+                       on_hour, events)
+    env = simpy.Environment()
+    env.process(stepper.fleet(env))
+    env.run()
+    stepper.finish()
+    return stepper.res
 
-    load = _initial(initial_load_g, n)
-    masked = events is not None
-    # Per-vehicle hours are rebuilt only for the vehicles someone asked for: all of them for
-    # on_hour, else just the traced ones at the head of the chunk (a slice, not the fleet).
-    span = n if on_hour is not None else n_trace
-    before = np.zeros(span) if span else None
-    zeros = np.zeros(span)
-    written = np.zeros(timeline.n_days, dtype=bool)
-    daily, hourly, traces = res.daily, res.hourly, res.traces
-    block = REDUCTION_BLOCK
-    # Block sums of w·L as of now: each hour's come from the kernel, or, for a cooling hour with
-    # one backpurge fraction, from the previous hour's (Σ w·L' = r·Σ w·L, block by block).
-    load_blocks = weighted_block_sums(w, load, out=np.zeros(len(res.weight)))
 
-    def record(k: int, tvg, tvv, purged) -> None:
+class _Stepper:
+    """One chunk stepped through a timeline by :func:`run_chunk`: its state, and what each
+    hour, each drive and the run's end do to it."""
+
+    def __init__(self, chunk: FleetChunk, timeline: Timeline, pressure_inhg: float,
+                 initial_load_g, trace_vehicles: int, on_hour: HourCallback | None,
+                 events: StepEvents | None):
+        n = len(chunk)
+        self.chunk, self.timeline, self.events, self.on_hour = chunk, timeline, events, on_hour
+        self.initial_load_g = initial_load_g
+        self.n_trace = trace_count(chunk.start, n, trace_vehicles)
+        self.res = ChunkResult.empty(timeline.n_days, n, timeline.n_steps, self.n_trace,
+                                     chunk.weight)
+        self.terms = _ChunkTerms.of(chunk, timeline, pressure_inhg)
+        self.load = _initial(initial_load_g, n)
+        self.fleet_arrays = kernels.fleet_arrays(
+            self.load, chunk.headspace_gal, self.terms.fuel_index, self.terms.bp_index,
+            chunk.effective_capacity_g, chunk.weight)
+        # Per-vehicle hours are rebuilt only for the vehicles someone asked for: all of them
+        # for on_hour, else just the traced ones at the head of the chunk (a slice).
+        self.span = n if on_hour is not None else self.n_trace
+        self.before = np.zeros(self.span) if self.span else None
+        self.zeros = np.zeros(self.span)
+        self.written = np.zeros(timeline.n_days, dtype=bool)
+        # Block sums of w·L as of now: each hour's come from the kernel, or, for a cooling hour
+        # with one backpurge fraction, from the previous hour's (Σ w·L' = r·Σ w·L by block).
+        self.load_blocks = weighted_block_sums(chunk.weight, self.load,
+                                               out=np.zeros(len(self.res.weight)))
+        self.flow = np.zeros(n)
+
+    def record(self, k: int, tvg, tvv, purged) -> None:
+        traces, n_trace = self.res.traces, self.n_trace
         if n_trace:
             traces["tvg_g"][:, k] = tvg[:n_trace]
             traces["tvv_g"][:, k] = tvv[:n_trace]
-            traces["load_g"][:, k] = load[:n_trace]
-        if on_hour is not None:
-            on_hour(k, tvg, tvv, purged, load)
+            traces["load_g"][:, k] = self.load[:n_trace]
+        if self.on_hour is not None:
+            self.on_hour(k, tvg, tvv, purged, self.load)
 
-    def remember() -> None:
-        if before is not None:
-            before[:] = load[:span]
+    def remember(self) -> None:
+        if self.before is not None:
+            self.before[:] = self.load[:self.span]
 
-    def step(k: int) -> None:
-        if masked:
-            step_masked(k)
-            return
-        hourly["parked"][k] = res.weight
-        d = day[k]
-        if t_now[k] > t_prev[k]:
-            remember()
-            kernels.warm_hour(load, headspace, per_gal_by_step[k], fuel_index, capacity, w,
-                              daily["tvv_g"][d], block, hourly["tvg_g"][k],
-                              hourly["tvv_g"][k], hourly["load_g"][k], leak)
-            load_blocks[:] = hourly["load_g"][k]
+    def retained(self, k: int) -> np.ndarray:
+        """Step k's retained share for each distinct backpurge fraction (a cooling step)."""
+        tl = self.timeline
+        return canister.backpurge_factor(self.terms.bp_values, tl.t_prev_f[k] - tl.t_now_f[k],
+                                         tl.reference_drop_f[k])
+
+    def unit_tvg(self, k: int) -> np.ndarray:
+        """Step k's TVG per gallon of the vehicles whose hours are rebuilt [g/gal]."""
+        return self.terms.per_gal_by_step[k][self.terms.fuel_index[:self.span]]
+
+    def step(self, k: int) -> None:
+        """Park step k of a fleet that is parked throughout."""
+        tl, daily, hourly = self.timeline, self.res.daily, self.res.hourly
+        hourly["parked"][k] = self.res.weight
+        d, span, before, zeros = tl.step_day[k], self.span, self.before, self.zeros
+        if tl.t_now_f[k] > tl.t_prev_f[k]:
+            self.remember()
+            kernels.warm_hour(self.fleet_arrays, self.terms.per_gal_by_step[k],
+                              daily["tvv_g"][d], (REDUCTION_BLOCK, hourly["tvg_g"][k],
+                                                  hourly["tvv_g"][k], hourly["load_g"][k]),
+                              self.terms.leak)
+            self.load_blocks[:] = hourly["load_g"][k]
             if before is not None:
-                tvg = headspace[:span] * per_gal_by_step[k][fuel_index[:span]]
-                record(k, tvg, before + tvg - load[:span], zeros)
-        elif t_now[k] < t_prev[k]:
-            remember()
-            retained = canister.backpurge_factor(bp_values, t_prev[k] - t_now[k],
-                                                 timeline.reference_drop_f[k])
-            if one_bp:
-                kernels.cool_hour_uniform(load, retained[0], daily["backpurge_g"][d])
-                np.multiply(load_blocks, 1.0 - retained[0], out=hourly["backpurge_g"][k])
-                np.subtract(load_blocks, hourly["backpurge_g"][k], out=load_blocks)
-                hourly["load_g"][k] = load_blocks
-            else:
-                kernels.cool_hour(load, retained, bp_index, w, daily["backpurge_g"][d], block,
-                                  hourly["backpurge_g"][k], hourly["load_g"][k])
-                load_blocks[:] = hourly["load_g"][k]
+                tvg = self.chunk.headspace_gal[:span] * self.unit_tvg(k)
+                self.record(k, tvg, before + tvg - self.load[:span], zeros)
+        elif tl.t_now_f[k] < tl.t_prev_f[k]:
+            self.remember()
+            self.cool(k, d, self.retained(k))
             if before is not None:
-                record(k, zeros, zeros, before - load[:span])
+                self.record(k, zeros, zeros, before - self.load[:span])
         else:
-            hourly["load_g"][k] = load_blocks
+            hourly["load_g"][k] = self.load_blocks
             if before is not None:
-                record(k, zeros, zeros, zeros)
-        if day_end[k]:
-            daily["load_end_g"][d] = load
-            written[d] = True
+                self.record(k, zeros, zeros, zeros)
+        self.end_step(k, d)
 
-    def step_masked(k: int) -> None:
+    def cool(self, k: int, d: int, retained: np.ndarray) -> None:
+        """A cooling step of a fleet parked throughout."""
+        daily, hourly = self.res.daily, self.res.hourly
+        if len(self.terms.bp_values) == 1:
+            kernels.cool_hour_uniform(self.load, retained[0], daily["backpurge_g"][d])
+            np.multiply(self.load_blocks, 1.0 - retained[0], out=hourly["backpurge_g"][k])
+            np.subtract(self.load_blocks, hourly["backpurge_g"][k], out=self.load_blocks)
+            hourly["load_g"][k] = self.load_blocks
+        else:
+            kernels.cool_hour(self.fleet_arrays, retained, daily["backpurge_g"][d],
+                              (REDUCTION_BLOCK, hourly["backpurge_g"][k], hourly["load_g"][k]))
+            self.load_blocks[:] = hourly["load_g"][k]
+
+    def end_step(self, k: int, d: int) -> None:
+        if self.timeline.day_last_step[k]:
+            self.res.daily["load_end_g"][d] = self.load
+            self.written[d] = True
+
+    def step_masked(self, k: int) -> None:
         """The hour for the vehicles parked in it, then the drive purges ending in it."""
-        d = day[k]
-        parked = events.parked[k]
-        remember()
-        if t_now[k] > t_prev[k]:
-            kernels.warm_hour(load, headspace, per_gal_by_step[k], fuel_index, capacity, w,
-                              daily["tvv_g"][d], block, hourly["tvg_g"][k], hourly["tvv_g"][k],
-                              hourly["load_g"][k], leak, parked, hourly["parked"][k])
-        elif t_now[k] < t_prev[k]:
-            retained = canister.backpurge_factor(bp_values, t_prev[k] - t_now[k],
-                                                 timeline.reference_drop_f[k])
-            kernels.cool_hour(load, retained, bp_index, w, daily["backpurge_g"][d], block,
-                              hourly["backpurge_g"][k], hourly["load_g"][k], parked,
-                              hourly["parked"][k])
+        tl, events, daily, hourly = self.timeline, self.events, self.res.daily, self.res.hourly
+        d, parked, span = tl.step_day[k], events.parked[k], self.span
+        warming, cooling = tl.t_now_f[k] > tl.t_prev_f[k], tl.t_now_f[k] < tl.t_prev_f[k]
+        self.remember()
+        if warming:
+            kernels.warm_hour(self.fleet_arrays, self.terms.per_gal_by_step[k],
+                              daily["tvv_g"][d], (REDUCTION_BLOCK, hourly["tvg_g"][k],
+                                                  hourly["tvv_g"][k], hourly["load_g"][k]),
+                              self.terms.leak, parked, hourly["parked"][k])
+        elif cooling:
+            kernels.cool_hour(self.fleet_arrays, self.retained(k), daily["backpurge_g"][d],
+                              (REDUCTION_BLOCK, hourly["backpurge_g"][k], hourly["load_g"][k]),
+                              parked, hourly["parked"][k])
         else:
-            kernels.flat_hour_masked(load, w, parked, block, hourly["load_g"][k],
-                                     hourly["parked"][k])
-        if before is not None:
-            tvg = np.where(parked[:span], headspace[:span] * per_gal_by_step[k][fuel_index[:span]]
-                           if t_now[k] > t_prev[k] else 0.0, 0.0)
-            warmed = t_now[k] > t_prev[k]
-            tvv = before + tvg - load[:span] if warmed else zeros
-            purged = before - load[:span] if t_now[k] < t_prev[k] else zeros
+            kernels.flat_hour_masked(self.load, self.chunk.weight, parked, REDUCTION_BLOCK,
+                                     hourly["load_g"][k], hourly["parked"][k])
+        if self.before is not None:
+            tvg = np.where(parked[:span], self.chunk.headspace_gal[:span] * self.unit_tvg(k)
+                           if warming else 0.0, 0.0)
+            tvv = self.before + tvg - self.load[:span] if warming else self.zeros
+            purged = self.before - self.load[:span] if cooling else self.zeros
         lo, hi = events.purge_offsets[k], events.purge_offsets[k + 1]
         if hi > lo:
-            kernels.drive_purges(load, events.purge_vehicle[lo:hi], events.purge_retained[lo:hi],
-                                 w, daily["drive_purge_g"][d], block, hourly["load_g"][k])
-        load_blocks[:] = hourly["load_g"][k]
-        if before is not None:
-            record(k, tvg, tvv, purged)
-        if day_end[k]:
-            daily["load_end_g"][d] = load
-            written[d] = True
+            kernels.drive_purges(self.load, events.purge_vehicle[lo:hi],
+                                 events.purge_retained[lo:hi], self.chunk.weight,
+                                 daily["drive_purge_g"][d], REDUCTION_BLOCK, hourly["load_g"][k])
+        self.load_blocks[:] = hourly["load_g"][k]
+        if self.before is not None:
+            self.record(k, tvg, tvv, purged)
+        self.end_step(k, d)
 
-    flow = np.zeros(n)
+    def drive(self, event: Drive) -> None:
+        """A fleet-wide drive between parks (docs/model.md §3)."""
+        daily = self.res.daily
+        canister.drive_purge(self.load, event.purge_fraction, out_load=self.load,
+                             out_purged=self.flow)
+        weighted_block_sums(self.chunk.weight, self.load, out=self.load_blocks)
+        daily["drive_purge_g"][event.day] += self.flow
+        daily["load_end_g"][event.day] = self.load
+        self.written[event.day] = True
 
-    def drive(event: Drive) -> None:
-        canister.drive_purge(load, event.purge_fraction, out_load=load, out_purged=flow)
-        weighted_block_sums(w, load, out=load_blocks)
-        daily["drive_purge_g"][event.day] += flow
-        daily["load_end_g"][event.day] = load
-        written[event.day] = True
-
-    def fleet(env: simpy.Environment):
-        for segment in timeline.segments:
+    def fleet(self, env: simpy.Environment):
+        """The chunk's one SimPy process: the timeline's parks hour by hour, and its drives."""
+        step = self.step if self.events is None else self.step_masked
+        for segment in self.timeline.segments:
             if isinstance(segment, Drive):
-                drive(segment)
+                self.drive(segment)
                 if segment.hours:
                     yield env.timeout(segment.hours)
             else:
@@ -271,19 +303,19 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
                     yield env.timeout(1)
                     step(k)
 
-    env = simpy.Environment()
-    env.process(fleet(env))
-    env.run()
-
-    if masked:
-        kernels.parked_daily_tvg(headspace, per_gal_by_step, fuel_index, events.parked, day,
-                                 daily["tvg_g"])
-    else:
-        # Daily TVG from the per-gallon terms: S · Σ_day g, one multiply per day, not per hour.
-        per_gal_day = np.zeros((per_gal.shape[0], timeline.n_days))
-        np.add.at(per_gal_day.T, day, per_gal.T)
-        for d in range(timeline.n_days):
-            np.multiply(headspace, per_gal_day[fuel_index, d] if per_gal.shape[0] > 1
-                        else per_gal_day[0, d], out=daily["tvg_g"][d])
-    forward_fill_days(daily["load_end_g"], written, initial_load_g)
-    return res
+    def finish(self) -> None:
+        """Each day's TVG, and the loads of days that ended while driving."""
+        tl, daily, terms, headspace = self.timeline, self.res.daily, self.terms, \
+            self.chunk.headspace_gal
+        if self.events is not None:
+            kernels.parked_daily_tvg(headspace, terms.per_gal_by_step, terms.fuel_index,
+                                     self.events.parked, tl.step_day, daily["tvg_g"])
+        else:
+            # Daily TVG from the per-gallon terms: S · Σ_day g, one multiply per day.
+            per_gal = terms.per_gal
+            per_gal_day = np.zeros((per_gal.shape[0], tl.n_days))
+            np.add.at(per_gal_day.T, tl.step_day, per_gal.T)
+            for d in range(tl.n_days):
+                np.multiply(headspace, per_gal_day[terms.fuel_index, d] if per_gal.shape[0] > 1
+                            else per_gal_day[0, d], out=daily["tvg_g"][d])
+        forward_fill_days(daily["load_end_g"], self.written, self.initial_load_g)
