@@ -313,11 +313,12 @@ class Objective:
         p = np.ascontiguousarray(np.atleast_2d(np.asarray(p, dtype=float)))
         res = np.empty((len(p), self.n_residuals))
         jac = np.empty((len(p), self.n_residuals, p.shape[1]) if with_jacobian else (0, 0, 0))
-        fit_kernels.evaluate(p, self.c, self.slope_one, self.points, len(self.x), self.y,
-                             self.weight, self.y_scale, self.n_path, self._by_day, self._target,
-                             self._tolerance, self.daily_weight, len(self.grid),
-                             self._grid_dx, 0.8 * START_TOLERANCE_G, self.penalty,
-                             with_jacobian, res, jac)
+        fit_kernels.evaluate(
+            p, (self.c, self.slope_one, self.points, len(self.x), self.y, self.weight,
+                self.y_scale),
+            (self.n_path, self._by_day, self._target, self._tolerance, self.daily_weight),
+            (len(self.grid), self._grid_dx, 0.8 * START_TOLERANCE_G, self.penalty),
+            with_jacobian, res, jac)
         return res, jac
 
     def residuals_many(self, p) -> np.ndarray:
