@@ -155,19 +155,12 @@ def check_initial_load(scenario: Scenario, largest_capacity_g: float) -> None:
              "first warming hour")
 
 
-def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | None = None,
-        hourly_vehicles: bool | None = None, chunk_size: int | None = None,
-        figures: bool = True, progress: bool | None = None, workers: int | None = None,
-        scheduler: str | None = None, plotter: PlotProcess | None = None,
-        figure_formats=None, dpi: int | None = None) -> RunResult:
-    """Run a scenario and write its folder.
+@dataclass(frozen=True)
+class RunArguments:
+    """The keyword arguments of :func:`run`, with their defaults.
 
     Parameters
     ----------
-    scenario : Scenario
-        From :func:`fleetsim.load_scenario`.
-    out_dir : path, optional
-        The run folder. ``None`` writes into a temporary folder that lives as long as the result.
     force : bool
         Replace an existing folder.
     engine : {"vectorized", "agents", "dask"}, optional
@@ -190,22 +183,53 @@ def run(scenario: Scenario, out_dir=None, *, force: bool = False, engine: str | 
         (``"png,pdf"``); PDF and SVG are vector, for papers.
     dpi : int, optional
         The PNGs' resolution [dots per inch], 50–1200 (default 110; 300 for print).
+    """
+
+    force: bool = False
+    engine: str | None = None
+    hourly_vehicles: bool | None = None
+    chunk_size: int | None = None
+    figures: bool = True
+    progress: bool | None = None
+    workers: int | None = None
+    scheduler: str | None = None
+    plotter: PlotProcess | None = None
+    figure_formats: object = None
+    dpi: int | None = None
+
+
+def run(scenario: Scenario, out_dir=None, **options) -> RunResult:
+    """Run a scenario and write its folder.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`fleetsim.load_scenario`.
+    out_dir : path, optional
+        The run folder. ``None`` writes into a temporary folder that lives as long as the result.
+    **options
+        Keyword-only, the fields of :class:`RunArguments`: ``force``, ``engine``,
+        ``hourly_vehicles``, ``chunk_size``, ``figures``, ``progress``, ``workers``,
+        ``scheduler``, ``plotter``, ``figure_formats``, ``dpi``; an unknown one is a TypeError.
 
     Returns
     -------
     RunResult
     """
+    plotter = options.get("plotter")
     try:
-        check_api_arguments(scenario, out_dir, force=force, hourly_vehicles=hourly_vehicles,
-                            figures=figures, progress=progress)
+        unknown = sorted(set(options) - {f.name for f in dataclasses.fields(RunArguments)})
+        if unknown:
+            raise TypeError(f"run() got an unexpected keyword argument {unknown[0]!r}")
+        a = RunArguments(**options)
+        check_api_arguments(scenario, out_dir, force=a.force, hourly_vehicles=a.hourly_vehicles,
+                            figures=a.figures, progress=a.progress)
         tmp = None
         if out_dir is None:  # a temporary folder that lives as long as the result
             tmp = tempfile.TemporaryDirectory(prefix=f"fleetsim-{scenario.name}-")
             out_dir = Path(tmp.name) / scenario.name
-        opts = _options(scenario, Path(out_dir), force, engine, hourly_vehicles, chunk_size,
-                        figures, progress, workers, scheduler)
-        opts = dataclasses.replace(opts, figure_output=check_figure_output(
-            figure_formats, dpi))
+        opts = dataclasses.replace(_options(scenario, Path(out_dir), a),
+                                   figure_output=check_figure_output(a.figure_formats, a.dpi))
         return _run(scenario, opts, plotter, tmp)
     except BaseException:
         if plotter is not None:  # taken over: a run that fails, even before it starts, stops it
@@ -354,16 +378,17 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
     return RunResult(path=path, scenario=scenario, summary=report.summary, _tmp=tmp)
 
 
-def _options(scenario, out_dir, force, engine, hourly_vehicles, chunk_size, figures, progress,
-             workers, scheduler) -> RunOptions:
-    engine, chunk_size = check_run_options(scenario, engine, chunk_size, workers, scheduler)
+def _options(scenario, out_dir: Path, a: RunArguments) -> RunOptions:
+    engine, chunk_size = check_run_options(scenario, a.engine, a.chunk_size, a.workers,
+                                           a.scheduler)
+    hourly_vehicles = a.hourly_vehicles
     if hourly_vehicles is None:
         hourly_vehicles = scenario.output.hourly_vehicles
     if hourly_vehicles and engine == "dask":
         raise FleetsimInputError("--hourly-vehicles: not available with --engine dask; "
                                  "use the vectorized or agents engine")
-    return RunOptions(out_dir, force, engine, chunk_size, bool(hourly_vehicles), figures,
-                      progress, workers, scheduler)
+    return RunOptions(out_dir, a.force, engine, chunk_size, bool(hourly_vehicles), a.figures,
+                      a.progress, a.workers, a.scheduler)
 
 
 def _simulate(scenario, plan, timeline, writer, opts: RunOptions, on_group=None):

@@ -420,13 +420,13 @@ def test_a_groups_second_half_is_done_while_the_fleet_steps(tmp_path, monkeypatc
     path.write_text(fleet_text(n=1200, extra=f"[analysis]\nbootstrap = {bootstrap}\n"))
     monkeypatch.setattr(fit_pool, "POOL_MIN_FITS", 10**9)  # fits here: answered at once
     halves, stepping = [], _while_stepping(monkeypatch)
-    real_finish = report_module._finish
+    real_finish = report_module.finish_group
 
-    def finish(group, fits):
+    def finish(ctx, prep, fits):
         halves.append(bool(stepping))
-        return real_finish(group, fits)
+        return real_finish(ctx, prep, fits)
 
-    monkeypatch.setattr(report_module, "_finish", finish)
+    monkeypatch.setattr(report_module, "finish_group", finish)
     early = fleetsim.run(path, tmp_path / "early", figures=False, chunk_size=300)
     n = len(early.scenario.groups)
     assert n > 2 and len(halves) == n

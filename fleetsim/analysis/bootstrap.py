@@ -83,20 +83,43 @@ def read_group(vehicle_files, daily_files, group: str, n_days: int):
     return columns, tvv.reshape(-1, n_days)
 
 
-def bootstrap_group(*, seed: int, group_index: int, n_boot: int, columns: dict,
-                    daily_tvv: np.ndarray, grid: np.ndarray, average_capacity_g: float | None,
-                    paths, aggregate_daily, timeline, main_fit,
-                    fit_points: str, published=None, published_capacity_g: float | None = None,
-                    c: float | None = None) -> Bands:
-    """Bands for one group (see the module docstring).
+@dataclass(frozen=True)
+class BootstrapGroup:
+    """What :func:`bootstrap_group` resamples and how it recomputes each method.
 
-    ``paths(vehicle)`` gives the aggregate's X path of an average vehicle (the run's convention,
-    what a refit is fitted along); ``aggregate_daily(vehicle, curve, venting_share)`` the
-    aggregate method's daily TVV, as the estimate computes it (the resample's means and curves
-    are over its vehicles that burn the fuel, ``venting_share`` of its weight);
-    ``average_capacity_g`` is the group's fixed K̄, or None to take each resample's mean;
-    ``c`` the fits' fixed C (default: the point fit's).
+    ``columns`` and ``daily_tvv`` are the group's vehicles (:func:`read_group`), ``grid`` the
+    curves' TVG grid [g]. ``paths(vehicle)`` gives the aggregate's X path of an average
+    vehicle (the run's convention, what a refit is fitted along); ``aggregate_daily(vehicle,
+    curve, venting_share)`` the aggregate method's daily TVV, as the estimate computes it (the
+    resample's means and curves are over its vehicles that burn the fuel, ``venting_share`` of
+    its weight); ``average_capacity_g`` is the group's fixed K̄ [g], or None to take each
+    resample's mean; ``c`` the fits' fixed C (default: the point fit's).
     """
+
+    seed: int
+    group_index: int
+    n_boot: int
+    columns: dict
+    daily_tvv: np.ndarray
+    grid: np.ndarray
+    average_capacity_g: float | None
+    paths: object
+    aggregate_daily: object
+    timeline: object
+    main_fit: object
+    fit_points: str
+    published: object = None
+    published_capacity_g: float | None = None
+    c: float | None = None
+
+
+def bootstrap_group(spec: BootstrapGroup) -> Bands:
+    """Bands for one group (see the module docstring and :class:`BootstrapGroup`)."""
+    seed, group_index, n_boot, columns = spec.seed, spec.group_index, spec.n_boot, spec.columns
+    daily_tvv, grid, average_capacity_g = spec.daily_tvv, spec.grid, spec.average_capacity_g
+    paths, aggregate_daily, timeline = spec.paths, spec.aggregate_daily, spec.timeline
+    main_fit, fit_points, published = spec.main_fit, spec.fit_points, spec.published
+    published_capacity_g, c = spec.published_capacity_g, spec.c
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(BOOTSTRAP_KEY,
                                                                         group_index)))
     w, vents = columns["weight"], columns[VENTS]

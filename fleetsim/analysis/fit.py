@@ -411,17 +411,12 @@ def _hold_the_days(best, refit, path: PathTarget, x_max_g: float):
     return best
 
 
-def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | None = None,
-                  name: str = "fit", path: PathTarget | None = None,
-                  starts: list[Hyperbola] | None = None, max_nfev: int = 4000,
-                  c: float = DEFAULT_C, physical: bool = True,
-                  x_max_g: float | None = None) -> FitResult:
-    """Fit ``y = hyperbola(x)`` to TVG–TVV points, C fixed, the curve physical.
+@dataclass(frozen=True)
+class FitOptions:
+    """How :func:`fit_hyperbola` fits: every keyword it takes, with its default.
 
     Parameters
     ----------
-    tvg_g, tvv_g : array_like
-        Cumulative TVG and TVV of the curve's points [g].
     slope_one : bool
         Constrain the asymptotic slope to 1 (physically, every gram past saturation vents).
     capacity_g : float, optional
@@ -444,7 +439,31 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
         Fit under the physical constraint (module docstring); False only for comparisons.
     x_max_g : float, optional
         The constraint's range ends here [g]; default :data:`PHYSICAL_SPAN` times the largest
-        of ``tvg_g`` and the path's X.
+        TVG of the points and the path's X.
+    """
+
+    slope_one: bool = False
+    capacity_g: float | None = None
+    name: str = "fit"
+    path: PathTarget | None = None
+    starts: list[Hyperbola] | None = None
+    max_nfev: int = 4000
+    c: float = DEFAULT_C
+    physical: bool = True
+    x_max_g: float | None = None
+
+
+def fit_hyperbola(tvg_g, tvv_g, **options) -> FitResult:
+    """Fit ``y = hyperbola(x)`` to TVG–TVV points, C fixed, the curve physical.
+
+    Parameters
+    ----------
+    tvg_g, tvv_g : array_like
+        Cumulative TVG and TVV of the curve's points [g], at least 6.
+    **options
+        The fields of :class:`FitOptions` (``slope_one``, ``capacity_g``, ``name``, ``path``,
+        ``starts``, ``max_nfev``, ``c``, ``physical``, ``x_max_g``); an unknown one is a
+        TypeError.
 
     Returns
     -------
@@ -458,82 +477,102 @@ def fit_hyperbola(tvg_g, tvv_g, *, slope_one: bool = False, capacity_g: float | 
     ----------
     .. [1] DELTA report, section IV.c (the fitting caveat below 200 g TVG).
     """
+    opts = FitOptions(**options)
     x, y = np.asarray(tvg_g, float), np.asarray(tvv_g, float)
     if len(x) < 6:
         raise ValueError(f"fit_hyperbola: need at least 6 points, got {len(x)}")
-    if capacity_g is None:
-        venting = np.flatnonzero(y > 0.05 * np.maximum(x, 1e-9))
-        capacity_g = float(x[venting[0]]) if len(venting) else float(x.max())
-    if starts is None:
-        starts = [rescale(h, capacity_g / k) for h, k in _SEEDS]
-        conic = algebraic_conic(x, y)
-        if conic is not None:
-            starts.append(conic)
-        if physical:
-            starts.append(smooth_knee(capacity_g))
-    starts = [with_c(h, c) for h in starts]
-    if x_max_g is None:
-        reach = max(float(x.max()), float(path.x.max()) if path is not None and len(path.x)
-                    else 0.0)
-        x_max_g = PHYSICAL_SPAN * reach
-    # The constraint is fitted on a coarser grid than it is checked on (physical_check): a
-    # fit that slips between the points is weighed up until the fine check holds.
-    grid = np.linspace(0.0, float(x_max_g), FIT_GRID_POINTS) if physical else None
+    fit = _Fit(x, y, opts)
+    screened = fit.screened()
+    best = fit.held(fit.solve(screened[1], opts.path is not None) or screened)
+    if opts.path is not None and opts.physical:
+        best = _hold_the_days(best, lambda start, weight: fit.held(
+            fit.solve(start, True, PENALTY_WEIGHT, weight), weight), opts.path, fit.x_max_g)
+    return _result(best[1], best[2], x, y, fit)
 
-    def solve(start: Hyperbola, with_path: bool, nfev: int, penalty: float = PENALTY_WEIGHT,
+
+class _Fit:
+    """One :func:`fit_hyperbola` call's points, options, starts and constraint grid."""
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, opts: FitOptions):
+        self.x, self.y, self.opts = x, y, opts
+        capacity_g = opts.capacity_g
+        if capacity_g is None:
+            venting = np.flatnonzero(y > 0.05 * np.maximum(x, 1e-9))
+            capacity_g = float(x[venting[0]]) if len(venting) else float(x.max())
+        starts = opts.starts
+        if starts is None:
+            starts = [rescale(h, capacity_g / k) for h, k in _SEEDS]
+            conic = algebraic_conic(x, y)
+            if conic is not None:
+                starts.append(conic)
+            if opts.physical:
+                starts.append(smooth_knee(capacity_g))
+        self.starts = [with_c(h, opts.c) for h in starts]
+        x_max_g = opts.x_max_g
+        if x_max_g is None:
+            path = opts.path
+            reach = max(float(x.max()), float(path.x.max()) if path is not None and len(path.x)
+                        else 0.0)
+            x_max_g = PHYSICAL_SPAN * reach
+        self.x_max_g = x_max_g
+        # The constraint is fitted on a coarser grid than it is checked on (physical_check):
+        # a fit that slips between the points is weighed up until the fine check holds.
+        self.grid = (np.linspace(0.0, float(x_max_g), FIT_GRID_POINTS) if opts.physical
+                     else None)
+
+    def solve(self, start: Hyperbola, with_path: bool, penalty: float = PENALTY_WEIGHT,
               daily_weight: float = DAILY_WEIGHT):
         """Least squares from one start: (cost, hyperbola, success), or None."""
-        problem = Objective(x, y, c, slope_one, path if with_path else None, grid, penalty,
-                            daily_weight)
+        o = self.opts
+        problem = Objective(self.x, self.y, o.c, o.slope_one, o.path if with_path else None,
+                            self.grid, penalty, daily_weight)
         try:
-            sol = least_squares(problem.residuals, _pack(start, slope_one),
+            sol = least_squares(problem.residuals, _pack(start, o.slope_one),
                                 jac=problem.jacobian, method="trf", x_scale="jac",
-                                max_nfev=nfev)
-            h = _unpack(sol.x, c, slope_one)
+                                max_nfev=o.max_nfev)
+            h = _unpack(sol.x, o.c, o.slope_one)
         except (ValueError, FloatingPointError):  # FleetsimInputError is a ValueError too
             return None
         return float(np.sum(sol.fun ** 2)), h, sol.success
 
-    # Every start on the points, briefly and all at once; then the best, to convergence, on
-    # the points and the daily path.
-    screened, costs = screen(Objective(x, y, c, slope_one, None, grid),
-                             np.array([_pack(h, slope_one) for h in starts]))
-    best = None
-    for k in np.argsort(costs, kind="stable"):
-        try:
-            best = (float(costs[k]), _unpack(screened[k], c, slope_one), False)
-            break
-        except ValueError:  # not a conic the curve can be (C is held, so this is rare)
-            continue
-    if best is None:
+    def screened(self):
+        """Every start on the points, briefly and all at once: the best as (cost, hyperbola,
+        False), to be solved to convergence."""
+        o = self.opts
+        screened, costs = screen(Objective(self.x, self.y, o.c, o.slope_one, None, self.grid),
+                                 np.array([_pack(h, o.slope_one) for h in self.starts]))
+        for k in np.argsort(costs, kind="stable"):
+            try:
+                return float(costs[k]), _unpack(screened[k], o.c, o.slope_one), False
+            except ValueError:  # not a conic the curve can be (C is held, so this is rare)
+                continue
         raise ValueError("fit_hyperbola: no starting point converged")
-    best = solve(best[1], path is not None, max_nfev) or best
-    def held(found, daily_weight: float = DAILY_WEIGHT):
+
+    def held(self, found, daily_weight: float = DAILY_WEIGHT):
         """``found``, refitted with the constraint weighed up until it holds."""
         penalty = PENALTY_WEIGHT
-        for _ in range(PENALTY_STEPS if physical else 0):
-            if found is None or physical_check(found[1], x_max_g).ok:
+        for _ in range(PENALTY_STEPS if self.opts.physical else 0):
+            if found is None or physical_check(found[1], self.x_max_g).ok:
                 break
             penalty *= 10.0  # the constraint weighed too little against the points
-            stronger = solve(found[1], path is not None, max_nfev, penalty, daily_weight)
+            stronger = self.solve(found[1], self.opts.path is not None, penalty, daily_weight)
             found = stronger if stronger is not None else found
         return found
 
-    best = held(best)
-    if path is not None and physical:
-        best = _hold_the_days(best, lambda start, weight: held(
-            solve(start, True, max_nfev, PENALTY_WEIGHT, weight), weight), path, x_max_g)
-    _, h, success = best
-    if physical:
-        h = _settle_start(h, x_max_g)
-    h = Hyperbola(*h.coefficients, name=name, source="fleetsim least-squares fit")
-    s = score(h, x, y, path)
+
+def _result(h: Hyperbola, success: bool, x: np.ndarray, y: np.ndarray, fit: _Fit) -> FitResult:
+    """The fit's result: its curve named, scored, checked and given its status."""
+    opts = fit.opts
+    if opts.physical:
+        h = _settle_start(h, fit.x_max_g)
+    h = Hyperbola(*h.coefficients, name=opts.name, source="fleetsim least-squares fit")
+    s = score(h, x, y, opts.path)
     status = "ok" if success else "not-converged"
     if s.negative_discriminant:
         bad = x[h.negative_discriminant(x)]
         status = (f"negative-discriminant: {s.negative_discriminant} of {len(x)} points "
                   f"in [{bad.min():.1f}, {bad.max():.1f}] g")
-    check = physical_check(h, x_max_g)
-    if physical and not check.ok:
+    check = physical_check(h, fit.x_max_g)
+    if opts.physical and not check.ok:
         status = f"unphysical: {check.describe()}"
-    return FitResult(h, s, status, slope_one, check)
+    return FitResult(h, s, status, opts.slope_one, check)

@@ -8,7 +8,7 @@ are the same bytes however the run was cut.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Generator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,7 +25,7 @@ from fleetsim.aggregate import (
 )
 from fleetsim.aggregate.conventions import Weighting, convention_vehicle, weighting
 from fleetsim.aggregate.moves import moves_states, step_tank_f
-from fleetsim.analysis.bootstrap import Bands, band, bootstrap_group, read_group
+from fleetsim.analysis.bootstrap import Bands, BootstrapGroup, band, bootstrap_group, read_group
 from fleetsim.analysis.comparison import BAND_METHODS, METHOD_COLUMNS, compare
 from fleetsim.analysis.curves import (
     CURVE_COLUMNS,
@@ -403,7 +403,7 @@ def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
     def mine(v):  # a resample's means, as the run's convention walks them
         return convention_vehicle(convention, g.moves, v)
 
-    return bootstrap_group(
+    return bootstrap_group(BootstrapGroup(
         seed=scenario.seed, group_index=gi, n_boot=scenario.analysis.bootstrap,
         columns=columns, daily_tvv=daily_tvv, grid=grid,
         average_capacity_g=g.average_capacity_g,
@@ -412,22 +412,68 @@ def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
             g, mine(v), curve, shares, weighting(convention, g.moves, venting_share)),
         timeline=timeline, main_fit=main_fit.hyperbola if main_fit is not None else None,
         fit_points=scenario.analysis.fit_curve,
-        published=published, published_capacity_g=published_cap, c=fixed_c(published))
+        published=published, published_capacity_g=published_cap, c=fixed_c(published)))
 
 
-def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _GroupAnalysis]:
-    """One group: its per-vehicle rows, average vehicle and paths, curves, fits, bootstrap
-    bands, aggregate methods, export row and summary.
+@dataclass
+class PreparedGroup:
+    """The first half of a group's analysis (:func:`prepare_group`): its fits' arguments by
+    name (``fit_requests``; none with ``[analysis] fits = false``) and what its second half
+    (:func:`finish_group`) reads."""
 
-    A generator in two halves: it yields the arguments of its fits by name (none with
-    ``[analysis] fits = false``), is sent their results, and returns the group's analysis
-    (:func:`analyse` sends them from :mod:`.fit_pool`)."""
+    gi: int
+    g: object
+    tot: object
+    out: _GroupAnalysis
+    per_vehicle: dict
+    avg: AverageVehicle
+    weights: dict
+    paths: dict
+    shares: np.ndarray
+    soaks: dict
+    published: _Published
+    grid: np.ndarray
+    tabulated: dict
+    curves: dict
+    share: float
+    targets: dict
+    computed: dict
+    fit_requests: dict
+
+
+@dataclass(frozen=True)
+class _Published:
+    """The group's published curve (None: none named), its capacity and its paths."""
+
+    name: str | None = None
+    curve: object = None
+    capacity_g: float | None = None
+    paths: dict = field(default_factory=dict)
+    soaks: dict = field(default_factory=dict)
+
+
+def _published(ctx: _Context, g, avg: AverageVehicle, vehicles: dict, shares) -> _Published:
+    """The group's published curve (its own, else the scenario's) walked by each convention."""
+    scenario = ctx.scenario
+    name = g.published_curve or scenario.aggregate.published_curve
+    if not name:
+        return _Published()
+    cap = g.published_capacity_g or scenario.aggregate.published_capacity_g
+    on_published = dataclasses.replace(avg, average_capacity_g=cap or avg.average_capacity_g)
+    published_vehicles = {c: convention_vehicle(c, g.moves, on_published) for c in vehicles}
+    return _Published(name, PUBLISHED_CURVES[name], cap,
+                      {c: ctx.path(c, v) for c, v in published_vehicles.items()},
+                      ctx.soak_paths(published_vehicles, shares))
+
+
+def prepare_group(ctx: _Context, gi: int, g, tot) -> PreparedGroup:
+    """A group's first half: its per-vehicle rows, average vehicles and paths, curves, the
+    aggregate methods that need no fit, the split of the gap, and its fits' arguments."""
     scenario, timeline = ctx.scenario, ctx.timeline
     out = _GroupAnalysis()
     per_vehicle = {f: v / tot.weight_sum for f, v in tot.hourly.items()}
-    parked_share = tot.parked_share
-    out.hourly.append(_hourly_rows("per-vehicle", g.name, timeline, per_vehicle, parked_share))
-
+    out.hourly.append(_hourly_rows("per-vehicle", g.name, timeline, per_vehicle,
+                                   tot.parked_share))
     # The average vehicle of the aggregate method under each convention
     # (aggregate/conventions.py): its X path does not depend on the curve.
     avg = average_vehicle(g, tot)
@@ -440,17 +486,7 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
     # Per-vehicle activity: one average vehicle per soak, weighted by the fleet's shares.
     shares = tot.soak_shares()
     soaks = ctx.soak_paths(vehicles, shares)
-    published_name = g.published_curve or scenario.aggregate.published_curve
-    published = PUBLISHED_CURVES[published_name] if published_name else None
-    published_cap = g.published_capacity_g or scenario.aggregate.published_capacity_g
-    published_paths, published_soaks = {}, {}
-    if published is not None:
-        on_published = dataclasses.replace(avg, average_capacity_g=published_cap or k_bar)
-        published_vehicles = {c: convention_vehicle(c, g.moves, on_published)
-                              for c in vehicles}
-        published_paths = {c: ctx.path(c, v) for c, v in published_vehicles.items()}
-        published_soaks = ctx.soak_paths(published_vehicles, shares)
-
+    published = _published(ctx, g, avg, vehicles, shares)
     # Curves of the group (report IV.a and VI) on the grid and on every aggregate X path.
     grid = curve_grid(tot.max_effective_capacity_g, scenario.analysis.curve_max_tvg_g,
                       scenario.analysis.curve_points)
@@ -459,10 +495,33 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
     if "moves" in vehicles and vehicles["moves"] is not avg:
         unscaled = {"path": ctx.path("moves", avg),
                     "soaks": ctx.soak_paths({"moves": avg}, shares).get("moves")}
-    every_path = [*paths.values(), *(c.states for c in soaks.values())]
-    if unscaled:
-        every_path += [unscaled["path"]] + ([unscaled["soaks"].states]
-                                            if unscaled["soaks"] is not None else [])
+    tabulated, curves, share = _group_curve_values(ctx, g, tot, grid, k_bar, [
+        *paths.values(), *(c.states for c in soaks.values()),
+        *([unscaled["path"]] + ([unscaled["soaks"].states] if unscaled["soaks"] is not None
+                                else []) if unscaled else [])])
+    # Fits, fitted and scored on the curve's points and on the daily TVV along the path of
+    # the run's own aggregate convention (where MOVES will use them).
+    main_path = paths[scenario.aggregate.convention]
+    targets = {name: PathTarget(main_path, timeline.step_day, timeline.n_days,
+                                daily_vented(main_path, tabulated[name], timeline))
+               for name in FIT_POINTS}
+    # The aggregate methods that need no fit, and the split of the gap, before the fits are
+    # asked for (their rows are laid out with the fit's, in order, in finish_group).
+    computed = _method_values(ctx, g, _methods(paths, tabulated, None, published.curve,
+                                               published.paths),
+                              soaks, published.soaks, shares, weights)
+    out.split = _split_parts(ctx, g, tot, unscaled, computed.get(("aggregate", "moves")),
+                             shares, tabulated["weighted"])
+    requests = (_fit_requests(grid, curves, targets, k_bar, published.curve)
+                if scenario.analysis.fits else {})
+    return PreparedGroup(gi, g, tot, out, per_vehicle, avg, weights, paths, shares, soaks,
+                         published, grid, tabulated, curves, share, targets, computed,
+                         requests)
+
+
+def _group_curve_values(ctx: _Context, g, tot, grid, k_bar, every_path):
+    """The group's curves at every X its paths reach (tabulated, for the aggregate) and on the
+    grid, and the simulated points' curve with its weight share."""
     points = np.concatenate([grid, *(p[k].ravel() for p in every_path
                                      for k in ("x_start_g", "load_g"))])
     # Each distinct X once (the soak paths repeat most of theirs): a repeated point only adds
@@ -478,64 +537,60 @@ def analyse_group(ctx: _Context, gi: int, g, tot) -> Generator[dict, dict, _Grou
     if len(tr_w):
         curves["simulated"], share = simulated_curve(tot.trace("tvg_g"), tot.trace("tvv_g"),
                                                      tr_w, grid)
+    return tabulated, curves, share
 
-    # Fits, fitted and scored on the curve's points and on the daily TVV along the path of
-    # the run's own aggregate convention (where MOVES will use them).
-    main_path = paths[scenario.aggregate.convention]
-    targets = {name: PathTarget(main_path, timeline.step_day, timeline.n_days,
-                                daily_vented(main_path, tabulated[name], timeline))
-               for name in FIT_POINTS}
-    main = scenario.analysis.fit_curve
-    main_fit = None
-    # The aggregate methods that need no fit, and the split of the gap, before the fits are
-    # asked for (their rows are laid out with the fit's, in order, below).
-    computed = _method_values(ctx, g, _methods(paths, tabulated, None, published,
-                                               published_paths),
-                              soaks, published_soaks, shares, weights)
-    out.split = _split_parts(ctx, g, tot, unscaled, computed.get(("aggregate", "moves")),
-                             shares, tabulated["weighted"])
-    # The fits are computed while the next groups are analysed (fit_pool): this group goes on
-    # when the caller sends them back (analyse).
-    fits = yield (_fit_requests(grid, curves, targets, k_bar, published)
-                  if scenario.analysis.fits else {})
+
+def finish_group(ctx: _Context, prep: PreparedGroup, fits: dict[str, FitResult]
+                 ) -> _GroupAnalysis:
+    """A group's second half, given its fits (:func:`prepare_group`'s ``fit_requests``
+    answered): the fits' rows, bootstrap bands, the curves' rows, every aggregate method's
+    rows, the export row and the summary."""
+    scenario, g, out, curves, grid = ctx.scenario, prep.g, prep.out, prep.curves, prep.grid
+    published = prep.published
+    main, main_fit = scenario.analysis.fit_curve, None
     if scenario.analysis.fits:
-        _fit_rows(g, fits, grid, curves, targets, published, published_name, out)
+        _fit_rows(g, fits, grid, curves, prep.targets, published.curve, published.name, out)
         main_fit = out.main_fit = fits[fit_name(main)]
         curves["fit"] = main_fit.hyperbola(grid)
         curves["fit-slope1"] = fits[fit_name(main, slope_one=True)].hyperbola(grid)
-    if published is not None:
-        curves["published"] = published(grid)
-
+    if published.curve is not None:
+        curves["published"] = published.curve(grid)
     if scenario.analysis.bootstrap:
-        out.bands = _bootstrap(ctx, gi, g, grid, main_fit, published, published_cap, shares)
-    # One frame of the group's curves, source after source on the grid (one frame, not one
-    # a source: building a frame costs more than its rows here).
-    sources, n = list(curves), len(grid)
-    bands = [out.bands.curves.get(s) if out.bands is not None else None for s in sources]
-    no_band = np.full(n, np.nan)
-    out.curves.append(pd.DataFrame({
-        "group": g.name, "source": np.repeat(np.array(sources, dtype=object), n),
-        "tvg_g": np.tile(grid, len(sources)), "tvv_g": np.concatenate(list(curves.values())),
-        "weight_share": np.concatenate([np.broadcast_to(share if s == "simulated" else 1.0, n)
-                                        for s in sources]),
-        "tvv_p05_g": np.concatenate([b[0] if b is not None else no_band for b in bands]),
-        "tvv_p95_g": np.concatenate([b[1] if b is not None else no_band for b in bands])}))
-
-    order = _methods(paths, tabulated, main_fit, published, published_paths)
+        out.bands = _bootstrap(ctx, prep.gi, g, grid, main_fit, published.curve,
+                               published.capacity_g, prep.shares)
+    out.curves.append(_curves_frame(g.name, grid, curves, prep.share, out.bands))
+    order = _methods(prep.paths, prep.tabulated, main_fit, published.curve, published.paths)
+    computed = prep.computed
     computed.update(_method_values(ctx, g, {k: v for k, v in order.items() if k not in computed},
-                                   soaks, published_soaks, shares, weights))
-    _method_rows(ctx, g, order, computed, parked_share, out)
+                                   prep.soaks, published.soaks, prep.shares, prep.weights))
+    _method_rows(ctx, g, order, computed, prep.tot.parked_share, out)
+    tot, avg = prep.tot, prep.avg
     if main_fit is not None:
-        out.coeffs = coeffs_row(
-            g.name, main_fit.hyperbola, points=main, rmse_g=main_fit.score.rmse_g,
-            average_canister_capacity_g=k_bar, tank_gal=tot.mean("tank_gal"),
+        out.coeffs = coeffs_row(g.name, main_fit.hyperbola, CoeffsColumns(
+            points=main, rmse_g=main_fit.score.rmse_g,
+            average_canister_capacity_g=avg.average_capacity_g, tank_gal=tot.mean("tank_gal"),
             fill_fraction=tot.mean("fill_fraction"), headspace_gal=avg.headspace_gal,
-            backpurge_fraction=avg.backpurge_fraction)
-    tvg = float(per_vehicle["tvg_g"].sum())
-    tvv = float(per_vehicle["tvv_g"].sum())
+            backpurge_fraction=avg.backpurge_fraction))
+    tvg = float(prep.per_vehicle["tvg_g"].sum())
+    tvv = float(prep.per_vehicle["tvv_g"].sum())
     out.summary = {"group": g.name, "vehicles": tot.n_vehicles, "tvg_g": tvg, "tvv_g": tvv,
                    "vented_share": tvv / tvg if tvg > 0 else np.nan}
     return out
+
+
+def _curves_frame(group: str, grid, curves: dict, share: float, bands) -> pd.DataFrame:
+    """One frame of the group's curves, source after source on the grid (one frame, not one
+    a source: building a frame costs more than its rows here)."""
+    sources, n = list(curves), len(grid)
+    band_of = [bands.curves.get(s) if bands is not None else None for s in sources]
+    no_band = np.full(n, np.nan)
+    return pd.DataFrame({
+        "group": group, "source": np.repeat(np.array(sources, dtype=object), n),
+        "tvg_g": np.tile(grid, len(sources)), "tvv_g": np.concatenate(list(curves.values())),
+        "weight_share": np.concatenate([np.broadcast_to(share if s == "simulated" else 1.0, n)
+                                        for s in sources]),
+        "tvv_p05_g": np.concatenate([b[0] if b is not None else no_band for b in band_of]),
+        "tvv_p95_g": np.concatenate([b[1] if b is not None else no_band for b in band_of])})
 
 
 def _split_parts(ctx: _Context, g, tot, unscaled, aggregate_moves: dict | None, shares,
@@ -563,26 +618,32 @@ def _split_parts(ctx: _Context, g, tot, unscaled, aggregate_moves: dict | None, 
     return out
 
 
-def coeffs_row(group: str, h, *, points: str, rmse_g: float, average_canister_capacity_g: float,
-               tank_gal: float, fill_fraction: float, headspace_gal: float,
-               backpurge_fraction: float) -> dict:
+@dataclass(frozen=True)
+class CoeffsColumns:
+    """A ``cumtvvcoeffs.csv`` row's columns beside its curve: the curve the fit was fitted to
+    (``points``), its RMSE [g] and the average vehicle's K̄ [g], tank [gal], fill, headspace
+    [gal] and bp."""
+
+    points: str
+    rmse_g: float
+    average_canister_capacity_g: float
+    tank_gal: float
+    fill_fraction: float
+    headspace_gal: float
+    backpurge_fraction: float
+
+
+def coeffs_row(group: str, h, columns: CoeffsColumns) -> dict:
     """One row of ``cumtvvcoeffs.csv`` (its columns: :data:`fleetsim.io.moves_export.COLUMNS`);
     ``tvvEquation`` is the :class:`~fleetsim.physics.hyperbola.Hyperbola`, written as a MOVES
     expression."""
+    c = columns
     coeffs = dict(zip("ABCDEF", (float(v) for v in h.coefficients)))
     return {"group": group, "tvvEquation": h, **coeffs, "slope": h.slope,
-            "averageCanisterCapacity": average_canister_capacity_g, "tankSize": tank_gal,
-            "tankFillFraction": fill_fraction, "headspace_gal": headspace_gal,
-            "backPurgeFactor": backpurge_fraction, "fit_points": points, "rmse_g": rmse_g}
-
-
-def _finish(group: Generator, fits: dict[str, FitResult]) -> _GroupAnalysis:
-    """The second half of :func:`analyse_group`, given its fits."""
-    try:
-        group.send(fits)
-    except StopIteration as done:
-        return done.value
-    raise RuntimeError("analyse_group: asked for its fits twice")
+            "averageCanisterCapacity": c.average_canister_capacity_g, "tankSize": c.tank_gal,
+            "tankFillFraction": c.fill_fraction, "headspace_gal": c.headspace_gal,
+            "backPurgeFactor": c.backpurge_fraction, "fit_points": c.points,
+            "rmse_g": c.rmse_g}
 
 
 def start_fits(scenario: Scenario) -> InlineFits | FitPool:
@@ -629,10 +690,9 @@ class Analysis:
         if gi in self.halves:
             return
         try:
-            group = analyse_group(self.ctx, gi, self.scenario.groups[gi], tot)
-            asked = next(group)
-            self.halves[gi] = (group, {name: self.pool.submit(**arguments)
-                                       for name, arguments in asked.items()})
+            prep = prepare_group(self.ctx, gi, self.scenario.groups[gi], tot)
+            self.halves[gi] = (prep, {name: self.pool.submit(**arguments)
+                                      for name, arguments in prep.fit_requests.items()})
             if not self.scenario.analysis.bootstrap:
                 self._finish_answered()
         except BaseException:
@@ -643,9 +703,9 @@ class Analysis:
         """The second half of every group started whose fits are all back, so that it too is
         done while the next groups step. Not with a bootstrap: its resamples read the run's
         files, whole only once the fleet is stepped."""
-        for gi, (group, futures) in self.halves.items():
+        for gi, (prep, futures) in self.halves.items():
             if gi not in self.parts and all(f.done() for f in futures.values()):
-                self.parts[gi] = _finish(group, self.pool.results(futures))
+                self.parts[gi] = finish_group(self.ctx, prep, self.pool.results(futures))
 
     def finish(self, totals, curve_columns: CurveColumns | None = None,
                on_group_tables: Callable[[GroupTables], None] | None = None) -> Report:
@@ -657,8 +717,8 @@ class Analysis:
         for gi, tot in enumerate(totals):
             self.start(gi, tot)
         try:
-            parts = [self.parts[gi] if gi in self.parts else _finish(
-                self.halves[gi][0], self.pool.results(self.halves[gi][1]))
+            parts = [self.parts[gi] if gi in self.parts else finish_group(
+                self.ctx, self.halves[gi][0], self.pool.results(self.halves[gi][1]))
                 for gi in range(len(totals))]
         except BaseException:
             self.pool.kill()
