@@ -92,9 +92,9 @@ def cmd_run(args) -> int:
     # over.
     plotter = None
     if _OWNS_PROCESS and not args.no_figures:
-        from fleetsim.plot_process import PlotProcess  # loads no NumPy: it starts the child
+        from fleetsim.figures import FigureWorker  # loads no NumPy: it forks the worker
 
-        plotter = PlotProcess()
+        plotter = FigureWorker()
     try:
         with process.imports_without_collector(_OWNS_PROCESS):
             from fleetsim.analysis import report  # noqa: F401 - the run's heavy imports

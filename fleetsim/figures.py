@@ -1,23 +1,18 @@
-"""The run's figures by name: the sets the figure process draws side by side, and the tables
-each reads, so that a run asks for each figure as soon as its tables are written without
-loading matplotlib (:mod:`fleetsim.plot` draws them, :mod:`fleetsim.plot_process` serves
-them)."""
+"""The run's figures by name, the tables each reads, and the worker that draws them, so that a
+run asks for each figure as soon as its tables are written without loading matplotlib
+(:mod:`fleetsim.plot` draws them, in a worker of :mod:`fleetsim.concurrency`)."""
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-#: The figures (:data:`fleetsim.plot.FIGURES`) in sets: a request's figures of each set are
-#: drawn by a forked copy of the figure process of their own
-#: (:class:`fleetsim.plot_process._Drawing`), so both cores draw. A run asks for
-#: the load traces first (:func:`figures_of`), then for the rest, in three sets of about a
-#: third of their time each (a MOVES fleet's: the curves' figure alone is the largest), so
-#: that the two cores finish together rather than one waiting for the longer of two halves
-#: (benchmarks/README.md).
-SPLIT = (("tvg_tvv_curves", "load_traces"), ("normalized_curves", "model_years"),
-         ("daily_tvv_by_method",))
-FIGURE_NAMES = tuple(n for names in SPLIT for n in names)
+from fleetsim import concurrency
+
+#: The figures (:data:`fleetsim.plot.FIGURES`), in the order a run draws them.
+FIGURE_NAMES = ("tvg_tvv_curves", "load_traces", "normalized_curves", "model_years",
+                "daily_tvv_by_method")
 #: The tables each figure reads: the load traces' are written before the analysis finishes,
 #: the curves' figures' once the groups' tables are, while the fleet's are made.
 FIGURE_TABLES = {
@@ -78,3 +73,46 @@ def check_figure_output(formats=None, dpi=None) -> FigureOutput:
         raise FleetsimInputError(f"dpi (--dpi): a whole number in [{DPI_RANGE[0]}, "
                                  f"{DPI_RANGE[1]}], got {dpi!r}")
     return FigureOutput(chosen, dpi or 0)
+
+
+class FigureWorker:
+    """Draws a run folder's figures in a worker process (:func:`fleetsim.concurrency.
+    figure_workers`; here where a fork is not safe): start it early, :meth:`draw` each set
+    of figures once its tables are written, then :meth:`wait`. One worker, not one per figure:
+    a second costs another import of matplotlib on a two-core machine, more than the drawing
+    it would share (benchmarks/README.md)."""
+
+    def __init__(self):
+        self.workers = (concurrency.figure_workers() if concurrency.may_fork()
+                        else concurrency.Inline())
+        self.asked: list = []
+
+    def draw(self, run_dir: Path, names=None, output: FigureOutput | None = None) -> None:
+        """Ask for ``names`` (default: every figure) of ``run_dir``, whose tables must be
+        written, in ``output``'s formats and resolution; returns at once."""
+        args = ("fleetsim.plot", "draw_request", str(run_dir),
+                None if names is None else list(names), output or FigureOutput())
+        self.asked.append((self.workers.submit(concurrency.call, *args), args))
+
+    def wait(self) -> list[Path]:
+        """The files drawn for every request (here, what a worker that died left undrawn);
+        the warnings are re-issued here, the first error raised."""
+        futures = {str(i): future for i, (future, _) in enumerate(self.asked)}
+        if isinstance(self.workers, concurrency.Workers):
+            done = self.workers.results(futures, concurrency.call, {
+                str(i): (args, {}) for i, (_, args) in enumerate(self.asked)})
+        else:
+            done = self.workers.results(futures)
+        self.workers.close()
+        answers = [done[str(i)] for i in range(len(self.asked))]
+        for message in (m for a in answers for m in a["warnings"]):
+            warnings.warn(message, stacklevel=2)
+        for answer in answers:
+            if answer["error"]:
+                raise RuntimeError(f"drawing the figures failed: {answer['error']}")
+        return [Path(p) for a in answers for p in a["files"]]
+
+    def kill(self) -> None:
+        """Stop the worker at once: the run is being abandoned, and it must not write into the
+        folder the run is about to remove."""
+        self.workers.kill()

@@ -8,6 +8,7 @@ import io
 import os
 import textwrap
 import uuid
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -99,6 +100,24 @@ def _title(ax, text: str, **options) -> None:
     it clear of top tick labels these panels never have, measuring every panel to do so
     (benchmarks/README.md)."""
     ax.set_title(text, y=1.0, **options)
+
+
+def draw_request(run_dir: str, names, output) -> dict:
+    """Draw ``names`` of ``run_dir`` in ``output``'s formats, for a run waiting on a worker
+    (:class:`fleetsim.figures.FigureWorker`): the files, the error (one line, or the
+    traceback with ``FLEETSIM_DEBUG``) and the warnings, as plain data."""
+    import traceback
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            with figure_output(output):
+                files, error = [str(p) for p in plot_run(run_dir, names)], None
+        except Exception as exc:  # noqa: BLE001 - reported to the run, which raises it
+            files = []
+            error = (traceback.format_exc() if os.environ.get("FLEETSIM_DEBUG")
+                     else f"{type(exc).__name__}: {exc}")
+    return {"files": files, "error": error, "warnings": [str(w.message) for w in caught]}
 
 
 def warm_up() -> None:
@@ -440,8 +459,7 @@ def plot_traces(traces: pd.DataFrame, path: Path, per_group: int = 8) -> None:
 
 def _read_parquet(path: Path) -> pd.DataFrame:
     """A small Parquet table, read on this thread only: Arrow's thread pools, which
-    ``pandas.read_parquet`` starts, would make the figure process unsafe to fork
-    (:mod:`fleetsim.plot_process`), and gain nothing on tables this small."""
+    ``pandas.read_parquet`` starts, gain nothing on tables this small."""
     table = pq.ParquetFile(path, pre_buffer=False).read(use_threads=False)
     return table.to_pandas(use_threads=False)
 

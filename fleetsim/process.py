@@ -7,13 +7,12 @@ Three switches, each restored on the way out (so a caller from Python keeps its 
 * :func:`fewer_young_collections`: a larger youngest generation while a SimPy loop runs (the
   ``agents`` stepper).
 
-And three that are not restored, for the ``fleetsim`` command's own process only:
-:func:`keep_freed_memory` (glibc's malloc keeps the arrays a chunk frees for the next one),
+And two that are not restored, for the ``fleetsim`` command's own process only:
+:func:`keep_freed_memory` (glibc's malloc keeps the arrays a chunk frees for the next one) and
 :func:`plain_pages_by_default` (NumPy's transparent-huge-page advice off, through NumPy's
-documented ``NUMPY_MADVISE_HUGEPAGE``), and :func:`child_environment`, the environment of the
-worker processes a run starts.
+documented ``NUMPY_MADVISE_HUGEPAGE``).
 
-The figure process lives in :mod:`fleetsim.plot_process` and the native thread pools' settings in
+The worker processes live in :mod:`fleetsim.concurrency` and the native thread pools' settings in
 :mod:`fleetsim.threads`. This module loads no NumPy. What
 each switch measured is in ``benchmarks/README.md``.
 """
@@ -23,22 +22,6 @@ from __future__ import annotations
 import gc
 import os
 from contextlib import contextmanager
-from pathlib import Path
-
-from fleetsim.threads import ONE_THREAD
-
-
-def child_environment(**extra: str) -> dict:
-    """The environment of a worker process fleetsim starts (the figures', the fits'): this
-    one, with no BLAS threads and no jemalloc purging thread (pyarrow's allocator starts one at
-    load), so that the child stays single-threaded, and this same fleetsim on its path;
-    ``extra`` on top."""
-    env = dict(os.environ, **ONE_THREAD, JE_ARROW_MALLOC_CONF="background_thread:false",
-               **extra)
-    root = str(Path(__file__).resolve().parent.parent)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
-    return env
-
 
 #: NumPy's documented switch for its huge-page advice, read once, when NumPy loads.
 PLAIN_PAGES = {"NUMPY_MADVISE_HUGEPAGE": "0"}

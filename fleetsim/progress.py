@@ -6,7 +6,13 @@ from __future__ import annotations
 import shutil
 import sys
 
+from tqdm import tqdm as _tqdm
 from tqdm.auto import tqdm
+
+# No monitor thread (tqdm's documented switch): it only nudges bars that stall, and a thread
+# left running would keep the next run from forking its workers (fleetsim.concurrency).
+_tqdm.monitor_interval = 0
+tqdm.monitor_interval = 0
 
 
 class Progress:

@@ -34,13 +34,12 @@ from fleetsim.engine.results import snap_chunk_size
 from fleetsim.engine.summary import GroupTotals, summarize
 from fleetsim.engine.timeline import Timeline, build_timeline
 from fleetsim.errors import FleetsimInputError, FleetsimTypeError, check_type, warn
-from fleetsim.figures import FigureOutput, check_figure_output, figures_of
+from fleetsim.figures import FigureOutput, FigureWorker, check_figure_output, figures_of
 from fleetsim.fleet import FleetPlan, plan_fleet
 from fleetsim.io.folders import hold_signals, note_left
 from fleetsim.io.report import write_fleet_tables, write_group_tables, write_traces
 from fleetsim.io.rows import HourlyVehicleSink, daily_rows, vehicle_rows, write_chunk_parts
 from fleetsim.io.writer import RunWriter, check_target
-from fleetsim.plot_process import PlotProcess
 from fleetsim.progress import Progress
 from fleetsim.version import __version__
 
@@ -175,7 +174,7 @@ class RunArguments:
         Progress bar on stderr (default: when stderr is a terminal).
     workers, scheduler
         For ``engine="dask"``: local cluster size, or the address of an existing scheduler.
-    plotter : PlotProcess, optional
+    plotter : FigureWorker, optional
         A figure process already started (the ``fleetsim run`` command starts one before its
         own imports); the run takes it over. Default: one is started here when ``figures``.
     figure_formats : str or sequence of str, optional
@@ -193,7 +192,7 @@ class RunArguments:
     progress: bool | None = None
     workers: int | None = None
     scheduler: str | None = None
-    plotter: PlotProcess | None = None
+    plotter: FigureWorker | None = None
     figure_formats: object = None
     dpi: int | None = None
 
@@ -311,7 +310,7 @@ class RunOptions:
     figure_output: FigureOutput = FigureOutput()
 
 
-def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp) -> RunResult:
+def _run(scenario: Scenario, opts: RunOptions, plotter: FigureWorker | None, tmp) -> RunResult:
     """The run's story: check, plan, step every chunk, analyse, write, commit."""
     # heavy (scipy): after validation
     from fleetsim.analysis.report import Analysis, start_fits, traces_table
@@ -328,7 +327,7 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: PlotProcess | None, tmp)
         plotter.kill()
         plotter = None
     elif opts.figures and plotter is None:
-        plotter = PlotProcess()
+        plotter = FigureWorker()
     analysis = None
     try:
         # Started now, like the figures, so a fit process imports while the fleet steps; each

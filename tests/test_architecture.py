@@ -13,7 +13,7 @@ PACKAGE = ROOT / "fleetsim"
 #: The parameter sets are data: physics reads them, they import no physics.
 LAYERS = [
     ["fleetsim.version", "fleetsim.errors", "fleetsim.threads", "fleetsim.process",
-     "fleetsim.interrupts",
+     "fleetsim.interrupts", "fleetsim.concurrency",
      "fleetsim.progress"],
     ["fleetsim.params"],
     ["fleetsim.physics"],
@@ -25,7 +25,7 @@ LAYERS = [
     ["fleetsim.aggregate", "fleetsim.analysis"],
     ["fleetsim.io"],
     ["fleetsim.runner", "fleetsim.sweep", "fleetsim.reconstruct", "fleetsim.plot",
-     "fleetsim.plot_process", "fleetsim.figures", "fleetsim.cli", "fleetsim"],
+     "fleetsim.figures", "fleetsim.cli", "fleetsim"],
 ]
 
 

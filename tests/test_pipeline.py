@@ -24,8 +24,8 @@ from hypothesis import strategies as st
 import fleetsim
 from fleetsim import plot
 from fleetsim.analysis import curves as curves_module
+from fleetsim.figures import FigureWorker
 from fleetsim.io import writer as writer_module
-from fleetsim.plot_process import PlotProcess
 
 from .test_safety import ENV, _wait_for_partial, cli, leftovers, slow, small
 
@@ -60,12 +60,12 @@ def test_plot_run_names_draw_only_those_and_a_non_run_gets_no_figures_folder(tmp
     assert list(stranger.iterdir()) == []
 
 
-def test_the_child_reports_its_error_and_exits(tmp_path):
-    child = PlotProcess()
+def test_the_worker_reports_its_error_and_exits(tmp_path):
+    child = FigureWorker()
     child.draw(tmp_path / "missing")
     with pytest.raises(RuntimeError, match="drawing the figures failed: .*is not a folder"):
         child.wait()
-    assert child.proc.returncode == 0
+    assert all(p.exitcode == 0 for p in child.workers.processes)
 
 
 def _children(pid: int, needle: str) -> list[int]:
@@ -102,13 +102,16 @@ def _gone(pid: int, timeout: float = 20.0) -> bool:
 def test_a_killed_run_leaves_no_figure_process(tmp_path, how):
     proc = cli("run", slow(tmp_path), "--out", tmp_path / "run")
     _wait_for_partial(tmp_path, proc)
-    children = _children(proc.pid, "fleetsim.plot_process")
-    assert len(children) == 1, "the figure process starts with the run"
+    # The command's workers are forks of it (the figure worker from its start, the fits'
+    # once the run starts): the same command line, this command their parent.
+    children = _children(proc.pid, "fleetsim")
+    assert len(children) >= 1, "the figure worker starts with the run"
     proc.send_signal(signal.SIGTERM if how == "SIGTERM" else signal.SIGKILL)
     proc.wait(timeout=30)
     proc.communicate()
-    # SIGTERM: the parent kills it while unwinding; SIGKILL: its input closes and it exits.
-    assert _gone(children[0]), f"the figure process outlived its run ({how})"
+    # SIGTERM: the parent kills them while unwinding; SIGKILL: they see their parent gone.
+    for child in children:
+        assert _gone(child), f"a worker outlived its run ({how})"
     if how == "SIGTERM":
         assert leftovers(tmp_path) == []
 
@@ -153,10 +156,10 @@ def test_a_figure_process_handed_to_a_run_that_fails_early_is_stopped(tmp_path):
     """fleetsim.run(plotter=...) takes the process over, even when the run fails before it
     starts (here: its folder exists and force is off)."""
     (tmp_path / "run").mkdir()
-    child = PlotProcess()
+    child = FigureWorker()
     with pytest.raises(fleetsim.FleetsimInputError, match="exists"):
         fleetsim.run(small(tmp_path), tmp_path / "run", plotter=child)
-    assert child.proc.poll() is not None
+    assert not any(p.is_alive() for p in child.workers.processes)
 
 
 def test_a_failed_write_on_the_io_thread_fails_the_run_and_leaves_nothing(tmp_path, monkeypatch):
@@ -228,24 +231,14 @@ def test_the_command_turns_numpys_page_advice_off_through_its_documented_switch(
     assert out.stdout.strip() == "False"
 
 
-def test_the_two_figure_sets_are_every_figure_once_and_the_child_may_fork(tmp_path):
-    from fleetsim import figures, plot_process
+def test_the_figures_names_are_every_figure_once():
+    from fleetsim import figures
 
-    names = [n for names in figures.SPLIT for n in names]
-    assert sorted(names) == sorted(plot.FIGURES) and len(names) == len(set(names))
+    assert sorted(figures.FIGURE_NAMES) == sorted(plot.FIGURES)
+    assert len(figures.FIGURE_NAMES) == len(set(figures.FIGURE_NAMES))
     assert {n: t for n, (t, _) in plot.FIGURES.items()} == figures.FIGURE_TABLES
     # The traces alone are written before the analysis finishes: their figure is asked first.
     assert figures.figures_of(["traces"]) == ["load_traces"]
-    # The child's environment keeps it single-threaded until it draws, and drawing the early
-    # figures (reading their tables) keeps it so: it may still fork for the later request.
-    run = fleetsim.run(small(tmp_path, vehicles=20), tmp_path / "run", figures=False)
-    code = ("import os, sys; from fleetsim.plot import warm_up, plot_run; warm_up(); "
-            "n = len(os.listdir('/proc/self/task')); "
-            "plot_run(sys.argv[1], ['load_traces', 'tvg_tvv_curves']); "
-            "print(n, len(os.listdir('/proc/self/task')))")
-    out = subprocess.run([sys.executable, "-c", code, str(run.path)], capture_output=True,
-                         text=True, env=plot_process.child_environment(), check=True).stdout
-    assert out.split() == ["1", "1"]
 
 
 def test_figures_asked_for_in_two_requests_are_all_answered(tmp_path):
@@ -254,7 +247,7 @@ def test_figures_asked_for_in_two_requests_are_all_answered(tmp_path):
     from fleetsim.figures import FIGURE_NAMES, figures_of
 
     run = fleetsim.run(small(tmp_path, vehicles=30), tmp_path / "run", figures=False)
-    child = PlotProcess()
+    child = FigureWorker()
     early = figures_of(["traces"])
     child.draw(run.path, early)
     child.draw(run.path, [n for n in FIGURE_NAMES if n not in early])
@@ -286,13 +279,19 @@ def test_chunks_built_ahead_on_a_thread_are_the_chunks_built_in_turn(tmp_path):
         assert np.array_equal(mine.purge_retained, events.purge_retained)
 
 
-def test_a_figure_process_that_died_is_an_error_naming_it(tmp_path):
-    child = PlotProcess()
-    child.proc.kill()
-    child.proc.wait()
-    child.draw(tmp_path)
-    with pytest.raises(RuntimeError, match="the figure process exited with status -9"):
-        child.wait()
+def test_figures_a_dead_worker_left_are_drawn_here(tmp_path):
+    """The worker killed before it draws: the run loses time, never a figure (the bytes
+    plot_run draws)."""
+    run = fleetsim.run(small(tmp_path, vehicles=30), tmp_path / "run", figures=False)
+    child = FigureWorker()
+    for process in child.workers.processes:
+        process.kill()
+        process.join()
+    child.draw(run.path)
+    drawn = {p.name: _sha(p) for p in child.wait()}
+    assert "tvg_tvv_curves.png" in drawn
+    shutil.rmtree(run.path / "figures")
+    assert {p.name: _sha(p) for p in plot.plot_run(run.path)} == drawn
 
 
 def test_a_whole_table_written_is_on_disk_when_write_returns(tmp_path, monkeypatch):
@@ -411,14 +410,13 @@ def test_a_groups_second_half_is_done_while_the_fleet_steps(tmp_path, monkeypatc
     the aggregate on its fit) done while the next groups step; with one (its resamples read
     the run's files) every second half waits for the fleet. Either way the tables are the
     bytes of doing every second half afterwards."""
-    from fleetsim.analysis import fit_pool
     from fleetsim.analysis import report as report_module
 
     from .test_moves_fleet import fleet_text
 
     path = tmp_path / "mf.toml"
     path.write_text(fleet_text(n=1200, extra=f"[analysis]\nbootstrap = {bootstrap}\n"))
-    monkeypatch.setattr(fit_pool, "POOL_MIN_FITS", 10**9)  # fits here: answered at once
+    monkeypatch.setattr(report_module, "POOL_MIN_FITS", 10**9)  # fits here: answered at once
     halves, stepping = [], _while_stepping(monkeypatch)
     real_finish = report_module.finish_group
 
@@ -448,14 +446,14 @@ def test_each_figure_is_asked_for_once_its_tables_are_written(tmp_path, monkeypa
     path = tmp_path / "mf.toml"
     path.write_text(fleet_text(n=600))
     asked = []
-    real_draw = PlotProcess.draw
+    real_draw = FigureWorker.draw
 
     def draw(self, run_dir, names=None, output=None):
         on_disk = {p.stem for p in Path(run_dir).glob("*.parquet")}
         asked.append((list(names), on_disk))
         return real_draw(self, run_dir, names, output)
 
-    monkeypatch.setattr(PlotProcess, "draw", draw)
+    monkeypatch.setattr(FigureWorker, "draw", draw)
     fleetsim.run(path, tmp_path / "run")
     assert [names for names, _ in asked] == [
         ["load_traces"], ["tvg_tvv_curves", "normalized_curves"],

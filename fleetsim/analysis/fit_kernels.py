@@ -31,6 +31,15 @@ import numpy as np
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
+def warm_up() -> None:
+    """Load the compiled kernels before a fit is asked for: a third of a second, spent as the
+    run starts (:func:`fleetsim.analysis.report.start_fits`), before the fit worker is forked,
+    which then finds them loaded (this process fits too, where the worker has not started a
+    fit)."""
+    coefficients(np.zeros(5), 0.0, False)
+    lowest_root_argument(1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0)
+
+
 @_jit
 def coefficients(p, c, slope_one):
     """(A, B, D, E, F) of a parameter vector ``p`` (C is held): with ``slope_one`` the

@@ -25,6 +25,7 @@ from fleetsim.aggregate import (
 )
 from fleetsim.aggregate.conventions import Weighting, convention_vehicle, weighting
 from fleetsim.aggregate.moves import moves_states, step_tank_f
+from fleetsim.analysis import fit_kernels
 from fleetsim.analysis.bootstrap import Bands, BootstrapGroup, band, bootstrap_group, read_group
 from fleetsim.analysis.comparison import BAND_METHODS, METHOD_COLUMNS, compare
 from fleetsim.analysis.curves import (
@@ -39,12 +40,13 @@ from fleetsim.analysis.fit import (
     FitResult,
     PathTarget,
     Physical,
+    fit_hyperbola,
     fixed_c,
     physical_check,
     score,
 )
-from fleetsim.analysis.fit_pool import FitPool, InlineFits, fit_pool
 from fleetsim.analysis.moves_coeffs import moves_rows
+from fleetsim.concurrency import Inline, Workers, fit_workers
 from fleetsim.config import WHOLE_FLEET, Scenario
 from fleetsim.engine.timeline import Timeline, soak_timeline
 from fleetsim.physics.curves import TabulatedCurve
@@ -332,7 +334,7 @@ GROUP_FITS = tuple((fit_name(points, slope_one), points, slope_one)
 
 def _fit_requests(grid, curves, targets, k_bar, published) -> dict[str, dict]:
     """The free and slope-1 fits of both curves: each fit's name and the arguments of its
-    :func:`~fleetsim.analysis.fit.fit_hyperbola` (computed where :mod:`.fit_pool` says)."""
+    :func:`~fleetsim.analysis.fit.fit_hyperbola` (computed where :func:`start_fits` says)."""
     c = fixed_c(published)
     return {name: dict(tvg_g=grid, tvv_g=curves[points], slope_one=slope_one, capacity_g=k_bar,
                        path=targets[points], c=c, name=name)
@@ -646,11 +648,18 @@ def coeffs_row(group: str, h, columns: CoeffsColumns) -> dict:
             "rmse_g": c.rmse_g}
 
 
-def start_fits(scenario: Scenario) -> InlineFits | FitPool:
-    """Where the run's fits will be computed (:func:`~fleetsim.analysis.fit_pool.fit_pool`):
-    the run starts it before it steps the fleet, so a child process has imported and warmed
-    up by the time the first fit is asked for."""
-    return fit_pool(len(GROUP_FITS) * len(scenario.groups) if scenario.analysis.fits else 0)
+#: Runs with at least this many fits send them to a worker process.
+POOL_MIN_FITS = 16
+
+
+def start_fits(scenario: Scenario) -> Inline | Workers:
+    """Where the run's fits will be computed (:func:`fleetsim.concurrency.fit_workers`): the
+    run starts it before it steps the fleet, its kernels loaded first, so that a forked worker
+    has them by the time the first fit is asked for."""
+    n_fits = len(GROUP_FITS) * len(scenario.groups) if scenario.analysis.fits else 0
+    if n_fits >= POOL_MIN_FITS:
+        fit_kernels.warm_up()
+    return fit_workers(n_fits, POOL_MIN_FITS)
 
 
 class Analysis:
@@ -668,7 +677,7 @@ class Analysis:
     """
 
     def __init__(self, scenario: Scenario, timeline: Timeline, files: Callable[[str], list],
-                 pool: InlineFits | FitPool | None = None):
+                 pool: Inline | Workers | None = None):
         self.scenario, self.files = scenario, files
         self.curve_columns: CurveColumns | None = None
         self.ctx = _Context(scenario, timeline, files, self._curve_batches,
@@ -691,7 +700,7 @@ class Analysis:
             return
         try:
             prep = prepare_group(self.ctx, gi, self.scenario.groups[gi], tot)
-            self.halves[gi] = (prep, {name: self.pool.submit(**arguments)
+            self.halves[gi] = (prep, {name: self.pool.submit(fit_hyperbola, **arguments)
                                       for name, arguments in prep.fit_requests.items()})
             if not self.scenario.analysis.bootstrap:
                 self._finish_answered()
@@ -699,13 +708,20 @@ class Analysis:
             self.pool.kill()
             raise
 
+    def _results(self, prep: PreparedGroup, futures: dict) -> dict:
+        """The group's fits: what the worker has not started is fitted here."""
+        if isinstance(self.pool, Inline):
+            return self.pool.results(futures)
+        return self.pool.results(futures, fit_hyperbola,
+                                 {name: ((), a) for name, a in prep.fit_requests.items()})
+
     def _finish_answered(self) -> None:
         """The second half of every group started whose fits are all back, so that it too is
         done while the next groups step. Not with a bootstrap: its resamples read the run's
         files, whole only once the fleet is stepped."""
         for gi, (prep, futures) in self.halves.items():
             if gi not in self.parts and all(f.done() for f in futures.values()):
-                self.parts[gi] = finish_group(self.ctx, prep, self.pool.results(futures))
+                self.parts[gi] = finish_group(self.ctx, prep, self._results(prep, futures))
 
     def finish(self, totals, curve_columns: CurveColumns | None = None,
                on_group_tables: Callable[[GroupTables], None] | None = None) -> Report:
@@ -718,7 +734,7 @@ class Analysis:
             self.start(gi, tot)
         try:
             parts = [self.parts[gi] if gi in self.parts else finish_group(
-                self.ctx, self.halves[gi][0], self.pool.results(self.halves[gi][1]))
+                self.ctx, self.halves[gi][0], self._results(*self.halves[gi]))
                 for gi in range(len(totals))]
         except BaseException:
             self.pool.kill()
@@ -736,7 +752,7 @@ class Analysis:
 
 def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str], list],
             curve_columns: CurveColumns | None = None,
-            pool: InlineFits | FitPool | None = None) -> Report:
+            pool: Inline | Workers | None = None) -> Report:
     """fleet_hourly, curves, fits, comparison, the MOVES export rows and the run's summary, every
     group analysed here (:class:`Analysis`, which the run drives group by group)."""
     return Analysis(scenario, timeline, files, pool).finish(totals, curve_columns)
