@@ -51,8 +51,10 @@ def run(scenario, out_dir=None, **options):
 
 def run_sweep(sweep, out=None, **options):
     """Run a sweep file (every point, then the sweep's summary) from Python: the options of
-    :func:`fleetsim.sweep.run_sweep_file` (``force``, ``engine``, ``workers``, ``scheduler``,
-    ``figures``). Returns a :class:`~fleetsim.sweep.SweepResult` (``path``, ``summary``)."""
+    :func:`fleetsim.sweep.run_sweep_file` (the fields of
+    :class:`~fleetsim.sweep.SweepArguments`: ``force``, ``engine``, ``workers``, ``scheduler``,
+    ``figures``, ``figure_formats``, ``dpi``). Returns a
+    :class:`~fleetsim.sweep.SweepResult` (``path``, ``summary``)."""
     from fleetsim.sweep import run_sweep_file
 
     return run_sweep_file(sweep, out=out, **options)

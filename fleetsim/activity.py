@@ -244,6 +244,25 @@ def read_trip_table(path: Path, key: str, groups: list[tuple[str, np.ndarray]],
     for i in np.flatnonzero(end_h > n_hours)[:1]:
         bad(i, "duration_min", f"the trip ends after the run's {n_hours} hours (a trip outside "
                                "the run)")
+    gis, idxs = _table_vehicles(df, groups, bad)
+    out = pd.DataFrame({"gi": gis, "index": idxs, "start_h": start_h, "end_h": end_h,
+                        "duration_min": values["duration_min"],
+                        "day": (values["day"] - 1).astype(np.int64), "row": np.arange(len(df))})
+    out = out.sort_values(["gi", "index", "start_h", "end_h"], kind="stable").reset_index(
+        drop=True)
+    same = (out.gi.to_numpy()[1:] == out.gi.to_numpy()[:-1]) & (
+        out["index"].to_numpy()[1:] == out["index"].to_numpy()[:-1])
+    overlap = same & (out.start_h.to_numpy()[1:] < out.end_h.to_numpy()[:-1])
+    for j in np.flatnonzero(overlap)[:1]:
+        r1, r2 = int(out.row.iloc[j]), int(out.row.iloc[j + 1])
+        bad(max(r1, r2), "start_min", f"overlaps the vehicle's trip of row {min(r1, r2) + 2}")
+    return out
+
+
+def _table_vehicles(df: pd.DataFrame, groups: list[tuple[str, np.ndarray]], bad
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Each trip row's group and vehicle within it, from its ``vehicle_id`` (and ``group``,
+    where the id alone is in more than one group); ``bad(row, column, what)`` refuses a row."""
     ids = df["vehicle_id"].map(lambda v: "" if pd.isna(v) else str(v).strip())
     lookup: dict[str, list[tuple[int, int]]] = {}
     for gi, (_, vehicle_ids) in enumerate(groups):
@@ -263,18 +282,7 @@ def read_trip_table(path: Path, key: str, groups: list[tuple[str, np.ndarray]],
         if len(found) > 1:
             bad(i, "vehicle_id", "is in more than one group; add a group column")
         gis[i], idxs[i] = found[0]
-    out = pd.DataFrame({"gi": gis, "index": idxs, "start_h": start_h, "end_h": end_h,
-                        "duration_min": values["duration_min"],
-                        "day": (values["day"] - 1).astype(np.int64), "row": np.arange(len(df))})
-    out = out.sort_values(["gi", "index", "start_h", "end_h"], kind="stable").reset_index(
-        drop=True)
-    same = (out.gi.to_numpy()[1:] == out.gi.to_numpy()[:-1]) & (
-        out["index"].to_numpy()[1:] == out["index"].to_numpy()[:-1])
-    overlap = same & (out.start_h.to_numpy()[1:] < out.end_h.to_numpy()[:-1])
-    for j in np.flatnonzero(overlap)[:1]:
-        r1, r2 = int(out.row.iloc[j]), int(out.row.iloc[j + 1])
-        bad(max(r1, r2), "start_min", f"overlaps the vehicle's trip of row {min(r1, r2) + 2}")
-    return out
+    return gis, idxs
 
 
 def table_trips(table: pd.DataFrame, gi: int, start: int, stop: int) -> Trips:

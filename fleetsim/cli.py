@@ -226,71 +226,35 @@ FIGURE_OPTIONS = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from fleetsim.version import __version__
+def _engine_options(sp):
+    """--engine, --workers, --scheduler."""
+    sp.add_argument("--engine", choices=ENGINES,
+                    help="override the scenario's engine: vectorized (fast, default), "
+                         "agents (one SimPy process per vehicle) or dask (a cluster)")
+    sp.add_argument("--workers", type=int, metavar="N",
+                    help="with --engine dask: workers of the local cluster (default 2)")
+    sp.add_argument("--scheduler", metavar="ADDRESS",
+                    help="with --engine dask: address of an existing scheduler, e.g. "
+                         "tcp://host:8786")
 
-    p = OneLineParser(prog="fleetsim", description=DESCRIPTION, epilog=EPILOG,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--version", action="version", version=f"fleetsim {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def engine_options(sp):
-        sp.add_argument("--engine", choices=ENGINES,
-                        help="override the scenario's engine: vectorized (fast, default), "
-                             "agents (one SimPy process per vehicle) or dask (a cluster)")
-        sp.add_argument("--workers", type=int, metavar="N",
-                        help="with --engine dask: workers of the local cluster (default 2)")
-        sp.add_argument("--scheduler", metavar="ADDRESS",
-                        help="with --engine dask: address of an existing scheduler, e.g. "
-                             "tcp://host:8786")
+def _figure_options(sp):
+    """--figure-format and --dpi."""
+    for flag, options in FIGURE_OPTIONS:
+        sp.add_argument(flag, **options)
 
-    def figure_options(sp):
-        for flag, options in FIGURE_OPTIONS:
-            sp.add_argument(flag, **options)
 
-    def out_options(sp, default: str):
-        sp.add_argument("--out", metavar="DIR", help=f"output folder (default {default}); "
-                        "it must not exist, unless --force")
-        sp.add_argument("--force", action="store_true",
-                        help="replace the output folder if it is a fleetsim run folder (never "
-                             "any other folder)")
+def _out_options(sp, default: str):
+    """--out and --force."""
+    sp.add_argument("--out", metavar="DIR", help=f"output folder (default {default}); "
+                    "it must not exist, unless --force")
+    sp.add_argument("--force", action="store_true",
+                    help="replace the output folder if it is a fleetsim run folder (never "
+                         "any other folder)")
 
-    r = sub.add_parser("run", help="run a scenario and write its output folder",
-                       description="Run a scenario file and write its run folder: Parquet "
-                                   "tables, figures, manifest and MOVES export.")
-    r.add_argument("scenario", help="scenario file (TOML; scenarios/README.md)")
-    out_options(r, "outputs/<scenario name>")
-    engine_options(r)
-    r.add_argument("--hourly-vehicles", action="store_true",
-                   help="also write vehicle_hourly.parquet, one row per vehicle and hour "
-                        "(large: 9 columns × vehicles × hours)")
-    r.add_argument("--chunk-size", type=int, metavar="N",
-                   help="vehicles simulated at a time (memory; results do not depend on it; "
-                        "default 250,000)")
-    r.add_argument("--no-figures", action="store_true", help="skip the figures")
-    figure_options(r)
-    r.set_defaults(func=cmd_run)
 
-    v = sub.add_parser("validate", help="check a scenario (or sweep) file without running it")
-    v.add_argument("scenario", help="scenario or sweep file (TOML)")
-    v.set_defaults(func=cmd_validate)
-
-    pl = sub.add_parser("plot", help="(re)draw the figures of a run folder")
-    pl.add_argument("run_dir", help="a run folder written by fleetsim run")
-    figure_options(pl)
-    pl.set_defaults(func=cmd_plot)
-
-    sh = sub.add_parser("show", help="print a run folder's summary, or its tables",
-                        description="Print a run folder's summary (what `fleetsim run` "
-                                    "printed), every group's rows (--groups) or every fit "
-                                    "(--fits).")
-    sh.add_argument("run_dir", help="a run folder written by fleetsim run")
-    which = sh.add_mutually_exclusive_group()
-    which.add_argument("--groups", action="store_true",
-                       help="every group's totals over the run and its daily rows")
-    which.add_argument("--fits", action="store_true", help="every fit of the run")
-    sh.set_defaults(func=cmd_show)
-
+def _add_reconstruct(sub):
+    """The reconstruct command's parser."""
     rc = sub.add_parser("reconstruct", help="SHED record -> TVG–TVV points and breakthrough",
                         description="Turn a SHED test record into TVG–TVV points, its 2 % "
                                     "breakthrough point and capacity fraction (report V.b–c).")
@@ -306,18 +270,65 @@ def build_parser() -> argparse.ArgumentParser:
                     help="tank headspace = tank size × (1 − fill) [gal]")
     rc.add_argument("--canister-g", type=float, required=True, metavar="G",
                     help="rated canister capacity [g]")
-    out_options(rc, "<record name>-tvg-tvv in the current folder")
+    _out_options(rc, "<record name>-tvg-tvv in the current folder")
     rc.set_defaults(func=cmd_reconstruct)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from fleetsim.version import __version__
+
+    p = OneLineParser(prog="fleetsim", description=DESCRIPTION, epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"fleetsim {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    r = sub.add_parser("run", help="run a scenario and write its output folder",
+                       description="Run a scenario file and write its run folder: Parquet "
+                                   "tables, figures, manifest and MOVES export.")
+    r.add_argument("scenario", help="scenario file (TOML; scenarios/README.md)")
+    _out_options(r, "outputs/<scenario name>")
+    _engine_options(r)
+    r.add_argument("--hourly-vehicles", action="store_true",
+                   help="also write vehicle_hourly.parquet, one row per vehicle and hour "
+                        "(large: 9 columns × vehicles × hours)")
+    r.add_argument("--chunk-size", type=int, metavar="N",
+                   help="vehicles simulated at a time (memory; results do not depend on it; "
+                        "default 250,000)")
+    r.add_argument("--no-figures", action="store_true", help="skip the figures")
+    _figure_options(r)
+    r.set_defaults(func=cmd_run)
+
+    v = sub.add_parser("validate", help="check a scenario (or sweep) file without running it")
+    v.add_argument("scenario", help="scenario or sweep file (TOML)")
+    v.set_defaults(func=cmd_validate)
+
+    pl = sub.add_parser("plot", help="(re)draw the figures of a run folder")
+    pl.add_argument("run_dir", help="a run folder written by fleetsim run")
+    _figure_options(pl)
+    pl.set_defaults(func=cmd_plot)
+
+    sh = sub.add_parser("show", help="print a run folder's summary, or its tables",
+                        description="Print a run folder's summary (what `fleetsim run` "
+                                    "printed), every group's rows (--groups) or every fit "
+                                    "(--fits).")
+    sh.add_argument("run_dir", help="a run folder written by fleetsim run")
+    which = sh.add_mutually_exclusive_group()
+    which.add_argument("--groups", action="store_true",
+                       help="every group's totals over the run and its daily rows")
+    which.add_argument("--fits", action="store_true", help="every fit of the run")
+    sh.set_defaults(func=cmd_show)
+
+    _add_reconstruct(sub)
 
     sw = sub.add_parser("sweep", help="run a base scenario over a grid of overrides",
                         description="Run a sweep file: one run per point of a grid or list of "
                                     "overrides of a base scenario.")
     sw.add_argument("sweep", help="sweep file (TOML; scenarios/README.md)")
-    out_options(sw, "outputs/<sweep name>")
-    engine_options(sw)
+    _out_options(sw, "outputs/<sweep name>")
+    _engine_options(sw)
     sw.add_argument("--no-figures", action="store_true",
                     help="skip the figures (each point's and the sweep's own)")
-    figure_options(sw)
+    _figure_options(sw)
     sw.set_defaults(func=cmd_sweep)
     return p
 

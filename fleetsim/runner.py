@@ -154,6 +154,15 @@ def check_initial_load(scenario: Scenario, largest_capacity_g: float) -> None:
              "first warming hour")
 
 
+def keyword_options(cls, options: dict, function: str):
+    """``cls(**options)``, refusing a keyword ``cls`` has no field for as Python refuses an
+    unknown keyword argument (a TypeError naming it)."""
+    unknown = sorted(set(options) - {f.name for f in dataclasses.fields(cls)})
+    if unknown:
+        raise TypeError(f"{function}() got an unexpected keyword argument {unknown[0]!r}")
+    return cls(**options)
+
+
 @dataclass(frozen=True)
 class RunArguments:
     """The keyword arguments of :func:`run`, with their defaults.
@@ -217,10 +226,7 @@ def run(scenario: Scenario, out_dir=None, **options) -> RunResult:
     """
     plotter = options.get("plotter")
     try:
-        unknown = sorted(set(options) - {f.name for f in dataclasses.fields(RunArguments)})
-        if unknown:
-            raise TypeError(f"run() got an unexpected keyword argument {unknown[0]!r}")
-        a = RunArguments(**options)
+        a = keyword_options(RunArguments, options, "run")
         check_api_arguments(scenario, out_dir, force=a.force, hourly_vehicles=a.hourly_vehicles,
                             figures=a.figures, progress=a.progress)
         tmp = None

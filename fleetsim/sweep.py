@@ -245,59 +245,79 @@ def _shared_cluster(engine, workers, scheduler):
         yield cluster.scheduler_address
 
 
-def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | None = None,
-                   workers: int | None = None, scheduler: str | None = None,
-                   figures: bool = True, figure_formats=None, dpi: int | None = None
-                   ) -> SweepResult:
-    """Run every point of a sweep and collect the results (see the module docstring);
-    ``figure_formats`` and ``dpi`` as :func:`fleetsim.runner.run` takes them, for each point's
-    figures and the sweep's own."""
+@dataclass(frozen=True)
+class SweepArguments:
+    """The keyword arguments of :func:`run_sweep_file`, with their defaults.
+
+    Parameters
+    ----------
+    out : path, optional
+        The sweep's folder (default ``outputs/<sweep name>``).
+    force : bool
+        Replace an existing folder.
+    engine : {"vectorized", "agents", "dask"}, optional
+        Overrides every point's engine.
+    workers, scheduler
+        For ``engine="dask"``: the local cluster's size (one cluster for the whole sweep),
+        or the address of an existing scheduler.
+    figures : bool
+        Draw each point's figures and the sweep's own.
+    figure_formats, dpi
+        As :func:`fleetsim.runner.run` takes them.
+    """
+
+    out: object = None
+    force: bool = False
+    engine: str | None = None
+    workers: int | None = None
+    scheduler: str | None = None
+    figures: bool = True
+    figure_formats: object = None
+    dpi: int | None = None
+
+
+def run_sweep_file(sweep_path, **options) -> SweepResult:
+    """Run every point of a sweep and collect the results (see the module docstring).
+
+    Parameters
+    ----------
+    sweep_path : path
+        The sweep file.
+    **options
+        Keyword-only, the fields of :class:`SweepArguments`: ``out``, ``force``, ``engine``,
+        ``workers``, ``scheduler``, ``figures``, ``figure_formats``, ``dpi``.
+
+    Returns
+    -------
+    SweepResult
+    """
     from fleetsim.figures import check_figure_output
+    from fleetsim.runner import check_run_options, keyword_options, protected_paths
 
-    output = check_figure_output(figure_formats, dpi)
-    from fleetsim.runner import check_run_options, protected_paths, run
-
+    a = keyword_options(SweepArguments, options, "run_sweep_file")
+    output = check_figure_output(a.figure_formats, a.dpi)
     name, points = point_scenarios(sweep_path)
     for scenario, _ in points:
-        check_run_options(scenario, engine, None, workers, scheduler)
-    out = Path(out) if out else Path("outputs") / name
+        check_run_options(scenario, a.engine, None, a.workers, a.scheduler)
+    out = Path(a.out) if a.out else Path("outputs") / name
     protect = [Path(sweep_path), *protected_paths(points[0][0])]
-    check_target(out, force, protect)
-    writer = RunWriter(out, force=force, scenario_sha256="", protect=protect)
-    rows, fleet_rows, bar = [], [], None
+    check_target(out, a.force, protect)
+    writer = RunWriter(out, force=a.force, scenario_sha256="", protect=protect)
+    bar = None
     try:
-        context = _shared_cluster(engine, workers, scheduler) if engine == "dask" else nullcontext()
         # One bar for the sweep: points done, the current one, the time left (each point's
         # own bar would only flash by).
         bar = Progress(len(points), f"{name}", delay_s=0.0, unit="point")
-        with context as address:
-            for i, (scenario, overrides) in enumerate(points):
-                bar.label(f"{name}: point {i + 1}/{len(points)} {json.dumps(overrides)}")
-                # On Dask every point uses the sweep's one cluster: its address, no workers.
-                result = run(scenario, writer.tmp / "runs" / f"point-{i:03d}", engine=engine,
-                             progress=False,
-                             figures=figures, workers=None if engine == "dask" else workers,
-                             figure_formats=output.formats, dpi=output.dpi or None,
-                             scheduler=address if engine == "dask" else None)
-                values = {column_name(k): v for k, v in overrides.items()}
-                keys = {column_name(k): k for k in overrides}
-                folder = writer.tmp / "daily" / f"point={i:03d}"
-                folder.mkdir(parents=True)
-                pq.write_table(sweep_table(result.comparison.assign(**values), "sweep_daily",
-                                           keys, base="comparison"), folder / "part-0.parquet")
-                summary = result.summary.assign(point=i, **values)
-                rows.append(summary)
-                fleet_rows.append(fleet_totals(result.comparison, scenario.groups)
-                                  .assign(point=i, **values))
-                bar.advance(1)
+        rows, fleet_rows, point_columns = _run_points(name, points, writer, a, output, bar)
         bar.close()
         summary = pd.concat(rows, ignore_index=True)
-        lead = ["point", *[c for c in rows[0].columns if c not in result.summary.columns
+        lead = ["point", *[c for c in rows[0].columns if c not in point_columns
                            and c != "point"]]
         summary = summary[lead + [c for c in summary.columns if c not in lead]]
+        keys = {column_name(k): k for k in points[-1][1]}
         pq.write_table(sweep_table(summary, "sweep_summary", keys),
                        writer.tmp / "summary.parquet")
-        if figures:
+        if a.figures:
             from fleetsim.plot import figure_output, plot_sweep
 
             (writer.tmp / "figures").mkdir()
@@ -306,7 +326,7 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
                            [column_name(k) for k in points[0][1]],
                            writer.tmp / "figures" / "sweep.png")
         path = writer.commit({"sweep": str(sweep_path), "points": len(points),
-                              "engine": engine or "scenario's"})
+                              "engine": a.engine or "scenario's"})
     except BaseException as exc:
         if bar is not None:
             bar.close()
@@ -319,3 +339,32 @@ def run_sweep_file(sweep_path, *, out=None, force: bool = False, engine: str | N
             raise writer.os_error(exc) from None
         raise exc
     return SweepResult(path, summary, pd.concat(fleet_rows, ignore_index=True))
+
+
+def _run_points(name, points, writer, a: SweepArguments, output, bar):
+    """Each point run into the sweep's folder (its daily part written as it finishes): the
+    points' summary rows and fleet totals, with the point's values as columns, and the
+    columns of a point's own summary."""
+    from fleetsim.runner import run
+
+    rows, fleet_rows = [], []
+    dask = a.engine == "dask"
+    with _shared_cluster(a.engine, a.workers, a.scheduler) if dask else nullcontext() as address:
+        for i, (scenario, overrides) in enumerate(points):
+            bar.label(f"{name}: point {i + 1}/{len(points)} {json.dumps(overrides)}")
+            # On Dask every point uses the sweep's one cluster: its address, no workers.
+            result = run(scenario, writer.tmp / "runs" / f"point-{i:03d}", engine=a.engine,
+                         progress=False, figures=a.figures, workers=None if dask else a.workers,
+                         figure_formats=output.formats, dpi=output.dpi or None,
+                         scheduler=address if dask else None)
+            values = {column_name(k): v for k, v in overrides.items()}
+            keys = {column_name(k): k for k in overrides}
+            folder = writer.tmp / "daily" / f"point={i:03d}"
+            folder.mkdir(parents=True)
+            pq.write_table(sweep_table(result.comparison.assign(**values), "sweep_daily",
+                                       keys, base="comparison"), folder / "part-0.parquet")
+            rows.append(result.summary.assign(point=i, **values))
+            fleet_rows.append(fleet_totals(result.comparison, scenario.groups)
+                              .assign(point=i, **values))
+            bar.advance(1)
+    return rows, fleet_rows, result.summary.columns

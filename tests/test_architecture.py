@@ -99,3 +99,34 @@ def test_no_import_cycles():
 def test_the_documented_layers_name_every_module():
     for m in modules():
         layer_of(m)
+
+
+#: issue 31's sizes: a function longer than this, or taking more parameters, is split or
+#: given an options object (FitOptions, RunArguments, BootstrapGroup show how).
+MAX_LINES, MAX_PARAMETERS = 80, 8
+
+
+def _functions(root=PACKAGE):
+    for p in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                a = node.args
+                names = [x.arg for x in a.posonlyargs + a.args + a.kwonlyargs]
+                n_params = len([x for x in names if x not in ("self", "cls")])
+                yield (f"{p.relative_to(root.parent)}:{node.lineno} {node.name}",
+                       node.end_lineno - node.lineno + 1, n_params)
+
+
+def test_no_function_is_longer_than_80_lines_or_takes_more_than_8_parameters():
+    big = [f"{where}: {lines} lines, {n} parameters" for where, lines, n in _functions()
+           if lines > MAX_LINES or n > MAX_PARAMETERS]
+    assert not big, "\n".join(big)
+
+
+def test_the_size_rule_sees_a_long_function_and_a_long_signature(tmp_path):
+    # The rule itself, on a package written out to break it (it must be able to fail).
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "m.py").write_text(
+        "class C:\n    def f(self, a, b, c, d, e, f, g, h, *, i=1):\n" + "        x = 1\n" * 79)
+    [(where, lines, n)] = _functions(tmp_path / "pkg")
+    assert (where, lines, n) == ("pkg/m.py:2 f", 80, 9)

@@ -43,6 +43,7 @@ class Hours:
     time."""
 
     def __init__(self, chunk: FleetChunk, timeline: Timeline, pressure_inhg: float):
+        self.timeline = timeline
         per_gal, self.fuel_index = unit_tvg_by_fuel(chunk, timeline, pressure_inhg)
         self.per_gal_by_step = np.ascontiguousarray(per_gal.T)  # (step, fuel)
         per_gal = self.per_gal_by_step.tolist()  # [step][fuel], for one agent at a time
@@ -68,12 +69,13 @@ class Hours:
 class VehicleAgent:
     """One parked vehicle: its tank, its canister, its state."""
 
-    def __init__(self, i: int, chunk: FleetChunk, timeline: Timeline, res: ChunkResult,
-                 pressure_inhg: float, initial_load_g: float,
-                 events: StepEvents | None = None, purges: dict | None = None,
-                 hours: Hours | None = None):
-        self.i, self.timeline, self.res = i, timeline, res
-        self.hours = hours = hours or Hours(chunk, timeline, pressure_inhg)
+    def __init__(self, i: int, hours: Hours, res: ChunkResult, initial_load_g: float,
+                 events: StepEvents | None = None, purges: dict | None = None):
+        """Vehicle ``i`` of the chunk whose shared terms are ``hours``, recording into
+        ``res``."""
+        self.i, self.timeline, self.res = i, hours.timeline, res
+        self.hours = hours
+        timeline = hours.timeline
         # Its own records, doubles in place (array "d", zeros to start), not lists of float
         # objects: lists of floats keep every float alive as an object of its own.
         self.hourly = {f: hours.zero_steps[:] for f in HOURLY_FIELDS}
@@ -233,8 +235,8 @@ def run_chunk(chunk: FleetChunk, timeline: Timeline, *, pressure_inhg: float,
     purges = events.purges_by_vehicle() if events is not None else [None] * n
     hours = Hours(chunk, timeline, pressure_inhg)
     initial = np.broadcast_to(np.asarray(initial_load_g, dtype=float), (n,))
-    agents = [VehicleAgent(i, chunk, timeline, res, pressure_inhg, float(initial[i]),
-                           events, purges[i], hours) for i in range(n)]
+    agents = [VehicleAgent(i, hours, res, float(initial[i]), events, purges[i])
+              for i in range(n)]
     strikes = hour_clock(env, timeline, None if on_step is None else lambda: on_step(n))
     for agent in agents:
         env.process(agent.run(env, strikes))

@@ -63,8 +63,8 @@ def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine
     if events is not None and events.spin_up is not None:
         initial = spin_up_loads(scenario, chunk, engine, events.spin_up)
     chunk.initial_load_g = initial  # vehicles.parquet records it
-    return _step(scenario, chunk, timeline, engine, initial, on_hour, events,
-                 scenario.output.trace_vehicles, on_step)
+    return _step(scenario, chunk, timeline, engine, initial, events,
+                 trace_vehicles=scenario.output.trace_vehicles, on_hour=on_hour, on_step=on_step)
 
 
 def spin_up_loads(scenario: Scenario, chunk: FleetChunk, engine: str,
@@ -77,19 +77,18 @@ def spin_up_loads(scenario: Scenario, chunk: FleetChunk, engine: str,
         return vectorized.final_loads(chunk, timeline,
                                       pressure_inhg=scenario.environment.pressure_inhg,
                                       initial_load_g=initial, events=spin_up)
-    res = _step(scenario, chunk, timeline, engine, initial, None, spin_up, 0)
+    res = _step(scenario, chunk, timeline, engine, initial, spin_up)
     return res.daily["load_end_g"][-1].copy()
 
 
-def _step(scenario, chunk, timeline, engine, initial_load_g, on_hour, events, trace_vehicles,
-          on_step=None):
+def _step(scenario, chunk, timeline, engine, initial_load_g, events, **hooks):
+    """The chunk through ``engine``'s stepper; ``hooks`` are the stepper's ``trace_vehicles``,
+    ``on_hour`` and ``on_step`` (the agents' only)."""
     # A chunk whose vehicles all stay parked runs the parked path: the same numbers, exactly.
     # The vectorized stepper steps a chunk in well under a second: it takes no on_step.
-    ticks = {"on_step": on_step} if on_step is not None and engine == "agents" else {}
+    if hooks.get("on_step") is None or engine != "agents":
+        hooks.pop("on_step", None)
     return STEPPERS[engine](chunk, timeline, pressure_inhg=scenario.environment.pressure_inhg,
-                            initial_load_g=initial_load_g, trace_vehicles=trace_vehicles,
-                            on_hour=on_hour,
+                            initial_load_g=initial_load_g,
                             events=None if events is None or events.trivial else events,
-                            **ticks)
-
-
+                            **hooks)
