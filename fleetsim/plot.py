@@ -323,8 +323,16 @@ def plot_normalized(curves: pd.DataFrame, fractions: pd.DataFrame, capacity: dic
                     per_group: int = 30) -> None:
     """TVV/TVG against TVG/K̄, each vehicle's ``1 − f/x`` and the group average (Figures 19–23)."""
     fig, panels = _panels(_groups(curves), 4.0)
+    drawn = []  # the panels with curves: the legend goes on the first
     for ax, group in panels:
         k_bar = capacity[group]
+        if not k_bar > 0:  # no canister (MOVES' model years 1950–1970): TVV = TVG throughout
+            ax.text(0.5, 0.5, "no canister (K̄ = 0 g):\nTVV = TVG", ha="center", va="center",
+                    transform=ax.transAxes)
+            _title(ax, f"{group} (K̄ = 0 g)")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            continue
         mean = curves[(curves["group"] == group) & (curves["source"] == "normalized")]
         x = mean["tvg_g"].to_numpy() / k_bar
         mine = fractions.loc[fractions["group"] == group, "capacity_fraction"].head(per_group)
@@ -337,12 +345,14 @@ def plot_normalized(curves: pd.DataFrame, fractions: pd.DataFrame, capacity: dic
                 linewidths=0.7))
             y = np.where(x > 0, mean["tvv_g"].to_numpy() / mean["tvg_g"].to_numpy(), 0.0)
         ax.plot(x, y, color="tab:green", lw=2.2, label="average (VI)")
+        drawn.append(ax)
         _title(ax, f"{group} (K̄ = {k_bar:.1f} g)")
         ax.set_xlabel("TVG / theoretical capacity")
         ax.set_ylabel("TVV / TVG")
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
-    panels[0][0].legend(fontsize=7, loc="lower right")
+    if drawn:
+        drawn[0].legend(fontsize=7, loc="lower right")
     _save(fig, path, "Normalised non-ideal curves: each vehicle (grey) and the group average")
 
 

@@ -429,7 +429,7 @@ def _group(t: _Table, base_dir: Path) -> Group:
             raise t.required("vehicles", "without a table, a whole number >= 1")
         names = dict(attributes)
         if "canister_g" not in names:
-            raise t.required("canister_g", "without a table, a number > 0 or a distribution")
+            raise t.required("canister_g", "without a table, a number >= 0 or a distribution")
         if "tank_gal" not in names and "headspace_gal" not in names:
             raise t.required("tank_gal", "without a table (or give headspace_gal)")
     else:

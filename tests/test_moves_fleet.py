@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import textwrap
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -203,8 +204,10 @@ def test_bad_moves_input_is_one_keyed_line(tmp_path, capsys, text, key):
 
 
 def test_the_calendar_years_scenarios_readme_lists_are_the_ones_that_run(tmp_path, capsys):
-    """scenarios/README.md says which calendar years a moves_fleet takes: its first runs, the
-    year before it is refused in one line naming the key, and so is 1990 (MOVES has it)."""
+    """scenarios/README.md says which calendar years a moves_fleet takes: each of them is
+    accepted for every light-duty source type, and the years around them are refused in one
+    line naming the key. The years are MOVES' sourceTypeAgeDistribution's, read apart from the
+    README: the two lists must agree."""
     import re
 
     from fleetsim.cli import main
@@ -212,8 +215,14 @@ def test_the_calendar_years_scenarios_readme_lists_are_the_ones_that_run(tmp_pat
     from .conftest import ROOT
 
     text = " ".join((ROOT / "scenarios" / "README.md").read_text(encoding="utf-8").split())
-    first, last = map(int, re.search(r"calendar years (\d{4})–(\d{4}):", text).groups())
-    for year, status in ((first, 0), (last, 0), (first - 1, 2), (1990, 2)):
+    single, first, last = map(int, re.search(r"calendar years (\d{4}) and (\d{4})–(\d{4})",
+                                             text).groups())
+    listed = [single, *range(first, last + 1)]
+    dist = shared("sourcetypeagedistribution.csv")
+    for source_type in (21, 31, 32):
+        assert sorted(dist[dist.sourceTypeID == source_type].yearID.unique()) == listed
+    for year, status in ((single, 0), (first, 0), (2005, 0), (last, 0), (single + 1, 2),
+                         (first - 1, 2), (last + 1, 2)):
         for source_type in (21, 31, 32):
             path = tmp_path / "y.toml"
             path.write_text(f'[scenario]\nname = "y"\n[environment]\nmoves_zone = {{ state = '
@@ -225,3 +234,83 @@ def test_the_calendar_years_scenarios_readme_lists_are_the_ones_that_run(tmp_pat
             if status:
                 assert err.startswith("fleetsim: error: groups[0].moves_fleet.year: ") and \
                     err.count("\n") == 1, err
+
+
+def _no_canister_model_years():
+    """The model years cumTVVCoeffs gives no canister (averageCanisterCapacity 0), read from
+    MOVES' table apart from fleetsim's lookup."""
+    c = shared("cumtvvcoeffs.csv")
+    rows = c[(c.polProcessID == 112) & c.regClassID.isin([20, 30])
+             & (c.averageCanisterCapacity == 0)]
+    years = set()
+    for group_id in rows.modelYearGroupID.unique():
+        lo, hi = (group_id, group_id) if group_id < 10000 else divmod(group_id, 10000)
+        years |= set(range(lo, hi + 1))
+    return years
+
+
+@pytest.mark.parametrize("source_type", [21, 31, 32])
+def test_a_1990_fleet_runs_and_its_vehicles_without_a_canister_vent_all_their_tvg(
+        tmp_path, source_type):
+    """MOVES' model years 1950–1970 have no canister (cumTVVCoeffs averageCanisterCapacity 0,
+    leakFraction 1): in a 1990 fleet every such vehicle's TVV is its TVG, hour after hour,
+    whatever its leak (MODEL.md §8's end)."""
+    bare = _no_canister_model_years()
+    assert bare == set(range(1950, 1971))
+    text = fleet_text(n=1500, source_type=source_type, year=1990, days=2,
+                      env='moves_zone = { state = "AZ", month = 7 }',
+                      extra='[aggregate]\nconvention = "moves"\n')
+    result = fleetsim.run(parse_scenario(text), tmp_path / "out", figures=False)
+    v = result.vehicles
+    assert (v.model_year.isin(bare) == (v.canister_g == 0)).all()
+    d = result.vehicle_daily.merge(v[["group", "vehicle_id", "model_year", "fuel_type"]],
+                                   on=["group", "vehicle_id"])
+    bare_rows = d[d.model_year.isin(bare) & (d.fuel_type == "gasoline")]
+    assert len(bare_rows) > 20 and (bare_rows.tvg_g > 1).all()
+    np.testing.assert_allclose(bare_rows.tvv_g, bare_rows.tvg_g, rtol=1e-12, atol=0)
+    assert (bare_rows.load_end_g == 0).all() and (bare_rows.backpurge_g == 0).all()
+    # The vehicles with a canister hold some vapor: the bare ones are not the rule for all.
+    kept = d[~d.model_year.isin(bare) & (d.fuel_type == "gasoline")]
+    assert (kept.tvv_g < kept.tvg_g).mean() > 0.5
+    assert np.isfinite(result.comparison.select_dtypes("number").fillna(0)).all().all()
+
+
+def test_a_vehicle_without_a_canister_vents_its_tvg_in_either_engine(tmp_path):
+    """canister_g = 0 is a vehicle without a canister: per hour TVV = TVG (the rule's
+    breakthrough past a capacity of 0), in the vectorized stepper and the SimPy agents, with
+    drives between parks; nothing is ever loaded or purged."""
+    text = textwrap.dedent("""
+        [scenario]
+        name = "bare"
+        seed = 3
+        days = 3
+        [environment]
+        diurnal = { min_f = 65.0, max_f = 105.0, shape = "sine" }
+        [fuel]
+        rvp_psi = 9.0
+        [activity]
+        source = "moves-sample"
+        [[groups]]
+        name = "bare"
+        vehicles = 60
+        tank_gal = 15.0
+        fill_fraction = 0.4
+        canister_g = 0
+        capacity_fraction = 0.9
+        """)
+    s = parse_scenario(text)
+    for engine in ("vectorized", "agents"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no division by K̄ = 0 anywhere, figures included
+            r = fleetsim.run(s, tmp_path / engine, engine=engine,
+                             figures=engine == "vectorized", hourly_vehicles=True)
+        d = r.vehicle_daily
+        assert (d.tvg_g > 1).all(), engine
+        np.testing.assert_allclose(d.tvv_g, d.tvg_g, rtol=1e-12, atol=0)
+        assert (d.load_end_g == 0).all() and (d.drive_purge_g == 0).all(), engine
+        h = pd.read_parquet(r.path / "vehicle_hourly.parquet")
+        np.testing.assert_allclose(h.tvv_g, h.tvg_g, rtol=1e-12, atol=1e-15)
+        # Every method's fleet curve of a fleet without canisters is TVV = TVG.
+        c = r.comparison[r.comparison.group == "bare"]
+        np.testing.assert_allclose(c.aggregate_tvv_g, c.per_vehicle_tvv_g, rtol=1e-9)
+    assert (tmp_path / "vectorized" / "figures" / "normalized_curves.png").stat().st_size > 5000

@@ -37,7 +37,7 @@ CASES = [
     (("rvp_psi = 10.0", "rvp_psi = nan"), "fuel.rvp_psi: must be a finite number"),
     (("rvp_psi = 10.0", "rvp_psi = inf"), "fuel.rvp_psi: must be a finite number"),
     (("canister_g = 120.0", "canister_g = -5"),
-     "groups[0].canister_g: must be a finite number > 0"),
+     "groups[0].canister_g: must be a finite number >= 0"),
     (("tank_gal = 19.1", "tank_gal = 19.1\nfill_fraction = 1.0"),
      "groups[0].fill_fraction: must be a finite number in [0, 1)"),
     (("canister_g = 120.0", "canister_g = 120.0\ncapacity_fraction = 2.5"),

@@ -10,6 +10,7 @@ import pyarrow.parquet as pq
 from fleetsim.moves.fleet import FUEL_TYPES, VENTING_FUELS
 from fleetsim.physics.curves import (
     normalized_curve_from_sums,
+    normalized_tvg,
     threshold_sums,
     weighted_curve_from_sums,
 )
@@ -158,7 +159,7 @@ def group_curves(batches, points_g, average_capacity_g: float):
 
     def part(batch, w):
         return np.vstack([*threshold_sums(points, batch["effective_capacity_g"], w),
-                          *threshold_sums(points / average_capacity_g,
+                          *threshold_sums(normalized_tvg(points, average_capacity_g),
                                           batch["capacity_fraction"], w)])
 
     for batch in batches:

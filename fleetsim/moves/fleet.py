@@ -157,37 +157,9 @@ def model_year_counts(source_type: int, year: int, vehicles: int, seed: int, gi:
         raise FleetsimInputError(f"{key}.year: bundled calendar years are {years[0]}, "
                                  f"{years[1]}–{years[-1]}, got {year!r}")
     p = rows.ageFraction.to_numpy(dtype=float)
-    check_canisters(source_type, year, rows.ageID[p > 0], key)
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(FLEET_KEY, gi)))
     counts = rng.multinomial(vehicles, p / p.sum())
     return [(int(a), int(c)) for a, c in zip(rows.ageID, counts) if c > 0]
-
-
-def check_canisters(source_type: int, year: int, ages, key: str) -> None:
-    """Refuse a calendar year whose fleet holds model years MOVES gives no canister
-    (cumTVVCoeffs' averageCanisterCapacity 0: model years 1970 and before, so every calendar
-    year up to 2010): fleetsim does not simulate vehicles without a canister yet. Checked on
-    every age MOVES' distribution has, not only those drawn, so the answer does not depend on
-    the number of vehicles."""
-    bare = _without_canister(source_type, year, tuple(int(a) for a in ages))
-    if bare:
-        years = f"{min(bare)}–{max(bare)}" if min(bare) < max(bare) else f"{min(bare)}"
-        raise FleetsimInputError(
-            f"{key}.year: calendar year {year} holds model years {years}, which "
-            "MOVES gives no canister (averageCanisterCapacity 0); fleetsim does not simulate "
-            f"vehicles without a canister yet: calendar years {MIN_CANISTER_YEAR}–2060 run")
-
-
-@functools.lru_cache(maxsize=256)
-def _without_canister(source_type: int, year: int, ages: tuple[int, ...]) -> list[int]:
-    """The model years among ``ages`` MOVES gives no canister (looked up once per fleet: a
-    key's lookup is not cheap, and a run asks for each fleet more than once)."""
-    return [year - a for a in ages
-            if float(moves_key(source_type, year, a).value("averageCanisterCapacity")) <= 0]
-
-
-#: The first calendar year all of whose model years (up to 40 years old) have a canister.
-MIN_CANISTER_YEAR = 2011
 
 
 def e77_fractions(tvv_equation: str) -> tuple[float, ...]:

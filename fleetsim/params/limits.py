@@ -24,7 +24,7 @@ VEHICLE_ATTRIBUTES: dict[str, tuple[float | None, float | None, bool]] = {
     "tank_gal": (0.0, None, True),
     "fill_fraction": (0.0, 1.0, False),  # upper bound checked as open below
     "headspace_gal": (0.0, None, True),
-    "canister_g": (0.0, None, True),
+    "canister_g": (0.0, None, False),  # 0: no canister (vents all its TVG)
     "capacity_fraction": (0.0, 2.0, False),
     "rvp_psi": (RVP_RANGE_PSI[0], RVP_RANGE_PSI[1], False),
     "ethanol_pct": (0.0, 100.0, False),

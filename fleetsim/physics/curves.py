@@ -6,6 +6,32 @@ import numba
 import numpy as np
 
 
+def normalized_tvg(tvg_g, average_capacity_g):
+    """The section VI abscissa ``x = TVG / K̄``; +inf where K̄ = 0 and TVG > 0 (a fleet
+    without canisters, MOVES' model years 1950–1970: every vehicle is past its knee, so the
+    normalized curve is TVV = TVG), 0 where TVG = 0.
+
+    Parameters
+    ----------
+    tvg_g : array_like
+        Equivalent cumulative tank vapor generated X [g].
+    average_capacity_g : float
+        The fleet's average theoretical capacity K̄ [g], >= 0.
+
+    Returns
+    -------
+    numpy.ndarray
+
+    References
+    ----------
+    .. [1] DELTA report, section VI.a (Figures 18–19).
+    """
+    tvg = np.asarray(tvg_g, dtype=float)
+    if average_capacity_g > 0:
+        return tvg / average_capacity_g
+    return np.where(tvg > 0, np.inf, 0.0)
+
+
 def vehicle_curve(tvg_g, effective_capacity_g):
     """Single-vehicle curve ``TVV(X) = max(0, X − f·K)``: zero to the capacity, then slope one.
 
@@ -132,7 +158,7 @@ def normalized_curve_from_sums(tvg_g, w_below, wf_below, weight_total, average_c
     """The section VI average of ``y_i = max(0, 1 − f_i/x)`` from :func:`threshold_sums` of the
     fractions f at ``x = TVG / K̄``, converted back: ``TVV = ȳ · TVG``."""
     tvg = np.asarray(tvg_g, dtype=float)
-    x = tvg / average_capacity_g
+    x = normalized_tvg(tvg, average_capacity_g)
     with np.errstate(divide="ignore", invalid="ignore"):
         y = np.where(x > 0, (w_below - wf_below / x) / weight_total, 0.0)
     return np.maximum(y, 0.0) * tvg
@@ -201,7 +227,7 @@ def normalized_curve(tvg_g, capacity_fraction, average_capacity_g, weight=None):
     f = np.asarray(capacity_fraction, dtype=float).ravel()
     w = np.ones_like(f) if weight is None else np.broadcast_to(
         np.asarray(weight, dtype=float), f.shape)
-    w_below, wf_below = threshold_sums(tvg.ravel() / average_capacity_g, f, w)
+    w_below, wf_below = threshold_sums(normalized_tvg(tvg.ravel(), average_capacity_g), f, w)
     return normalized_curve_from_sums(tvg.ravel(), w_below, wf_below, float(np.sum(w)),
                                       average_capacity_g).reshape(tvg.shape)
 
