@@ -72,8 +72,11 @@ def drive_purged(x_g: float, k_bar_g: float, purge_fraction: float) -> float:
 
 
 def _hour_terms(vehicle: AverageVehicle, timeline: Timeline) -> tuple[np.ndarray, np.ndarray]:
-    """Each step's direction (1 warming, −1 cooling, 0 flat) and retained share (1 where it
-    does not cool), the terms :func:`~fleetsim.physics.average_vehicle.x_hour` takes."""
+    """Return each step's direction and retained share.
+
+    Direction 1 warming, −1 cooling, 0 flat; retained share 1 where it does not cool: the terms
+    :func:`~fleetsim.physics.average_vehicle.x_hour` takes.
+    """
     t_prev, t_now = timeline.t_prev_f, timeline.t_now_f
     retained = np.ones(timeline.n_steps)
     for k in np.flatnonzero(t_now < t_prev):
@@ -83,8 +86,10 @@ def _hour_terms(vehicle: AverageVehicle, timeline: Timeline) -> tuple[np.ndarray
 
 
 def warming_steps(states: dict[str, np.ndarray]) -> np.ndarray:
-    """Where an X path takes its TVV: MOVES' path says (its warming hours); fleetsim's own
-    warms where it generates vapor."""
+    """Where an X path takes its TVV.
+
+    MOVES' path says (its warming hours); fleetsim's own warms where it generates vapor.
+    """
     warming = states.get("warming")
     return states["tvg_g"] > 0 if warming is None else warming
 
@@ -155,7 +160,7 @@ def run_aggregate(vehicle: AverageVehicle, curve: Curve, timeline: Timeline, *,
 
 def moves_daily_x(tvg_day_g: float, average_capacity_g: float, backpurge_fraction: float,
                   days: int) -> np.ndarray:
-    """MOVES' daily recurrence ``X₁ = TVG_day``, ``Xₙ = (1 − bp)·min(Xₙ₋₁, K̄) + TVG_day``.
+    """Return MOVES' daily recurrence ``X₁ = TVG_day``, ``Xₙ = (1 − bp)·min(Xₙ₋₁, K̄) + TVG_day``.
 
     Valid for a diurnal profile whose minimum is its first hour (docs/model.md §6).
     """
@@ -173,16 +178,19 @@ CLOCK_KEYS = ("tail_of", "tail_factor")
 
 @dataclass(frozen=True)
 class SoakPaths:
-    """The average vehicle's X paths from each soak start, stacked: ``states[key][i]`` is the
-    path of the soak from step ``starts[i]`` (keys as :func:`aggregate_states`' or MOVES'
-    ``moves_states``'), and ``clock`` the keys every path shares (MOVES' tail)."""
+    """The average vehicle's X paths from each soak start, stacked.
+
+    ``states[key][i]`` is the path of the soak from step ``starts[i]`` (keys as
+    :func:`aggregate_states`' or MOVES' ``moves_states``'), and ``clock`` the keys every path shares
+    (MOVES' tail).
+    """
 
     starts: np.ndarray  # (m,) soak starts [step], ascending
     states: dict[str, np.ndarray]  # key -> (m, n_steps)
     clock: dict[str, np.ndarray] = field(default_factory=dict)  # key -> (n_steps,)
 
     def row(self, i: int) -> dict[str, np.ndarray]:
-        """The path of the ``i``-th start, as the one-soak path function gives it."""
+        """Return the path of the ``i``-th start, as the one-soak path function gives it."""
         return {**{key: v[i] for key, v in self.states.items()}, **self.clock}
 
     def stacked(self) -> dict[str, np.ndarray]:
@@ -190,8 +198,11 @@ class SoakPaths:
         return {**self.states, **self.clock}
 
     def cut(self, offset: int) -> SoakPaths:
-        """The paths from step ``offset`` on (a clock of spin-up and run cut to the run's
-        steps); the tail's peak steps renumbered, −1 where the peak falls before the cut."""
+        """Return the paths from step ``offset`` on.
+
+        A clock of spin-up and run cut to the run's steps; the tail's peak steps renumbered, −1
+        where the peak falls before the cut.
+        """
         clock = {key: v[offset:] for key, v in self.clock.items()}
         if "tail_of" in clock:
             tail = clock["tail_of"]
@@ -211,7 +222,7 @@ class SoakPaths:
 
 def soak_paths(path, vehicle: AverageVehicle, timeline: Timeline, shares: np.ndarray, *,
                pressure_inhg: float, initial_x_g: float = 0.0) -> SoakPaths:
-    """The average vehicle's X path from every soak start the fleet's activity has.
+    """Return the average vehicle's X path from every soak start the fleet's activity has.
 
     Under per-vehicle activity the aggregate sees the fleet as MOVES does: one average vehicle
     per soak, weighted by the share of the fleet in it. ``shares[k, k0]`` is the share of the
@@ -232,9 +243,11 @@ def soak_paths(path, vehicle: AverageVehicle, timeline: Timeline, shares: np.nda
 
 def aggregate_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.ndarray, *,
                           pressure_inhg: float, initial_x_g: float = 0.0) -> SoakPaths:
-    """:func:`aggregate_states` of one park from each step of ``starts`` to the run's end (X
-    from ``initial_x_g`` for the soak since step 0, else 0), all soaks in one pass over the
-    steps: the same operations in the same order on each soak's X, so the same numbers."""
+    """Walk :func:`aggregate_states` of one park from each step of ``starts`` to the run's end.
+
+    X starts from ``initial_x_g`` for the soak since step 0, else 0; all soaks in one pass over
+    the steps: the same operations in the same order on each soak's X, so the same numbers.
+    """
     tvg = np.atleast_1d(tank_vapor_generated(
         vehicle.rvp_psi, timeline.t_prev_f, timeline.t_now_f, headspace_gal=vehicle.headspace_gal,
         ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg, warn_key=None))
@@ -250,9 +263,11 @@ def aggregate_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: n
 
 @numba.njit(cache=True, nogil=True)
 def _walk_soaks(starts, hours, initial_x_g, k_bar, out):
-    """:func:`aggregate_states_many`'s walk, soak by soak (rows), step by step, each step
-    :func:`~fleetsim.physics.average_vehicle.x_hour`. ``hours`` is (direction, TVG, retained)
-    per step; ``out`` the (x_start, tvg, backpurge, load) rows to fill."""
+    """:func:`aggregate_states_many`'s walk, soak by soak (rows), step by step.
+
+    Each step :func:`~fleetsim.physics.average_vehicle.x_hour`. ``hours`` is (direction, TVG,
+    retained) per step; ``out`` the (x_start, tvg, backpurge, load) rows to fill.
+    """
     warms, tvg, retained = hours
     x_start, tvg_out, backpurge, load = out
     n = warms.shape[0]
@@ -271,10 +286,12 @@ BATCHED: dict = {aggregate_states: aggregate_states_many}
 
 def mixed(paths: SoakPaths, shares: np.ndarray, curve: Curve,
           leak: tuple[float, float] | None = None) -> dict[str, np.ndarray]:
-    """Fleet means per vehicle of the soak paths weighted by their shares; ``load_g`` is the
-    mean X of the parked vehicles; ``leak`` as :func:`vented`. Every path is vented at once;
-    the weighted sums run over the paths in order (a reduction down the stack's rows adds row
-    after row)."""
+    """Fleet means per vehicle of the soak paths weighted by their shares.
+
+    ``load_g`` is the mean X of the parked vehicles; ``leak`` as :func:`vented`. Every path is
+    vented at once; the weighted sums run over the paths in order (a reduction down the stack's rows
+    adds row after row).
+    """
     n = shares.shape[0]
     if not len(paths.starts):
         return {k: np.zeros(n) for k in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}

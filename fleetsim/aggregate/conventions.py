@@ -35,8 +35,10 @@ MOVES_COLUMNS = {"tank_gal": "tankSize", "fill_fraction": "tankFillFraction",
 
 @dataclass(frozen=True)
 class Weighting:
-    """How a convention turns its average vehicle's path into the group's means per vehicle:
-    flows × ``share``; MOVES' leak blend with ``leak_fraction`` and ``leak_share`` (k)."""
+    """How a convention turns its average vehicle's path into the group's means per vehicle.
+
+    Flows × ``share``; MOVES' leak blend with ``leak_fraction`` and ``leak_share`` (k).
+    """
 
     share: float
     leak_fraction: float = 0.0
@@ -44,14 +46,18 @@ class Weighting:
 
     @property
     def leak(self) -> tuple[float, float] | None:
+        """(leak fraction, leak share k) of MOVES' blend, or None where nothing leaks."""
         return (self.leak_fraction, self.leak_share) if self.leak_fraction > 0 else None
 
 
 def convention_vehicle(convention: str, moves: MovesKey | None,
                        vehicle: AverageVehicle) -> AverageVehicle:
-    """The average vehicle ``convention`` walks (module docstring). ``vehicle`` holds the
-    unscaled means over the vehicles that burn the fuel, its ``average_capacity_g`` the K̄ the
-    method uses; ``moves.given`` names the attributes the group set itself."""
+    """Return the average vehicle ``convention`` walks (module docstring).
+
+    ``vehicle`` holds the unscaled means over the vehicles that burn the fuel, its
+    ``average_capacity_g`` the K̄ the method uses; ``moves.given`` names the attributes the group
+    set itself.
+    """
     if convention != "moves" or moves is None:
         return vehicle
     s, given = moves.gasoline_share, moves.given
@@ -67,8 +73,11 @@ def convention_vehicle(convention: str, moves: MovesKey | None,
 
 
 def weighting(convention: str, moves: MovesKey | None, venting_share: float) -> Weighting:
-    """The convention's :class:`Weighting` of a group whose vehicles that burn the fuel are
-    ``venting_share`` of its weight (module docstring)."""
+    """Return the convention's :class:`Weighting` of a group.
+
+    The group's vehicles that burn the fuel are ``venting_share`` of its weight (module
+    docstring).
+    """
     if moves is None:
         return Weighting(venting_share)
     if convention == "moves":

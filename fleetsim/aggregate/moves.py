@@ -54,9 +54,11 @@ def day_profiles(timeline: Timeline) -> np.ndarray:
 
 @dataclass(frozen=True)
 class MovesClock:
-    """What MOVES' convention reads off a timeline, the same for every path on it: each soak
-    day's profile (:func:`day_profiles`) and peak hour, each park step's day, hour index and
-    whether it warms (:func:`step_hours`), and the tail (:func:`moves_tail`). Read-only."""
+    """What MOVES' convention reads off a timeline, the same for every path on it.
+
+    Each soak day's profile (:func:`day_profiles`) and peak hour, each park step's day, hour index
+    and whether it warms (:func:`step_hours`), and the tail (:func:`moves_tail`). Read-only.
+    """
 
     profiles: np.ndarray
     peaks: np.ndarray
@@ -69,6 +71,7 @@ class MovesClock:
     windows: dict = field(default_factory=dict, compare=False)
 
     def day_windows(self, vehicle: AverageVehicle, pressure_inhg: float) -> np.ndarray:
+        """Return MOVES' cumulative TVG windows [g] of the vehicle's days, computed once."""
         key = (vehicle.rvp_psi, vehicle.ethanol_pct, vehicle.headspace_gal, pressure_inhg)
         if key not in self.windows:
             self.windows[key] = _read_only(day_windows(vehicle, self.profiles, self.peaks,
@@ -88,7 +91,7 @@ _CLOCKS: dict[int, tuple] = {}
 
 
 def moves_clock(timeline: Timeline) -> MovesClock:
-    """The timeline's :class:`MovesClock`, computed once per timeline."""
+    """Return the timeline's :class:`MovesClock`, computed once per timeline."""
     hit = _CLOCKS.get(id(timeline))
     if hit is not None and hit[0]() is timeline:
         return hit[1]
@@ -133,16 +136,20 @@ def peak_hours(profiles: np.ndarray) -> np.ndarray:
 
 
 def step_tank_f(timeline: Timeline) -> np.ndarray:
-    """The tank temperature [°F] MOVES' convention uses at the end of each park step (its
-    per-day profiles, :func:`day_profiles`), for fleet_hourly's aggregate rows."""
+    """Return the tank temperature [°F] MOVES' convention uses at the end of each park step.
+
+    Its per-day profiles (:func:`day_profiles`), for fleet_hourly's aggregate rows.
+    """
     clock = moves_clock(timeline)
     return clock.profiles[clock.day, clock.h]
 
 
 def step_hours(timeline: Timeline, profiles: np.ndarray):
-    """Each park step's soak day and hour index (MOVES' clock: hourID − 1), and whether it
-    warms: its hour hotter than the hour before, the hour before hourID 1 being the previous
-    day's hour 24 (day 1's: the clock's last day's)."""
+    """Each park step's soak day and hour index (MOVES' clock: hourID − 1), and whether it warms.
+
+    Its hour hotter than the hour before, the hour before hourID 1 being the previous day's hour 24
+    (day 1's: the clock's last day's).
+    """
     day, h = np.divmod(timeline.step_hour.astype(np.int64) - 1, 24)
     before = np.where(h > 0, profiles[day, np.maximum(h - 1, 0)], profiles[day - 1, 23])
     return day, h, profiles[day, h] > before
@@ -150,9 +157,10 @@ def step_hours(timeline: Timeline, profiles: np.ndarray):
 
 def day_windows(vehicle: AverageVehicle, profiles: np.ndarray, peaks: np.ndarray, *,
                 pressure_inhg: float) -> np.ndarray:
-    """MOVES' cumulative TVG [g] of every day from every first hour: ``out[d, s, h]`` is
-    TVG(s+1..h) of day ``d`` counted from hour index ``s`` (MOVES' soak day 1 parked since
-    hourID s + 1; s = 0 for a day that starts parked), for the day's tank temperatures
+    """Return MOVES' cumulative TVG [g] of every day from every first hour.
+
+    ``out[d, s, h]`` is TVG(s+1..h) of day ``d`` counted from hour index ``s`` (MOVES' soak day 1
+    parked since hourID s + 1; s = 0 for a day that starts parked), for the day's tank temperatures
     ``profiles[d]`` (:func:`day_profiles`) and its peak hour index ``peaks[d]``
     (:func:`moves_clock`).
 
@@ -178,7 +186,7 @@ def day_windows(vehicle: AverageVehicle, profiles: np.ndarray, peaks: np.ndarray
 
 def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: float,
                  initial_x_g: float = 0.0) -> dict[str, np.ndarray]:
-    """MOVES' X path through the run's park steps (see the module docstring).
+    """Return MOVES' X path through the run's park steps (see the module docstring).
 
     Returns
     -------
@@ -226,10 +234,13 @@ def moves_states(vehicle: AverageVehicle, timeline: Timeline, *, pressure_inhg: 
 
 
 def moves_tail(timeline: Timeline, peaks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """MOVES' tail on the clock: for each step, the step of its day's peak hour whose TVV it
-    takes a share of (−1 where none: not hours peak+1 … peak+4, or the peak is not a park step
-    of the run) and that share (:data:`TAIL_FACTORS`). ``peaks``: each day's peak hour index
-    (:func:`day_profiles`' argmax). The clock's, so every path on it has the same."""
+    """Return MOVES' tail on the clock.
+
+    For each step, the step of its day's peak hour whose TVV it takes a share of (−1 where none: not
+    hours peak+1 … peak+4, or the peak is not a park step of the run) and that share
+    (:data:`TAIL_FACTORS`). ``peaks``: each day's peak hour index (:func:`day_profiles`' argmax).
+    The clock's, so every path on it has the same.
+    """
     n = timeline.n_steps
     tail_of, tail_factor = np.full(n, -1), np.zeros(n)
     step_of_hour = {int(t): k for k, t in enumerate(timeline.step_hour)}
@@ -244,8 +255,9 @@ def moves_tail(timeline: Timeline, peaks: np.ndarray) -> tuple[np.ndarray, np.nd
 
 def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.ndarray, *,
                       pressure_inhg: float, initial_x_g: float = 0.0) -> SoakPaths:
-    """:func:`moves_states` of one park from each step of ``starts`` to the run's end, all in
-    one pass over the steps (X from ``initial_x_g`` for the soak since step 0, else 0).
+    """:func:`moves_states` of one park from each step of ``starts`` to the run's end.
+
+    All in one pass over the steps (X from ``initial_x_g`` for the soak since step 0, else 0).
 
     A soak's first day takes the TVG window from the hour its park began, every later day
     the day's window from hourID 1, which all soaks share; the same operations in the same
@@ -268,11 +280,13 @@ def moves_states_many(vehicle: AverageVehicle, timeline: Timeline, starts: np.nd
 
 @numba.njit(cache=True, nogil=True)
 def _walk_soaks(starts, clock, windows, vehicle, out):
-    """:func:`moves_states_many`'s walk, soak by soak (rows), step by step: MOVES' soak day 1
-    from the hour the park began, each later day its window from hourID 1 after the overnight
-    cap and backpurge. The operations of :func:`moves_states`, in its order. ``clock`` is each
-    step's (day, hour index, warms), ``vehicle`` (initial X, K̄, bp), ``out`` the (x_start,
-    tvg, backpurge, load, warming) rows to fill."""
+    """:func:`moves_states_many`'s walk, soak by soak (rows), step by step.
+
+    MOVES' soak day 1 from the hour the park began, each later day its window from hourID 1 after
+    the overnight cap and backpurge. The operations of :func:`moves_states`, in its order. ``clock``
+    is each step's (day, hour index, warms), ``vehicle`` (initial X, K̄, bp), ``out`` the (x_start,
+    tvg, backpurge, load, warming) rows to fill.
+    """
     day, h, warm = clock
     initial_x_g, k_bar, bp = vehicle
     x_start, tvg, backpurge, load, warming = out

@@ -62,8 +62,11 @@ class SortedThresholds:
 
 @dataclass
 class Bands:
-    """5–95 % bands of one group: ``curves[name]`` (2, n_grid); ``daily[method]`` (2, n_days);
-    ``replicates[method]`` (n_boot, n_days), the daily TVV of every resample."""
+    """5–95 % bands of one group.
+
+    ``curves[name]`` (2, n_grid); ``daily[method]`` (2, n_days); ``replicates[method]`` (n_boot,
+    n_days), the daily TVV of every resample.
+    """
 
     curves: dict[str, np.ndarray]
     daily: dict[str, np.ndarray]
@@ -71,12 +74,12 @@ class Bands:
 
 
 def band(replicates: np.ndarray) -> np.ndarray:
-    """The (2, n) 5–95 % band of replicates (n_boot, n)."""
+    """Return the (2, n) 5–95 % band of replicates (n_boot, n)."""
     return np.percentile(np.asarray(replicates), np.asarray(QUANTILES), axis=0)
 
 
 def read_group(vehicle_files, daily_files, group: str, n_days: int):
-    """The group's per-vehicle columns and its (n_vehicles, n_days) daily TVV."""
+    """Return the group's per-vehicle columns and its (n_vehicles, n_days) daily TVV."""
     parts = list(group_batches(vehicle_files, group, _COLUMNS))
     columns = {c: np.concatenate([p[c] for p in parts]) for c in _COLUMNS}
     tvv = np.concatenate([p["tvv_g"] for p in group_batches(daily_files, group, ["tvv_g"])])

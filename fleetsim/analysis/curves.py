@@ -61,9 +61,11 @@ def simulated_curve(trace_tvg_g, trace_tvv_g, trace_weight, grid_g):
 
 
 def rebatch(parts, rows: int = BATCH_ROWS):
-    """Re-cut dicts of equal-length columns into batches of exactly ``rows`` (the last may be
-    short), in order: sums over the batches are then the same bytes however the parts were
-    cut."""
+    """Re-cut dicts of equal-length columns into batches of exactly ``rows``, in order.
+
+    The last may be short. Sums over the batches are then the same bytes however the parts were
+    cut.
+    """
     pending, buffered = [], 0
     for part in parts:
         n = len(next(iter(part.values())))
@@ -85,8 +87,11 @@ def _joined(parts: list[dict]) -> dict:
 
 
 def group_batches(vehicle_files, group: str, columns: list[str], rows: int = BATCH_ROWS):
-    """The group's rows of a table's Parquet file(s) in batches of exactly ``rows`` vehicles
-    counted from the group's first (:func:`rebatch`), however the files were cut."""
+    """Read the group's rows of a table's Parquet file(s) in batches of ``rows`` vehicles.
+
+    Exactly ``rows``, counted from the group's first (:func:`rebatch`), however the files were
+    cut.
+    """
     stored = [FUEL_COLUMN if c == VENTS else c for c in columns]
 
     def read():
@@ -109,14 +114,16 @@ CURVE_COLUMNS = ["weight", "effective_capacity_g", "capacity_fraction", VENTS]
 
 
 def vents_of(fuel_type) -> np.ndarray:
-    """True where a fuel_type column (Arrow) names a fuel that generates vapor."""
+    """Return True where a fuel_type column (Arrow) names a fuel that generates vapor."""
     return pc.is_in(fuel_type, value_set=pa.array(VENTING_NAMES)).to_numpy(zero_copy_only=False)
 
 
 def venting_weights(weight: np.ndarray, vents: np.ndarray) -> np.ndarray:
-    """The weights the fleet's curves and average vehicle take: the vehicles that burn the
-    fuel (docs/model.md §8), or every vehicle where none does (a group of diesel and electric
-    vehicles only, whose aggregate is then weighted by its venting share, 0)."""
+    """Return the weights the fleet's curves and average vehicle take.
+
+    The vehicles that burn the fuel (docs/model.md §8), or every vehicle where none does (a group of
+    diesel and electric vehicles only, whose aggregate is then weighted by its venting share, 0).
+    """
     masked = np.where(vents, weight, 0.0)
     return masked if masked.sum() > 0 else weight
 #: Fleets of at most this many vehicles keep CURVE_COLUMNS in memory as they are stepped (24
@@ -125,27 +132,31 @@ KEEP_VEHICLES = 1 << 22
 
 
 class CurveColumns:
-    """:data:`CURVE_COLUMNS` of every chunk, kept as the chunks are stepped, so that the analysis
-    need not read ``vehicles.parquet`` back (and need not wait for it to be written). Batched as
-    :func:`group_batches` batches the file, so the curves are the same bytes either way."""
+    """:data:`CURVE_COLUMNS` of every chunk, kept as the chunks are stepped.
+
+    So that the analysis need not read ``vehicles.parquet`` back (and need not wait for it to be
+    written). Batched as :func:`group_batches` batches the file, so the curves are the same bytes
+    either way.
+    """
 
     def __init__(self, n_vehicles: int):
         self.parts: dict[str, list] | None = {} if n_vehicles <= KEEP_VEHICLES else None
 
     def keep(self, chunk) -> None:
+        """Keep the chunk's curve columns (nothing when the group is too large to keep)."""
         if self.parts is not None:  # copies: a column may be a view that holds a whole matrix
             self.parts.setdefault(chunk.group, []).append(
                 (chunk.start, {c: np.array(getattr(chunk, c)) for c in CURVE_COLUMNS}))
 
     def batches(self, group: str):
-        """The group's batches, or None when this run did not keep them."""
+        """Return the group's batches, or None when this run did not keep them."""
         if self.parts is None:
             return None
         return rebatch(p for _, p in sorted(self.parts.get(group, []), key=lambda x: x[0]))
 
 
 def group_curves(batches, points_g, average_capacity_g: float):
-    """The ``weighted`` (IV.a) and ``normalized`` (VI) curves of a group at ``points_g`` [g].
+    """Return the ``weighted`` (IV.a) and ``normalized`` (VI) curves of a group at ``points_g`` [g].
 
     ``batches`` are the group's :data:`CURVE_COLUMNS` (:func:`group_batches` of the run's
     vehicles file(s), or :meth:`CurveColumns.batches`), so the memory it needs does not grow

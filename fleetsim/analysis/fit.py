@@ -71,8 +71,10 @@ DAILY_TOLERANCE_SHARE, DAILY_TOLERANCE_G = 0.10, 0.05
 
 
 class PathTarget:
-    """Where MOVES will use a curve: the aggregate's own X path, and the daily TVV that the
-    curve the points come from gives along it.
+    """Where MOVES will use a curve.
+
+    The aggregate's own X path, and the daily TVV that the curve the points come from gives along
+    it.
 
     A curve handed to MOVES is only as good as its daily increments along that path, so fits
     are scored (and fitted) on them as well as on the curve's points. The path's warming steps
@@ -102,20 +104,26 @@ class PathTarget:
         self.by_day = by_day
 
     def daily_from(self, values_at_x: np.ndarray) -> np.ndarray:
-        """Daily TVV [g] given the curve's values at :attr:`x` (start points, then ends; the
-        last axis, so a stack of curves gives a stack of days)."""
+        """Return the daily TVV [g] given the curve's values at :attr:`x`.
+
+        Start points, then ends, on the last axis, so a stack of curves gives a stack of days.
+        """
         m = len(self.day)
         return np.maximum(0.0, values_at_x[..., m:] - values_at_x[..., :m]) @ self.by_day.T
 
     def daily(self, curve) -> np.ndarray:
+        """Return the daily TVV [g] of ``curve`` along the path."""
         return self.daily_from(np.asarray(curve(self.x), dtype=float))
 
     def tolerance_g(self) -> np.ndarray:
+        """Return each day's tolerance [g]: the larger of the absolute and relative bounds."""
         return np.maximum(DAILY_TOLERANCE_G, DAILY_TOLERANCE_SHARE * np.abs(self.daily_target_g))
 
 
 @dataclass(frozen=True)
 class Score:
+    """Error figures of a curve on points [g] (:func:`score`)."""
+
     rmse_g: float
     rmse_below_200g: float
     max_abs_err_g: float
@@ -127,6 +135,8 @@ class Score:
 
 @dataclass(frozen=True)
 class FitResult:
+    """A fitted hyperbola with its score, solver status and physical checks."""
+
     hyperbola: Hyperbola
     score: Score
     status: str
@@ -135,8 +145,11 @@ class FitResult:
 
 
 def score(curve, tvg_g, tvv_g, path: PathTarget | None = None) -> Score:
-    """Error figures of a curve on points: RMSE overall and below 200 g TVG, largest error,
-    and, given the aggregate's path, the worst error of its daily TVV along it."""
+    """Error figures of a curve on points.
+
+    RMSE overall and below 200 g TVG, largest error, and, given the aggregate's path, the worst
+    error of its daily TVV along it.
+    """
     x, y = np.asarray(tvg_g, float), np.asarray(tvv_g, float)
     err = np.asarray(curve(x)) - y
     low = x < LOW_TVG_LIMIT_G
@@ -157,8 +170,11 @@ def score(curve, tvg_g, tvv_g, path: PathTarget | None = None) -> Score:
 
 @dataclass(frozen=True)
 class Physical:
-    """What a curve does over X from 0 to ``x_max_g``: its value at 0, its least and largest
-    slope between neighbouring points of a fine grid, and its asymptotic slope."""
+    """What a curve does over X from 0 to ``x_max_g``.
+
+    Its value at 0, its least and largest slope between neighbouring points of a fine grid, and its
+    asymptotic slope.
+    """
 
     tvv_at_0_g: float
     min_slope: float
@@ -172,21 +188,24 @@ class Physical:
 
     @property
     def ok(self) -> bool:
-        """Starts at 0, never decreases, never rises faster than X (the asymptote included),
-        and its root is real over the whole range."""
+        """Starts at 0, never decreases, never rises faster than X (the asymptote included).
+
+        And its root is real over the whole range.
+        """
         return bool(self.tvv_at_0_g <= START_TOLERANCE_G and self.min_slope >= -SLOPE_TOLERANCE
                     and self.max_slope <= 1.0 + SLOPE_TOLERANCE
                     and not self.asymptotic_slope > 1.0 + SLOPE_TOLERANCE
                     and not self.min_discriminant < 0.0)
 
     def describe(self) -> str:
+        """Return the checks in one line, for a warning."""
         return (f"TVV(0) = {self.tvv_at_0_g:.3g} g, slope {self.min_slope:.3g}…"
                 f"{self.max_slope:.3g} over 0–{self.x_max_g:.0f} g, asymptote "
                 f"{self.asymptotic_slope:.3g}")
 
 
 def physical_grid(x_max_g: float) -> np.ndarray:
-    """The X grid [g] the physical constraint is fitted and checked on: 0 to ``x_max_g``."""
+    """Return the X grid [g] the physical constraint is fitted and checked on: 0 to ``x_max_g``."""
     return np.linspace(0.0, float(x_max_g), PHYSICAL_POINTS)
 
 
@@ -203,11 +222,13 @@ def physical_check(curve, x_max_g: float) -> Physical:
 
 
 def lowest_discriminant(a, b, c, d, e, f, x_max_g: float):
-    """Where over 0…``x_max_g`` the root's argument (B·x + E)² − 4C(A·x² + D·x + F), a
-    quadratic α·x² + β·x + γ, is least, and its value there: (x*, q*), elementwise over the
-    coefficients' arrays. The vertex where it lies inside and the parabola opens upwards,
-    else the lower end (:func:`fleetsim.analysis.fit_kernels.lowest_root_argument`, which the
-    fits' residuals use)."""
+    """Where over 0…``x_max_g`` the root's argument (B·x + E)² − 4C(A·x² + D·x + F).
+
+    A quadratic α·x² + β·x + γ, is least, and its value there: (x*, q*), elementwise over the
+    coefficients' arrays. The vertex where it lies inside and the parabola opens upwards, else the
+    lower end (:func:`fleetsim.analysis.fit_kernels.lowest_root_argument`, which the fits' residuals
+    use).
+    """
     return _LOWEST(a, b, c, d, e, f, float(x_max_g))
 
 
@@ -215,26 +236,31 @@ _LOWEST = np.vectorize(fit_kernels.lowest_root_argument, otypes=[float, float])
 
 
 def fixed_c(published) -> float:
-    """The C a group's fits hold: its published set's, else :data:`DEFAULT_C` (MOVES T1's).
-    A blend of sets (MOVES' 1996–98 curves) has no one C, so it takes the default too."""
+    """Return the C a group's fits hold: its published set's, else :data:`DEFAULT_C` (MOVES T1's).
+
+    A blend of sets (MOVES' 1996–98 curves) has no one C, so it takes the default too.
+    """
     return published.C if isinstance(published, Hyperbola) else DEFAULT_C
 
 
 def with_c(h: Hyperbola, c: float) -> Hyperbola:
-    """The same curve with its six coefficients scaled so that C = ``c``."""
+    """Return the same curve with its six coefficients scaled so that C = ``c``."""
     k = c / h.C
     return Hyperbola(*(v * k for v in h.coefficients), name=h.name, source=h.source)
 
 
 def smooth_knee(x0_g: float) -> Hyperbola:
-    """A physical start: ``y·(y − (x − x0)) = k``, 0.03 g at X = 0, slope rising from 0 to 1
-    through the knee at ``x0_g`` (A = 0, B = −1, C = 1, D = 0, E = x0, F = −k; k = 0.03·x0)."""
+    """Return a physical start.
+
+    ``y·(y − (x − x0)) = k``, 0.03 g at X = 0, slope rising from 0 to 1 through the knee at ``x0_g``
+    (A = 0, B = −1, C = 1, D = 0, E = x0, F = −k; k = 0.03·x0).
+    """
     x0 = max(float(x0_g), 1.0)
     return Hyperbola(0.0, -1.0, 1.0, 0.0, x0, -0.03 * x0)
 
 
 def rescale(h: Hyperbola, factor: float) -> Hyperbola:
-    """The same curve stretched by ``factor`` in both x and y: (A, B, C, D·s, E·s, F·s²)."""
+    """Return the same curve stretched by ``factor`` in both x and y: (A, B, C, D·s, E·s, F·s²)."""
     return Hyperbola(h.A, h.B, h.C, h.D * factor, h.E * factor, h.F * factor * factor)
 
 
@@ -260,7 +286,7 @@ def algebraic_conic(tvg_g, tvv_g) -> Hyperbola | None:
 
 
 def _unpack(p, c, slope_one):
-    """The hyperbola of a parameter vector (:func:`fit_kernels.coefficients`, C held)."""
+    """Return the hyperbola of a parameter vector (:func:`fit_kernels.coefficients`, C held)."""
     a, b, d, e, f = fit_kernels.coefficients(np.asarray(p, dtype=float), float(c),
                                              bool(slope_one))
     return Hyperbola(a, b, c, d, e, f)
@@ -322,18 +348,20 @@ class Objective:
         return res, jac
 
     def residuals_many(self, p) -> np.ndarray:
-        """The residuals of every row of ``p`` (one row a start, non-finite rows 1e6)."""
+        """Return the residuals of every row of ``p`` (one row a start, non-finite rows 1e6)."""
         return self._evaluate(p, False)[0]
 
     def jacobian_many(self, p) -> np.ndarray:
-        """d residuals / d p of every row of ``p`` (starts × residuals × parameters), from the
-        root's derivatives: one evaluation, where a finite difference costs one per
-        parameter. Where the root, the value or a day's TVV is clamped, its derivative is 0,
-        as the function is flat there."""
+        """D residuals / d p of every row of ``p`` (starts × residuals × parameters).
+
+        From the root's derivatives: one evaluation, where a finite difference costs one per
+        parameter. Where the root, the value or a day's TVV is clamped, its derivative is 0, as the
+        function is flat there.
+        """
         return self._evaluate(p, True)[1]
 
     def residuals(self, p) -> np.ndarray:
-        """The residuals at one parameter vector (the scipy solver's function)."""
+        """Return the residuals at one parameter vector (the scipy solver's function)."""
         return self.residuals_many(np.asarray(p, float)[None, :])[0]
 
     def jacobian(self, p) -> np.ndarray:
@@ -342,13 +370,15 @@ class Objective:
 
 
 def screen(problem: Objective, starts: np.ndarray, steps: int = SCREEN_STEPS):
-    """Levenberg–Marquardt steps from every start at once (one row of ``starts`` each): the
-    screening of :func:`fit_hyperbola`, whose only job is to tell which start lies in the best
-    basin before one of them is solved to convergence. Each step solves the damped normal
-    equations of every start together (Marquardt's scaling by the diagonal of JᵀJ, as
-    ``x_scale='jac'`` does), keeps a step only where it lowers that start's cost, and damps
-    that start more (×2) or less (×1/3) accordingly. Returns the last accepted parameters
-    and their costs (sum of squared residuals)."""
+    """Levenberg–Marquardt steps from every start at once (one row of ``starts`` each).
+
+    The screening of :func:`fit_hyperbola`, whose only job is to tell which start lies in the best
+    basin before one of them is solved to convergence. Each step solves the damped normal equations
+    of every start together (Marquardt's scaling by the diagonal of JᵀJ, as ``x_scale='jac'`` does),
+    keeps a step only where it lowers that start's cost, and damps that start more (×2) or less
+    (×1/3) accordingly. Returns the last accepted parameters and their costs (sum of squared
+    residuals).
+    """
     p = np.array(starts, dtype=float)
     r = problem.residuals_many(p)
     cost = (r * r).sum(axis=1)
@@ -375,9 +405,12 @@ def screen(problem: Objective, starts: np.ndarray, steps: int = SCREEN_STEPS):
 
 
 def _settle_start(h: Hyperbola, x_max_g: float) -> Hyperbola:
-    """A fit whose root at X = 0 is a hair above 0 (F a hair below 0, E > 0) dips to its clamp
+    """Put the root at X = 0 exactly where rounding left it a hair above 0.
+
+    A fit whose root at X = 0 is a hair above 0 (F a hair below 0, E > 0) dips to its clamp
     just after: rounding's shape, not the data's. F = 0 puts the root at 0 exactly, so the
-    curve starts at 0 and never falls; kept if the curve stays physical."""
+    curve starts at 0 and never falls; kept if the curve stays physical.
+    """
     if h.E > 0 and h.F < 0 and float(h(0.0)) <= START_TOLERANCE_G:
         settled = Hyperbola(h.A, h.B, h.C, h.D, h.E, 0.0)
         if physical_check(settled, x_max_g).ok:
@@ -386,16 +419,18 @@ def _settle_start(h: Hyperbola, x_max_g: float) -> Hyperbola:
 
 
 def _days_off(h: Hyperbola, path: PathTarget) -> float:
-    """The worst day's error along the path in units of its tolerance (<= 1: every day holds)."""
+    """Return the worst day's error along the path in units of its tolerance (<= 1: all hold)."""
     return float(np.max(np.abs(path.daily(h) - path.daily_target_g) / path.tolerance_g(),
                         initial=0.0))
 
 
 def _hold_the_days(best, refit, path: PathTarget, x_max_g: float):
-    """Where the physical fit misses a day's TVV along the path by more than its tolerance,
-    weigh the days up (tenfold, :data:`DAILY_STEPS` times) and keep the first physical fit that
-    holds them, else the physical fit that misses least: MOVES walks the curve along that
-    path, so a day it gets right is worth a curve a little further from the points."""
+    """Where the physical fit misses a day's TVV along the path by more than its tolerance.
+
+    Weigh the days up (tenfold, :data:`DAILY_STEPS` times) and keep the first physical fit that
+    holds them, else the physical fit that misses least: MOVES walks the curve along that path, so a
+    day it gets right is worth a curve a little further from the points.
+    """
     off = _days_off(best[1], path)
     weight = DAILY_WEIGHT
     for _ in range(DAILY_STEPS):
@@ -536,8 +571,10 @@ class _Fit:
         return float(np.sum(sol.fun ** 2)), h, sol.success
 
     def screened(self):
-        """Every start on the points, briefly and all at once: the best as (cost, hyperbola,
-        False), to be solved to convergence."""
+        """Every start on the points, briefly and all at once.
+
+        The best as (cost, hyperbola, False), to be solved to convergence.
+        """
         o = self.opts
         screened, costs = screen(Objective(self.x, self.y, o.c, o.slope_one, None, self.grid),
                                  np.array([_pack(h, o.slope_one) for h in self.starts]))
@@ -561,7 +598,7 @@ class _Fit:
 
 
 def _result(h: Hyperbola, success: bool, x: np.ndarray, y: np.ndarray, fit: _Fit) -> FitResult:
-    """The fit's result: its curve named, scored, checked and given its status."""
+    """Return the fit's result: its curve named, scored, checked and given its status."""
     opts = fit.opts
     if opts.physical:
         h = _settle_start(h, fit.x_max_g)

@@ -32,18 +32,22 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 def warm_up() -> None:
-    """Load the compiled kernels before a fit is asked for: a third of a second, spent as the
-    run starts (:func:`fleetsim.analysis.report.start_fits`), before the fit worker is forked,
-    which then finds them loaded (this process fits too, where the worker has not started a
-    fit)."""
+    """Load the compiled kernels before a fit is asked for.
+
+    A third of a second, spent as the run starts (:func:`fleetsim.analysis.report.start_fits`),
+    before the fit worker is forked, which then finds them loaded (this process fits too, where the
+    worker has not started a fit).
+    """
     coefficients(np.zeros(5), 0.0, False)
     lowest_root_argument(1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0)
 
 
 @_jit
 def coefficients(p, c, slope_one):
-    """(A, B, D, E, F) of a parameter vector ``p`` (C is held): with ``slope_one`` the
-    parameters are (B, D, E, F) and A = −(B + C), so that C·1² + B·1 + A = 0."""
+    """Return (A, B, D, E, F) of a parameter vector ``p`` (C is held).
+
+    With ``slope_one`` the parameters are (B, D, E, F) and A = −(B + C), so that C·1² + B·1 + A = 0.
+    """
     if slope_one:
         b, d, e, f = p[0], p[1], p[2], p[3]
         return -(b + c), b, d, e, f
@@ -52,8 +56,10 @@ def coefficients(p, c, slope_one):
 
 @_jit
 def lowest_root_argument(a, b, c, d, e, f, x_max):
-    """(x*, q*): where over 0…x_max the root's argument α·x² + β·x + γ is least, and its value
-    (as :func:`fleetsim.analysis.fit.lowest_discriminant`, one curve)."""
+    """(x*, q*): where over 0…x_max the root's argument α·x² + β·x + γ is least.
+
+    And its value (as :func:`fleetsim.analysis.fit.lowest_discriminant`, one curve).
+    """
     alpha = b * b - 4.0 * a * c
     beta = 2.0 * b * e - 4.0 * c * d
     gamma = e * e - 4.0 * c * f
@@ -67,8 +73,9 @@ def lowest_root_argument(a, b, c, d, e, f, x_max):
 
 @_jit
 def evaluate(p, curve, path, grid, with_jacobian, res, jac):
-    """Residuals (``res``: starts × residuals) and, ``with_jacobian``, their derivatives
-    (``jac``: starts × residuals × parameters) of every row of ``p``, in place.
+    """Residuals (``res``: starts × residuals) and, ``with_jacobian``.
+
+    Their derivatives (``jac``: starts × residuals × parameters) of every row of ``p``, in place.
 
     ``curve`` is ``(c, slope_one, points, n, y, weight, y_scale)``: ``points`` holds the
     curve's points (``n``), the path's X (the warming steps' starts, then their ends) and the
@@ -107,8 +114,10 @@ def evaluate(p, curve, path, grid, with_jacobian, res, jac):
 
 @_jit
 def _roots(points, conic, with_jacobian, scratch):
-    """The curve's value, raw root and root argument at every point, and with the Jacobian
-    the value's derivatives by (A, B, D, E, F)."""
+    """Return the curve's value, raw root and root argument at every point.
+
+    And with the Jacobian the value's derivatives by (A, B, D, E, F).
+    """
     a, b, c, d, e, f = conic
     values, raw, disc, d_values = scratch
     two_c, four_c = 2.0 * c, 4.0 * c
@@ -132,7 +141,7 @@ def _roots(points, conic, with_jacobian, scratch):
 
 @_jit
 def _point_residuals(curve, b, e, scratch, with_jacobian, out, full):
-    """The points' errors, then the root's missing part at each; the next row."""
+    """Return the points' errors, then the root's missing part at each; the next row."""
     c, _, points, n, y, weight, y_scale = curve
     values, _, disc, d_values = scratch
     for j in range(n):
@@ -158,8 +167,10 @@ def _point_residuals(curve, b, e, scratch, with_jacobian, out, full):
 
 @_jit
 def _daily_residuals(n, path, scratch, tvv, with_jacobian, out, full, row):
-    """Each day's TVV along the path (its warming steps' TVV, clamped at 0, summed by day)
-    against its target; the next row."""
+    """Fill the daily residuals: each day's TVV along the path against its target.
+
+    A day's TVV is its warming steps' TVV, clamped at 0, summed by day; the next row.
+    """
     n_path, by_day, target, tolerance, daily_weight = path
     values, d_values = scratch[0], scratch[3]
     m = n_path // 2
@@ -183,8 +194,10 @@ def _daily_residuals(n, path, scratch, tvv, with_jacobian, out, full, row):
 
 @_jit
 def _grid_residuals(g0, grid, values, d_values, with_jacobian, out, full, row):
-    """The physical constraint on the grid (its points from ``g0``): the start below its
-    aim, no fall, no rise steeper than 1; the next row."""
+    """Return the physical constraint on the grid (its points from ``g0``).
+
+    The start below its aim, no fall, no rise steeper than 1; the next row.
+    """
     n_grid, grid_dx, start_aim, penalty = grid
     if not n_grid:
         return row
@@ -210,7 +223,7 @@ def _grid_residuals(g0, grid, values, d_values, with_jacobian, out, full, row):
 
 @_jit
 def _slope_residual(abc, n_grid, weights, with_jacobian, out, full, row):
-    """The asymptotic slope above 1 (``weights``: the penalty and s); the next row."""
+    """Return the asymptotic slope above 1 (``weights``: the penalty and s); the next row."""
     a, b, c = abc
     penalty, y_scale = weights
     out[row] = 0.0
@@ -229,7 +242,7 @@ def _slope_residual(abc, n_grid, weights, with_jacobian, out, full, row):
 
 @_jit
 def _argument_residual(conic, n_grid, x_max, penalty, with_jacobian, out, full, row):
-    """The root's argument at its least over the grid's range 0…``x_max``, below 0."""
+    """Return the root's argument at its least over the grid's range 0…``x_max``, below 0."""
     a, b, c, d, e, f = conic
     out[row] = 0.0
     if n_grid:
@@ -249,7 +262,7 @@ def _argument_residual(conic, n_grid, x_max, penalty, with_jacobian, out, full, 
 
 @_jit
 def _finite_row(out):
-    """A row with a non-finite residual is 1e6 throughout."""
+    """Return a row with a non-finite residual is 1e6 throughout."""
     for j in range(out.shape[0]):
         if not math.isfinite(out[j]):
             out[:] = 1e6
@@ -259,7 +272,9 @@ def _finite_row(out):
 @_jit
 def _jacobian_row(full, slope_one, jac, i):
     """Row ``i`` of the Jacobian by the fit's parameters (0 throughout if one is not finite).
-    A = −(B + C) with slope 1: d/dB gains −d/dA; the parameters are then (B, D, E, F)."""
+
+    A = −(B + C) with slope 1: d/dB gains −d/dA; the parameters are then (B, D, E, F).
+    """
     n_par = 4 if slope_one else 5
     ok = True
     for j in range(full.shape[0]):

@@ -1,5 +1,7 @@
-"""The rows of ``cumtvvcoeffs_moves.csv``: MOVES' cumTVVCoeffs keys that a run's MOVES fleets
-cover, each with the run's own fit of its model-year group and MOVES' own values.
+"""The rows of ``cumtvvcoeffs_moves.csv``.
+
+MOVES' cumTVVCoeffs keys that a run's MOVES fleets cover, each with the run's own fit of its
+model-year group and MOVES' own values.
 
 * ``tvvEquation``: the run's own fit. Where one group of the run is the whole model-year group
   (one model year, as 1996 and 1997 are), it is that group's fit of ``[analysis] fit_curve``;
@@ -32,13 +34,13 @@ SAME_RELATIVE = 1e-9
 
 
 def export_group_name(reg_class: int, model_year_group: int) -> str:
-    """The fits.parquet ``group`` of a pooled export fit (a name no user group can take)."""
+    """Return the fits.parquet ``group`` of a pooled export fit (a name no user group can take)."""
     return f"(regClass {reg_class}, modelYearGroup {model_year_group})"
 
 
 def moves_rows(scenario, totals, curve_batches, group_fits: dict[str, FitResult],
                path_of, timeline) -> tuple[list[dict], list[tuple[str, int, FitResult | None]]]:
-    """The export's rows, and which fit each model-year group exports.
+    """Return the export's rows, and which fit each model-year group exports.
 
     ``group_fits`` are the groups' own fits of ``[analysis] fit_curve``; ``path_of(vehicle)``
     gives an average vehicle's X path under the run's convention, on ``timeline``. Returns the rows
@@ -83,7 +85,7 @@ def _row(reg, myg, age_group, parts, fit: FitResult) -> dict:
 
 
 def pooled_fit(scenario, members, curve_batches, path_of, timeline, name: str) -> FitResult:
-    """The run's kind of fit of several groups' pooled curve (module docstring)."""
+    """Return the run's kind of fit of several groups' pooled curve (module docstring)."""
     weights = np.array([tot.weight_sum for _, tot in members])
 
     def mean(attribute):

@@ -70,8 +70,10 @@ def _fit_row(group, points, kind, name, curve, s, status, physical: Physical) ->
 
 def _hourly_rows(method, group, timeline: Timeline, values: dict, parked_share,
                  tank_f: np.ndarray | None = None) -> dict:
-    """fleet_hourly rows of one method; ``tank_f`` is the tank temperature the method used
-    (default: the per-vehicle clock's)."""
+    """fleet_hourly rows of one method.
+
+    ``tank_f`` is the tank temperature the method used (default: the per-vehicle clock's).
+    """
     n = timeline.n_steps
     return {"method": [method] * n, "group": [group] * n,
             "hour": timeline.step_hour.astype(np.int32),
@@ -85,11 +87,13 @@ def _hourly_rows(method, group, timeline: Timeline, values: dict, parked_share,
 
 
 def rows_frame(rows: list[dict]) -> pd.DataFrame:
-    """``pd.concat([pd.DataFrame(r) for r in rows], ignore_index=True)`` built column by
-    column: the same frame (columns in order of first appearance, NaN where a part has no such
-    column, dtypes promoted as concat does), without a frame per part, which cost a MOVES
-    fleet's hundreds of method rows most of their time (benchmarks/README.md). Every value of
-    a part is a sequence of the part's length."""
+    """``pd.concat([pd.DataFrame(r) for r in rows], ignore_index=True)`` built column by column.
+
+    The same frame (columns in order of first appearance, NaN where a part has no such column,
+    dtypes promoted as concat does), without a frame per part, which cost a MOVES fleet's hundreds
+    of method rows most of their time (benchmarks/README.md). Every value of a part is a sequence of
+    the part's length.
+    """
     lengths = [len(next(iter(r.values()))) for r in rows]
     keys = dict.fromkeys(k for r in rows for k in r)
     return pd.DataFrame({k: np.concatenate([np.asarray(r[k]) if k in r else np.full(n, np.nan)
@@ -98,10 +102,12 @@ def rows_frame(rows: list[dict]) -> pd.DataFrame:
 
 
 def combined_groups(scenario: Scenario) -> dict[str, dict[str, float]]:
-    """The rows that combine groups, with each member's share: every MOVES fleet (its model
-    years) and, for a scenario of several groups, the whole fleet (:data:`WHOLE_FLEET`). A
-    share is the member's weight over the members' total, so a combined row is the weighted
-    mean per vehicle of the vehicles it covers."""
+    """Return the rows that combine groups, with each member's share.
+
+    Every MOVES fleet (its model years) and, for a scenario of several groups, the whole fleet
+    (:data:`WHOLE_FLEET`). A share is the member's weight over the members' total, so a combined row
+    is the weighted mean per vehicle of the vehicles it covers.
+    """
     out: dict[str, dict[str, float]] = {}
     for g in scenario.groups:
         if g.parent is not None:
@@ -127,8 +133,11 @@ def combined_bands(combined: dict, bands: dict[str, Bands]) -> dict[str, Bands]:
 
 
 def roll_up(comparison: pd.DataFrame, combined: dict, bands: dict) -> pd.DataFrame:
-    """Add one row per day for each combined group (:func:`combined_groups`): its members'
-    rows weighted by their shares; its bands from the combined resamples where there are."""
+    """Add one row per day for each combined group (:func:`combined_groups`).
+
+    Its members' rows weighted by their shares; its bands from the combined resamples where there
+    are.
+    """
     rows = []
     for name, share in combined.items():
         mine = comparison[comparison.group.isin(share)]
@@ -151,8 +160,11 @@ def roll_up(comparison: pd.DataFrame, combined: dict, bands: dict) -> pd.DataFra
 
 
 def whole_fleet_hourly(fleet_hourly: pd.DataFrame, share: dict[str, float]) -> pd.DataFrame:
-    """fleet_hourly rows of the whole fleet: every method's hourly means per vehicle, weighted
-    by the groups' shares (the clock's columns are the same in every group)."""
+    """fleet_hourly rows of the whole fleet.
+
+    Every method's hourly means per vehicle, weighted by the groups' shares (the clock's columns are
+    the same in every group).
+    """
     mine = fleet_hourly[fleet_hourly.group.isin(share)]
     sums = ["tvg_g", "tvv_g", "backpurge_g", "load_g", "parked_share"]
     weighted = mine[sums].mul(mine.group.map(share), axis=0)
@@ -166,8 +178,11 @@ def whole_fleet_hourly(fleet_hourly: pd.DataFrame, share: dict[str, float]) -> p
 
 
 def conventions(scenario: Scenario) -> tuple[str, ...]:
-    """The aggregate's conventions a run computes: the scenario's first; with ``moves``, also
-    fleetsim's own, so the gap to every vehicle splits into averaging and MOVES' conventions."""
+    """Return the aggregate's conventions a run computes.
+
+    The scenario's first; with ``moves``, also fleetsim's own, so the gap to every vehicle splits
+    into averaging and MOVES' conventions.
+    """
     main = scenario.aggregate.convention
     return (main,) if main == "fleetsim" else (main, "fleetsim")
 
@@ -178,9 +193,11 @@ def method_name(method: str, convention: str, scenario: Scenario) -> str:
 
 
 def traces_table(scenario: Scenario, timeline: Timeline, totals) -> pd.DataFrame | None:
-    """Each group's traced vehicles hour by hour (None if none is traced). It needs only the
-    run's totals, so it is written before the analysis, and its figure drawn while the rest
-    runs."""
+    """Each group's traced vehicles hour by hour (None if none is traced).
+
+    It needs only the run's totals, so it is written before the analysis, and its figure drawn while
+    the rest runs.
+    """
     parts = []
     for g, tot in zip(scenario.groups, totals):
         n_tr = len(tot.trace("weight"))
@@ -200,9 +217,11 @@ def traces_table(scenario: Scenario, timeline: Timeline, totals) -> pd.DataFrame
 
 @dataclass
 class GroupTables:
-    """The tables of the groups' own rows, each group's as its analysis made them: written
-    (:func:`fleetsim.io.report.write_group_tables`), and their figures drawn, while the
-    fleet's rows are combined."""
+    """The tables of the groups' own rows, each group's as its analysis made them.
+
+    Written (:func:`fleetsim.io.report.write_group_tables`), and their figures drawn, while the
+    fleet's rows are combined.
+    """
 
     curves: pd.DataFrame
     fits: pd.DataFrame | None  # None with [analysis] fits = false
@@ -213,8 +232,11 @@ class GroupTables:
 
 @dataclass
 class Report(GroupTables):
-    """What the analysis computed: the group tables and the fleet's (the whole fleet's and the
-    combined groups' rows too), for :func:`fleetsim.io.report.write_fleet_tables` to write."""
+    """What the analysis computed.
+
+    The group tables and the fleet's (the whole fleet's and the combined groups' rows too), for
+    :func:`fleetsim.io.report.write_fleet_tables` to write.
+    """
 
     fleet_hourly: pd.DataFrame
     comparison: pd.DataFrame
@@ -243,13 +265,15 @@ class _Context:
     def method_hourly(self, g, vehicle: AverageVehicle, curve, shares, convention: str,
                       weights: Weighting, path: dict | None = None,
                       soaks: SoakPaths | None = None) -> dict:
-        """The aggregate method's hourly values for the convention's average vehicle on one
-        curve: its X path (one per soak start, weighted by the fleet's soak shares, under
-        per-vehicle activity), MOVES' leak blend for a MOVES model year, and the flows
-        weighted by the share of the group the vehicle stands for (``weights``,
-        :mod:`fleetsim.aggregate.conventions`). The one function both the estimate and every
-        bootstrap resample call, so a band holds its estimate. ``path``/``soaks`` pass paths
-        already walked (they do not depend on the curve)."""
+        """Return the aggregate method's hourly values for one convention and curve.
+
+        The convention's average vehicle on one curve: its X path (one per soak start, weighted
+        by the fleet's soak shares, under per-vehicle activity), MOVES' leak blend for a MOVES
+        model year, and the flows weighted by the share of the group the vehicle stands for
+        (``weights``, :mod:`fleetsim.aggregate.conventions`). The one function both the
+        estimate and every bootstrap resample call, so a band holds its estimate.
+        ``path``/``soaks`` pass paths already walked (they do not depend on the curve).
+        """
         if shares is not None:
             soak = soaks if soaks is not None else self.soak_paths(
                 {convention: vehicle}, shares)[convention]
@@ -272,9 +296,12 @@ class _Context:
                            minlength=self.timeline.n_days)
 
     def soak_paths(self, vehicles: dict[str, AverageVehicle], shares) -> dict:
-        """Each convention's soak paths of its own average vehicle (``vehicles``). With spin-up
-        days the soaks are walked on the clock of spin-up and run together (a soak under way at
-        the run's start began in the spin-up, :func:`soak_timeline`) and cut to the run."""
+        """Each convention's soak paths of its own average vehicle (``vehicles``).
+
+        With spin-up days the soaks are walked on the clock of spin-up and run together (a soak
+        under way at the run's start began in the spin-up, :func:`soak_timeline`) and cut to the
+        run.
+        """
         if shares is None:
             return {}
         timeline = self.soak_timeline or self.timeline
@@ -304,8 +331,11 @@ class _GroupAnalysis:
 
 
 def average_vehicle(g, tot) -> AverageVehicle:
-    """The aggregate method's average vehicle of a group (report IV.b): weighted means over
-    the vehicles that burn the scenario's fuel (fleetsim's convention, unscaled)."""
+    """Return the aggregate method's average vehicle of a group (report IV.b).
+
+    Weighted means over the vehicles that burn the scenario's fuel (fleetsim's convention,
+    unscaled).
+    """
     return AverageVehicle(headspace_gal=tot.mean("headspace_gal"),
                           average_capacity_g=g.average_capacity_g or tot.mean("canister_g"),
                           backpurge_fraction=tot.mean("backpurge_fraction"),
@@ -323,7 +353,7 @@ def average_vehicle_row(g, convention: str, v: AverageVehicle, weights: Weightin
 
 
 def fit_name(points: str, slope_one: bool = False) -> str:
-    """A fit's name: ``fit-POINTS``, ``fit-slope1-POINTS``."""
+    """Return a fit's name: ``fit-POINTS``, ``fit-slope1-POINTS``."""
     return f"fit{'-slope1' if slope_one else ''}-{points}"
 
 
@@ -333,8 +363,11 @@ GROUP_FITS = tuple((fit_name(points, slope_one), points, slope_one)
 
 
 def _fit_requests(grid, curves, targets, k_bar, published) -> dict[str, dict]:
-    """The free and slope-1 fits of both curves: each fit's name and the arguments of its
-    :func:`~fleetsim.analysis.fit.fit_hyperbola` (computed where :func:`start_fits` says)."""
+    """Return the free and slope-1 fits of both curves.
+
+    Each fit's name and the arguments of its :func:`~fleetsim.analysis.fit.fit_hyperbola` (computed
+    where :func:`start_fits` says).
+    """
     c = fixed_c(published)
     return {name: dict(tvg_g=grid, tvv_g=curves[points], slope_one=slope_one, capacity_g=k_bar,
                        path=targets[points], c=c, name=name)
@@ -360,9 +393,11 @@ def _fit_rows(g, fits: dict[str, FitResult], grid, curves, targets, published, p
 
 def _methods(paths, tabulated, main_fit, published,
              published_paths) -> dict[tuple[str, str], tuple]:
-    """The aggregate methods a group's fleet_hourly rows hold, in their order (each convention:
-    on the weighted curve, on its fit unless ``main_fit`` is None, on a published set), as
-    (method, convention) -> (X path, curve)."""
+    """Return the aggregate methods a group's fleet_hourly rows hold.
+
+    In their order (each convention: on the weighted curve, on its fit unless ``main_fit`` is None,
+    on a published set), as (method, convention) -> (X path, curve).
+    """
     out = {}
     for convention, path in paths.items():
         out["aggregate", convention] = (path, tabulated["weighted"])
@@ -419,9 +454,11 @@ def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
 
 @dataclass
 class PreparedGroup:
-    """The first half of a group's analysis (:func:`prepare_group`): its fits' arguments by
-    name (``fit_requests``; none with ``[analysis] fits = false``) and what its second half
-    (:func:`finish_group`) reads."""
+    """The first half of a group's analysis (:func:`prepare_group`).
+
+    Its fits' arguments by name (``fit_requests``; none with ``[analysis] fits = false``) and what
+    its second half (:func:`finish_group`) reads.
+    """
 
     gi: int
     g: object
@@ -455,7 +492,7 @@ class _Published:
 
 
 def _published(ctx: _Context, g, avg: AverageVehicle, vehicles: dict, shares) -> _Published:
-    """The group's published curve (its own, else the scenario's) walked by each convention."""
+    """Return the group's published curve (its own, else the scenario's) in each convention."""
     scenario = ctx.scenario
     name = g.published_curve or scenario.aggregate.published_curve
     if not name:
@@ -469,8 +506,11 @@ def _published(ctx: _Context, g, avg: AverageVehicle, vehicles: dict, shares) ->
 
 
 def prepare_group(ctx: _Context, gi: int, g, tot) -> PreparedGroup:
-    """A group's first half: its per-vehicle rows, average vehicles and paths, curves, the
-    aggregate methods that need no fit, the split of the gap, and its fits' arguments."""
+    """Return a group's first half.
+
+    Its per-vehicle rows, average vehicles and paths, curves, the aggregate methods that need no
+    fit, the split of the gap, and its fits' arguments.
+    """
     scenario, timeline = ctx.scenario, ctx.timeline
     out = _GroupAnalysis()
     per_vehicle = {f: v / tot.weight_sum for f, v in tot.hourly.items()}
@@ -522,8 +562,11 @@ def prepare_group(ctx: _Context, gi: int, g, tot) -> PreparedGroup:
 
 
 def _group_curve_values(ctx: _Context, g, tot, grid, k_bar, every_path):
-    """The group's curves at every X its paths reach (tabulated, for the aggregate) and on the
-    grid, and the simulated points' curve with its weight share."""
+    """Return the group's curves at every X its paths reach and on the grid.
+
+    At every X its paths reach: tabulated, for the aggregate. Also the simulated points' curve
+    with its weight share.
+    """
     points = np.concatenate([grid, *(p[k].ravel() for p in every_path
                                      for k in ("x_start_g", "load_g"))])
     # Each distinct X once (the soak paths repeat most of theirs): a repeated point only adds
@@ -544,9 +587,11 @@ def _group_curve_values(ctx: _Context, g, tot, grid, k_bar, every_path):
 
 def finish_group(ctx: _Context, prep: PreparedGroup, fits: dict[str, FitResult]
                  ) -> _GroupAnalysis:
-    """A group's second half, given its fits (:func:`prepare_group`'s ``fit_requests``
-    answered): the fits' rows, bootstrap bands, the curves' rows, every aggregate method's
-    rows, the export row and the summary."""
+    """Return a group's second half.
+
+    Given its fits (:func:`prepare_group`'s ``fit_requests`` answered): the fits' rows, bootstrap
+    bands, the curves' rows, every aggregate method's rows, the export row and the summary.
+    """
     scenario, g, out, curves, grid = ctx.scenario, prep.g, prep.out, prep.curves, prep.grid
     published = prep.published
     main, main_fit = scenario.analysis.fit_curve, None
@@ -581,8 +626,11 @@ def finish_group(ctx: _Context, prep: PreparedGroup, fits: dict[str, FitResult]
 
 
 def _curves_frame(group: str, grid, curves: dict, share: float, bands) -> pd.DataFrame:
-    """One frame of the group's curves, source after source on the grid (one frame, not one
-    a source: building a frame costs more than its rows here)."""
+    """One frame of the group's curves.
+
+    Source after source on the grid (one frame, not one a source: building a frame costs more than
+    its rows here).
+    """
     sources, n = list(curves), len(grid)
     band_of = [bands.curves.get(s) if bands is not None else None for s in sources]
     no_band = np.full(n, np.nan)
@@ -597,12 +645,14 @@ def _curves_frame(group: str, grid, curves: dict, share: float, bands) -> pd.Dat
 
 def _split_parts(ctx: _Context, g, tot, unscaled, aggregate_moves: dict | None, shares,
                  curve) -> dict[str, np.ndarray]:
-    """Two parts of the gap between every vehicle and MOVES, per day [g/veh]: what leakers
-    vent beyond k·TVG (``leak_canister_tvv_g``: fleetsim's leakers load the rest into their
-    canisters; MOVES' blend does not), and what MOVES' scaling of a model year's average
+    """Two parts of the gap between every vehicle and MOVES, per day [g/veh].
+
+    What leakers vent beyond k·TVG (``leak_canister_tvv_g``: fleetsim's leakers load the rest into
+    their canisters; MOVES' blend does not), and what MOVES' scaling of a model year's average
     vehicle makes (``moves_scaling_tvv_g``: the aggregate under MOVES' convention less MOVES'
     algorithm walked by fleetsim's unscaled vehicle, weighted once). ``aggregate_moves`` is the
-    aggregate's hourly values under MOVES' convention, as its fleet_hourly rows have them."""
+    aggregate's hourly values under MOVES' convention, as its fleet_hourly rows have them.
+    """
     n_days = ctx.timeline.n_days
     out = {"leak_canister_tvv_g": tot.leak_canister_tvv(n_days),
            "moves_scaling_tvv_g": np.full(n_days, np.nan)}
@@ -622,9 +672,11 @@ def _split_parts(ctx: _Context, g, tot, unscaled, aggregate_moves: dict | None, 
 
 @dataclass(frozen=True)
 class CoeffsColumns:
-    """A ``cumtvvcoeffs.csv`` row's columns beside its curve: the curve the fit was fitted to
-    (``points``), its RMSE [g] and the average vehicle's K̄ [g], tank [gal], fill, headspace
-    [gal] and bp."""
+    """A ``cumtvvcoeffs.csv`` row's columns beside its curve.
+
+    The curve the fit was fitted to (``points``), its RMSE [g] and the average vehicle's K̄ [g],
+    tank [gal], fill, headspace [gal] and bp.
+    """
 
     points: str
     rmse_g: float
@@ -636,9 +688,11 @@ class CoeffsColumns:
 
 
 def coeffs_row(group: str, h, columns: CoeffsColumns) -> dict:
-    """One row of ``cumtvvcoeffs.csv`` (its columns: :data:`fleetsim.io.moves_export.COLUMNS`);
+    """One row of ``cumtvvcoeffs.csv`` (its columns: :data:`fleetsim.io.moves_export.COLUMNS`).
+
     ``tvvEquation`` is the :class:`~fleetsim.physics.hyperbola.Hyperbola`, written as a MOVES
-    expression."""
+    expression.
+    """
     c = columns
     coeffs = dict(zip("ABCDEF", (float(v) for v in h.coefficients)))
     return {"group": group, "tvvEquation": h, **coeffs, "slope": h.slope,
@@ -653,9 +707,11 @@ POOL_MIN_FITS = 16
 
 
 def start_fits(scenario: Scenario) -> Inline | Workers:
-    """Where the run's fits will be computed (:func:`fleetsim.concurrency.fit_workers`): the
-    run starts it before it steps the fleet, its kernels loaded first, so that a forked worker
-    has them by the time the first fit is asked for."""
+    """Where the run's fits will be computed (:func:`fleetsim.concurrency.fit_workers`).
+
+    The run starts it before it steps the fleet, its kernels loaded first, so that a forked worker
+    has them by the time the first fit is asked for.
+    """
     n_fits = len(GROUP_FITS) * len(scenario.groups) if scenario.analysis.fits else 0
     if n_fits >= POOL_MIN_FITS:
         fit_kernels.warm_up()
@@ -663,11 +719,13 @@ def start_fits(scenario: Scenario) -> Inline | Workers:
 
 
 class Analysis:
-    """A run's analysis, group by group: :meth:`start` a group's first half (its curves, paths
-    and soak paths, the aggregate methods that need no fit; its fits sent to the pool) once the
-    group is stepped, which the run does while it steps the next groups, and the second half
-    (the rows of its fits and of the aggregate on them) of every group whose fits are back
-    (without a bootstrap); then :meth:`finish` every group left and the fleet's tables.
+    """A run's analysis, group by group.
+
+    :meth:`start` a group's first half (its curves, paths and soak paths, the aggregate methods that
+    need no fit; its fits sent to the pool) once the group is stepped, which the run does while it
+    steps the next groups, and the second half (the rows of its fits and of the aggregate on them)
+    of every group whose fits are back (without a bootstrap); then :meth:`finish` every group left
+    and the fleet's tables.
 
     The curves come from the run's kept curve columns (:class:`~.curves.CurveColumns`) where it
     kept them, else from the vehicles file(s): ``files(table)`` gives a table's files once they
@@ -709,25 +767,29 @@ class Analysis:
             raise
 
     def _results(self, prep: PreparedGroup, futures: dict) -> dict:
-        """The group's fits: what the worker has not started is fitted here."""
+        """Return the group's fits: what the worker has not started is fitted here."""
         if isinstance(self.pool, Inline):
             return self.pool.results(futures)
         return self.pool.results(futures, fit_hyperbola,
                                  {name: ((), a) for name, a in prep.fit_requests.items()})
 
     def _finish_answered(self) -> None:
-        """The second half of every group started whose fits are all back, so that it too is
-        done while the next groups step. Not with a bootstrap: its resamples read the run's
-        files, whole only once the fleet is stepped."""
+        """Return the second half of every group started whose fits are all back.
+
+        So that it too is done while the next groups step. Not with a bootstrap: its resamples read
+        the run's files, whole only once the fleet is stepped.
+        """
         for gi, (prep, futures) in self.halves.items():
             if gi not in self.parts and all(f.done() for f in futures.values()):
                 self.parts[gi] = finish_group(self.ctx, prep, self._results(prep, futures))
 
     def finish(self, totals, curve_columns: CurveColumns | None = None,
                on_group_tables: Callable[[GroupTables], None] | None = None) -> Report:
-        """Every group's first half not yet started, then the second halves not done yet, in
-        order, each waiting for its own fits only; then the group tables, handed to
-        ``on_group_tables`` (the run writes them) before the fleet's tables are made."""
+        """Every group's first half not yet started, then the second halves not done yet, in order.
+
+        Each waiting for its own fits only; then the group tables, handed to ``on_group_tables``
+        (the run writes them) before the fleet's tables are made.
+        """
         if curve_columns is not None:
             self.curve_columns = curve_columns
         for gi, tot in enumerate(totals):
@@ -746,21 +808,25 @@ class Analysis:
         return _report(self.scenario, totals, parts, groups)
 
     def kill(self) -> None:
-        """The run is being abandoned: stop the fits."""
+        """Return the run is being abandoned: stop the fits."""
         self.pool.kill()
 
 
 def analyse(scenario: Scenario, timeline: Timeline, totals, files: Callable[[str], list],
             curve_columns: CurveColumns | None = None,
             pool: Inline | Workers | None = None) -> Report:
-    """fleet_hourly, curves, fits, comparison, the MOVES export rows and the run's summary, every
-    group analysed here (:class:`Analysis`, which the run drives group by group)."""
+    """fleet_hourly, curves, fits, comparison, the MOVES export rows and the run's summary.
+
+    Every group analysed here (:class:`Analysis`, which the run drives group by group).
+    """
     return Analysis(scenario, timeline, files, pool).finish(totals, curve_columns)
 
 
 def _group_tables(scenario: Scenario, ctx: _Context, totals, parts: list) -> GroupTables:
-    """curves, fits (with the MOVES export's pooled fits), cumtvvcoeffs rows and the average
-    vehicles, from every group's analysis."""
+    """curves, fits (with the MOVES export's pooled fits).
+
+    Cumtvvcoeffs rows and the average vehicles, from every group's analysis.
+    """
     fits = pd.DataFrame([f for p in parts for f in p.fits])
     moves_coeffs = None
     if not scenario.analysis.fits:
@@ -782,7 +848,7 @@ def _group_tables(scenario: Scenario, ctx: _Context, totals, parts: list) -> Gro
 
 
 def _report(scenario: Scenario, totals, parts: list, groups: GroupTables) -> Report:
-    """The fleet's tables from every group's analysis, beside the group tables."""
+    """Return the fleet's tables from every group's analysis, beside the group tables."""
     bands = {g.name: p.bands for g, p in zip(scenario.groups, parts) if p.bands is not None}
     fleet_hourly = rows_frame([h for p in parts for h in p.hourly])
     combined = combined_groups(scenario)
@@ -821,9 +887,12 @@ TOTAL_COLUMNS = {"per_vehicle_tvv_g": "per_vehicle_tvv_kg", "aggregate_tvv_g": "
 
 def inventory_totals(comparison: pd.DataFrame, scenario: Scenario,
                      combined: dict) -> pd.DataFrame | None:
-    """Inventory totals [kg/day]: each group's daily TVV per vehicle × its population / 1000;
-    a combined row (a MOVES fleet, the whole fleet) is the sum of its members' totals, where
-    every member gives a population. None if no group gives one."""
+    """Inventory totals [kg/day].
+
+    Each group's daily TVV per vehicle × its population / 1000; a combined row (a MOVES fleet, the
+    whole fleet) is the sum of its members' totals, where every member gives a population. None if
+    no group gives one.
+    """
     population = {g.name: g.population for g in scenario.groups if g.population is not None}
     if not population:
         return None
@@ -843,9 +912,12 @@ def inventory_totals(comparison: pd.DataFrame, scenario: Scenario,
 
 
 def mark_exported(fits: pd.DataFrame, scenario: Scenario, exported) -> pd.DataFrame:
-    """fits.parquet's ``exported`` and ``model_year_group`` columns: which fit is the
-    ``tvvEquation`` of cumtvvcoeffs_moves.csv, and each row's MOVES modelYearGroupID (-1 where
-    the group is no MOVES model year). Pooled export fits become rows of their own."""
+    """fits.parquet's ``exported`` and ``model_year_group`` columns.
+
+    Which fit is the ``tvvEquation`` of cumtvvcoeffs_moves.csv, and each row's MOVES
+    modelYearGroupID (-1 where the group is no MOVES model year). Pooled export fits become rows of
+    their own.
+    """
     main = scenario.analysis.fit_curve
     myg = {g.name: g.moves.model_year_group for g in scenario.groups if g.moves is not None}
     fits = fits.assign(exported=False, model_year_group=fits["group"].map(myg).fillna(-1)

@@ -29,6 +29,8 @@ RECORD_COLUMNS = ("time_h", "temp_f", "breakthrough_g")
 
 @dataclass(frozen=True)
 class ShedResult:
+    """A SHED record's TVG–TVV points [g], breakthrough point and onset (report V.b–c)."""
+
     points: pd.DataFrame  # tvg_g, tvv_g (warming steps only, gaps closed)
     canister_g: float
     breakthrough_point_g: float  # NaN if the record never passes 2 % of capacity
@@ -46,7 +48,7 @@ class ShedResult:
         return self.onset_g / self.canister_g
 
     def describe(self) -> str:
-        """What ``fleetsim reconstruct`` prints, each line at most 100 columns."""
+        """Return what ``fleetsim reconstruct`` prints, each line at most 100 columns."""
         import textwrap
 
         return "\n".join(textwrap.fill(line, 100, break_long_words=False,

@@ -105,7 +105,7 @@ def _draw_each(load, share, out_load, out_removed):
 
 
 def _flat(*arrays):
-    """The arrays broadcast together, each as a contiguous 1-D float array, and their shape."""
+    """Return the arrays broadcast together, each a contiguous 1-D float array, and the shape."""
     arrays = [np.asarray(a, dtype=float) for a in arrays]
     shape = np.broadcast_shapes(*(a.shape for a in arrays))
     return [np.ascontiguousarray(a if a.shape == shape else np.broadcast_to(a, shape))
@@ -113,8 +113,10 @@ def _flat(*arrays):
 
 
 def _outputs(shape, *outs):
-    """The caller's ``out`` buffers (written in place: they must be contiguous), or new
-    arrays of ``shape``."""
+    """Return the caller's ``out`` buffers (written in place: they must be contiguous).
+
+    Or new arrays of ``shape``.
+    """
     for out in outs:
         if out is not None and not out.flags.c_contiguous:
             raise ValueError("an out buffer must be a contiguous array")

@@ -7,9 +7,10 @@ import numpy as np
 
 
 def normalized_tvg(tvg_g, average_capacity_g):
-    """The section VI abscissa ``x = TVG / K̄``; +inf where K̄ = 0 and TVG > 0 (a fleet
-    without canisters, MOVES' model years 1950–1970: every vehicle is past its knee, so the
-    normalized curve is TVV = TVG), 0 where TVG = 0.
+    """Return the section VI abscissa ``x = TVG / K̄``.
+
+    +inf where K̄ = 0 and TVG > 0 (a fleet without canisters, MOVES' model years 1950–1970: every
+    vehicle is past its knee, so the normalized curve is TVV = TVG), 0 where TVG = 0.
 
     Parameters
     ----------
@@ -103,8 +104,9 @@ _CELLS_PER_POINT = 8
 
 @numba.njit(cache=True, nogil=True)
 def _bin_by_first_point_above(sorted_points, thresholds, weight, w_bins, wt_bins):
-    """Add each item's w and w·t to the bin of the first sorted point above its threshold (an
-    item counts for every point after it): NumPy's ``searchsorted(side="right")`` and two
+    """Add each item's w and w·t to the bin of the first sorted point above its threshold.
+
+    An item counts for every point after it: NumPy's ``searchsorted(side="right")`` and two
     ``bincount``, in one pass, the same sums (item by item, in order).
 
     The first point above t is found from a uniform grid of cells over the points: each cell
@@ -155,8 +157,11 @@ def weighted_curve_from_sums(tvg_g, w_below, wc_below, weight_total):
 
 
 def normalized_curve_from_sums(tvg_g, w_below, wf_below, weight_total, average_capacity_g):
-    """The section VI average of ``y_i = max(0, 1 − f_i/x)`` from :func:`threshold_sums` of the
-    fractions f at ``x = TVG / K̄``, converted back: ``TVV = ȳ · TVG``."""
+    """Return the section VI average of ``y_i = max(0, 1 − f_i/x)`` as TVV [g].
+
+    From :func:`threshold_sums` of the fractions f at ``x = TVG / K̄``, converted back:
+    ``TVV = ȳ · TVG``.
+    """
     tvg = np.asarray(tvg_g, dtype=float)
     x = normalized_tvg(tvg, average_capacity_g)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -194,7 +199,7 @@ def weighted_fleet_curve(tvg_g, effective_capacity_g, weight):
 
 
 def normalized_curve(tvg_g, capacity_fraction, average_capacity_g, weight=None):
-    """The section VI non-ideal fleet curve.
+    """Return the section VI non-ideal fleet curve.
 
     Per test i, ``x = TVG / K̄`` and ``y_i = max(0, 1 − f_i / x)``; y is averaged over the tests
     (weighted, if weights are given; the report weights equally) and converted back with the
@@ -241,6 +246,7 @@ class TabulatedCurve:
         self.points, self.values = p[order], np.asarray(values, dtype=float).ravel()[order]
 
     def __call__(self, tvg_g):
+        """Return the tabulated TVV [g] at ``tvg_g`` [g]; ValueError at any other X."""
         x = np.asarray(tvg_g, dtype=float)
         i = np.minimum(np.searchsorted(self.points, x), len(self.points) - 1)
         if not np.all(self.points[i] == x):

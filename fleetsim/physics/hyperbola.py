@@ -34,6 +34,7 @@ class Hyperbola:
     source: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
+        """Refuse non-finite coefficients."""
         for name in "ABCDEF":
             value = getattr(self, name)
             if isinstance(value, float) and math.isfinite(value):
@@ -66,7 +67,7 @@ class Hyperbola:
         return self.discriminant(tvg_g) < 0
 
     def root(self, tvg_g) -> np.ndarray:
-        """The positive root before the clamp at 0 [g] (MOVES blends these, then clamps)."""
+        """Return the positive root before the clamp at 0 [g] (MOVES blends these, then clamps)."""
         x = np.asarray(tvg_g, dtype=float)
         root = np.sqrt(np.maximum(self.discriminant(x), 0.0))
         return (-(self.B * x + self.E) + root) / (2.0 * self.C)
@@ -103,9 +104,11 @@ class HyperbolaBlend:
     source: str = field(default="", compare=False)
 
     def __call__(self, tvg_g):
+        """Return the blend's TVV [g] at X = ``tvg_g`` [g]: the clamped sum of the roots."""
         y = np.maximum(sum(w * h.root(tvg_g) for w, h in self.components), 0.0)
         return float(y) if np.ndim(y) == 0 else y
 
     @property
     def slope(self) -> float:
+        """Return the blend's asymptotic slope dTVV/dX."""
         return float(sum(w * h.slope for w, h in self.components))

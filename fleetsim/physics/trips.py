@@ -22,7 +22,7 @@ import numpy as np
 
 @numba.njit(cache=True, nogil=True)
 def trip_steps(start_h, end_h):
-    """The steps of one trip: ``(skip_first, skip_stop, purge_step)`` (:func:`trip_step`)."""
+    """Return the steps of one trip: ``(skip_first, skip_stop, purge_step)`` (:func:`trip_step`)."""
     skip_first = math.ceil(start_h)  # the first step starting at or after a
     skip_stop = max(math.floor(end_h), skip_first)  # steps ending by b
     purge_step = math.ceil(end_h) - 1  # (t − 1, t] holds b for t = ceil(b)
@@ -31,13 +31,13 @@ def trip_steps(start_h, end_h):
 
 @numba.njit(cache=True, nogil=True)
 def retention(duration_min, purge_time_constant_min):
-    """The share of the load a trip's purge leaves: ``exp(−duration_min / τ)``."""
+    """Return the share of the load a trip's purge leaves: ``exp(−duration_min / τ)``."""
     return math.exp(-duration_min / purge_time_constant_min)
 
 
 @numba.njit(cache=True, nogil=True)
 def trip_step(start_h, end_h, duration_min, purge_time_constant_min):
-    """The rule for one trip: ``(skip_first, skip_stop, purge_step, retained)``.
+    """Return the rule for one trip: ``(skip_first, skip_stop, purge_step, retained)``.
 
     Step index k is the step from clock hour k to k + 1. Steps ``skip_first <= k < skip_stop``
     lie wholly inside [a, b] and are skipped; ``purge_step`` is the step holding b (−1 for a
@@ -54,8 +54,11 @@ TABLE_MINUTES = 1441
 
 @numba.njit(cache=True, nogil=True)
 def retention_table(purge_time_constant_min, n_minutes):
-    """:func:`retention` of 0, 1, … ``n_minutes`` − 1 whole minutes: MOVES' sample trips last
-    whole minutes, and a table look-up is several times cheaper than the exponential."""
+    """:func:`retention` of 0, 1, … ``n_minutes`` − 1 whole minutes.
+
+    MOVES' sample trips last whole minutes, and a table look-up is several times cheaper than the
+    exponential.
+    """
     out = np.empty(n_minutes)
     for k in range(n_minutes):
         out[k] = retention(float(k), purge_time_constant_min)
@@ -64,8 +67,11 @@ def retention_table(purge_time_constant_min, n_minutes):
 
 @numba.njit(cache=True, nogil=True)
 def tabled_retention(duration_min, purge_time_constant_min, table):
-    """:func:`retention`, from ``table`` (:func:`retention_table`) for a whole number of
-    minutes it holds: the same number, the exponential of the same argument."""
+    """Return :func:`retention`, from ``table`` (:func:`retention_table`) where it can.
+
+    For a whole number of minutes the table holds: the same number, the exponential of the same
+    argument.
+    """
     k = int(duration_min) if 0.0 <= duration_min < table.shape[0] else -1
     if k >= 0 and k == duration_min:
         return table[k]
