@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import textwrap
 from pathlib import Path
 
@@ -81,3 +82,22 @@ def write_scenario(tmp_path):
         return path
 
     return _write
+
+
+@pytest.fixture(autouse=True)
+def _no_dask_offload_thread():
+    """Leave no thread of Dask's behind a test.
+
+    distributed keeps an idle "Dask-Offload" thread for the life of the process once a client
+    has used it. fleetsim rightly refuses to fork its fit and figure workers while a thread it
+    did not start is alive (fleetsim.concurrency.may_fork), so every test after a Dask test
+    would run those workers' in-process fallback instead of the workers. Each test starts
+    without it: the pool is shut down and replaced by a fresh one, whose thread starts only
+    when Dask next offloads (distributed looks the pool up at each call).
+    """
+    yield
+    utils = sys.modules.get("distributed.utils")
+    pool = getattr(utils, "_offload_executor", None)
+    if pool is not None and getattr(pool, "_threads", None):
+        pool.shutdown(wait=True)
+        utils._offload_executor = type(pool)(max_workers=1, thread_name_prefix="Dask-Offload")
