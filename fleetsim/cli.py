@@ -147,6 +147,11 @@ def cmd_validate(args) -> int:
           f"{_count(plan.n_vehicles, 'vehicle')}, {scenario.total_hours} clock hours; "
           f"tank temperature {timeline.tank_f.min():.1f}–{timeline.tank_f.max():.1f} °F, "
           f"ambient profile {min(env.ambient_f):.1f}–{max(env.ambient_f):.1f} °F{where}")
+    if scenario.moves_inputs:
+        from fleetsim.summary_text import moves_inputs_lines
+
+        print("\n".join(moves_inputs_lines({"moves_inputs": dict(scenario.moves_inputs)})
+                        ).rstrip())
     return 0
 
 

@@ -195,6 +195,9 @@ class Scenario:
     source_text: str = ""
     base_dir: Path = Path(".")
     path: Path | None = None  # the scenario file, when read from one
+    #: ``[moves] database``: where it is (password hidden), and each MOVES table's source.
+    moves_database: str | None = None
+    moves_inputs: tuple[tuple[str, str], ...] = ()
 
     @property
     def total_hours(self) -> int:

@@ -482,6 +482,8 @@ def _manifest(scenario, opts: RunOptions, plan, timeline, seconds: dict) -> dict
         "park_hours": timeline.n_steps,
         "days": timeline.n_days,
         "aggregate_convention": scenario.aggregate.convention,
+        "moves_database": scenario.moves_database,
+        "moves_inputs": dict(scenario.moves_inputs),
         "bootstrap": scenario.analysis.bootstrap,
         "activity": activity.describe(scenario),
         "purge_time_constant_min": (scenario.activity.purge_time_constant_min

@@ -213,7 +213,7 @@ DEFAULT_SPIN_UP_DAYS = 7
 MAX_SPIN_UP_DAYS = 60
 
 
-def _environment(t: _Table) -> Environment:
+def _environment(t: _Table, county=None) -> Environment:
     t.expect(ENVIRONMENT_KEYS)
     if t.has("pressure_inhg") and t.has("altitude"):
         raise FleetsimInputError(f"{t.key('altitude')}: give pressure_inhg or altitude, not both")
@@ -222,12 +222,22 @@ def _environment(t: _Table) -> Environment:
                         low=PRESSURE_RANGE_INHG[0], high=PRESSURE_RANGE_INHG[1])
     if altitude is not None:
         pressure = ALTITUDE_PRESSURE_INHG[altitude]
+    elif county is not None and county.pressure_inhg is not None and not t.has("pressure_inhg"):
+        pressure = check_number("moves.database: County.barometricPressure",
+                                county.pressure_inhg, *PRESSURE_RANGE_INHG)
     elif not (HIGH_ALTITUDE_PRESSURE_INHG <= pressure <= LOW_ALTITUDE_PRESSURE_INHG):
         warn(f"environment.pressure_inhg: {pressure:g} inHg is outside MOVES' "
              f"{HIGH_ALTITUDE_PRESSURE_INHG:g}–{LOW_ALTITUDE_PRESSURE_INHG:g} inHg, so "
              "Wade–Reddy is extrapolated (29.92 inHg gives about 9 % less TVG); for sea level "
              'give altitude = "low" (29.069 inHg)')
     given = [k for k in ("ambient_f", "diurnal", "moves_zone") if t.has(k)]
+    if not given and county is not None:
+        w = county.weather
+        t.finish()
+        return Environment(pressure_inhg=pressure, ambient_f=on_moves_clock(w.temperature_f),
+                           tank_temperature=default(Environment, "tank_temperature"),
+                           relative_humidity_pct=on_moves_clock(w.relative_humidity_pct),
+                           moves_zone=w.label)
     if len(given) != 1:
         raise FleetsimInputError(f"{t.key(given[1] if len(given) > 1 else 'ambient_f')}: give "
                                  "exactly one of ambient_f (hourly °F, 24·n values), diurnal = "
@@ -375,11 +385,11 @@ def _attribute(key: str, value, name: str) -> Attribute:
 GROUP_KEYS = ("name", "weight", "vehicles", "population", "table", "tank_canister_correlation",
               "published_curve", "published_capacity_g", "average_capacity_g", "moves_fleet",
               *VEHICLE_ATTRIBUTES)
-TOP_KEYS = ("scenario", "environment", "fuel", "canister", "events", "activity", "groups",
+TOP_KEYS = ("scenario", "moves", "environment", "fuel", "canister", "events", "activity", "groups",
             "aggregate", "output", "analysis")
 
 
-def _group(t: _Table, base_dir: Path) -> Group:
+def _group(t: _Table, base_dir: Path, moves_year: int | None = None) -> Group:
     t.expect(GROUP_KEYS)
     name = t.string("name", None)
     if name is None:
@@ -415,11 +425,12 @@ def _group(t: _Table, base_dir: Path) -> Group:
                                      "fleet) or a table, not both")
         m = _Table(t.raw("moves_fleet"), t.key("moves_fleet"))
         m.expect(("source_type", "year"))
-        moves_fleet = (m.integer("source_type", None), m.integer("year", None))
+        moves_fleet = (m.integer("source_type", None), m.integer("year", moves_year))
         m.finish()
         if None in moves_fleet:
             raise m.required("source_type" if moves_fleet[0] is None else "year",
-                             "e.g. moves_fleet = { source_type = 21, year = 2020 }")
+                             "e.g. moves_fleet = { source_type = 21, year = 2020 } (or [moves] "
+                             "year)")
         vehicles = t.integer("vehicles", None, low=1, high=MAX_VEHICLES)
         if vehicles is None:
             raise t.required("vehicles", "a whole number >= 1")
@@ -447,8 +458,57 @@ def _group(t: _Table, base_dir: Path) -> Group:
                  moves_fleet=moves_fleet, population=population)
 
 
-def _expand_moves_fleets(groups: tuple[Group, ...], seed: int) -> tuple[Group, ...]:
-    """Each moves_fleet group becomes one group per model year (fleetsim/moves/fleet.py)."""
+MOVES_KEYS = ("database", "county", "year", "month")
+
+
+def _moves(top: _Table, base_dir: Path):
+    """``[moves]``: a MOVES database's inputs for one county, year and month
+    (:func:`fleetsim.moves.county.county_inputs`), or None without the section."""
+    if not top.has("moves"):
+        return None
+    from fleetsim.moves.county import county_inputs
+    from fleetsim.moves.database import open_database
+
+    m = _Table(top.raw("moves"), "moves")
+    m.expect(MOVES_KEYS)
+    location = m.string("database", None)
+    if not location:
+        raise m.required("database", "an SQLAlchemy URL (mariadb+pymysql://user@host/db) or a "
+                                     "folder of MOVES tables (CSV)")
+    county = m.integer("county", None, low=1001, high=99999)
+    year = m.integer("year", None, low=1990, high=2060)
+    month = m.integer("month", None, low=1, high=12)
+    for name, value in (("county", county), ("year", year), ("month", month)):
+        if value is None:
+            raise m.required(name, {"county": "MOVES countyID, e.g. 26161",
+                                    "year": "MOVES calendar year, e.g. 2020",
+                                    "month": "1..12"}[name])
+    m.finish()
+    source_types = sorted({g["moves_fleet"].get("source_type") for g in top.raw("groups") or []
+                           if isinstance(g, dict) and isinstance(g.get("moves_fleet"), dict)
+                           and isinstance(g["moves_fleet"].get("source_type"), int)})
+    return county_inputs(open_database(location, base_dir), county, year, month, source_types)
+
+
+def _moves_sources(county, data: dict) -> tuple[tuple[str, str], ...]:
+    """Each MOVES table's source; the scenario's own sections where they override it."""
+    if county is None:
+        return ()
+    sources = dict(county.sources)
+    environment = data.get("environment") or {}
+    if any(k in environment for k in ("ambient_f", "diurnal", "moves_zone")):
+        sources["ZoneMonthHour"] = "the scenario's [environment]"
+    if "pressure_inhg" in environment or "altitude" in environment:
+        sources["County"] = "the scenario's [environment] pressure"
+    if "rvp_psi" in (data.get("fuel") or {}):
+        sources["FuelSupply"] = sources["FuelFormulation"] = "the scenario's [fuel]"
+    return tuple(sorted(sources.items()))
+
+
+def _expand_moves_fleets(groups: tuple[Group, ...], seed: int, county=None
+                         ) -> tuple[Group, ...]:
+    """Each moves_fleet group becomes one group per model year (fleetsim/moves/fleet.py); a
+    county database's inputs apply to the groups of its calendar year."""
     if not any(g.moves_fleet for g in groups):
         return groups
     from fleetsim.moves.fleet import expand
@@ -456,7 +516,9 @@ def _expand_moves_fleets(groups: tuple[Group, ...], seed: int) -> tuple[Group, .
     out = []
     for i, g in enumerate(groups):
         if g.moves_fleet:
-            out += expand(g, i, seed, *g.moves_fleet, key=f"groups[{i}].moves_fleet")
+            mine = county if county is not None and g.moves_fleet[1] == county.year else None
+            out += expand(g, i, seed, *g.moves_fleet, key=f"groups[{i}].moves_fleet",
+                          county=mine)
         else:
             out.append(g)
     return tuple(out)
@@ -512,8 +574,15 @@ def check_ethanol(key: str, ethanol_pct: float) -> None:
              "coefficients stop at E10, so the blend is treated as E10")
 
 
-def _fuel(f: _Table) -> Fuel:
+def _fuel(f: _Table, county=None) -> Fuel:
     f.expect(("rvp_psi", "ethanol_pct"))
+    if county is not None and county.fuel is not None and not f.has("rvp_psi"):
+        rvp, ethanol = county.fuel
+        f.finish()
+        return Fuel(check_number("moves.database: FuelSupply × FuelFormulation RVP", rvp,
+                                 *RVP_RANGE_PSI),
+                    check_number("moves.database: FuelSupply × FuelFormulation ETOHVolume",
+                                 ethanol, 0.0, 100.0))
     fuel = Fuel(f.number("rvp_psi", required=True, low=RVP_RANGE_PSI[0], high=RVP_RANGE_PSI[1]),
                 f.number("ethanol_pct", default(Fuel, "ethanol_pct"), low=0.0, high=100.0))
     f.finish()
@@ -607,8 +676,9 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
     days = s.integer("days", DEFAULT_DAYS, low=1, high=MAX_DAYS)
     s.finish()
 
-    environment = _environment(_Table(top.raw("environment", {}), "environment"))
-    fuel = _fuel(_Table(top.raw("fuel", {}), "fuel"))
+    county = _moves(top, base_dir)
+    environment = _environment(_Table(top.raw("environment", {}), "environment"), county)
+    fuel = _fuel(_Table(top.raw("fuel", {}), "fuel"), county)
     canister = _canister(_Table(top.raw("canister", {}), "canister"))
     events = _events(top.raw("events"), days)
     activity = None
@@ -621,10 +691,11 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
     raw_groups = top.raw("groups")
     if not isinstance(raw_groups, list) or not raw_groups:
         raise FleetsimInputError("groups: the fleet is empty; give at least one [[groups]] table")
-    groups = tuple(_group(_Table(g, f"groups[{i}]"), base_dir)
+    groups = tuple(_group(_Table(g, f"groups[{i}]"), base_dir,
+                          county.year if county is not None else None)
                    for i, g in enumerate(raw_groups))
     check_finite_sum("groups[*].weight", [g.weight for g in groups])
-    groups = _expand_moves_fleets(groups, seed)
+    groups = _expand_moves_fleets(groups, seed, county)
     seen = set()
     for i, g in enumerate(groups):
         if g.name in seen:
@@ -641,7 +712,9 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
     return Scenario(name=name, description=description, seed=seed, engine=engine,
                     environment=environment, fuel=fuel, canister=canister, events=events,
                     groups=groups, aggregate=aggregate, output=output, analysis=analysis,
-                    activity=activity, source_text=source_text, base_dir=base_dir)
+                    activity=activity, source_text=source_text, base_dir=base_dir,
+                    moves_database=county.label if county is not None else None,
+                    moves_inputs=_moves_sources(county, data))
 
 
 def load_scenario(path) -> Scenario:

@@ -220,6 +220,18 @@ def worst_model_years(folder: RunFolder) -> pd.DataFrame:
     return mean.loc[order]
 
 
+def moves_inputs_lines(manifest: dict) -> list[str]:
+    """Where each MOVES input came from (a run with ``[moves] database``), table by table."""
+    inputs = manifest.get("moves_inputs") or {}
+    if not inputs:
+        return []
+    by_source: dict[str, list[str]] = {}
+    for table, source in inputs.items():
+        by_source.setdefault(source, []).append(table)
+    text = "; ".join(f"{', '.join(tables)} from {source}" for source, tables in by_source.items())
+    return [*textwrap.wrap(f"MOVES inputs: {text}.", 100), ""]
+
+
 def summary_text(path, seconds: float | None = None) -> str:
     """The summary of the run folder at ``path`` (module docstring)."""
     f = RunFolder(path)
@@ -230,6 +242,7 @@ def summary_text(path, seconds: float | None = None) -> str:
     lines = [f"fleetsim run {m['scenario_name']}: {count(n_vehicles, 'vehicle')} in "
              f"{count(len(f.groups), 'group')}, {m['park_hours']} park hours, engine "
              f"{m['engine']}, {seconds:.1f} s", ""]
+    lines += moves_inputs_lines(m)
     user_groups = [g["name"] for g in f.groups]
     if len(user_groups) <= MANY:
         lines += ["Per group (weighted mean per vehicle over the whole run) [g]:",

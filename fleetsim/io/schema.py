@@ -356,7 +356,9 @@ TOML and sha256, fleetsim, Python and dependency versions, seed, engine, chunk s
 timings (`seconds`, wall seconds from the run's start: `simulation`, stepping the fleet, during
 which each group's analysis starts as soon as the group is stepped; `analysis`, the rest of the
 analysis and its tables after that; `figures`, the wait for the figures after that; `total`, to the
-folder's commit), the sha256 (`files_sha256`) and size in bytes (`files_bytes`) of every file,
+folder's commit), with `[moves] database` the database (`moves_database`, its password hidden)
+and where each MOVES table's values came from (`moves_inputs`, table -> source), the sha256
+(`files_sha256`) and size in bytes (`files_bytes`) of every file,
 and last `manifest_sha256`, the sha256 of the manifest's own text without that key: `--force`
 and `fleetsim plot` replace the folder only while its whole tree is exactly what fleetsim wrote,
 every file matching them and the manifest its own seal), the Parquet tables below,

@@ -142,16 +142,24 @@ def moves_key(source_type: int, year: int, age: int) -> MovesKey:
                     fuel_shares(source_type, my), gasoline)
 
 
-def model_year_counts(source_type: int, year: int, vehicles: int, seed: int, gi: int,
-                      key: str) -> list[tuple[int, int]]:
-    """(age, vehicles) for every age drawn: a multinomial of the group's vehicles over MOVES'
-    age fractions (the same as each vehicle drawing its model year)."""
+def check_source_type(source_type, key: str) -> None:
+    """Refuse a source type fleetsim has no MOVES defaults for."""
     if source_type not in SOURCE_TYPES:
         raise FleetsimInputError(f"{key}.source_type: one of "
                                  f"{', '.join(f'{k} ({v})' for k, v in SOURCE_TYPES.items())}, "
                                  f"got {source_type!r}")
+
+
+def model_year_counts(source_type: int, year: int, vehicles: int, seed: int, gi: int,
+                      key: str, ages: pd.DataFrame | None = None) -> list[tuple[int, int]]:
+    """(age, vehicles) for every age drawn: a multinomial of the group's vehicles over MOVES'
+    age fractions (the same as each vehicle drawing its model year); ``ages`` (ageID,
+    ageFraction) replaces MOVES' default distribution (a county database's own)."""
+    check_source_type(source_type, key)
     dist = age_distribution()
     rows = dist[(dist.sourceTypeID == source_type) & (dist.yearID == year)].sort_values("ageID")
+    if ages is not None:
+        rows = ages.sort_values("ageID")
     if rows.empty:
         years = sorted(dist[dist.sourceTypeID == source_type].yearID.unique())
         raise FleetsimInputError(f"{key}.year: bundled calendar years are {years[0]}, "
@@ -186,12 +194,21 @@ def split_model_year_group(name: str) -> tuple[str, int]:
     return fleet, int(year)
 
 
-def expand(group, gi: int, seed: int, source_type: int, year: int, key: str) -> list:
-    """The group's model-year groups (``NAME/MYyyyy``), MOVES' values under its own."""
+def expand(group, gi: int, seed: int, source_type: int, year: int, key: str,
+           county=None) -> list:
+    """The group's model-year groups (``NAME/MYyyyy``), MOVES' values under its own; with a
+    county database's inputs (:class:`fleetsim.moves.county.CountyInputs`), its age
+    distribution, fuel-type shares (AVFT) and population where it has them."""
     given = dict(group.attributes)
+    ages = county.age_fractions.get(source_type) if county is not None else None
+    avft = county.fuel_type_shares if county is not None else {}
+    if county is not None and group.population is None and source_type in county.populations:
+        group = dataclasses.replace(group, population=county.populations[source_type])
     parts = []
-    for age, count in model_year_counts(source_type, year, group.vehicles, seed, gi, key):
+    for age, count in model_year_counts(source_type, year, group.vehicles, seed, gi, key, ages):
         k = moves_key(source_type, year, age)
+        if (source_type, k.model_year) in avft:
+            k = dataclasses.replace(k, fuel_shares=avft[(source_type, k.model_year)])
         moves_values = {name: float(k.value(column)) for name, column in (
             ("canister_g", "averageCanisterCapacity"), ("tank_gal", "tankSize"),
             ("fill_fraction", "tankFillFraction"), ("backpurge_fraction", "backPurgeFactor"))}

@@ -1,0 +1,262 @@
+"""A county's MOVES inputs from a MOVES database (:mod:`fleetsim.moves.database`), with MOVES'
+own rules for combining its tables, and MOVES' defaults bundled with fleetsim for what the
+database lacks. docs/conventions.md ("MOVES databases") states each rule; every value keeps
+the name of the table it came from (:attr:`CountyInputs.sources`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from fleetsim.errors import FleetsimInputError
+from fleetsim.moves.fleet import FUEL_TYPES
+from fleetsim.moves.weather import ZoneWeather, zone_weather
+
+#: Where a value came from when the database lacks its table.
+DEFAULT = "fleetsim's MOVES5 defaults"
+#: A table's shares must sum to 1 within this (MOVES stores them as FLOAT).
+SHARE_TOLERANCE = 1e-4
+#: MOVES' gasoline fuel subtypes are 10–19 (fuelSubtypeID // 10 == fuelTypeID 1).
+GASOLINE_TYPE = 1
+
+
+@dataclass(frozen=True)
+class CountyInputs:
+    """What a scenario takes from a MOVES database for one county, calendar year and month."""
+
+    county: int
+    year: int
+    month: int
+    label: str  # where the database is (password hidden)
+    weather: ZoneWeather
+    pressure_inhg: float | None
+    fuel: tuple[float, float] | None  # (RVP [psi], ethanol [vol %]) of the gasoline supply
+    sources: tuple[tuple[str, str], ...]  # (MOVES table, where its values came from)
+    age_fractions: dict  # source type -> DataFrame (ageID, ageFraction), or absent
+    populations: dict  # source type -> vehicles (SourceTypeYear.sourceTypePopulation)
+    fuel_type_shares: dict  # (source type, model year) -> ((fuelTypeID, share), ...)
+
+
+def _bad(table: str, what: str, row=None) -> FleetsimInputError:
+    where = f" (row {row})" if row is not None else ""
+    return FleetsimInputError(f"moves.database: {table}{where}: {what}")
+
+
+def _rows(frame: pd.DataFrame | None, **where) -> pd.DataFrame | None:
+    if frame is None:
+        return None
+    mask = np.ones(len(frame), dtype=bool)
+    for column, value in where.items():
+        mask &= pd.to_numeric(frame[column], errors="coerce").to_numpy() == value
+    return frame[mask]
+
+
+def _one(frame, table, key, column, **where):
+    """The one row's value of ``column``; refuse several different values."""
+    rows = _rows(frame, **where)
+    values = pd.to_numeric(rows[column], errors="coerce").dropna().unique()
+    if len(values) > 1:
+        keys = ", ".join(f"{k} {v}" for k, v in where.items())
+        raise _bad(table, f"{keys}: several {column} ({', '.join(map(str, values[:3]))}); "
+                          f"fleetsim takes one ({key})")
+    return float(values[0]) if len(values) else None
+
+
+def county_inputs(db, county: int, year: int, month: int, source_types) -> CountyInputs:
+    """Read one county's MOVES inputs from ``db``.
+
+    Parameters
+    ----------
+    db : CsvFolder or SqlDatabase
+        From :func:`fleetsim.moves.database.open_database`.
+    county : int
+        MOVES countyID (state FIPS × 1000 + county FIPS, e.g. 26161).
+    year, month : int
+        MOVES yearID and monthID.
+    source_types : iterable of int
+        The light-duty source types the scenario's ``moves_fleet`` groups use.
+
+    Returns
+    -------
+    CountyInputs
+    """
+    sources = {}
+    tables = {name: db.table(name) for name in (
+        "County", "Zone", "ZoneMonthHour", "SourceTypeAgeDistribution", "SourceTypeYear",
+        "AVFT", "FuelSupply", "FuelFormulation", "RegionCounty", "MonthOfAnyYear", "Year")}
+
+    pressure = None
+    county_table = tables["County"]
+    if county_table is not None:
+        mine = _rows(county_table, countyID=county)
+        if mine.empty:
+            raise FleetsimInputError(f"moves.county: {county} is not in the database's County "
+                                     f"table ({len(county_table)} counties)")
+        pressure = _one(county_table, "County", "barometricPressure", "barometricPressure",
+                        countyID=county)
+        sources["County"] = db.label
+    weather = _weather(db, tables, county, month, sources)
+    ages = _age_fractions(tables["SourceTypeAgeDistribution"], year, source_types)
+    if ages:
+        sources["SourceTypeAgeDistribution"] = db.label
+    populations = {}
+    if tables["SourceTypeYear"] is not None:
+        for st in source_types:
+            population = _one(tables["SourceTypeYear"], "SourceTypeYear",
+                              "sourceTypePopulation", "sourceTypePopulation",
+                              yearID=year, sourceTypeID=st)
+            if population is not None:
+                if population < 0 or not np.isfinite(population):
+                    raise _bad("SourceTypeYear", f"sourceTypeID {st}, yearID {year}: "
+                                                 f"sourceTypePopulation must be >= 0, got "
+                                                 f"{population:g}")
+                populations[st] = population
+        if populations:
+            sources["SourceTypeYear"] = db.label
+    shares = _fuel_type_shares(tables["AVFT"], source_types)
+    if shares:
+        sources["AVFT"] = db.label
+    fuel = _fuel(tables, county, year, month, sources, db.label)
+    for name in ("County", "SourceTypeAgeDistribution", "SourceTypeYear", "AVFT",
+                 "FuelSupply"):
+        sources.setdefault(name, DEFAULT if name != "FuelSupply" else "the scenario's [fuel]")
+    return CountyInputs(county, year, month, db.label, weather, pressure, fuel,
+                        tuple(sorted(sources.items())), ages, populations, shares)
+
+
+def _weather(db, tables, county, month, sources) -> ZoneWeather:
+    """The county's zone's 24 hourly temperatures [°F] and humidities [%] of the month."""
+    zone = county * 10  # MOVES' county zone convention, where the database has no Zone table
+    if tables["Zone"] is not None:
+        zones = _rows(tables["Zone"], countyID=county)
+        ids = sorted(pd.to_numeric(zones.zoneID).astype(int).unique())
+        if len(ids) > 1:
+            raise _bad("Zone", f"countyID {county}: several zones ({', '.join(map(str, ids))}); "
+                               "fleetsim takes a county of one zone")
+        if ids:
+            zone = ids[0]
+    hours = tables["ZoneMonthHour"]
+    if hours is None:
+        sources["ZoneMonthHour"] = DEFAULT
+        return zone_weather(county=str(county), month=month, key="moves.county")
+    rows = _rows(hours, zoneID=zone, monthID=month)
+    if rows.empty:
+        raise FleetsimInputError(f"moves.month: ZoneMonthHour has no temperatures for zoneID "
+                                 f"{zone} (county {county}), monthID {month}")
+    by_hour = {}
+    for i, r in zip(rows.index, rows.itertuples(index=False)):
+        h, temp, rh = int(r.hourID), float(r.temperature), float(r.relHumidity)
+        if not (1 <= h <= 24) or h in by_hour:
+            raise _bad("ZoneMonthHour", f"zoneID {zone}, monthID {month}: hourID {h} "
+                                        f"{'repeats' if h in by_hour else 'is not 1..24'}", i + 2)
+        if not (-80.0 <= temp <= 150.0) or not (0.0 <= rh <= 100.0):
+            raise _bad("ZoneMonthHour", f"zoneID {zone}, monthID {month}, hourID {h}: "
+                                        f"temperature {temp:g} °F, relHumidity {rh:g} % (want "
+                                        "a temperature in −80..150 °F, a humidity in 0..100 %)",
+                       i + 2)
+        by_hour[h] = (temp, rh)
+    missing = [h for h in range(1, 25) if h not in by_hour]
+    if missing:
+        raise _bad("ZoneMonthHour", f"zoneID {zone}, monthID {month}: no hourID "
+                                    f"{', '.join(map(str, missing[:5]))}")
+    sources["ZoneMonthHour"] = db.label
+    return ZoneWeather(zone, month, tuple(by_hour[h][0] for h in range(1, 25)),
+                       tuple(by_hour[h][1] for h in range(1, 25)),
+                       f"county {county:05d} zone {zone}, month {month}, {db.label}")
+
+
+def _age_fractions(table, year, source_types) -> dict:
+    out = {}
+    for st in source_types:
+        rows = _rows(table, sourceTypeID=st, yearID=year)
+        if rows is None or rows.empty:
+            continue
+        fractions = pd.to_numeric(rows.ageFraction, errors="coerce").to_numpy(dtype=float)
+        ages = pd.to_numeric(rows.ageID, errors="coerce").to_numpy(dtype=float)
+        for i, (a, f) in enumerate(zip(ages, fractions)):
+            if not (0 <= a <= 40 and a == int(a)) or not (0.0 <= f <= 1.0):
+                raise _bad("SourceTypeAgeDistribution", f"sourceTypeID {st}, yearID {year}: "
+                           f"ageID {a:g}, ageFraction {f:g} (want ageID 0..40, a fraction in "
+                           "0..1)", int(rows.index[i]) + 2)
+        total = float(fractions.sum())
+        if abs(total - 1.0) > SHARE_TOLERANCE:
+            raise _bad("SourceTypeAgeDistribution", f"sourceTypeID {st}, yearID {year}: "
+                       f"ageFraction sums to {total:.6g}, not 1")
+        out[st] = pd.DataFrame({"ageID": ages.astype(int), "ageFraction": fractions})
+    return out
+
+
+def _fuel_type_shares(table, source_types) -> dict:
+    """MOVES' AVFT: each model year's fuel-type shares (fuelEngFraction summed by fuel)."""
+    out = {}
+    for st in source_types:
+        rows = _rows(table, sourceTypeID=st)
+        if rows is None or rows.empty:
+            continue
+        sums = rows.groupby(["modelYearID", "fuelTypeID"]).fuelEngFraction.sum()
+        for my, part in sums.groupby(level=0):
+            total = float(part.sum())
+            if abs(total - 1.0) > SHARE_TOLERANCE:
+                raise _bad("AVFT", f"sourceTypeID {st}, modelYearID {int(my)}: "
+                                   f"fuelEngFraction sums to {total:.6g}, not 1")
+            by_fuel = {int(f): float(v) for (_, f), v in part.items()}
+            other = [f for f, v in by_fuel.items() if f not in FUEL_TYPES and v > 0]
+            if other:
+                raise _bad("AVFT", f"sourceTypeID {st}, modelYearID {int(my)}: fuelTypeID "
+                                   f"{other[0]} has a share; fleetsim's light-duty fuel types "
+                                   f"are {', '.join(map(str, FUEL_TYPES))}")
+            # Every fuel type in FUEL_TYPES order, as fleet.fuel_shares gives them.
+            out[(st, int(my))] = tuple((f, by_fuel.get(f, 0.0)) for f in FUEL_TYPES)
+    return out
+
+
+def _fuel(tables, county, year, month, sources, label) -> tuple[float, float] | None:
+    """The gasoline supply's RVP [psi] and ethanol [vol %]: FuelSupply × FuelFormulation of
+    the county's fuel region, fuel year and month group, each formulation weighted by its
+    marketShare (MOVES' average tank gasoline before weathering)."""
+    supply, formulation = tables["FuelSupply"], tables["FuelFormulation"]
+    if supply is None or formulation is None:
+        return None
+    fuel_year = _one(tables["Year"], "Year", "fuelYearID", "fuelYearID", yearID=year) \
+        if tables["Year"] is not None else None
+    fuel_year = int(fuel_year) if fuel_year is not None else year
+    group = _one(tables["MonthOfAnyYear"], "MonthOfAnyYear", "monthGroupID", "monthGroupID",
+                 monthID=month) if tables["MonthOfAnyYear"] is not None else None
+    group = int(group) if group is not None else month
+    region = None
+    if tables["RegionCounty"] is not None:
+        region = _one(tables["RegionCounty"], "RegionCounty", "regionID", "regionID",
+                      countyID=county, regionCodeID=1, fuelYearID=fuel_year)
+    if region is None:
+        regions = pd.to_numeric(supply.fuelRegionID).unique()
+        if len(regions) != 1:
+            raise _bad("RegionCounty", f"countyID {county}, regionCodeID 1, fuelYearID "
+                                       f"{fuel_year}: no fuel region, and FuelSupply holds "
+                                       f"{len(regions)} regions")
+        region = regions[0]
+    rows = _rows(supply, fuelRegionID=int(region), fuelYearID=fuel_year, monthGroupID=group)
+    key = f"fuelRegionID {int(region)}, fuelYearID {fuel_year}, monthGroupID {group}"
+    if rows.empty:
+        raise _bad("FuelSupply", f"{key}: no rows")
+    joined = rows.merge(formulation, on="fuelFormulationID", how="left")
+    unknown = joined[joined.fuelSubtypeID.isna()]
+    if len(unknown):
+        raise _bad("FuelSupply", f"{key}: fuelFormulationID "
+                                 f"{int(unknown.fuelFormulationID.iloc[0])} is not in "
+                                 "FuelFormulation")
+    gasoline = joined[pd.to_numeric(joined.fuelSubtypeID) // 10 == GASOLINE_TYPE]
+    if gasoline.empty:
+        raise _bad("FuelSupply", f"{key}: no gasoline formulation (fuelSubtypeID 10–19)")
+    share = pd.to_numeric(gasoline.marketShare, errors="coerce").to_numpy(dtype=float)
+    total = float(share.sum())
+    if not np.isfinite(total) or abs(total - 1.0) > SHARE_TOLERANCE:
+        raise _bad("FuelSupply", f"{key}: the gasoline formulations' marketShare sums to "
+                                 f"{total:.6g}, not 1")
+    rvp = float(np.dot(share, pd.to_numeric(gasoline.RVP).to_numpy(dtype=float)) / total)
+    ethanol = float(np.dot(share, pd.to_numeric(gasoline.ETOHVolume).fillna(0.0)
+                           .to_numpy(dtype=float)) / total)
+    sources["FuelSupply"] = sources["FuelFormulation"] = label
+    return rvp, ethanol

@@ -1,0 +1,296 @@
+"""A modeller's own MOVES county database as the scenario's source (``[moves] database``): a
+folder of CSV tables, and the same tables on a real MariaDB server.
+
+The county database written here is Washtenaw County, MI (countyID 26161, zone 261610) for
+August 2020, with values chosen so that each rule shows: MOVES' bundled August temperatures
++ 1 °F, a barometric pressure of 29.095 inHg, an age distribution of five equal model years,
+a population of 123,456 cars and two gasoline formulations (RVP 9.0 E10 at 70 %, RVP 7.0 E0 at
+30 %: the supply's RVP is 0.7·9 + 0.3·7 = 8.4 psi, its ethanol 0.7·10 = 7 %).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import textwrap
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import fleetsim
+from fleetsim.cli import main
+from fleetsim.scenario import load_scenario
+
+from .conftest import MOVES_DIR
+from .test_mariadb import db  # noqa: F401 - the throwaway MariaDB server
+
+TEMPERATURE_SHIFT_F = 1.0
+
+
+def washtenaw_tables() -> dict[str, pd.DataFrame]:
+    hours = pd.read_csv(MOVES_DIR / "zonemonthhour.csv")
+    hours = hours[(hours.zoneID == 261610) & (hours.monthID == 8)].copy()
+    hours["temperature"] += TEMPERATURE_SHIFT_F
+    return {
+        "ZoneMonthHour": hours,
+        "County": pd.DataFrame({"countyID": [26161], "stateID": [26],
+                                "countyName": ["Washtenaw"], "altitude": ["L"],
+                                "GPAFract": [0.0], "barometricPressure": [29.095],
+                                "barometricPressureCV": [0.0]}),
+        "Zone": pd.DataFrame({"zoneID": [261610], "countyID": [26161],
+                              "startAllocFactor": [1.0], "idleAllocFactor": [1.0],
+                              "SHPAllocFactor": [1.0]}),
+        "SourceTypeAgeDistribution": pd.DataFrame({"sourceTypeID": [21] * 5,
+                                                   "yearID": [2020] * 5,
+                                                   "ageID": [0, 1, 2, 3, 4],
+                                                   "ageFraction": [0.2] * 5}),
+        "SourceTypeYear": pd.DataFrame({"yearID": [2020], "sourceTypeID": [21],
+                                        "salesGrowthFactor": [1.0],
+                                        "sourceTypePopulation": [123456.0],
+                                        "migrationRate": [1.0]}),
+        "FuelSupply": pd.DataFrame({"fuelRegionID": [100000000, 100000000],
+                                    "fuelYearID": [2020, 2020], "monthGroupID": [8, 8],
+                                    "fuelFormulationID": [1, 2], "marketShare": [0.7, 0.3],
+                                    "marketShareCV": [0.0, 0.0]}),
+        "FuelFormulation": pd.DataFrame({"fuelFormulationID": [1, 2], "fuelSubtypeID": [12, 10],
+                                         "RVP": [9.0, 7.0], "sulfurLevel": [10.0, 10.0],
+                                         "ETOHVolume": [10.0, 0.0]}),
+        "RegionCounty": pd.DataFrame({"regionID": [100000000], "countyID": [26161],
+                                      "regionCodeID": [1], "fuelYearID": [2020]}),
+    }
+
+
+def write_folder(folder, tables, lower=("SourceTypeAgeDistribution",)):
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, frame in tables.items():
+        # Case does not matter: some files lower-case, as MOVES' CDM writes them.
+        frame.to_csv(folder / f"{name.lower() if name in lower else name}.csv", index=False)
+    return folder
+
+
+def scenario_text(database, extra=""):
+    return textwrap.dedent(f"""
+        [scenario]
+        name = "cdb"
+        days = 2
+        [moves]
+        database = "{database}"
+        county = 26161
+        year = 2020
+        month = 8
+        [aggregate]
+        convention = "moves"
+        [[groups]]
+        name = "cars"
+        moves_fleet = {{ source_type = 21 }}
+        vehicles = 2000
+        """) + extra
+
+
+def check_washtenaw(s):
+    """The scenario holds the database's values, each by MOVES' rule."""
+    hours = washtenaw_tables()["ZoneMonthHour"].sort_values("hourID")
+    by_hour = hours.temperature.to_numpy()
+    # MOVES' clock: instant 0 is hourID 24, instant k hourID k.
+    assert s.environment.ambient_f == (by_hour[-1], *by_hour[:-1])
+    rh = hours.relHumidity.to_numpy()
+    assert s.environment.relative_humidity_pct == (rh[-1], *rh[:-1])
+    assert s.environment.pressure_inhg == 29.095
+    assert s.fuel.rvp_psi == pytest.approx(0.7 * 9.0 + 0.3 * 7.0, rel=1e-12)
+    assert s.fuel.ethanol_pct == pytest.approx(0.7 * 10.0, rel=1e-12)
+    years = sorted(g.moves.model_year for g in s.groups)
+    assert years == [2016, 2017, 2018, 2019, 2020]
+    assert sum(g.vehicles for g in s.groups) == 2000
+    assert sum(g.population for g in s.groups) == pytest.approx(123456.0, rel=1e-12)
+    sources = dict(s.moves_inputs)
+    for table in ("ZoneMonthHour", "County", "SourceTypeAgeDistribution", "SourceTypeYear",
+                  "FuelSupply", "FuelFormulation"):
+        assert sources[table] == s.moves_database, table
+    assert sources["AVFT"] == "fleetsim's MOVES5 defaults"
+
+
+def test_a_folder_of_moves_tables_gives_the_scenario_its_county_inputs(tmp_path):
+    folder = write_folder(tmp_path / "cdb", washtenaw_tables())
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb"))  # relative to the scenario file
+    s = load_scenario(path)
+    check_washtenaw(s)
+    assert s.moves_database == f"folder {folder}"
+
+
+def test_the_run_and_validate_say_where_each_input_came_from(tmp_path, capsys):
+    write_folder(tmp_path / "cdb", washtenaw_tables())
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb"))
+    assert main(["validate", str(path)]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "MOVES inputs:" in out and "ZoneMonthHour" in out and "AVFT from fleetsim's" in out
+    result = fleetsim.run(load_scenario(path), tmp_path / "run", figures=False)
+    manifest = json.loads((result.path / "manifest.json").read_text())
+    assert manifest["moves_inputs"]["FuelSupply"] == f"folder {tmp_path / 'cdb'}"
+    assert manifest["moves_inputs"]["AVFT"] == "fleetsim's MOVES5 defaults"
+    from fleetsim.summary_text import summary_text
+
+    text = " ".join(summary_text(result.path).split())
+    assert "MOVES inputs: AVFT from fleetsim's MOVES5 defaults;" in text
+    # A known population: the inventory is written, kg per day of the whole county's cars.
+    totals = pd.read_parquet(result.path / "totals.parquet")
+    assert totals.population.max() == pytest.approx(123456.0)
+
+
+def test_what_the_database_lacks_comes_from_moves_defaults_or_the_scenario(tmp_path):
+    tables = washtenaw_tables()
+    for name in ("SourceTypeAgeDistribution", "SourceTypeYear", "FuelSupply",
+                 "FuelFormulation", "RegionCounty"):
+        tables.pop(name)
+    write_folder(tmp_path / "cdb", tables)
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb", "[fuel]\nrvp_psi = 9.0\nethanol_pct = 10.0\n"))
+    s = load_scenario(path)
+    dist = pd.read_csv(MOVES_DIR / "sourcetypeagedistribution.csv")
+    default_ages = dist[(dist.sourceTypeID == 21) & (dist.yearID == 2020)
+                        & (dist.ageFraction > 0)]
+    assert len(s.groups) == len(default_ages)  # 2,000 cars over MOVES' 41 model years
+    assert (s.fuel.rvp_psi, s.fuel.ethanol_pct) == (9.0, 10.0)
+    assert all(g.population is None for g in s.groups)
+    sources = dict(s.moves_inputs)
+    assert sources["SourceTypeAgeDistribution"] == "fleetsim's MOVES5 defaults"
+    assert sources["FuelSupply"] == "the scenario's [fuel]"
+    assert sources["ZoneMonthHour"] == f"folder {tmp_path / 'cdb'}"
+
+
+def test_the_scenario_overrides_the_database(tmp_path):
+    write_folder(tmp_path / "cdb", washtenaw_tables())
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb", "[fuel]\nrvp_psi = 10.0\n[environment]\n"
+                                         "diurnal = { min_f = 72.0, max_f = 96.0 }\n"
+                                         "pressure_inhg = 29.5\n"))
+    s = load_scenario(path)
+    assert (s.fuel.rvp_psi, s.fuel.ethanol_pct, s.environment.pressure_inhg) == (10.0, 0.0, 29.5)
+    assert min(s.environment.ambient_f) == 72.0
+    sources = dict(s.moves_inputs)
+    assert sources["ZoneMonthHour"] == "the scenario's [environment]"
+    assert sources["FuelSupply"] == "the scenario's [fuel]"
+
+
+def _drop_row(table, **where):
+    def change(tables):
+        t = tables[table]
+        mask = np.ones(len(t), dtype=bool)
+        for k, v in where.items():
+            mask &= t[k].to_numpy() == v
+        tables[table] = t[~mask]
+    return change
+
+
+def _set(table, column, value):
+    def change(tables):
+        tables[table] = tables[table].assign(**{column: value})
+    return change
+
+
+@pytest.mark.parametrize("change, start", [
+    (_drop_row("County", countyID=26161),
+     "moves.county: 26161 is not in the database's County table"),
+    (_set("ZoneMonthHour", "monthID", 7),
+     "moves.month: ZoneMonthHour has no temperatures for zoneID 261610 (county 26161), "
+     "monthID 8"),
+    (_drop_row("ZoneMonthHour", hourID=15),
+     "moves.database: ZoneMonthHour: zoneID 261610, monthID 8: no hourID 15"),
+    (_set("SourceTypeAgeDistribution", "ageFraction", 0.19),
+     "moves.database: SourceTypeAgeDistribution: sourceTypeID 21, yearID 2020: ageFraction "
+     "sums to 0.95, not 1"),
+    (_set("FuelSupply", "marketShare", 0.45),
+     "moves.database: FuelSupply: fuelRegionID 100000000, fuelYearID 2020, monthGroupID 8: the "
+     "gasoline formulations' marketShare sums to 0.9, not 1"),
+    (_set("ZoneMonthHour", "temperature", 400.0),
+     "moves.database: ZoneMonthHour (row 2): zoneID 261610, monthID 8, hourID"),
+    (lambda t: t.update(County=t["County"].drop(columns="barometricPressure")),
+     "moves.database: County (County.csv): missing column 'barometricPressure'"),
+])
+def test_a_bad_county_database_is_one_keyed_line(tmp_path, capsys, change, start):
+    tables = washtenaw_tables()
+    change(tables)
+    write_folder(tmp_path / "cdb", tables)
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb"))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"fleetsim: error: {start}"), err
+
+
+def test_a_database_that_is_not_there_is_one_keyed_line(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("no-such-folder"))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("fleetsim: error: moves.database: 'no-such-folder' is not a folder")
+    path.write_text(scenario_text("no-such-folder").replace("county = 26161\n", ""))
+    assert main(["validate", str(path)]) == 2
+    assert capsys.readouterr().err.startswith("fleetsim: error: moves.county: required")
+
+
+# --- the same county database on a MariaDB server ---------------------------------------
+
+
+@pytest.fixture(scope="module")
+def server_url(db):  # noqa: F811 - the fixture imported above
+    pytest.importorskip("sqlalchemy")
+    pytest.importorskip("pymysql")
+    import sqlalchemy
+
+    db.sql("CREATE DATABASE washtenaw_cdb; CREATE USER 'modeller'@'localhost' IDENTIFIED BY "
+           "'s3cret-pw'; GRANT SELECT ON washtenaw_cdb.* TO 'modeller'@'localhost';")
+    root = f"mariadb+pymysql://root@localhost/washtenaw_cdb?unix_socket={db.socket}"
+    engine = sqlalchemy.create_engine(root)
+    with engine.begin() as connection:
+        for name, frame in washtenaw_tables().items():
+            # MOVES' MariaDB lower-cases table names (lower_case_table_names=1).
+            frame.to_sql(name.lower(), connection, index=False)
+    engine.dispose()
+    return f"mariadb+pymysql://modeller:s3cret-pw@localhost/washtenaw_cdb?unix_socket={db.socket}"
+
+
+def test_a_county_database_on_mariadb_gives_the_same_inputs_as_its_csv_files(
+        tmp_path, server_url):
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text(server_url))
+    s = load_scenario(path)
+    check_washtenaw(s)
+    assert s.moves_database.startswith("database mariadb+pymysql://modeller:***@localhost/")
+    write_folder(tmp_path / "cdb", washtenaw_tables())
+    path.write_text(scenario_text("cdb"))
+    from_csv = load_scenario(path)
+    assert s.groups == from_csv.groups and s.fuel == from_csv.fuel
+    assert s.environment == dataclasses.replace(from_csv.environment,
+                                                moves_zone=s.environment.moves_zone)
+
+
+def test_the_password_comes_from_the_environment_and_is_never_printed(
+        tmp_path, capsys, monkeypatch, server_url):
+    path = tmp_path / "s.toml"
+    without = server_url.replace(":s3cret-pw@", "@")
+    path.write_text(scenario_text(without))
+    monkeypatch.setenv("FLEETSIM_MOVES_DB_PASSWORD", "s3cret-pw")
+    assert main(["validate", str(path)]) == 0
+    assert "s3cret" not in capsys.readouterr().out
+    monkeypatch.setenv("FLEETSIM_MOVES_DB_PASSWORD", "wrong-pw")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "the server refused the credentials" in err, err
+    assert "wrong-pw" not in err and "s3cret" not in err
+    path.write_text(scenario_text(server_url.replace("s3cret-pw", "typo-pw")))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "refused the credentials" in err and "typo-pw" not in err, err
+
+
+def test_a_server_that_does_not_answer_is_one_keyed_line(tmp_path, capsys, server_url):
+    path = tmp_path / "s.toml"
+    gone = server_url.split("?unix_socket=")[0] + f"?unix_socket={tmp_path / 'no-socket'}"
+    path.write_text(scenario_text(gone))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("fleetsim: error: moves.database: "), err
+    assert "the server did not answer" in err and "s3cret" not in err
