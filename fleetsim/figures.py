@@ -77,33 +77,50 @@ def check_figure_output(formats=None, dpi=None) -> FigureOutput:
 
 class FigureWorker:
     """Draws a run folder's figures in a worker process (:func:`fleetsim.concurrency.
-    figure_workers`; here where a fork is not safe): start it early, :meth:`draw` each set
-    of figures once its tables are written, then :meth:`wait`. One worker, not one per figure:
-    a second costs another import of matplotlib on a two-core machine, more than the drawing
-    it would share (benchmarks/README.md)."""
+    figure_workers`; here where a fork is not safe): start it early, :meth:`draw` each figure
+    once its tables are written, then :meth:`wait`. One worker, and a second for a run of many
+    groups (:meth:`widen`), whose figures take longer to draw than the second import of
+    matplotlib costs (benchmarks/README.md: on a small run the second import is the larger)."""
 
     def __init__(self):
-        self.workers = (concurrency.figure_workers() if concurrency.may_fork()
-                        else concurrency.Inline())
-        self.asked: list = []
+        self.pools = [concurrency.figure_workers() if concurrency.may_fork()
+                      else concurrency.Inline()]
+        self.asked: list = []  # (pool, future, args)
+
+    @property
+    def workers(self):
+        """Return the first pool (its processes, for the tests that stop one)."""
+        return self.pools[0]
+
+    def widen(self) -> None:
+        """Add a second worker, forked now (it imports matplotlib while the run goes on)."""
+        if len(self.pools) == 1 and isinstance(self.pools[0], concurrency.Workers) \
+                and concurrency.may_fork():
+            self.pools.append(concurrency.figure_workers())
 
     def draw(self, run_dir: Path, names=None, output: FigureOutput | None = None) -> None:
         """Ask for ``names`` (default: every figure) of ``run_dir``, whose tables must be
         written, in ``output``'s formats and resolution; returns at once."""
-        args = ("fleetsim.plot", "draw_request", str(run_dir),
-                None if names is None else list(names), output or FigureOutput())
-        self.asked.append((self.workers.submit(concurrency.call, *args), args))
+        # One request a figure, the pools in turn: the workers draw them side by side.
+        for part in [None] if names is None else [[n] for n in names]:
+            pool = self.pools[len(self.asked) % len(self.pools)]
+            args = ("fleetsim.plot", "draw_request", str(run_dir), part, output or FigureOutput())
+            self.asked.append((pool, pool.submit(concurrency.call, *args), args))
 
     def wait(self) -> list[Path]:
         """The files drawn for every request (here, what a worker that died left undrawn);
         the warnings are re-issued here, the first error raised."""
-        futures = {str(i): future for i, (future, _) in enumerate(self.asked)}
-        if isinstance(self.workers, concurrency.Workers):
-            done = self.workers.results(futures, concurrency.call, {
-                str(i): (args, {}) for i, (_, args) in enumerate(self.asked)})
-        else:
-            done = self.workers.results(futures)
-        self.workers.close()
+        done = {}
+        for pool in self.pools:
+            mine = {str(i): (future, args) for i, (p, future, args) in enumerate(self.asked)
+                    if p is pool}
+            futures = {k: f for k, (f, _) in mine.items()}
+            if isinstance(pool, concurrency.Workers):
+                done.update(pool.results(futures, concurrency.call,
+                                         {k: (args, {}) for k, (_, args) in mine.items()}))
+            else:
+                done.update(pool.results(futures))
+            pool.close()
         answers = [done[str(i)] for i in range(len(self.asked))]
         for message in (m for a in answers for m in a["warnings"]):
             warnings.warn(message, stacklevel=2)
@@ -113,6 +130,7 @@ class FigureWorker:
         return [Path(p) for a in answers for p in a["files"]]
 
     def kill(self) -> None:
-        """Stop the worker at once: the run is being abandoned, and it must not write into the
-        folder the run is about to remove."""
-        self.workers.kill()
+        """Stop the workers at once: the run is being abandoned, and they must not write into
+        the folder the run is about to remove."""
+        for pool in self.pools:
+            pool.kill()

@@ -316,6 +316,11 @@ class RunOptions:
     figure_output: FigureOutput = FigureOutput()
 
 
+#: A run of this many groups or more draws its figures on two workers (FigureWorker.widen): its
+#: figures take longer than a second import of matplotlib (benchmarks/README.md).
+WIDE_FIGURE_GROUPS = 8
+
+
 def _run(scenario: Scenario, opts: RunOptions, plotter: FigureWorker | None, tmp) -> RunResult:
     """The run's story: check, plan, step every chunk, analyse, write, commit."""
     # heavy (scipy): after validation
@@ -334,6 +339,8 @@ def _run(scenario: Scenario, opts: RunOptions, plotter: FigureWorker | None, tmp
         plotter = None
     elif opts.figures and plotter is None:
         plotter = FigureWorker()
+    if plotter is not None and len(scenario.groups) >= WIDE_FIGURE_GROUPS:
+        plotter.widen()  # before any thread of the run's: a fork is safe now
     analysis = None
     try:
         # Started now, like the figures, so a fit process imports while the fleet steps; each

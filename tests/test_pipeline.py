@@ -294,6 +294,22 @@ def test_figures_a_dead_worker_left_are_drawn_here(tmp_path):
     assert {p.name: _sha(p) for p in plot.plot_run(run.path)} == drawn
 
 
+def test_two_figure_workers_draw_each_figure_once_the_bytes_drawn_here(tmp_path):
+    """A widened FigureWorker (a run of many groups) hands the figures to its two workers in
+    turn; together they draw every figure once, byte for byte what plot_run draws here."""
+    run = fleetsim.run(small(tmp_path, vehicles=30), tmp_path / "run", figures=False)
+    child = FigureWorker()
+    child.widen()
+    assert len(child.pools) == 2 and all(len(p.processes) == 1 for p in child.pools)
+    names = list(plot.FIGURES)
+    child.draw(run.path, names)
+    assert [p for p, _, _ in child.asked] == [child.pools[i % 2] for i in range(len(names))]
+    drawn = {p.name: _sha(p) for p in child.wait()}
+    assert all(not p.is_alive() for pool in child.pools for p in pool.processes)
+    shutil.rmtree(run.path / "figures")
+    assert {p.name: _sha(p) for p in plot.plot_run(run.path)} == drawn
+
+
 def test_a_whole_table_written_is_on_disk_when_write_returns(tmp_path, monkeypatch):
     """The figure process reads the small tables as soon as the analysis has written them, so
     ``write`` may not return while the I/O thread is still closing the file."""
