@@ -183,6 +183,13 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from fleetsim.io.moves_db_export import export_coeffs
+
+    print(export_coeffs(args.run_dir, args.database, force=args.force))
+    return 0
+
+
 def cmd_show(args) -> int:
     from fleetsim.errors import FleetsimInputError
     from fleetsim.summary_text import show_text, summary_text
@@ -325,6 +332,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_reconstruct(sub)
 
+    ex = sub.add_parser("export", help="write a run's cumTVVCoeffs rows into a MOVES database",
+                        description="Write a run's cumtvvcoeffs_moves.csv rows into the "
+                                    "cumTVVCoeffs table of a MOVES input database on a "
+                                    "MariaDB/MySQL server (needs fleetsim[moves-db]). Nothing "
+                                    "is created; rows already there are replaced only with "
+                                    "--force.")
+    ex.add_argument("run_dir", help="a run folder of a run with moves_fleet groups")
+    ex.add_argument("--database", required=True, metavar="URL",
+                    help="the MOVES database, e.g. mariadb+pymysql://user@host:3306/movesinput "
+                         "(the password from FLEETSIM_MOVES_DB_PASSWORD)")
+    ex.add_argument("--force", action="store_true",
+                    help="replace the rows whose key the table holds already")
+    ex.set_defaults(func=cmd_export)
+
     sw = sub.add_parser("sweep", help="run a base scenario over a grid of overrides",
                         description="Run a sweep file: one run per point of a grid or list of "
                                     "overrides of a base scenario.")
@@ -356,6 +377,8 @@ def _interrupted_line(exc: KeyboardInterrupt, command: str | None) -> str:
         return f"fleetsim: {what}; the partial output {one_line(left)} could not be removed"
     if command == "plot":
         return f"fleetsim: {what}; the run folder is as it was (nothing was written)"
+    if command == "export":  # one transaction: rolled back
+        return f"fleetsim: {what}; the database is as it was (nothing was committed)"
     if command in _WRITES:
         done = ("the partial output was removed" if getattr(exc, "fleetsim_removed", False)
                 else "nothing was written")

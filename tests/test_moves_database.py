@@ -22,7 +22,7 @@ import fleetsim
 from fleetsim.cli import main
 from fleetsim.scenario import load_scenario
 
-from .conftest import MOVES_DIR
+from .conftest import MOVES_DIR, SCENARIOS
 from .test_mariadb import db  # noqa: F401 - the throwaway MariaDB server
 
 TEMPERATURE_SHIFT_F = 1.0
@@ -294,3 +294,78 @@ def test_a_server_that_does_not_answer_is_one_keyed_line(tmp_path, capsys, serve
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("fleetsim: error: moves.database: "), err
     assert "the server did not answer" in err and "s3cret" not in err
+
+
+# --- the run's cumTVVCoeffs rows written back into a MOVES input database -------------------
+
+
+@pytest.fixture(scope="module")
+def moves_run(tmp_path_factory):
+    from fleetsim.scenario import parse_scenario
+
+    from .test_moves_fleet import fleet_text
+
+    folder = tmp_path_factory.mktemp("export")
+    s = parse_scenario(fleet_text(n=1500, days=2, env='moves_zone = { state = "AZ", month = 7 }'))
+    return fleetsim.run(s, folder / "run", figures=False)
+
+
+@pytest.fixture()
+def input_db(db):  # noqa: F811
+    from .test_mariadb import DDL
+
+    db.sql("DROP DATABASE IF EXISTS export_input; CREATE DATABASE export_input;")
+    db.sql(DDL, "export_input")
+    return f"mariadb+pymysql://root@localhost/export_input?unix_socket={db.socket}"
+
+
+def test_export_writes_the_runs_rows_into_moves_cumtvvcoeffs_and_replaces_only_with_force(
+        moves_run, input_db, db, capsys):  # noqa: F811
+    pytest.importorskip("pymysql")
+    from fleetsim.io.moves_export import MOVES_FILE_NAME
+
+    table = pd.read_csv(moves_run.path / MOVES_FILE_NAME)
+    assert main(["export", str(moves_run.path), "--database", input_db]) == 0
+    assert capsys.readouterr().out.startswith(f"wrote {len(table)} rows into cumTVVCoeffs of ")
+    rows = db.sql("SELECT regClassID, modelYearGroupID, ageGroupID, tvvEquation, leakFraction "
+                  "FROM cumTVVCoeffs ORDER BY regClassID, modelYearGroupID, ageGroupID",
+                  "export_input")
+    want = table.sort_values(["regClassID", "modelYearGroupID", "ageGroupID"])
+    assert [r[3] for r in rows] == list(want.tvvEquation)
+    assert [float(r[4]) for r in rows] == pytest.approx(list(want.leakFraction), rel=1e-12)
+    # Again: every key is there, so nothing is replaced without --force, and the table is
+    # as the first export left it.
+    assert main(["export", str(moves_run.path), "--database", input_db]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"already holds {len(table)} of the run's {len(table)} keys" \
+        in err and "--force replaces them" in err, err
+    assert db.sql("SELECT COUNT(*) FROM cumTVVCoeffs", "export_input") == [[str(len(table))]]
+    db.sql("UPDATE cumTVVCoeffs SET tvvEquation = 'stale'", "export_input")
+    assert main(["export", str(moves_run.path), "--database", input_db, "--force"]) == 0
+    assert f"{len(table)} of them replaced" in capsys.readouterr().out
+    assert db.sql("SELECT COUNT(*) FROM cumTVVCoeffs WHERE tvvEquation = 'stale'",
+                  "export_input") == [["0"]]
+    assert db.sql("SELECT COUNT(*) FROM cumTVVCoeffs", "export_input") == [[str(len(table))]]
+
+
+def test_export_creates_no_table_and_refuses_a_table_of_other_columns(
+        moves_run, input_db, db, capsys):  # noqa: F811
+    pytest.importorskip("pymysql")
+    db.sql("DROP TABLE cumTVVCoeffs", "export_input")
+    assert main(["export", str(moves_run.path), "--database", input_db]) == 2
+    err = capsys.readouterr().err
+    assert "has no cumTVVCoeffs table; fleetsim creates none" in err, err
+    assert db.sql("SHOW TABLES", "export_input") == []
+    db.sql("CREATE TABLE cumTVVCoeffs (regClassID smallint, modelYearGroupID int, "
+           "ageGroupID smallint, polProcessID int, tvvTermA float)", "export_input")
+    assert main(["export", str(moves_run.path), "--database", input_db]) == 2
+    err = capsys.readouterr().err
+    assert "cumTVVCoeffs: column 6 is None, MOVES' schema has 'tvvTermB'" in err, err
+    assert db.sql("SELECT COUNT(*) FROM cumTVVCoeffs", "export_input") == [["0"]]
+
+
+def test_export_of_a_run_without_moves_fleets_is_one_keyed_line(tmp_path, capsys):
+    run = fleetsim.run(load_scenario(SCENARIOS / "e77-ideal.toml"), tmp_path / "run", figures=False)
+    assert main(["export", str(run.path), "--database", "mariadb+pymysql://u@h/db"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("fleetsim: error: RUN_DIR: ") and "has no cumtvvcoeffs_moves.csv" in err

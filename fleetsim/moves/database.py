@@ -106,16 +106,17 @@ class CsvFolder:
 class SqlDatabase:
     """A MOVES database on a MariaDB/MySQL server, through SQLAlchemy."""
 
-    def __init__(self, url: str):
+    def __init__(self, url: str, key: str = KEY):
+        self.key = key
         try:
             import sqlalchemy
         except ImportError:
-            raise FleetsimInputError(f"{KEY}: reading a database server needs the moves-db "
+            raise FleetsimInputError(f"{self.key}: reading a database server needs the moves-db "
                                      "extra: pip install 'fleetsim[moves-db]'") from None
         try:
             parsed = sqlalchemy.engine.make_url(url)
         except sqlalchemy.exc.ArgumentError:
-            raise FleetsimInputError(f"{KEY}: not a database URL (e.g. "
+            raise FleetsimInputError(f"{self.key}: not a database URL (e.g. "
                                      "mariadb+pymysql://user@host:3306/my_cdb)") from None
         if parsed.password is None and os.environ.get(PASSWORD_VARIABLE):
             parsed = parsed.set(password=os.environ[PASSWORD_VARIABLE])
@@ -126,11 +127,11 @@ class SqlDatabase:
             with self.engine.connect() as connection:
                 names = sqlalchemy.inspect(connection).get_table_names()
         except ImportError as exc:  # the URL's driver (pymysql) is not installed
-            raise FleetsimInputError(f"{KEY}: {self.safe}: its driver is not installed "
+            raise FleetsimInputError(f"{self.key}: {self.safe}: its driver is not installed "
                                      f"({exc.name or exc}); pip install 'fleetsim[moves-db]'"
                                      ) from None
         except sqlalchemy.exc.SQLAlchemyError as exc:
-            raise FleetsimInputError(f"{KEY}: {self.safe}: {self._reason(exc)}") from None
+            raise FleetsimInputError(f"{self.key}: {self.safe}: {self._reason(exc)}") from None
         self.tables = {n.lower(): n for n in names}
 
     @staticmethod
@@ -164,5 +165,5 @@ class SqlDatabase:
                 frame = pd.read_sql_query(sqlalchemy.text(f"SELECT * FROM `{actual}`"),
                                           connection)
         except sqlalchemy.exc.SQLAlchemyError as exc:
-            raise FleetsimInputError(f"{KEY}: {name}: {self._reason(exc)}") from None
+            raise FleetsimInputError(f"{self.key}: {name}: {self._reason(exc)}") from None
         return _canonical(name, frame, actual)
