@@ -204,8 +204,9 @@ def check_number(key, value, low=None, high=None, low_open=False, high_open=Fals
 # Sections
 
 
-ENVIRONMENT_KEYS = ("ambient_f", "diurnal", "moves_zone", "pressure_inhg", "altitude",
-                    "tank_temperature")
+#: The three mutually exclusive ways to give the temperatures (else a [moves] database's zone).
+TEMPERATURE_KEYS = ("ambient_f", "diurnal", "moves_zone")
+ENVIRONMENT_KEYS = (*TEMPERATURE_KEYS, "pressure_inhg", "altitude", "tank_temperature")
 ACTIVITY_KEYS = ("trips", "source", "first_day", "purge_time_constant_min", "spin_up_days")
 #: moves-sample's default spin-up: a week, so a car parked five days and more (MOVES' last soak
 #: day) arrives with the load of the days it has been parked (docs/model.md §8).
@@ -230,19 +231,13 @@ def _environment(t: _Table, county=None) -> Environment:
              f"{HIGH_ALTITUDE_PRESSURE_INHG:g}–{LOW_ALTITUDE_PRESSURE_INHG:g} inHg, so "
              "Wade–Reddy is extrapolated (29.92 inHg gives about 9 % less TVG); for sea level "
              'give altitude = "low" (29.069 inHg)')
-    given = [k for k in ("ambient_f", "diurnal", "moves_zone") if t.has(k)]
-    if not given and county is not None:
-        w = county.weather
-        t.finish()
-        return Environment(pressure_inhg=pressure, ambient_f=on_moves_clock(w.temperature_f),
-                           tank_temperature=default(Environment, "tank_temperature"),
-                           relative_humidity_pct=on_moves_clock(w.relative_humidity_pct),
-                           moves_zone=w.label)
-    if len(given) != 1:
+    given = [k for k in TEMPERATURE_KEYS if t.has(k)]
+    if len(given) != 1 and (given or county is None):
         raise FleetsimInputError(f"{t.key(given[1] if len(given) > 1 else 'ambient_f')}: give "
                                  "exactly one of ambient_f (hourly °F, 24·n values), diurnal = "
                                  "{min_f, max_f, shape} or moves_zone = {state | county, month}")
     humidity = zone_label = None
+    weather = None if given else county.weather  # none given: the [moves] county's zone
     if t.has("moves_zone"):
         from fleetsim.moves.weather import zone_weather
 
@@ -251,6 +246,7 @@ def _environment(t: _Table, county=None) -> Environment:
         weather = zone_weather(state=z.raw("state"), county=z.raw("county"),
                                month=z.raw("month"), key=z.path)
         z.finish()
+    if weather is not None:
         # MOVES' clock (docs/model.md §8): instant t carries hourID ((t − 1) mod 24) + 1, so the
         # profile starts at instant 0 with hourID 24 and step t is hourID t's hour.
         ambient, humidity, zone_label = (on_moves_clock(weather.temperature_f),
@@ -496,7 +492,7 @@ def _moves_sources(county, data: dict) -> tuple[tuple[str, str], ...]:
         return ()
     sources = dict(county.sources)
     environment = data.get("environment") or {}
-    if any(k in environment for k in ("ambient_f", "diurnal", "moves_zone")):
+    if any(k in environment for k in TEMPERATURE_KEYS):
         sources["ZoneMonthHour"] = "the scenario's [environment]"
     if "pressure_inhg" in environment or "altitude" in environment:
         sources["County"] = "the scenario's [environment] pressure"

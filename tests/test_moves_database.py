@@ -174,6 +174,18 @@ def test_the_scenario_overrides_the_database(tmp_path):
     assert sources["FuelSupply"] == "the scenario's [fuel]"
 
 
+def test_the_environments_other_keys_stand_beside_the_databases_zone(tmp_path):
+    """With the zone's temperatures from the database, [environment] still takes its tank
+    temperature model (it is read as with any other source of temperatures)."""
+    write_folder(tmp_path / "cdb", washtenaw_tables())
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb", '[environment]\ntank_temperature = "moves-cold-soak"\n'))
+    s = load_scenario(path)
+    assert s.environment.tank_temperature == "moves-cold-soak"
+    assert dict(s.moves_inputs)["ZoneMonthHour"] == f"folder {tmp_path / 'cdb'}"
+    assert s.environment.pressure_inhg == 29.095
+
+
 def _drop_row(table, **where):
     def change(tables):
         t = tables[table]

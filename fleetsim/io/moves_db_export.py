@@ -73,18 +73,20 @@ def export_coeffs(run_dir, url: str, force: bool = False) -> str:
                for row in rows[list(MOVES_COLUMNS)].itertuples(index=False)]
     quoted = ", ".join(f"`{c}`" for c in columns)
     where = " AND ".join(f"`{c}` = :{c}" for c in KEY_COLUMNS)
+    keys = ", ".join(f"`{c}`" for c in KEY_COLUMNS)
     with db.engine.begin() as connection:
-        there = [r for r in records if connection.execute(sqlalchemy.text(
-            f"SELECT COUNT(*) FROM `{actual}` WHERE {where}"),
-            {c: r[c] for c in KEY_COLUMNS}).scalar()]
+        # The table's keys read once, not one query a row.
+        held = {tuple(row) for row in connection.execute(sqlalchemy.text(
+            f"SELECT {keys} FROM `{actual}`"))}
+        there = [{c: r[c] for c in KEY_COLUMNS} for r in records
+                 if tuple(r[c] for c in KEY_COLUMNS) in held]
         if there and not force:
             first = ", ".join(f"{c} {there[0][c]}" for c in KEY_COLUMNS)
             raise FleetsimInputError(f"--database: {TABLE} already holds {len(there)} of the "
                                      f"run's {len(records)} keys (first: {first}); --force "
                                      "replaces them")
-        for r in there:
-            connection.execute(sqlalchemy.text(f"DELETE FROM `{actual}` WHERE {where}"),
-                               {c: r[c] for c in KEY_COLUMNS})
+        if there:
+            connection.execute(sqlalchemy.text(f"DELETE FROM `{actual}` WHERE {where}"), there)
         values = ", ".join(f":{c}" for c in MOVES_COLUMNS)
         connection.execute(sqlalchemy.text(f"INSERT INTO `{actual}` ({quoted}) VALUES "
                                            f"({values})"), records)

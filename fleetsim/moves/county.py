@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from fleetsim.errors import FleetsimInputError
+from fleetsim.moves.database import TABLES
 from fleetsim.moves.fleet import FUEL_TYPES
 from fleetsim.moves.weather import ZoneWeather, zone_weather
 
@@ -54,14 +55,17 @@ def _rows(frame: pd.DataFrame | None, **where) -> pd.DataFrame | None:
     return frame[mask]
 
 
-def _one(frame, table, key, column, **where):
-    """The one row's value of ``column``; refuse several different values."""
-    rows = _rows(frame, **where)
+def _one(tables: dict, table: str, column: str, **where) -> float | None:
+    """The one value of ``column`` in ``table``'s rows ``where`` (None without the table or
+    such a row); refuse several different values."""
+    rows = _rows(tables[table], **where)
+    if rows is None:
+        return None
     values = pd.to_numeric(rows[column], errors="coerce").dropna().unique()
     if len(values) > 1:
         keys = ", ".join(f"{k} {v}" for k, v in where.items())
         raise _bad(table, f"{keys}: several {column} ({', '.join(map(str, values[:3]))}); "
-                          f"fleetsim takes one ({key})")
+                          "fleetsim takes one")
     return float(values[0]) if len(values) else None
 
 
@@ -84,9 +88,7 @@ def county_inputs(db, county: int, year: int, month: int, source_types) -> Count
     CountyInputs
     """
     sources = {}
-    tables = {name: db.table(name) for name in (
-        "County", "Zone", "ZoneMonthHour", "SourceTypeAgeDistribution", "SourceTypeYear",
-        "AVFT", "FuelSupply", "FuelFormulation", "RegionCounty", "MonthOfAnyYear", "Year")}
+    tables = {name: db.table(name) for name in TABLES}
 
     pressure = None
     county_table = tables["County"]
@@ -95,8 +97,7 @@ def county_inputs(db, county: int, year: int, month: int, source_types) -> Count
         if mine.empty:
             raise FleetsimInputError(f"moves.county: {county} is not in the database's County "
                                      f"table ({len(county_table)} counties)")
-        pressure = _one(county_table, "County", "barometricPressure", "barometricPressure",
-                        countyID=county)
+        pressure = _one(tables, "County", "barometricPressure", countyID=county)
         sources["County"] = db.label
     weather = _weather(db, tables, county, month, sources)
     ages = _age_fractions(tables["SourceTypeAgeDistribution"], year, source_types)
@@ -105,8 +106,7 @@ def county_inputs(db, county: int, year: int, month: int, source_types) -> Count
     populations = {}
     if tables["SourceTypeYear"] is not None:
         for st in source_types:
-            population = _one(tables["SourceTypeYear"], "SourceTypeYear",
-                              "sourceTypePopulation", "sourceTypePopulation",
+            population = _one(tables, "SourceTypeYear", "sourceTypePopulation",
                               yearID=year, sourceTypeID=st)
             if population is not None:
                 if population < 0 or not np.isfinite(population):
@@ -220,16 +220,12 @@ def _fuel(tables, county, year, month, sources, label) -> tuple[float, float] | 
     supply, formulation = tables["FuelSupply"], tables["FuelFormulation"]
     if supply is None or formulation is None:
         return None
-    fuel_year = _one(tables["Year"], "Year", "fuelYearID", "fuelYearID", yearID=year) \
-        if tables["Year"] is not None else None
+    fuel_year = _one(tables, "Year", "fuelYearID", yearID=year)
     fuel_year = int(fuel_year) if fuel_year is not None else year
-    group = _one(tables["MonthOfAnyYear"], "MonthOfAnyYear", "monthGroupID", "monthGroupID",
-                 monthID=month) if tables["MonthOfAnyYear"] is not None else None
+    group = _one(tables, "MonthOfAnyYear", "monthGroupID", monthID=month)
     group = int(group) if group is not None else month
-    region = None
-    if tables["RegionCounty"] is not None:
-        region = _one(tables["RegionCounty"], "RegionCounty", "regionID", "regionID",
-                      countyID=county, regionCodeID=1, fuelYearID=fuel_year)
+    region = _one(tables, "RegionCounty", "regionID", countyID=county, regionCodeID=1,
+                  fuelYearID=fuel_year)
     if region is None:
         regions = pd.to_numeric(supply.fuelRegionID).unique()
         if len(regions) != 1:
