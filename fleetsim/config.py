@@ -138,6 +138,10 @@ class Canister:
     backpurge_rule: str = "nightly"  # docs/model.md §3: "nightly" (D_d of each day) or "drop"
 
 
+#: ``[aggregate] moves_weights``: MOVES' own soak weights, or the simulated fleet's shares.
+MOVES_WEIGHTS = ("moves", "fleet")
+
+
 @dataclass(frozen=True)
 class Aggregate:
     """Defaults for the aggregate-published method of groups that name no curve of their own."""
@@ -145,6 +149,9 @@ class Aggregate:
     published_curve: str | None = None
     published_capacity_g: float | None = None
     convention: str = "fleetsim"  # or "moves": MOVES5's own multiday algorithm (aggregate/moves)
+    #: convention = "moves" on MOVES' sample days: "moves" weights the soaks as MOVES does
+    #: (moves/soak_weights.py), "fleet" by the simulated fleet's own soak shares
+    moves_weights: str = "moves"
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from fleetsim.config import (
     DEFAULT_PURGE_TIME_CONSTANT_MIN,
     DEFAULT_SEED,
     ENGINES,
+    MOVES_WEIGHTS,
     WEEKDAYS,
     Activity,
     Aggregate,
@@ -611,13 +612,15 @@ def _canister(c: _Table) -> Canister:
 
 
 def _aggregate(a: _Table) -> Aggregate:
-    a.expect(("published_capacity_g", "convention", "published_curve"))
+    a.expect(("published_capacity_g", "convention", "published_curve", "moves_weights"))
     aggregate = Aggregate(
         published_curve=a.string("published_curve", None, choices=tuple(PUBLISHED_CURVES)),
         published_capacity_g=a.number("published_capacity_g", None, low=0.0, low_open=True,
                                       high=MAX_CANISTER_G),
         convention=a.string("convention", default(Aggregate, "convention"),
                             choices=AGGREGATE_CONVENTIONS),
+        moves_weights=a.string("moves_weights", default(Aggregate, "moves_weights"),
+                               choices=MOVES_WEIGHTS),
     )
     a.finish()
     return aggregate

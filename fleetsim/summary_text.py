@@ -182,23 +182,22 @@ def gap_split(comparison: pd.DataFrame, groups: list[str]) -> pd.DataFrame:
     """Over the run, per vehicle: every vehicle, the aggregate under fleetsim's convention and
     under MOVES', and what each step adds, in order: leakers' canisters (fleetsim's leakers
     load (1 − k)·TVG into them, MOVES' do not), averaging the vehicles, MOVES' algorithm (TVG
-    window, overnight cap, tail), MOVES' scaling of the average vehicle by gasoline's share.
-    The steps add up from per-vehicle to aggregate."""
+    window, overnight cap, tail), MOVES' soak weights, MOVES' scaling of the average vehicle by
+    gasoline's share. Each MOVES step is computed on its own (comparison's columns); averaging
+    is what is left between every vehicle and the aggregate."""
+    steps = {"moves_algorithm_tvv_g": "MOVES' algorithm", "moves_weights_tvv_g": "MOVES' weights",
+             "moves_scaling_tvv_g": "MOVES' scaling"}
     by = comparison[comparison.group.isin(groups)].groupby("group", sort=False)[
         ["per_vehicle_tvv_g", "aggregate_fleetsim_tvv_g", "aggregate_tvv_g",
-         "leak_canister_tvv_g", "moves_scaling_tvv_g"]].sum()
-    leak, scaling = by.pop("leak_canister_tvv_g"), by.pop("moves_scaling_tvv_g")
+         "leak_canister_tvv_g", *steps]].sum()
     split = by.reset_index().rename(columns={
         "per_vehicle_tvv_g": "per-vehicle", "aggregate_fleetsim_tvv_g": "aggregate-fleetsim",
-        "aggregate_tvv_g": "aggregate"})
-    split["leakers' canisters"] = 0.0 - leak.to_numpy()  # 0, not -0, without leakers
+        "aggregate_tvv_g": "aggregate", **steps})
+    split["leakers' canisters"] = 0.0 - split.pop("leak_canister_tvv_g")  # 0, not -0
     split["averaging"] = (split["aggregate-fleetsim"] - split["per-vehicle"]
                           - split["leakers' canisters"])
-    split["MOVES' scaling"] = scaling.to_numpy()
-    split["MOVES' algorithm"] = (split["aggregate"] - split["aggregate-fleetsim"]
-                                 - split["MOVES' scaling"])
     return split[["group", "per-vehicle", "leakers' canisters", "averaging", "aggregate-fleetsim",
-                  "MOVES' algorithm", "MOVES' scaling", "aggregate"]]
+                  *steps.values(), "aggregate"]]
 
 
 def worst_model_years(folder: RunFolder) -> pd.DataFrame:
@@ -256,7 +255,8 @@ def summary_text(path, seconds: float | None = None) -> str:
         lines += ["Where the gap between MOVES and every vehicle comes from [g/veh over the "
                   "run], step by step: leakers' canisters (fleetsim's load (1 − k)·TVG, "
                   "MOVES' do not), averaging the vehicles, MOVES' algorithm (TVG window, "
-                  "overnight cap, tail), MOVES' scaling by gasoline's share:",
+                  "overnight cap, tail), MOVES' soak weights (its double count, cold-soak "
+                  "minutes, five-day cap), MOVES' scaling by gasoline's share:",
                   fmt_table(gap_split(f.comparison, fleet)), ""]
     if f.parents:
         lines += [f"The {WORST} model years furthest from every vehicle (TVV per vehicle per "

@@ -16,7 +16,8 @@ needs_shared = pytest.mark.skipif(not SHARED_MOVES.is_dir(),
                                   reason=f"no source tables at {SHARED_MOVES} (a bare clone)")
 
 UNCHANGED = ["cumtvvcoeffs.csv", "samplevehicleday.csv", "samplevehiclesoakingday.csv",
-             "sourcetypeagedistribution.csv", "zonemonthhour.csv", "samplevehiclepopulation.csv"]
+             "sourcetypeagedistribution.csv", "zonemonthhour.csv", "samplevehiclepopulation.csv",
+             "samplevehiclesoakingdaybasis.csv"]
 
 
 @needs_shared
@@ -26,13 +27,12 @@ def test_shipped_table_is_the_source_table(name):
 
 
 @needs_shared
-def test_shipped_trips_are_the_first_and_next_trips_of_the_sample_days():
-    # fleetsim/moves/data/README.md: the F and N trips of the vehicle-days in samplevehicleday,
-    # the M marker rows and the columns hourID, priorTripID left out.
+def test_shipped_trips_are_the_rows_of_the_sample_days():
+    # fleetsim/moves/data/README.md: every row (M markers, hourID and priorTripID included: MOVES'
+    # soak weights read them) of the vehicle-days in samplevehicleday, unchanged.
     source = pd.read_csv(SHARED_MOVES / "samplevehicletrip.csv")
     days = pd.read_csv(SHARED_MOVES / "samplevehicleday.csv")[["vehID", "dayID"]]
-    keep = source[source.tripType.isin(["F", "N"])].merge(days, on=["vehID", "dayID"])
-    keep = keep[["vehID", "dayID", "tripID", "keyontime", "keyOffTime", "tripType"]]
+    keep = source.merge(days, on=["vehID", "dayID"])
     shipped = pd.read_csv(MOVES_DIR / "samplevehicletrip.csv")
     pd.testing.assert_frame_equal(
         shipped.sort_values(["vehID", "dayID", "tripID"]).reset_index(drop=True),

@@ -160,8 +160,9 @@ def test_the_tau_numbers_docs_conventions_quotes_are_the_bundled_sweeps(tmp_path
 
     text = " ".join((ROOT / "docs" / "conventions.md").read_text(encoding="utf-8").split())
     m = re.search(r"the week's TVV per vehicle is ([\d., and]+) g for τ = ([\d, and]+) min, "
-                  r"while the aggregate \(MOVES' convention\) stays at ([\d.]+) g .*?the gap "
-                  r"between the methods, ([\d.]+) g at τ = 5 min, halves to ([\d.]+) g", text)
+                  r"while the aggregate \(MOVES' convention\) stays at ([\d.]+) g .*?the "
+                  r"aggregate lies ([\d.]+) g above every vehicle at τ = 5 min and ([\d.]+) g "
+                  r"below it at 80 min", text)
     assert m, "the τ sentence of docs/conventions.md moved"
     quoted = [float(v) for v in re.findall(r"\d+\.\d+", m.group(1))]
     taus = [float(v) for v in re.findall(r"\d+", m.group(2))]
@@ -172,7 +173,7 @@ def test_the_tau_numbers_docs_conventions_quotes_are_the_bundled_sweeps(tmp_path
     assert [round(v, 2) for v in rows["tvv_g"]] == quoted
     assert set(rows["aggregate_tvv_g"].round(2)) == {float(m.group(3))}
     gap = (rows["aggregate_tvv_g"] - rows["tvv_g"]).round(2).tolist()
-    assert [gap[0], gap[-1]] == [float(m.group(4)), float(m.group(5))]
+    assert [gap[0], gap[-1]] == [float(m.group(4)), -float(m.group(5))]
 
 
 def test_sweep_tables_carry_units_and_every_method(tmp_path):

@@ -188,6 +188,8 @@ class SoakPaths:
     starts: np.ndarray  # (m,) soak starts [step], ascending
     states: dict[str, np.ndarray]  # key -> (m, n_steps)
     clock: dict[str, np.ndarray] = field(default_factory=dict)  # key -> (n_steps,)
+    #: The average vehicle walked (MOVES' weights recompute its paths on MOVES' own days).
+    vehicle: AverageVehicle | None = None
 
     def row(self, i: int) -> dict[str, np.ndarray]:
         """Return the path of the ``i``-th start, as the one-soak path function gives it."""
@@ -208,7 +210,7 @@ class SoakPaths:
             tail = clock["tail_of"]
             clock["tail_of"] = np.where(tail >= offset, tail - offset, -1)
         return SoakPaths(self.starts, {key: v[:, offset:] for key, v in self.states.items()},
-                         clock)
+                         clock, self.vehicle)
 
     @classmethod
     def of(cls, starts: np.ndarray, paths: list[dict[str, np.ndarray]]) -> SoakPaths:
@@ -234,8 +236,9 @@ def soak_paths(path, vehicle: AverageVehicle, timeline: Timeline, shares: np.nda
     starts = np.flatnonzero(shares.sum(axis=0) > 0)
     many = BATCHED.get(getattr(path, "func", path))
     if many is not None:  # every soak start in one pass over the steps (the same numbers)
-        return many(vehicle, timeline, starts, pressure_inhg=pressure_inhg,
-                    initial_x_g=initial_x_g)
+        paths = many(vehicle, timeline, starts, pressure_inhg=pressure_inhg,
+                     initial_x_g=initial_x_g)
+        return dataclasses.replace(paths, vehicle=vehicle)
     return SoakPaths.of(starts, [path(vehicle, dataclasses.replace(
         timeline, segments=(("park", int(k0), timeline.n_steps),)), pressure_inhg=pressure_inhg,
         initial_x_g=initial_x_g if k0 == 0 else 0.0) for k0 in starts])

@@ -309,3 +309,165 @@ def _walk_soaks(starts, clock, windows, vehicle, out):
 
 
 BATCHED[moves_states] = moves_states_many
+
+
+@dataclass(frozen=True)
+class MovesDay:
+    """MOVES' paths of one day (:func:`moves_day`): what TVV-3 and TVV-4 give, before a curve.
+
+    ``x[p, H]``: X of path p (soak day 1 from each initial hour I = p for p < 24, then soak days
+    2..5 from hourID 1), ``x1`` its TVGdaily (soak day 1's X of the same initial hour), ``rows``
+    where MOVES has the path's row, ``weight[p, H]`` MOVES' share of the path at H, ``tvg``
+    each hour's TVG, ``carried`` the overnight backpurge of days 2..5, and the day's tank
+    temperatures and peak.
+    """
+
+    x: np.ndarray  # (28, 24)
+    x1: np.ndarray  # (28, 24)
+    rows: np.ndarray  # (28, 24) bool
+    weight: np.ndarray  # (28, 24)
+    tvg: np.ndarray  # (28, 24)
+    carried: np.ndarray  # (4,)
+    profile_f: np.ndarray  # (24,)
+    peak: int
+
+    def points(self) -> np.ndarray:
+        """Every X the day's rows reach (a tabulated curve must hold them)."""
+        return self.x[self.rows]
+
+
+def moves_day(vehicle: AverageVehicle, profile_f: np.ndarray, peak: int, weights, *,
+              pressure_inhg: float) -> MovesDay:
+    """Return MOVES' paths of one day, TVV-3 and TVV-4 as MOVES' SQL computes them.
+
+    Independent of any run's history: the day's 24 tank temperatures ``profile_f`` (hourIDs
+    1..24, :func:`day_profiles`) stand for every soak day, as MOVES' one zone-month does, and the
+    shares are MOVES' own ``weights`` (:class:`fleetsim.moves.soak_weights.SoakWeights` of the
+    day's dayID). MOVES' rules, each as its SQL has it:
+
+    * Rows: soak day 1 from initial hour I at hour H exists where MOVES' coldSoakInitialHourFraction
+      is positive, ``H <= peak`` and ``H != I`` (hour 1 from hour 1 too); soak days 2–5 keep day
+      1's rows from I = 1.
+    * TVG: ``cum(I, H) = S̄·WR(T_I → T_H)`` where ``T_H > T_I``; the hourly increment is
+      ``max(0, cum(I, H) − cum(I, H − 1))``, the hour before counted only where its row exists.
+    * ``X₁ = Σ increments I..H``; ``X₂ = (1 − bp)·min(Σ I..24, K̄) + Σ 1..H``;
+      ``Xₙ = (1 − bp)·min(Xₙ₋₁ + Σ after H, K̄) + Σ 1..H``.
+
+    References
+    ----------
+    .. [1] EPA MOVES5 MultidayTankVaporVentingCalculator.sql, TVV-3 and TVV-4.
+    """
+    t = np.asarray(profile_f, dtype=float)
+    hour = np.arange(24)
+    w1, days = weights.initial, weights.days
+    exists = (w1 > 0) & (hour[:, None] <= peak) & ((hour[:, None] != hour[None, :])
+                                                   | (hour[:, None] == 0))  # [H, I]
+    rows = exists.T  # [I, H]
+    warmer = t[None, :] > t[:, None]  # [I, H]: T_H > T_I
+    raw = np.where(warmer, np.asarray(tank_vapor_generated(
+        vehicle.rvp_psi, np.broadcast_to(t[:, None], (24, 24)),
+        np.broadcast_to(t[None, :], (24, 24)), headspace_gal=vehicle.headspace_gal,
+        ethanol_pct=vehicle.ethanol_pct, pressure_inhg=pressure_inhg, warn_key=None)), 0.0)
+    before = np.where(rows[:, :-1], raw[:, :-1], 0.0)
+    inc = np.where(rows, np.maximum(0.0, raw - np.concatenate([np.zeros((24, 1)), before], 1)),
+                   0.0)
+    upto = np.where(rows, np.cumsum(np.where(hour[None, :] >= hour[:, None], inc, 0.0), 1), 0.0)
+    k_bar, bp = vehicle.average_capacity_g, vehicle.backpurge_fraction
+    first = inc[0].cumsum()  # Σ 1..H of the soak from hourID 1
+    after = inc[0].sum() - first  # Σ after H
+    xs, carried, x = [upto], [], None
+    for n in range(2, 6):
+        # The load carried overnight is the same at every H (Xₙ₋₁ + Σ after H = Xₙ₋₁(24)).
+        held = np.broadcast_to(np.minimum(inc[0].sum() if n == 2 else x + after, k_bar), 24)
+        carried.append(bp * float(held[0]))
+        x = (1.0 - bp) * held + first
+        xs.append(x[None, :])
+    later = np.repeat(rows[:1], 4, axis=0)
+    return MovesDay(
+        x=np.where(np.concatenate([rows, later]), np.concatenate(xs), 0.0),
+        x1=np.concatenate([upto, np.repeat(upto[:1], 4, axis=0)]),
+        rows=np.concatenate([rows, later]),
+        weight=np.concatenate([np.where(rows, w1.T, 0.0), np.where(later, days, 0.0)]),
+        tvg=np.concatenate([inc, np.where(later, inc[0][None, :], 0.0)]),
+        carried=np.array(carried), profile_f=t, peak=int(peak))
+
+
+def moves_hourly_tvv(day: MovesDay, curve,
+                     leak: tuple[float, float] | None = None) -> dict[str, np.ndarray]:
+    """Return MOVES' HourlyTVV of one day [g per vehicle] on ``curve``: TVV-5 to TVV-7.
+
+    * Cumulative TVV ``max(0, (1 − lf)·V(X) + lf·k·TVGdaily)`` with ``leak = (lf, k)`` (TVV-5);
+      the hourly TVV its increase over the hour before's row of the same path (0 where that row
+      is absent), at least 0, and 0 where the tank does not warm (TVV-6; hourID 1 follows
+      hourID 24).
+    * ``HourlyTVV(H) = Σ_I TVV₁(I, H)·w₁(H, I) + Σₙ TVVₙ(H)·Dₙ(H)`` for H up to the peak; hours
+      peak + 1 … peak + 4 are ``HourlyTVV(peak)`` × 0.02, 0.01, 0.004, 0.0005 (TVV-7), later 0.
+
+    Returns
+    -------
+    dict of numpy.ndarray, each shape (24,)
+        ``tvv_g`` (HourlyTVV), and ``tvg_g``, ``backpurge_g`` (the overnight backpurge, at hourID
+        1) weighted by the same shares, and ``load_g``, the mean X of the weighted paths.
+
+    References
+    ----------
+    .. [1] EPA MOVES5 MultidayTankVaporVentingCalculator.sql, TVV-5 to TVV-7.
+    """
+    hour = np.arange(24)
+    hourly = (_hourly_vented(day, curve, leak) * day.weight).sum(axis=0)
+    peak = day.peak
+    tail = np.zeros(24)
+    for j, factor in enumerate(TAIL_FACTORS, start=1):
+        if peak + j < 24:
+            tail[peak + j] = hourly[peak] * factor
+    total = day.weight.sum(axis=0)
+    backpurge = np.zeros(24)
+    backpurge[0] = float(day.carried @ day.weight[24:, 0])
+    return {"tvv_g": np.where(hour <= peak, hourly, tail),
+            "tvg_g": (day.weight * day.tvg).sum(axis=0), "backpurge_g": backpurge,
+            "load_g": np.divide((day.weight * day.x).sum(axis=0), total, out=np.zeros(24),
+                                where=total > 0)}
+
+
+def _hourly_vented(day: MovesDay, curve, leak):
+    """Return TVV-5 and TVV-6 on the day's paths.
+
+    The cumulative TVV, then each hour's increase over the hour before's row of the same path,
+    where the tank warms.
+    """
+    rows, t = day.rows, day.profile_f
+    cum = np.zeros(rows.shape)
+    cum[rows] = np.asarray(curve(day.x[rows]), dtype=float)
+    if leak is not None:
+        lf, k = leak
+        cum = (1.0 - lf) * cum + lf * k * day.x1
+    cum = np.where(rows, np.maximum(0.0, cum), 0.0)
+    prior = np.roll(cum, 1, axis=1)  # hourID 1's prior hour is hourID 24 of the same path
+    warms = t > np.roll(t, 1)
+    return np.where(rows & warms[None, :], np.maximum(0.0, cum - prior), 0.0)
+
+
+def moves_days(vehicle: AverageVehicle, timeline: Timeline, weights_of_day, *,
+               pressure_inhg: float) -> list[MovesDay]:
+    """Return :func:`moves_day` of each day of the run.
+
+    ``weights_of_day(d)``: MOVES' weights of run day d (its dayID's, for its temperatures:
+    :func:`fleetsim.moves.soak_weights.soak_weights`).
+    """
+    clock = moves_clock(timeline)
+    return [moves_day(vehicle, clock.profiles[d], int(clock.peaks[d]), weights_of_day(d),
+                      pressure_inhg=pressure_inhg) for d in range(timeline.n_days)]
+
+
+def moves_weighted(days: list[MovesDay], curve, timeline: Timeline,
+                   leak: tuple[float, float] | None = None) -> dict[str, np.ndarray]:
+    """:func:`moves_hourly_tvv` of each day of the run (:func:`moves_days`), on its park steps."""
+    clock = moves_clock(timeline)
+    by_day = [moves_hourly_tvv(day, curve, leak) for day in days]
+    return {key: np.stack([v[key] for v in by_day])[clock.day, clock.h]
+            for key in ("tvg_g", "tvv_g", "backpurge_g", "load_g")}
+
+
+def day_ambient_f(timeline: Timeline, d: int) -> np.ndarray:
+    """Run day d's ambient temperature [°F] at hourIDs 1..24 (instants 24·d + 1 … 24·d + 24)."""
+    return timeline.ambient_days_f[24 * d + 1: 24 * d + 25]

@@ -24,7 +24,14 @@ from fleetsim.aggregate import (
     vented,
 )
 from fleetsim.aggregate.conventions import Weighting, convention_vehicle, weighting
-from fleetsim.aggregate.moves import moves_states, step_tank_f
+from fleetsim.aggregate.moves import (
+    day_ambient_f,
+    moves_clock,
+    moves_days,
+    moves_states,
+    moves_weighted,
+    step_tank_f,
+)
 from fleetsim.analysis import fit_kernels
 from fleetsim.analysis.bootstrap import Bands, BootstrapGroup, band, bootstrap_group, read_group
 from fleetsim.analysis.comparison import BAND_METHODS, METHOD_COLUMNS, compare
@@ -49,6 +56,8 @@ from fleetsim.analysis.moves_coeffs import moves_rows
 from fleetsim.concurrency import Inline, Workers, fit_workers
 from fleetsim.config import WHOLE_FLEET, Scenario
 from fleetsim.engine.timeline import Timeline, soak_timeline
+from fleetsim.moves.sample_days import moves_day_id
+from fleetsim.moves.soak_weights import soak_weights
 from fleetsim.physics.curves import TabulatedCurve
 from fleetsim.physics.published import PUBLISHED_CURVES
 
@@ -253,6 +262,8 @@ class _Context:
     files: Callable[[str], list]  # table name -> its finished file(s)
     curve_batches: Callable[[str], object]  # group name -> its curve columns
     soak_timeline: Timeline | None = None  # spin-up and run together (soak_timeline)
+    #: MOVES' days of each (source type, average vehicle) walked, computed once (moves_days_of)
+    moves_cache: dict = field(default_factory=dict)
 
     @property
     def pressure(self) -> float:
@@ -274,7 +285,14 @@ class _Context:
         estimate and every bootstrap resample call, so a band holds its estimate.
         ``path``/``soaks`` pass paths already walked (they do not depend on the curve).
         """
-        if shares is not None:
+        days = None
+        if shares is not None and convention == "moves":
+            days = self.moves_days_of(g, vehicle if soaks is None else soaks.vehicle)
+        if days is not None:
+            # MOVES' own weights of its sample days, not the fleet's shares (docs/conventions.md,
+            # "MOVES' soak weights"): independent of the run's history and of its fleet.
+            values = moves_weighted(days, curve, self.timeline, weights.leak)
+        elif shares is not None:
             soak = soaks if soaks is not None else self.soak_paths(
                 {convention: vehicle}, shares)[convention]
             values = mixed(soak, shares, curve, weights.leak)
@@ -282,10 +300,37 @@ class _Context:
             states = path if path is not None else self.path(convention, vehicle)
             values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve, weights.leak),
                       "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
-        if weights.share != 1.0:  # X (load_g) stays the average vehicle's own
-            for key in ("tvg_g", "tvv_g", "backpurge_g"):
-                values[key] = values[key] * weights.share
-        return values
+        return _scaled(values, weights.share)
+
+    def moves_days_of(self, g, vehicle: AverageVehicle):
+        """Return MOVES' days (:func:`~fleetsim.aggregate.moves.moves_days`) of the vehicle.
+
+        Where MOVES' convention weights the group MOVES' way (activity from MOVES' sample days
+        and ``[aggregate] moves_weights = "moves"``); else None.
+        """
+        activity = self.scenario.activity
+        if vehicle is None or activity is None or activity.source != "moves-sample":
+            return None
+        if self.scenario.aggregate.moves_weights != "moves":
+            return None
+        source_type = g.moves.source_type if g.moves is not None else 21
+        key = (source_type, vehicle)
+        if key not in self.moves_cache:
+            self.moves_cache[key] = moves_days(vehicle, self.timeline,
+                                               self._moves_weights(source_type),
+                                               pressure_inhg=self.pressure)
+        return self.moves_cache[key]
+
+    def _moves_weights(self, source_type: int):
+        """Run day d -> MOVES' soak weights of its dayID and temperatures."""
+        activity = self.scenario.activity
+        clock = moves_clock(self.timeline)
+        day_ids = moves_day_id(activity.first_day, np.arange(self.timeline.n_days))
+
+        def of_day(d: int):
+            return soak_weights(day_ambient_f(self.timeline, d), clock.profiles[d],
+                                source_type)[int(day_ids[d])]
+        return of_day
 
     def method_daily(self, g, vehicle: AverageVehicle, curve, shares,
                      weights: Weighting) -> np.ndarray:
@@ -313,6 +358,17 @@ class _Context:
                                initial_x_g=self.scenario.canister.initial_load_g)
             out[c] = paths.cut(offset) if offset else paths
         return out
+
+
+def _scaled(values: dict, share: float) -> dict:
+    """Return the flows of an average vehicle's path weighted by the share of the group.
+
+    The share the vehicle stands for; X (``load_g``) stays the vehicle's own.
+    """
+    if share != 1.0:
+        for key in ("tvg_g", "tvv_g", "backpurge_g"):
+            values[key] = values[key] * share
+    return values
 
 
 @dataclass
@@ -535,10 +591,16 @@ def prepare_group(ctx: _Context, gi: int, g, tot) -> PreparedGroup:
     # MOVES' algorithm walked by fleetsim's unscaled vehicle, for the split of the gap.
     unscaled = {}
     if "moves" in vehicles and vehicles["moves"] is not avg:
-        unscaled = {"path": ctx.path("moves", avg),
+        unscaled = {"vehicle": avg, "path": ctx.path("moves", avg),
                     "soaks": ctx.soak_paths({"moves": avg}, shares).get("moves")}
+    moves_alone = unscaled or ({"vehicle": avg, "path": paths["moves"],
+                                "soaks": soaks.get("moves")} if "moves" in paths else {})
+    # MOVES' weighted days reach X of their own (every initial hour of a day).
+    walked = [v for v in (vehicles.get("moves"), moves_alone.get("vehicle")) if v is not None]
+    moves_x = [{"x_start_g": d.points(), "load_g": d.points()}
+               for v in walked for d in (ctx.moves_days_of(g, v) or ())]
     tabulated, curves, share = _group_curve_values(ctx, g, tot, grid, k_bar, [
-        *paths.values(), *(c.states for c in soaks.values()),
+        *paths.values(), *(c.states for c in soaks.values()), *moves_x,
         *([unscaled["path"]] + ([unscaled["soaks"].states] if unscaled["soaks"] is not None
                                 else []) if unscaled else [])])
     # Fits, fitted and scored on the curve's points and on the daily TVV along the path of
@@ -552,8 +614,7 @@ def prepare_group(ctx: _Context, gi: int, g, tot) -> PreparedGroup:
     computed = _method_values(ctx, g, _methods(paths, tabulated, None, published.curve,
                                                published.paths),
                               soaks, published.soaks, shares, weights)
-    out.split = _split_parts(ctx, g, tot, unscaled, computed.get(("aggregate", "moves")),
-                             shares, tabulated["weighted"])
+    out.split = _split_parts(ctx, g, tot, moves_alone, computed, shares, tabulated["weighted"])
     requests = (_fit_requests(grid, curves, targets, k_bar, published.curve)
                 if scenario.analysis.fits else {})
     return PreparedGroup(gi, g, tot, out, per_vehicle, avg, weights, paths, shares, soaks,
@@ -643,30 +704,42 @@ def _curves_frame(group: str, grid, curves: dict, share: float, bands) -> pd.Dat
         "tvv_p95_g": np.concatenate([b[1] if b is not None else no_band for b in band_of])})
 
 
-def _split_parts(ctx: _Context, g, tot, unscaled, aggregate_moves: dict | None, shares,
+def _split_parts(ctx: _Context, g, tot, moves_alone: dict, computed: dict, shares,
                  curve) -> dict[str, np.ndarray]:
-    """Two parts of the gap between every vehicle and MOVES, per day [g/veh].
+    """Return the parts of the gap between every vehicle and MOVES, per day [g/veh].
+
+    Each computed on its own.
 
     What leakers vent beyond k·TVG (``leak_canister_tvv_g``: fleetsim's leakers load the rest into
-    their canisters; MOVES' blend does not), and what MOVES' scaling of a model year's average
-    vehicle makes (``moves_scaling_tvv_g``: the aggregate under MOVES' convention less MOVES'
-    algorithm walked by fleetsim's unscaled vehicle, weighted once). ``aggregate_moves`` is the
-    aggregate's hourly values under MOVES' convention, as its fleet_hourly rows have them.
+    their canisters; MOVES' blend does not). Then MOVES' algorithm walked by fleetsim's unscaled
+    average vehicle (``moves_alone``: its path and soak paths) on the fleet's soak shares, less the
+    aggregate under fleetsim's convention (``moves_algorithm_tvv_g``: TVG window, overnight cap,
+    tail); the same on MOVES' own weights less on the fleet's shares (``moves_weights_tvv_g``:
+    MOVES' double count, cold-soak minutes and five-day cap; 0 where MOVES' weights do not apply);
+    and the aggregate under MOVES' convention less the unscaled vehicle on the same weights
+    (``moves_scaling_tvv_g``: MOVES' scaling of a model year's average vehicle by gasoline's
+    share; 0 for groups that are not MOVES model years). ``computed``: the aggregate methods'
+    hourly values (:func:`_method_values`).
     """
     n_days = ctx.timeline.n_days
-    out = {"leak_canister_tvv_g": tot.leak_canister_tvv(n_days),
-           "moves_scaling_tvv_g": np.full(n_days, np.nan)}
+    out = {"leak_canister_tvv_g": tot.leak_canister_tvv(n_days)}
+    names = ("moves_algorithm_tvv_g", "moves_weights_tvv_g", "moves_scaling_tvv_g")
+    aggregate_moves = computed.get(("aggregate", "moves"))
     if aggregate_moves is None:
-        return out
-    if not unscaled:  # not a MOVES model year: nothing is scaled
-        out["moves_scaling_tvv_g"] = np.zeros(n_days)
-        return out
-    own = ctx.method_hourly(g, None, curve, shares, "moves",
-                            weighting("fleetsim", g.moves, tot.venting_share),
-                            path=unscaled["path"], soaks=unscaled["soaks"])
+        return {**out, **{name: np.full(n_days, np.nan) for name in names}}
+    weights = weighting("fleetsim", g.moves, tot.venting_share)
+
+    on_moves = ctx.method_hourly(g, moves_alone["vehicle"], curve, shares, "moves", weights,
+                                 path=moves_alone["path"], soaks=moves_alone["soaks"])["tvv_g"]
+    on_fleet = on_moves  # where MOVES' weights do not apply, the fleet's are the aggregate's
+    if shares is not None and ctx.moves_days_of(g, moves_alone["vehicle"]) is not None:
+        on_fleet = _scaled(mixed(moves_alone["soaks"], shares, curve, weights.leak),
+                           weights.share)["tvv_g"]
+    fleetsim = computed[("aggregate", "fleetsim")]["tvv_g"]
     day = ctx.timeline.step_day
-    out["moves_scaling_tvv_g"] = np.bincount(day, weights=aggregate_moves["tvv_g"] - own["tvv_g"],
-                                             minlength=n_days)
+    for name, part in zip(names, (on_fleet - fleetsim, on_moves - on_fleet,
+                                  aggregate_moves["tvv_g"] - on_moves)):
+        out[name] = np.bincount(day, weights=part, minlength=n_days)
     return out
 
 
@@ -877,7 +950,8 @@ def _report(scenario: Scenario, totals, parts: list, groups: GroupTables) -> Rep
 
 
 #: The comparison's columns that split the gap between every vehicle and MOVES.
-SPLIT_COLUMNS = ("leak_canister_tvv_g", "moves_scaling_tvv_g")
+SPLIT_COLUMNS = ("leak_canister_tvv_g", "moves_algorithm_tvv_g", "moves_weights_tvv_g",
+                 "moves_scaling_tvv_g")
 
 #: comparison column -> totals column (per vehicle per day [g] -> the population's [kg/day]).
 TOTAL_COLUMNS = {"per_vehicle_tvv_g": "per_vehicle_tvv_kg", "aggregate_tvv_g": "aggregate_tvv_kg",

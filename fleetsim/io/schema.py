@@ -214,12 +214,22 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
                                           "mean per vehicle (fleetsim's leaker loads (1 − k)·TVG "
                                           "into its canister; MOVES' blend vents k·TVG and "
                                           "nothing else); 0 without leakers"),
+        ("moves_algorithm_tvv_g", F64, "g", "convention = 'moves': MOVES' algorithm (TVG "
+                                            "window, overnight cap, tail) walked by fleetsim's "
+                                            "unscaled average vehicle on the fleet's own soak "
+                                            "shares, less aggregate_fleetsim_tvv_g (NaN under "
+                                            "fleetsim's convention)"),
+        ("moves_weights_tvv_g", F64, "g", "convention = 'moves': the same walk on MOVES' own soak "
+                                          "weights (its double count, cold-soak minutes and "
+                                          "five-day cap) less on the fleet's shares (0 where "
+                                          "MOVES' weights do not apply; NaN under fleetsim's "
+                                          "convention)"),
         ("moves_scaling_tvv_g", F64, "g", "convention = 'moves': the aggregate less MOVES' "
                                           "algorithm walked by fleetsim's unscaled average "
-                                          "vehicle, the part MOVES' scaling of a model year's "
-                                          "average vehicle by gasoline's share makes (0 for "
-                                          "groups that are not MOVES model years; NaN under "
-                                          "fleetsim's convention)"),
+                                          "vehicle on the same weights, the part MOVES' scaling "
+                                          "of a model year's average vehicle by gasoline's share "
+                                          "makes (0 for groups that are not MOVES model years; "
+                                          "NaN under fleetsim's convention)"),
         *[(f"{stem}_tvv_{q}_g", F64, "g",
            f"{'5th' if q == 'p05' else '95th'} percentile of {stem} daily TVV over the "
            "[analysis] bootstrap resamples of vehicles (NaN without bootstrap)")

@@ -38,6 +38,7 @@ def moves_sample() -> dict[int, SampleDays]:
     """The bundled sample, by dayID (see ``fleetsim/moves/data/README.md``)."""
     days = moves_table("samplevehicleday.csv")
     trips = moves_table("samplevehicletrip.csv")
+    trips = trips[trips.tripType != "M"]  # a marker carries the day before's key-off only
     trips = trips.sort_values(["dayID", "vehID", "keyontime", "tripID"])
     out = {}
     for day_id, sample in days.groupby("dayID"):
