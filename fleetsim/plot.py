@@ -626,30 +626,3 @@ def replot(run_dir, output: FigureOutput | None = None) -> list[Path]:
             raise writer.os_error(exc) from None
         raise
     return [writer.out_dir / p.relative_to(writer.tmp) for p in drawn]
-
-
-def plot_sweep(fleet: pd.DataFrame, keys: list[str], path: Path) -> Path:
-    """The sweep's own figure: the fleet's TVV per vehicle over the run by method, against the
-    swept value (one swept number), or against each point labelled by its overrides."""
-    methods = {"per_vehicle_tvv_g": "per-vehicle", "aggregate_tvv_g": "aggregate",
-               "aggregate_fit_tvv_g": "aggregate-fit",
-               "aggregate_published_tvv_g": "aggregate-published"}
-    fig, ax = plt.subplots(figsize=(8, 4.8))
-    numeric = len(keys) == 1 and pd.api.types.is_numeric_dtype(fleet[keys[0]])
-    x = fleet[keys[0]].to_numpy(dtype=float) if numeric else np.arange(len(fleet))
-    for col, label in methods.items():
-        if col in fleet and fleet[col].notna().any():
-            ax.plot(x, fleet[col], marker="o", label=label)
-    if numeric:
-        ax.set_xlabel(keys[0])
-    else:
-        ax.set_xticks(x)
-        ax.set_xticklabels([", ".join(f"{k}={r[k]}" for k in keys)
-                            for _, r in fleet.iterrows()], rotation=45, ha="right", fontsize=8)
-        ax.set_xlabel("sweep point")
-    ax.set_ylabel("TVV per vehicle over the run [g]")
-    ax.set_title("Sweep: the fleet's vented mass by method")
-    ax.legend()
-    fig.tight_layout()
-    _write(fig, path)
-    return path

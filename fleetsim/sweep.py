@@ -318,7 +318,8 @@ def run_sweep_file(sweep_path, **options) -> SweepResult:
         pq.write_table(sweep_table(summary, "sweep_summary", keys),
                        writer.tmp / "summary.parquet")
         if a.figures:
-            from fleetsim.plot import figure_output, plot_sweep
+            from fleetsim.plot import figure_output
+            from fleetsim.sweep_plot import plot_sweep
 
             (writer.tmp / "figures").mkdir()
             with figure_output(output):

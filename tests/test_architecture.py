@@ -25,6 +25,7 @@ LAYERS = [
     ["fleetsim.aggregate", "fleetsim.analysis"],
     ["fleetsim.io"],
     ["fleetsim.runner", "fleetsim.sweep", "fleetsim.reconstruct", "fleetsim.plot",
+     "fleetsim.sweep_plot",
      "fleetsim.figures", "fleetsim.cli", "fleetsim"],
 ]
 

@@ -391,7 +391,11 @@ override values as columns named for their key paths with `.`/`[`/`]` as `__`, e
 MOVES' own `aggregate_published` included), `daily/point=NNN/part-0.parquet` (table
 `sweep_daily`: one Parquet dataset, partitioned by point, of each point's `comparison` rows, the
 override columns first; read it whole with `pandas.read_parquet("daily")`), `figures/sweep.png`
-(unless `--no-figures`), and `runs/point-NNN/`, each point's complete run folder as above. Their
+(unless `--no-figures`: the fleet's TVV per vehicle over the run by method, drawn as what was
+swept: a tile map of the states for `environment.moves_zone.state`, a panel a method, or a panel
+a month with `environment.moves_zone.month` too; heatmaps for a two-key grid; lines for one
+number; unjoined points otherwise; the axes named by the keys with their units), and
+`runs/point-NNN/`, each point's complete run folder as above. Their
 columns carry units and descriptions, and their files `fleetsim_version` and `table`, like every
 other table.
 
