@@ -57,6 +57,8 @@ class MovesKey:
     gasoline_rows: tuple[tuple[float, tuple], ...] = ()
     #: the vehicle attributes the group gave itself (they replace MOVES' values)
     given: frozenset[str] = frozenset()
+    #: the share of the group under an I/M program (MOVES' IMAdjustFract; moves_fleet.im_coverage)
+    im_coverage: float = 0.0
 
     def value(self, column: str):
         """One column of the cumTVVCoeffs row."""
@@ -64,12 +66,37 @@ class MovesKey:
 
     def moves_average(self, column: str) -> float:
         """MOVES' stmyTVVCoeffs value of a column for gasoline: Σ regClassFraction × value."""
-        return float(sum(f * dict(row)[column] for f, row in self.gasoline_rows))
+        return float(sum(f * _im_or_not(dict(row), column) for f, row in self.gasoline_rows))
+
+    @property
+    def vehicle_leak_fraction(self) -> float:
+        """The chance a vehicle of the model year leaks: leakFraction outside an I/M program,
+        leakFractionIM inside, mixed by the group's ``im_coverage`` (MOVES' emissionQuant
+        = IM × IMAdjustFract + non-IM × (1 − IMAdjustFract), TVV-9)."""
+        return self._mixed(self.leak_fraction, _im_or_not(dict(self.row), "leakFractionIM"))
+
+    def moves_leak_fraction(self) -> float:
+        """MOVES' own leak fraction of the model year's average vehicle, I/M mixed in (its
+        blend is linear in the leak fraction, so mixing the fractions mixes the rates)."""
+        return self._mixed(self.moves_average("leakFraction"),
+                           self.moves_average("leakFractionIM"))
+
+    def _mixed(self, outside: float, inside: float) -> float:
+        return (1.0 - self.im_coverage) * outside + self.im_coverage * inside
 
     @property
     def gasoline_share(self) -> float:
         """MOVES' share of fuel type 1 (gasoline) in the model year (sampleVehiclePopulation)."""
         return float(dict(self.fuel_shares).get(1, 0.0))
+
+
+def _im_or_not(row: dict, column: str) -> float:
+    """A cumTVVCoeffs value, leakFractionIM falling back on leakFraction where MOVES has none
+    (MOVES' ``coalesce(leakFractionIM, leakFraction)``)."""
+    value = row[column]
+    if column == "leakFractionIM" and (value is None or value != value):
+        return row["leakFraction"]
+    return value
 
 
 @dataclass(frozen=True)

@@ -174,7 +174,8 @@ class FleetPlan:
 
             chunk.fuel_type_id = fuel_draws(self.scenario.seed, gi, start, stop,
                                             group.moves.fuel_shares)
-            leaking = leak_draws(self.scenario.seed, gi, start, stop, group.moves.leak_fraction)
+            leaking = leak_draws(self.scenario.seed, gi, start, stop,
+                                 group.moves.vehicle_leak_fraction)
             chunk.leak_share = np.where(leaking & chunk.vents, group.moves.leak_share, 0.0)
         return chunk
 

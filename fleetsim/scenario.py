@@ -421,10 +421,11 @@ def _group(t: _Table, base_dir: Path, moves_year: int | None = None) -> Group:
             raise FleetsimInputError(f"{t.key('moves_fleet')}: give moves_fleet (MOVES' default "
                                      "fleet) or a table, not both")
         m = _Table(t.raw("moves_fleet"), t.key("moves_fleet"))
-        m.expect(("source_type", "year"))
-        moves_fleet = (m.integer("source_type", None), m.integer("year", moves_year))
+        m.expect(("source_type", "year", "im_coverage"))
+        moves_fleet = (m.integer("source_type", None), m.integer("year", moves_year),
+                       m.number("im_coverage", 0.0, low=0.0, high=1.0))
         m.finish()
-        if None in moves_fleet:
+        if None in moves_fleet[:2]:
             raise m.required("source_type" if moves_fleet[0] is None else "year",
                              "e.g. moves_fleet = { source_type = 21, year = 2020 } (or [moves] "
                              "year)")

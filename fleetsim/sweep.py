@@ -29,7 +29,7 @@ import json
 import math
 import os
 import re
-from contextlib import contextmanager, nullcontext
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -345,27 +345,71 @@ def run_sweep_file(sweep_path, **options) -> SweepResult:
 def _run_points(name, points, writer, a: SweepArguments, output, bar):
     """Each point run into the sweep's folder (its daily part written as it finishes): the
     points' summary rows and fleet totals, with the point's values as columns, and the
-    columns of a point's own summary."""
+    columns of a point's own summary. Locally one after another; with ``engine = "dask"``
+    each point a task of its own on the cluster (:func:`_dask_points`)."""
+    done = {}
+    if a.engine == "dask":
+        results = _dask_points(name, points, writer, a, output, bar)
+    else:
+        results = ((i, _run_point(scenario, writer.tmp / "runs" / f"point-{i:03d}", a, output))
+                   for i, (scenario, _) in _labelled(name, points, bar))
+    for i, (summary, comparison) in results:
+        scenario, overrides = points[i]
+        values = {column_name(k): v for k, v in overrides.items()}
+        keys = {column_name(k): k for k in overrides}
+        folder = writer.tmp / "daily" / f"point={i:03d}"
+        folder.mkdir(parents=True)
+        pq.write_table(sweep_table(comparison.assign(**values), "sweep_daily", keys,
+                                   base="comparison"), folder / "part-0.parquet")
+        done[i] = (summary.assign(point=i, **values),
+                   fleet_totals(comparison, scenario.groups).assign(point=i, **values))
+        bar.advance(1)
+    order = sorted(done)  # the points' order, however the cluster finished them
+    last = order[-1]
+    own = [c for c in done[last][0].columns
+           if c != "point" and c not in {column_name(k) for k in points[last][1]}]
+    return [done[i][0] for i in order], [done[i][1] for i in order], own
+
+
+def _labelled(name, points, bar):
+    for i, (scenario, overrides) in enumerate(points):
+        bar.label(f"{name}: point {i + 1}/{len(points)} {json.dumps(overrides)}")
+        yield i, (scenario, overrides)
+
+
+def _run_point(scenario, folder: Path, a: SweepArguments, output):
+    """One point's run into its folder (the scenario's own engine unless the sweep names a
+    local one): its summary and comparison tables."""
     from fleetsim.runner import run
 
-    rows, fleet_rows = [], []
-    dask = a.engine == "dask"
-    with _shared_cluster(a.engine, a.workers, a.scheduler) if dask else nullcontext() as address:
-        for i, (scenario, overrides) in enumerate(points):
-            bar.label(f"{name}: point {i + 1}/{len(points)} {json.dumps(overrides)}")
-            # On Dask every point uses the sweep's one cluster: its address, no workers.
-            result = run(scenario, writer.tmp / "runs" / f"point-{i:03d}", engine=a.engine,
-                         progress=False, figures=a.figures, workers=None if dask else a.workers,
-                         figure_formats=output.formats, dpi=output.dpi or None,
-                         scheduler=address if dask else None)
-            values = {column_name(k): v for k, v in overrides.items()}
-            keys = {column_name(k): k for k in overrides}
-            folder = writer.tmp / "daily" / f"point={i:03d}"
-            folder.mkdir(parents=True)
-            pq.write_table(sweep_table(result.comparison.assign(**values), "sweep_daily",
-                                       keys, base="comparison"), folder / "part-0.parquet")
-            rows.append(result.summary.assign(point=i, **values))
-            fleet_rows.append(fleet_totals(result.comparison, scenario.groups)
-                              .assign(point=i, **values))
-            bar.advance(1)
-    return rows, fleet_rows, result.summary.columns
+    engine = None if a.engine == "dask" else a.engine
+    result = run(scenario, folder, engine=engine, progress=False, figures=a.figures,
+                 workers=None if a.engine == "dask" else a.workers,
+                 figure_formats=output.formats, dpi=output.dpi or None)
+    return result.summary, result.comparison
+
+
+def _dask_points(name, points, writer, a: SweepArguments, output, bar):
+    """Every point a Dask task: simulated, analysed and written into its own run folder on a
+    worker (the sweep's folder must be on a file system the workers share: any local cluster,
+    or a cluster's shared disk); the sweep's process only gathers each point's tables.
+
+    A local cluster of ``a.workers`` (default 2) single-threaded worker processes, or the
+    scheduler at ``a.scheduler``. Yields ``(point, (summary, comparison))`` as points finish.
+    """
+    from dask.distributed import Client, as_completed
+
+    with _shared_cluster(a.engine, a.workers, a.scheduler) as address, \
+            Client(address, set_as_default=False) as client:
+        futures = {client.submit(_run_point, scenario,
+                                 (writer.tmp / "runs" / f"point-{i:03d}").resolve(), a, output,
+                                 key=f"fleetsim-{name}-point-{i:03d}-{os.getpid()}", pure=False):
+                   i for i, (scenario, _) in enumerate(points)}
+        bar.label(f"{name}: {len(points)} points on Dask")
+        try:
+            for future in as_completed(list(futures), loop=client.loop):
+                i = futures[future]
+                bar.label(f"{name}: point {i + 1}/{len(points)} done on Dask")
+                yield i, future.result()
+        finally:
+            client.cancel(list(futures))

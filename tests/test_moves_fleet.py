@@ -13,6 +13,7 @@ import pytest
 
 import fleetsim
 from fleetsim.cli import main
+from fleetsim.errors import FleetsimInputError
 from fleetsim.fleet import plan_fleet
 from fleetsim.io.moves_export import MOVES_COLUMNS, evaluate_expression, read_moves_csv
 from fleetsim.moves.fleet import LEAK_SHARES, age_group_of, model_year_group_contains
@@ -314,3 +315,38 @@ def test_a_vehicle_without_a_canister_vents_its_tvg_in_either_engine(tmp_path):
         c = r.comparison[r.comparison.group == "bare"]
         np.testing.assert_allclose(c.aggregate_tvv_g, c.per_vehicle_tvv_g, rtol=1e-9)
     assert (tmp_path / "vectorized" / "figures" / "normalized_curves.png").stat().st_size > 5000
+
+
+def test_im_coverage_mixes_leak_fractions_as_moves_does(tmp_path):
+    """Issue 32 item 8: ``moves_fleet.im_coverage`` c is MOVES' IMAdjustFract: a vehicle leaks
+    with (1 − c)·leakFraction + c·leakFractionIM, and MOVES' own average vehicle mixes its
+    stmy leak fractions the same way (TVV-9's emissionQuant blend; TVV-5 is linear in lf)."""
+    c = 0.8
+    s = parse_scenario(fleet_text(n=40_000, group_extra="").replace(
+        "year = 2020 }", f"year = 2020, im_coverage = {c} }}"))
+    coeffs = shared("cumtvvcoeffs.csv")
+    for g in s.groups:
+        row = coeffs[(coeffs.regClassID == 20)
+                     & (coeffs.modelYearGroupID == g.moves.model_year_group)
+                     & (coeffs.ageGroupID == g.moves.age_group)].iloc[0]
+        expected = (1 - c) * row.leakFraction + c * row.leakFractionIM
+        assert g.moves.vehicle_leak_fraction == pytest.approx(expected, rel=1e-12)
+        rows = [dict(r) for _, r in g.moves.gasoline_rows]
+        fractions = [f for f, _ in g.moves.gasoline_rows]
+        moves = sum(f * ((1 - c) * r["leakFraction"] + c * r["leakFractionIM"])
+                    for f, r in zip(fractions, rows))
+        assert g.moves.moves_leak_fraction() == pytest.approx(moves, rel=1e-12)
+    # the draws follow the mixed fraction: MY2005 (age 15) has enough vehicles to see it
+    result = fleetsim.run(s, tmp_path / "im", figures=False)
+    v = result.vehicles
+    drawn = v.groupby("group").leaking.mean()
+    for g in s.groups:
+        n = g.vehicles
+        p = g.moves.vehicle_leak_fraction
+        if n >= 1000 and 0 < p < 1:
+            assert abs(drawn[g.name] - p) < 5 * (p * (1 - p) / n) ** 0.5 + 1e-9, g.name
+
+
+def test_im_coverage_outside_0_1_is_one_keyed_line():
+    with pytest.raises(FleetsimInputError, match=r"groups\[0\]\.moves_fleet\.im_coverage: "):
+        parse_scenario(fleet_text().replace("year = 2020 }", "year = 2020, im_coverage = 1.5 }"))

@@ -1,5 +1,6 @@
 """Tier 3–4: sweeps locally and on Dask, their partitioned dataset, and bad sweep files."""
 
+import os
 import textwrap
 from pathlib import Path
 
@@ -53,6 +54,29 @@ def test_sweep_on_dask_matches_local(tmp_path):
         remote = run_sweep_file(path, out=tmp_path / "d", engine="dask",
                                 scheduler=cluster.scheduler_address)
     pd.testing.assert_frame_equal(local.summary, remote.summary, check_exact=True)
+
+
+def test_each_point_is_a_dask_task_of_its_own(tmp_path):
+    """Issue 35: on Dask the points are the tasks (one each, no chunk tasks: a point steps on
+    its worker), each writes its own run folder, and the tables are the local sweep's."""
+    distributed = pytest.importorskip("dask.distributed")
+    path = small_sweep(tmp_path, '"fuel.rvp_psi" = [7.0, 9.0, 11.5]')
+    local = run_sweep_file(path, out=tmp_path / "l", figures=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=":0") as cluster, \
+            distributed.Client(cluster) as client, \
+            distributed.get_task_stream(client) as stream:
+        remote = run_sweep_file(path, out=tmp_path / "d", engine="dask", figures=False,
+                                scheduler=cluster.scheduler_address)
+    keys = [str(t["key"]) for t in stream.data]
+    assert sorted(keys) == [f"fleetsim-small-point-{i:03d}-{os.getpid()}" for i in range(3)]
+    pd.testing.assert_frame_equal(local.summary, remote.summary, check_exact=True)
+    for i in range(3):
+        for table in ("vehicles", "vehicle_daily", "fleet_hourly", "comparison"):
+            pd.testing.assert_frame_equal(
+                pd.read_parquet(tmp_path / "l" / "runs" / f"point-{i:03d}" / f"{table}.parquet"),
+                pd.read_parquet(tmp_path / "d" / "runs" / f"point-{i:03d}" / f"{table}.parquet"),
+                check_exact=True)
 
 
 @pytest.mark.parametrize("grid, message", [

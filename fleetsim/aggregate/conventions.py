@@ -81,6 +81,5 @@ def weighting(convention: str, moves: MovesKey | None, venting_share: float) -> 
     if moves is None:
         return Weighting(venting_share)
     if convention == "moves":
-        return Weighting(moves.gasoline_share, moves.moves_average("leakFraction"),
-                         moves.leak_share)
-    return Weighting(venting_share, moves.leak_fraction, moves.leak_share)
+        return Weighting(moves.gasoline_share, moves.moves_leak_fraction(), moves.leak_share)
+    return Weighting(venting_share, moves.vehicle_leak_fraction, moves.leak_share)

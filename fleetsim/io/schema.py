@@ -50,7 +50,8 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("model_year", I32, "-", "moves_fleet: the vehicle's model year (-1 otherwise)"),
         ("age", I32, "yr", "moves_fleet: its age in the calendar year (-1 otherwise)"),
         ("leaking", pa.bool_(), "-", "moves_fleet: it leaks (a Bernoulli draw with its key's "
-                                     "leakFraction)"),
+                                     "leakFraction, mixed with leakFractionIM by the group's "
+                                     "im_coverage)"),
         ("tvv_equation", STR, "-", "moves_fleet: its MOVES TVV equation label, T0…T5 (empty "
                                    "otherwise)"),
         ("fuel_type", STR, "-", "gasoline, diesel, e85 (flex-fuel: burns the scenario's fuel) "

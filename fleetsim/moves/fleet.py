@@ -194,11 +194,13 @@ def split_model_year_group(name: str) -> tuple[str, int]:
     return fleet, int(year)
 
 
-def expand(group, gi: int, seed: int, source_type: int, year: int, key: str,
-           county=None) -> list:
+def expand(group, gi: int, seed: int, source_type: int, year: int, im_coverage: float,
+           key: str, county=None) -> list:
     """The group's model-year groups (``NAME/MYyyyy``), MOVES' values under its own; with a
     county database's inputs (:class:`fleetsim.moves.county.CountyInputs`), its age
-    distribution, fuel-type shares (AVFT) and population where it has them."""
+    distribution, fuel-type shares (AVFT) and population where it has them. ``im_coverage``:
+    the share of the group under an I/M program (MOVES' IMAdjustFract), whose vehicles leak with
+    cumTVVCoeffs' leakFractionIM."""
     given = dict(group.attributes)
     ages = county.age_fractions.get(source_type) if county is not None else None
     avft = county.fuel_type_shares if county is not None else {}
@@ -206,7 +208,7 @@ def expand(group, gi: int, seed: int, source_type: int, year: int, key: str,
         group = dataclasses.replace(group, population=county.populations[source_type])
     parts = []
     for age, count in model_year_counts(source_type, year, group.vehicles, seed, gi, key, ages):
-        k = moves_key(source_type, year, age)
+        k = dataclasses.replace(moves_key(source_type, year, age), im_coverage=im_coverage)
         if (source_type, k.model_year) in avft:
             k = dataclasses.replace(k, fuel_shares=avft[(source_type, k.model_year)])
         moves_values = {name: float(k.value(column)) for name, column in (
