@@ -38,6 +38,7 @@ from fleetsim.errors import FleetsimInputError, describe_cell, input_file
 from fleetsim.moves.sample_days import (
     moves_day_id,
     moves_sample,
+    sample_source_type,
     soak_chain,
 )
 from fleetsim.physics.trips import (
@@ -67,23 +68,26 @@ class Trips:
 
 
 def moves_sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
-                       first_day: str, spin_up_days: int = 0) -> tuple[Trips, Trips]:
+                       first_day: str, spin_up_days: int = 0,
+                       source_type: int = 21) -> tuple[Trips, Trips]:
     """Vehicles ``start..stop`` of group ``gi`` drive MOVES sample days (module docstring):
     the trips of the ``spin_up_days`` before day 1 (hours from the spin-up's start) and those
     of the run (hours from the run's start); :func:`spin_up_and_run_trips` split at day 1."""
-    trips = spin_up_and_run_trips(seed, gi, start, stop, n_days, first_day, spin_up_days)
+    trips = spin_up_and_run_trips(seed, gi, start, stop, n_days, first_day, spin_up_days,
+                                  source_type)
     return split_trips(trips, 24.0 * spin_up_days)
 
 
 def spin_up_and_run_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
-                          first_day: str, spin_up_days: int = 0) -> Trips:
+                          first_day: str, spin_up_days: int = 0, source_type: int = 21) -> Trips:
     """The MOVES sample days of the spin-up and the run, on one clock from the spin-up's start
     [h]. The chain runs through both: its first day, the spin-up's (or the run's), is drawn
     from the stationary shares. A spin-up trip still under way at the run's start ends there
-    (the run starts parked; its purge falls in the spin-up's last step)."""
+    (the run starts parked; its purge falls in the spin-up's last step). ``source_type``: whose
+    sample days and soak chain (:func:`fleetsim.moves.sample_days.sample_source_type`)."""
     return _sample_trips(seed, gi, start, stop, spin_up_days + n_days,
                          moves_day_id(first_day, np.arange(-spin_up_days, n_days)),
-                         24.0 * spin_up_days)
+                         24.0 * spin_up_days, source_type)
 
 
 def split_trips(trips: Trips, hour: float) -> tuple[Trips, Trips]:
@@ -101,9 +105,9 @@ def split_trips(trips: Trips, hour: float) -> tuple[Trips, Trips]:
 
 
 def _sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
-                  day_ids: np.ndarray, cut_h: float) -> Trips:
+                  day_ids: np.ndarray, cut_h: float, source_type: int = 21) -> Trips:
     """The chosen sample days' trips; one under way at hour ``cut_h`` ends there."""
-    sample = moves_sample()
+    sample = moves_sample(sample_source_type(source_type))
     u = block_draws(seed, (ACTIVITY_KEY, gi), start, stop,
                     lambda rng, n: rng.random((n, n_days, 2)))
     ids = sorted(sample)
@@ -117,7 +121,7 @@ def _sample_trips(seed: int, gi: int, start: int, stop: int, n_days: int,
     all_duration = np.concatenate([sample[i].duration_min for i in ids])
     kind = np.array([ids.index(int(x)) for x in day_ids], dtype=np.int64)
     n_started = np.array([len(sample[i].offsets) - 1 for i in ids], dtype=np.int64)
-    chains = [soak_chain(i) for i in ids]
+    chains = [soak_chain(i, sample_source_type(source_type)) for i in ids]
     # stay[t, k]: P(parked today | parked exactly k days yesterday), k = 0 (drove) … 5 (5+);
     # first[t]: the stationary shares of drove, parked 1 … 5+, cumulated (day 1's draw).
     stay = np.array([[c.q, *c.stay] for c in chains])
@@ -455,8 +459,10 @@ def chunk_events(scenario, trip_table: pd.DataFrame | None, chunk, timeline) -> 
         trips = table_trips(trip_table, chunk.group_index, chunk.start, end)
         return step_events(trips, timeline.n_steps, timeline.n_days, tau, chunk.weight)
     days = activity.spin_up_days
+    moves = scenario.groups[chunk.group_index].moves
     trips = spin_up_and_run_trips(scenario.seed, chunk.group_index, chunk.start, end,
-                                  timeline.n_days, activity.first_day, days)
+                                  timeline.n_days, activity.first_day, days,
+                                  moves.source_type if moves is not None else 21)
     both = step_events(trips, 24 * days + timeline.n_steps, days + timeline.n_days, tau,
                        chunk.weight)
     if not days:

@@ -87,7 +87,12 @@ def _lines(fleet, key):
     rows = fleet.sort_values(key)
     for col, label in _methods(fleet).items():
         ax.plot(rows[key].to_numpy(dtype=float), rows[col], marker="o", label=label)
-    ax.set_xlabel(key_label(key))
+    return _finished(fig, ax, key_label(key))
+
+
+def _finished(fig, ax, xlabel: str):
+    """A one-axis sweep figure's labels, title and legend."""
+    ax.set_xlabel(xlabel)
     ax.set_ylabel(TVV_LABEL)
     ax.set_title("Sweep: the fleet's vented mass by method")
     ax.legend()
@@ -107,12 +112,7 @@ def _points(fleet, keys):
     ax.set_xticklabels([", ".join(str(r[k]) for k in keys) for _, r in fleet.iterrows()],
                        rotation=45 if len(fleet) > 6 else 0, ha="right" if len(fleet) > 6
                        else "center", fontsize=8)
-    ax.set_xlabel(", ".join(key_label(k) for k in keys))
-    ax.set_ylabel(TVV_LABEL)
-    ax.set_title("Sweep: the fleet's vented mass by method")
-    ax.legend()
-    fig.tight_layout()
-    return fig
+    return _finished(fig, ax, ", ".join(key_label(k) for k in keys))
 
 
 def _heatmaps(fleet, keys):

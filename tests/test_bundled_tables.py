@@ -15,7 +15,7 @@ from .conftest import MOVES_DIR, SHARED_MOVES
 needs_shared = pytest.mark.skipif(not SHARED_MOVES.is_dir(),
                                   reason=f"no source tables at {SHARED_MOVES} (a bare clone)")
 
-UNCHANGED = ["cumtvvcoeffs.csv", "samplevehicleday.csv", "samplevehiclesoakingday.csv",
+UNCHANGED = ["cumtvvcoeffs.csv", "samplevehiclesoakingday.csv",
              "sourcetypeagedistribution.csv", "zonemonthhour.csv", "samplevehiclepopulation.csv",
              "samplevehiclesoakingdaybasis.csv"]
 
@@ -27,13 +27,25 @@ def test_shipped_table_is_the_source_table(name):
 
 
 @needs_shared
+def test_shipped_cars_sample_days_are_the_source_tables():
+    # fleetsim/moves/data/README.md: source type 21's vehicle-days unchanged (31's come from
+    # another MOVES run's snapshot, with vehIDs of their own).
+    shipped = pd.read_csv(MOVES_DIR / "samplevehicleday.csv")
+    source = pd.read_csv(SHARED_MOVES / "samplevehicleday.csv")
+    pd.testing.assert_frame_equal(shipped[shipped.sourceTypeID == 21].reset_index(drop=True),
+                                  source)
+    assert set(shipped.sourceTypeID) == {21, 31}
+    assert not set(shipped.vehID[shipped.sourceTypeID == 31]) & set(source.vehID)
+
+
+@needs_shared
 def test_shipped_trips_are_the_rows_of_the_sample_days():
     # fleetsim/moves/data/README.md: every row (M markers, hourID and priorTripID included: MOVES'
-    # soak weights read them) of the vehicle-days in samplevehicleday, unchanged.
+    # soak weights read them) of the cars' vehicle-days in samplevehicleday, unchanged.
     source = pd.read_csv(SHARED_MOVES / "samplevehicletrip.csv")
     days = pd.read_csv(SHARED_MOVES / "samplevehicleday.csv")[["vehID", "dayID"]]
     keep = source.merge(days, on=["vehID", "dayID"])
-    shipped = pd.read_csv(MOVES_DIR / "samplevehicletrip.csv")
+    shipped = pd.read_csv(MOVES_DIR / "samplevehicletrip.csv").merge(days, on=["vehID", "dayID"])
     pd.testing.assert_frame_equal(
         shipped.sort_values(["vehID", "dayID", "tripID"]).reset_index(drop=True),
         keep.sort_values(["vehID", "dayID", "tripID"]).reset_index(drop=True),
@@ -41,5 +53,5 @@ def test_shipped_trips_are_the_rows_of_the_sample_days():
 
 
 def test_the_suite_reads_the_shipped_tables():
-    for name in [*UNCHANGED, "samplevehicletrip.csv"]:
+    for name in [*UNCHANGED, "samplevehicletrip.csv", "samplevehicleday.csv"]:
         assert (MOVES_DIR / name).is_file(), name

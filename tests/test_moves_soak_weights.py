@@ -334,3 +334,51 @@ def test_the_runs_movess_method_is_movess_sql(db, tmp_path):  # noqa: F811
                        share=v.gasoline_share)
         theirs = movess_hourly_tvv(db, vehicle, 5)  # day 1 is a Friday
         np.testing.assert_allclose(rows.xs(group).to_numpy(), theirs, rtol=1e-3, atol=1e-9)
+
+
+# ---- passenger trucks' own sample days (issue 32, item 9) ---------------------------------
+
+def test_passenger_trucks_take_their_own_sample_days_and_soak_chain():
+    from fleetsim.moves.sample_days import moves_sample, sample_source_type, soak_chain
+
+    days = pd.read_csv(sw.__file__.replace("soak_weights.py", "data/samplevehicleday.csv"))
+    trips = pd.read_csv(sw.__file__.replace("soak_weights.py", "data/samplevehicletrip.csv"))
+    basis = pd.read_csv(sw.__file__.replace("soak_weights.py",
+                                            "data/samplevehiclesoakingdaybasis.csv"))
+    assert (sample_source_type(31), sample_source_type(32)) == (31, 21)  # 32's not shipped
+    trucks = days[days.sourceTypeID == 31]
+    assert len(trucks) == 1205
+    for day_id in (2, 5):
+        mine = trucks[trucks.dayID == day_id]
+        started = trips[trips.keyontime.notna()].merge(mine[["vehID", "dayID"]]).vehID.nunique()
+        f1 = 1 - started / len(mine)
+        assert moves_sample(31)[day_id].no_start_share == pytest.approx(f1, rel=1e-12)
+        # MOVES' FillSampleVehicleSoaking: F1 from the sample, Fn = max(F(n-1), basis Fn)
+        expected = [f1]
+        for n in (2, 3, 4, 5):
+            b = basis[(basis.dayID == day_id) & (basis.soakDayID == n)].F.iloc[0]
+            expected.append(max(expected[-1], b))
+        assert soak_chain(day_id, 31).f == pytest.approx(tuple(expected), rel=1e-12)
+        assert soak_chain(day_id, 31).f[0] != pytest.approx(soak_chain(day_id, 21).f[0])
+        n_trips = len(trips[trips.keyontime.notna()].merge(mine[["vehID", "dayID"]]))
+        assert len(moves_sample(31)[day_id].start_min) == n_trips
+
+
+def test_a_truck_group_drives_the_trucks_sample(tmp_path):
+    from fleetsim.activity import moves_sample_trips
+    from fleetsim.moves.sample_days import moves_sample
+
+    trucks = moves_sample(31)[5]
+    minutes = set(np.round(trucks.start_min).astype(int))
+    cars = set(np.round(moves_sample(21)[5].start_min).astype(int))
+    _, run = moves_sample_trips(3, 0, 0, 4000, 1, "monday", 0, source_type=31)
+    drawn = np.round(run.start_h * 60).astype(int) % 1440
+    assert set(drawn) <= minutes and not set(drawn) <= cars
+
+
+def test_trucks_weights_are_movess_rule_on_the_trucks_sample():
+    ambient, cold = zone_month()
+    cars, trucks = sw.soak_weights(ambient, cold, 21), sw.soak_weights(ambient, cold, 31)
+    for d in (2, 5):
+        np.testing.assert_allclose(trucks[d].initial.sum(axis=1), 1.0, atol=1e-12)
+        assert np.abs(trucks[d].initial - cars[d].initial).max() > 1e-3

@@ -227,3 +227,15 @@ def test_sweep_tables_carry_units_and_every_method(tmp_path):
     comparison = pd.read_parquet(tmp_path / "sw" / "runs" / "point-000" / "comparison.parquet")
     own = comparison[comparison.group == stored.group[0]]["aggregate_published_tvv_g"].sum()
     assert published[0] == pytest.approx(own, rel=1e-12)
+
+
+def test_the_national_benchmark_is_every_state_zone_in_every_month():
+    """Issue 35: 636 points, MOVES' 53 state zones × 12 months, 2,000 cars each, fits off."""
+    from fleetsim.sweep import load_sweep
+    from fleetsim.sweep_plot import TILES
+
+    _, _, points, fixed, _, _ = load_sweep(SCENARIOS / "sweeps" / "national-2020.toml")
+    assert len(points) == 636
+    assert {p["environment.moves_zone.state"] for p in points} == set(TILES)
+    assert {p["environment.moves_zone.month"] for p in points} == set(range(1, 13))
+    assert fixed["groups[0].vehicles"] == 2000 and fixed["analysis.fits"] is False

@@ -33,11 +33,31 @@ class SampleDays:
     no_start_share: float  # F1: the share of sample vehicle-days with no trip
 
 
-@functools.lru_cache(maxsize=1)
-def moves_sample() -> dict[int, SampleDays]:
-    """The bundled sample, by dayID (see ``fleetsim/moves/data/README.md``)."""
+#: The source types whose own sample vehicle-days fleetsim ships (21 passenger cars, 31
+#: passenger trucks); any other takes the cars' (MOVES has light commercial trucks' own, which
+#: fleetsim does not ship yet).
+SAMPLED_SOURCE_TYPES = (21, 31)
+
+
+def sample_source_type(source_type: int | None) -> int:
+    """The source type whose sample days a group of ``source_type`` drives."""
+    return source_type if source_type in SAMPLED_SOURCE_TYPES else 21
+
+
+def sample_tables(source_type: int = 21):
+    """The source type's sample vehicle-days and their trips (markers included), as MOVES
+    holds them (``fleetsim/moves/data/README.md``)."""
     days = moves_table("samplevehicleday.csv")
+    days = days[days.sourceTypeID == sample_source_type(source_type)]
     trips = moves_table("samplevehicletrip.csv")
+    trips = trips.merge(days[["vehID", "dayID"]], on=["vehID", "dayID"])
+    return days, trips
+
+
+@functools.lru_cache(maxsize=4)
+def moves_sample(source_type: int = 21) -> dict[int, SampleDays]:
+    """The source type's sample (:func:`sample_source_type`), by dayID."""
+    days, trips = sample_tables(source_type)
     trips = trips[trips.tripType != "M"]  # a marker carries the day before's key-off only
     trips = trips.sort_values(["dayID", "vehID", "keyontime", "tripID"])
     out = {}
@@ -51,14 +71,6 @@ def moves_sample() -> dict[int, SampleDays]:
             duration_min=(mine.keyOffTime - mine.keyontime).to_numpy(dtype=float),
             no_start_share=1.0 - len(started) / len(sample))
     return out
-
-
-@functools.lru_cache(maxsize=1)
-def soak_persistence() -> np.ndarray:
-    """F of soak days 2..5 (stay parked after 1..4+ whole parked days), from MOVES' table."""
-    table = moves_table("samplevehiclesoakingday.csv")
-    weekday = table[table.dayID == MOVES_WEEKDAY].set_index("soakDayID")["F"]
-    return weekday.loc[[2, 3, 4, 5]].to_numpy(dtype=float)
 
 
 @dataclass(frozen=True)
@@ -83,12 +95,27 @@ class SoakChain:
 
 
 @functools.cache
-def soak_chain(day_id: int) -> SoakChain:
+def soak_chain(day_id: int, source_type: int = 21) -> SoakChain:
     """The chain of MOVES dayID ``day_id`` (5 weekday, 2 weekend), from its F values (once
-    per process: every chunk's sampling asks)."""
+    per process: every chunk's sampling asks).
+
+    The F values of MOVES' sampleVehicleSoakingDay where it has the source type's (cars);
+    else as MOVES' calculator fills that table (FillSampleVehicleSoaking): F1 the share of the
+    source type's sample vehicle-days that never start, Fn = max(F(n − 1), the basis Fn of
+    sampleVehicleSoakingDayBasis).
+    """
     table = moves_table("samplevehiclesoakingday.csv")
-    f = table[table.dayID == day_id].set_index("soakDayID")["F"].loc[[1, 2, 3, 4, 5]]
-    f = tuple(float(v) for v in f)
+    mine = table[(table.dayID == day_id) & (table.sourceTypeID == sample_source_type(
+        source_type))]
+    if len(mine):
+        f = tuple(float(v) for v in mine.set_index("soakDayID")["F"].loc[[1, 2, 3, 4, 5]])
+    else:
+        basis = moves_table("samplevehiclesoakingdaybasis.csv")
+        basis = basis[basis.dayID == day_id].set_index("soakDayID")["F"]
+        f = [moves_sample(source_type)[day_id].no_start_share]
+        for n in (2, 3, 4, 5):
+            f.append(max(f[-1], float(basis.loc[n])))
+        f = tuple(f)
     g = np.cumprod(f)
     e = (*(float(g[k] - g[k + 1]) for k in range(4)), float(g[4]))
     q = e[0] / (1.0 - f[0])

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fleetsim.moves.sample_days import sample_tables
 from fleetsim.moves.tables import moves_table
 
 F32 = np.float32
@@ -278,7 +279,7 @@ def soak_weights(ambient_f, cold_soak_f, source_type: int = 21) -> dict[int, Soa
 
 @functools.lru_cache(maxsize=64)
 def _soak_weights(ambient, cold, source_type):
-    days, trips, basis = _sample()
+    days, trips, basis = _sample(source_type)
     by_hour = trips_by_hour(trips)
     events = hot_soak_events(by_hour)
     hot = [hot_soak_minutes(by_hour, events, rise, np.array(ambient), np.array(cold))
@@ -295,10 +296,10 @@ def _soak_weights(ambient, cold, source_type):
 
 
 @functools.cache
-def _sample():
-    days = moves_table("samplevehicleday.csv")
-    trips = moves_table("samplevehicletrip.csv")
-    trips = trips[trips.vehID.isin(days.vehID)]
+def _sample(source_type: int = 21):
+    """The source type's sample vehicle-days and trips (its own where fleetsim ships them,
+    else the cars': :func:`fleetsim.moves.sample_days.sample_source_type`), and the basis F."""
+    days, trips = sample_tables(source_type)
     table = moves_table("samplevehiclesoakingdaybasis.csv")
     basis = {int(d): g.set_index("soakDayID").F.loc[[2, 3, 4, 5]].to_numpy(dtype=float)
              for d, g in table.groupby("dayID")}
