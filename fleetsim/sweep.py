@@ -378,11 +378,14 @@ def _labelled(name, points, bar):
 
 
 def _run_point(scenario, folder: Path, a: SweepArguments, output):
-    """One point's run into its folder (the scenario's own engine unless the sweep names a
-    local one): its summary and comparison tables."""
+    """One point's run into its folder: its summary and comparison tables. The sweep's engine
+    where it names a local one; as a Dask task, the scenario's own, and the vectorized stepper
+    for a scenario that asks for Dask (the task is already on a worker)."""
     from fleetsim.runner import run
 
-    engine = None if a.engine == "dask" else a.engine
+    engine = a.engine
+    if a.engine == "dask":
+        engine = "vectorized" if scenario.engine == "dask" else None
     result = run(scenario, folder, engine=engine, progress=False, figures=a.figures,
                  workers=None if a.engine == "dask" else a.workers,
                  figure_formats=output.formats, dpi=output.dpi or None)

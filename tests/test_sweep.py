@@ -239,3 +239,18 @@ def test_the_national_benchmark_is_every_state_zone_in_every_month():
     assert {p["environment.moves_zone.state"] for p in points} == set(TILES)
     assert {p["environment.moves_zone.month"] for p in points} == set(range(1, 13))
     assert fixed["groups[0].vehicles"] == 2000 and fixed["analysis.fits"] is False
+
+
+def test_a_point_that_asks_for_dask_steps_on_its_worker(tmp_path):
+    """A sweep of scenarios whose own engine is Dask, run as Dask tasks: each point steps with
+    the vectorized stepper on its worker (no cluster inside a task), the local tables."""
+    distributed = pytest.importorskip("dask.distributed")
+    path = small_sweep(tmp_path)
+    path.write_text(path.read_text().replace(
+        '"groups[0].vehicles" = 300', '"groups[0].vehicles" = 300\n"scenario.engine" = "dask"'))
+    local = run_sweep_file(path, out=tmp_path / "l", figures=False, engine="vectorized")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=":0") as cluster:
+        remote = run_sweep_file(path, out=tmp_path / "d", figures=False, engine="dask",
+                                scheduler=cluster.scheduler_address)
+    pd.testing.assert_frame_equal(local.summary, remote.summary, check_exact=True)
