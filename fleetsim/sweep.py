@@ -233,9 +233,9 @@ def point_scenarios(sweep_path):
 
 
 @contextmanager
-def _shared_cluster(engine, workers, scheduler):
-    """One local cluster for the whole sweep, instead of one per point."""
-    if engine != "dask" or scheduler:
+def _shared_cluster(workers, scheduler):
+    """The scheduler's address: ``scheduler``, else one local cluster's for the whole sweep."""
+    if scheduler:
         yield scheduler
         return
     from dask.distributed import LocalCluster
@@ -354,6 +354,7 @@ def _run_points(name, points, writer, a: SweepArguments, output, bar):
         results = ((i, _run_point(scenario, writer.tmp / "runs" / f"point-{i:03d}", a, output))
                    for i, (scenario, _) in _labelled(name, points, bar))
     for i, (summary, comparison) in results:
+        columns = summary.columns  # a point's own summary columns (every point has the same)
         scenario, overrides = points[i]
         values = {column_name(k): v for k, v in overrides.items()}
         keys = {column_name(k): k for k in overrides}
@@ -365,10 +366,7 @@ def _run_points(name, points, writer, a: SweepArguments, output, bar):
                    fleet_totals(comparison, scenario.groups).assign(point=i, **values))
         bar.advance(1)
     order = sorted(done)  # the points' order, however the cluster finished them
-    last = order[-1]
-    own = [c for c in done[last][0].columns
-           if c != "point" and c not in {column_name(k) for k in points[last][1]}]
-    return [done[i][0] for i in order], [done[i][1] for i in order], own
+    return [done[i][0] for i in order], [done[i][1] for i in order], columns
 
 
 def _labelled(name, points, bar):
@@ -402,7 +400,7 @@ def _dask_points(name, points, writer, a: SweepArguments, output, bar):
     """
     from dask.distributed import Client, as_completed
 
-    with _shared_cluster(a.engine, a.workers, a.scheduler) as address, \
+    with _shared_cluster(a.workers, a.scheduler) as address, \
             Client(address, set_as_default=False) as client:
         futures = {client.submit(_run_point, scenario,
                                  (writer.tmp / "runs" / f"point-{i:03d}").resolve(), a, output,

@@ -287,7 +287,9 @@ class _Context:
         """
         days = None
         if shares is not None and convention == "moves":
-            days = self.moves_days_of(g, vehicle if soaks is None else soaks.vehicle)
+            # A bootstrap resample (no soaks walked) has a vehicle of its own: not kept.
+            days = (self.moves_days_of(g, vehicle, keep=False) if soaks is None
+                    else self.moves_days_of(g, soaks.vehicle))
         if days is not None:
             # MOVES' own weights of its sample days, not the fleet's shares (docs/conventions.md,
             # "MOVES' soak weights"): independent of the run's history and of its fleet.
@@ -302,11 +304,12 @@ class _Context:
                       "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
         return _scaled(values, weights.share)
 
-    def moves_days_of(self, g, vehicle: AverageVehicle):
+    def moves_days_of(self, g, vehicle: AverageVehicle, keep: bool = True):
         """Return MOVES' days (:func:`~fleetsim.aggregate.moves.moves_days`) of the vehicle.
 
         Where MOVES' convention weights the group MOVES' way (activity from MOVES' sample days
-        and ``[aggregate] moves_weights = "moves"``); else None.
+        and ``[aggregate] moves_weights = "moves"``); else None. ``keep``: remember them for the
+        group's other methods (the estimate's vehicles; a resample's are asked for once).
         """
         activity = self.scenario.activity
         if vehicle is None or activity is None or activity.source != "moves-sample":
@@ -315,11 +318,13 @@ class _Context:
             return None
         source_type = g.moves.source_type if g.moves is not None else 21
         key = (source_type, vehicle)
-        if key not in self.moves_cache:
-            self.moves_cache[key] = moves_days(vehicle, self.timeline,
-                                               self._moves_weights(source_type),
-                                               pressure_inhg=self.pressure)
-        return self.moves_cache[key]
+        days = self.moves_cache.get(key)
+        if days is None:
+            days = moves_days(vehicle, self.timeline, self._moves_weights(source_type),
+                              pressure_inhg=self.pressure)
+            if keep:
+                self.moves_cache[key] = days
+        return days
 
     def _moves_weights(self, source_type: int):
         """Run day d -> MOVES' soak weights of its dayID and temperatures."""

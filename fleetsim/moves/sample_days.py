@@ -95,6 +95,23 @@ class SoakChain:
 
 
 @functools.cache
+def basis_f(day_id: int) -> tuple[float, ...]:
+    """sampleVehicleSoakingDayBasis's F of soak days 2..5 for MOVES dayID ``day_id``."""
+    table = moves_table("samplevehiclesoakingdaybasis.csv")
+    return tuple(float(v) for v in table[table.dayID == day_id].set_index("soakDayID")["F"]
+                 .loc[[2, 3, 4, 5]])
+
+
+def filled_soak_f(f1: float, basis) -> tuple[float, ...]:
+    """F1 … F5 as MOVES' calculator fills sampleVehicleSoakingDay (FillSampleVehicleSoaking):
+    ``Fn = max(F(n − 1), basis Fn)`` for n = 2..5 from the sample's F1 (``basis``: F2..F5)."""
+    f = [float(f1)]
+    for b in basis:
+        f.append(max(f[-1], float(b)))
+    return tuple(f)
+
+
+@functools.cache
 def soak_chain(day_id: int, source_type: int = 21) -> SoakChain:
     """The chain of MOVES dayID ``day_id`` (5 weekday, 2 weekend), from its F values (once
     per process: every chunk's sampling asks).
@@ -110,12 +127,7 @@ def soak_chain(day_id: int, source_type: int = 21) -> SoakChain:
     if len(mine):
         f = tuple(float(v) for v in mine.set_index("soakDayID")["F"].loc[[1, 2, 3, 4, 5]])
     else:
-        basis = moves_table("samplevehiclesoakingdaybasis.csv")
-        basis = basis[basis.dayID == day_id].set_index("soakDayID")["F"]
-        f = [moves_sample(source_type)[day_id].no_start_share]
-        for n in (2, 3, 4, 5):
-            f.append(max(f[-1], float(basis.loc[n])))
-        f = tuple(f)
+        f = filled_soak_f(moves_sample(source_type)[day_id].no_start_share, basis_f(day_id))
     g = np.cumprod(f)
     e = (*(float(g[k] - g[k + 1]) for k in range(4)), float(g[4]))
     q = e[0] / (1.0 - f[0])

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fleetsim.moves.sample_days import sample_tables
+from fleetsim.moves.sample_days import basis_f, filled_soak_f, sample_tables
 from fleetsim.moves.tables import moves_table
 
 F32 = np.float32
@@ -234,13 +234,14 @@ def initial_hour_fractions(vehicles, by_hour: list[tuple], hot: list[dict]) -> n
     return np.where((minutes > 0) & (total > 0), minutes / np.where(total > 0, total, 1.0), 0.0)
 
 
-def soaking_fractions(vehicles, trips, basis_f: np.ndarray) -> np.ndarray:
+def soaking_fractions(vehicles, trips, basis) -> np.ndarray:
     """MOVES' FillSampleVehicleSoaking for one dayID: sampleVehicleSoaking[n, h], n = 0..5.
 
-    ``vehicles``: the dayID's vehIDs; ``trips``: their rows of sampleVehicleTrip; ``basis_f``:
-    sampleVehicleSoakingDayBasis's F of soak days 2..5. Soak day 0 is the share not yet started by
-    the end of hour h (a vehicle's first start is the least ``hourID`` of its trips with a key-on);
-    F1 is its hour-24 value, Fn = max(F(n−1), basis Fn), Γn their running product;
+    ``vehicles``: the dayID's vehIDs; ``trips``: their rows of sampleVehicleTrip; ``basis``:
+    sampleVehicleSoakingDayBasis's F of soak days 2..5 (``sample_days.basis_f``). Soak day 0 is
+    the share not yet started by the end of hour h (a vehicle's first start is the least
+    ``hourID`` of its trips with a key-on); F1 is its hour-24 value, Fn = max(F(n−1), basis Fn)
+    (``sample_days.filled_soak_f``), Γn their running product;
     ``D[n, 24] = Γn·(1 − F(n+1))`` (``Γ5`` for n = 5), ``D[1, 1] = D0[1] − D0[24]``,
     ``D[n, 1] = D[n − 1, 24]`` (n = 2..4), ``D[5, 1] = Γ4``, and between them
     ``D[n, h] = D[n, 1]·(P24 + (P1 − P24)·(D0[h] − D0[24])/(D0[1] − D0[24]))`` with
@@ -251,9 +252,7 @@ def soaking_fractions(vehicles, trips, basis_f: np.ndarray) -> np.ndarray:
     counts = np.bincount(first.to_numpy() - 1, minlength=24)[:24]
     out = np.zeros((6, 24))
     out[0] = (len(vehicles) - np.cumsum(counts)) / len(vehicles)
-    f = [0.0, out[0, 23]]
-    for n in range(2, 6):
-        f.append(max(f[n - 1], float(basis_f[n - 2])))
+    f = [0.0, *filled_soak_f(out[0, 23], basis)]  # f[n] = Fn
     gamma = np.cumprod(f[1:])  # Γ1..Γ5
     d24 = [gamma[n - 1] * (1.0 - f[n + 1]) for n in range(1, 5)] + [gamma[4]]
     d1 = [out[0, 0] - out[0, 23], d24[0], d24[1], d24[2], gamma[3]]
@@ -300,10 +299,7 @@ def _sample(source_type: int = 21):
     """The source type's sample vehicle-days and trips (its own where fleetsim ships them,
     else the cars': :func:`fleetsim.moves.sample_days.sample_source_type`), and the basis F."""
     days, trips = sample_tables(source_type)
-    table = moves_table("samplevehiclesoakingdaybasis.csv")
-    basis = {int(d): g.set_index("soakDayID").F.loc[[2, 3, 4, 5]].to_numpy(dtype=float)
-             for d, g in table.groupby("dayID")}
-    return days, trips, basis
+    return days, trips, {int(d): basis_f(int(d)) for d in days.dayID.unique()}
 
 
 def tank_temperature_rises(source_type: int) -> list[tuple[float, float]]:
