@@ -167,10 +167,14 @@ class Workers:
     def kill(self) -> None:
         """The run is being abandoned: stop the workers at once, their work unanswered (none
         may write into a folder the run is about to remove)."""
-        self.executor.shutdown(wait=False, cancel_futures=True)
         for process in self.processes:
             if process.is_alive():
                 process.kill()
+        # The executor's manager thread reaps the killed workers too: waiting for it (not only
+        # for each process) leaves no second waitpid in flight, whose ECHILD would leave a dead
+        # worker reported alive.
+        self.executor.shutdown(wait=True, cancel_futures=True)
+        for process in self.processes:
             process.join()
 
 
