@@ -9,7 +9,8 @@ Rows:
   process so that its peak resident memory is its own (``resource.getrusage``).
 * ``run agents N``: the same run with one SimPy process per vehicle, the obvious SimPy model.
 * ``run activity N``: the vectorized run with ``[activity] source = "moves-sample"``: every
-  vehicle drives its own MOVES sample days (goal: at most 2x the parked run's wall time).
+  vehicle drives its own MOVES sample days after the default 7 spin-up days (goal: at most
+  3x the parked run's wall time and 1.5 GB).
 * ``stepper`` and ``probe``: the vectorized stepper alone on 10^6 vehicles, and the
   memory-bandwidth probe on the same arrays: the fewest NumPy passes any stepper needs per hour
   (warming: S·g, +load, min(load, f·K); cooling: load·retained), with no outputs at all.
@@ -45,9 +46,13 @@ def scenario(n: int, activity: bool = False):
     import fleetsim
     from fleetsim.config import Activity
 
+    from fleetsim.scenario import DEFAULT_SPIN_UP_DAYS
+
     s = fleetsim.load_scenario(HERE / "fleet.toml")
     s = dataclasses.replace(s, groups=(dataclasses.replace(s.groups[0], vehicles=n),))
-    return dataclasses.replace(s, activity=Activity(source="moves-sample")) if activity else s
+    # What a scenario with source = "moves-sample" gets: its default spin-up days included.
+    sample = Activity(source="moves-sample", spin_up_days=DEFAULT_SPIN_UP_DAYS)
+    return dataclasses.replace(s, activity=sample) if activity else s
 
 
 def child(n: int, engine: str) -> dict:
@@ -204,9 +209,13 @@ def main() -> None:
         assert all(p[i]["tvv_g"] == pairs[0][i]["tvv_g"] for p in pairs for i in (0, 1))
         print_rows([{**pairs[0][i], "seconds": medians[i]} for i in (0, 1)], {}, args.pin)
         for i, name in enumerate(("parked", "activity")):
-            print(f"{name} runs [s]: " + " ".join(f"{p[i]['seconds']:.2f}" for p in pairs))
-        print(f"\nactivity vs parked at 10^6: {medians[1] / medians[0]:.2f}x the wall time, "
-              f"median of {args.repeat} interleaved pairs (goal <= 2x)")
+            print(f"{name} runs [s]: " + " ".join(f"{p[i]['seconds']:.2f}" for p in pairs)
+                  + "; peak [MB]: " + " ".join(f"{p[i]['max_rss_mb']:.0f}" for p in pairs))
+        ratios = sorted(p[1]["seconds"] / p[0]["seconds"] for p in pairs)
+        print(f"\nactivity (7 spin-up days) vs parked at 10^6: {medians[1] / medians[0]:.2f}x "
+              f"the wall time, median of {args.repeat} interleaved pairs (pairs "
+              f"{ratios[0]:.2f}-{ratios[-1]:.2f}x; goal <= 3x), peak "
+              f"{max(p[1]['max_rss_mb'] for p in pairs):.0f} MB (goal <= 1500 MB)")
         return
     sizes = [10**4, 10**5, 10**6] if args.quick else [10**4, 10**5, 10**6, 10**7]
     agent_sizes = [10**3] if args.quick else [10**3, 10**4]
@@ -240,7 +249,7 @@ def print_rows(rows: list[dict], _unused: dict, pin: bool) -> dict:
         activity = r["engine"] == "activity"
         if not activity:  # driving hours generate no vapor: the telescoped total is for parks
             assert abs(r["tvg_g"] - r["expected_tvg_g"]) <= 1e-9 * r["expected_tvg_g"], r
-        key = f"{r['n']}" + ("-activity" if activity else "")
+        key = f"{r['n']}" + ("-activity-7-spin-up" if activity else "")
         if key in expected and not pin:
             assert abs(r["tvv_g"] - expected[key]) <= 1e-9 * max(expected[key], 1e-9), (
                 f"TVV changed for {key} vehicles: {r['tvv_g']!r} vs pinned {expected[key]!r}")

@@ -149,6 +149,9 @@ class Environment:
     tank_temperature: str = "ambient"
     relative_humidity_pct: tuple[float, ...] | None = None  # moves_zone only (information)
     moves_zone: str | None = None  # the zone's label, e.g. "AZ state zone 40000, month 7"
+    #: the month the run stands for (1..12: the MOVES zone's or [moves] month; None: not known),
+    #: which a month's inventory counts the days of (analysis/inventory.py)
+    month: int | None = None
 
 
 @dataclass(frozen=True)

@@ -68,13 +68,17 @@ class RunResult:
     fits = property(lambda self: self.table("fits"))
     comparison = property(lambda self: self.table("comparison"))
     traces = property(lambda self: self.table("traces"))
-    @property
-    def totals(self) -> pd.DataFrame | None:
-        """kg per day of the groups that give a population (``totals.parquet``), or None when
-        no group of the run gives one (there is no inventory without a population)."""
-        if not (Path(self.path).absolute() / "totals.parquet").exists():
+    def _inventory(self, name: str) -> pd.DataFrame | None:
+        if not (Path(self.path).absolute() / f"{name}.parquet").exists():
             return None
-        return self.table("totals")
+        return self.table(name)
+
+    #: kg per day of the groups that give a population (``totals.parquet``), or None when no
+    #: group of the run gives one (there is no inventory without a population)
+    totals = property(lambda self: self._inventory("totals"))
+    #: the same by model year, fuel type and method (kg/day), and per month (kg/month)
+    inventory = property(lambda self: self._inventory("inventory"))
+    inventory_monthly = property(lambda self: self._inventory("inventory_monthly"))
 
     average_vehicles = property(lambda self: self.table("average_vehicles"))
 

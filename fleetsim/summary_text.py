@@ -273,6 +273,8 @@ def summary_text(path, seconds: float | None = None) -> str:
                       "every group: totals.parquet):",
                       fmt_table(table.rename(columns=lambda c: c.replace("_tvv_kg", "")
                                              .replace("_", "-"))), ""]
+    if (f.folder / "inventory_monthly.parquet").is_file():
+        lines += _monthly_lines(pd.read_parquet(f.folder / "inventory_monthly.parquet"), fleet)
     fits = fits_table(f)
     if 0 < len(fits) <= MANY:
         points = m["scenario"]["analysis"]["fit_curve"]
@@ -282,6 +284,26 @@ def summary_text(path, seconds: float | None = None) -> str:
     lines += [f"Wrote {f.path} (fleetsim show {f.path} --groups | --fits for the tables not "
               "shown)"]
     return "\n".join(title(line) if "\n" not in line else line for line in lines)
+
+
+def _monthly_lines(monthly: pd.DataFrame, fleet: list) -> list[str]:
+    """The fleet's inventory per month, each method's over every fuel type [kg/month]."""
+    rows = monthly[monthly.group.isin(fleet)]
+    if not len(rows):
+        return []
+    month, days = int(rows.month.iloc[0]), float(rows.days.iloc[0])
+    when = (f"{MONTH_NAMES[month]}, {days:g} days" if month > 0
+            else f"a mean month of {days:.2f} days: the run names no month")
+    table = (rows.groupby(["group", "method"], sort=False).tvv_kg.sum().unstack("method")
+             .reindex(columns=[m for m in METHODS.values() if m in set(rows.method)])
+             .reset_index())
+    return [f"Inventory per month [kg/month] ({when}; the run's mean day × its days; by model "
+            "year and fuel type: inventory_monthly.parquet):", fmt_table(table), ""]
+
+
+#: Month names of MOVES' monthID 1..12.
+MONTH_NAMES = dict(enumerate(("January", "February", "March", "April", "May", "June", "July",
+                              "August", "September", "October", "November", "December"), 1))
 
 
 def fits_table(f: RunFolder) -> pd.DataFrame:

@@ -43,6 +43,7 @@ from fleetsim.analysis.curves import (
     group_curves,
     simulated_curve,
 )
+from fleetsim.analysis.inventory import Inventories, inventories
 from fleetsim.analysis.fit import (
     FitResult,
     PathTarget,
@@ -250,7 +251,8 @@ class Report(GroupTables):
     fleet_hourly: pd.DataFrame
     comparison: pd.DataFrame
     summary: pd.DataFrame
-    totals: pd.DataFrame | None = None  # totals.parquet, for groups that give a population
+    #: totals, inventory and inventory_monthly, for groups that give a population
+    inventories: Inventories | None = None
 
 
 @dataclass
@@ -951,44 +953,13 @@ def _report(scenario: Scenario, totals, parts: list, groups: GroupTables) -> Rep
         **{f.name: getattr(groups, f.name) for f in dataclasses.fields(GroupTables)},
         fleet_hourly=fleet_hourly, comparison=comparison,
         summary=summary.merge(totals_by_group.reset_index(), on="group", how="left"),
-        totals=inventory_totals(comparison, scenario, combined))
+        inventories=inventories(comparison, scenario, combined, {
+            g.name: tot.fuel_split() for g, tot in zip(scenario.groups, totals)}))
 
 
 #: The comparison's columns that split the gap between every vehicle and MOVES.
 SPLIT_COLUMNS = ("leak_canister_tvv_g", "moves_algorithm_tvv_g", "moves_weights_tvv_g",
                  "moves_scaling_tvv_g")
-
-#: comparison column -> totals column (per vehicle per day [g] -> the population's [kg/day]).
-TOTAL_COLUMNS = {"per_vehicle_tvv_g": "per_vehicle_tvv_kg", "aggregate_tvv_g": "aggregate_tvv_kg",
-                 "aggregate_fit_tvv_g": "aggregate_fit_tvv_kg",
-                 "aggregate_published_tvv_g": "aggregate_published_tvv_kg"}
-
-
-def inventory_totals(comparison: pd.DataFrame, scenario: Scenario,
-                     combined: dict) -> pd.DataFrame | None:
-    """Inventory totals [kg/day].
-
-    Each group's daily TVV per vehicle × its population / 1000; a combined row (a MOVES fleet, the
-    whole fleet) is the sum of its members' totals, where every member gives a population. None if
-    no group gives one.
-    """
-    population = {g.name: g.population for g in scenario.groups if g.population is not None}
-    if not population:
-        return None
-    mine = comparison[comparison.group.isin(population)]
-    out = mine[["group", "day"]].copy()
-    out["population"] = mine.group.map(population).astype(float)
-    for src, dst in TOTAL_COLUMNS.items():
-        out[dst] = mine[src] * out["population"] / 1000.0
-    rows = [out]
-    for name, share in combined.items():
-        if all(m in population for m in share):
-            part = out[out.group.isin(share)]
-            summed = part.drop(columns="group").groupby("day").sum(min_count=1).reset_index()
-            summed.insert(0, "group", name)
-            rows.append(summed[out.columns])
-    return pd.concat(rows, ignore_index=True)
-
 
 def mark_exported(fits: pd.DataFrame, scenario: Scenario, exported) -> pd.DataFrame:
     """fits.parquet's ``exported`` and ``model_year_group`` columns.

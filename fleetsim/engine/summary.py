@@ -40,6 +40,9 @@ class ChunkSummary:
     #: (sums, known) of MEAN_COLUMNS over every vehicle, where some do not burn the fuel
     every: dict = field(default_factory=dict)
     leak_excess: np.ndarray | None = None  # (n_days, n_blocks) w·(leakers' TVV − k·TVG)
+    #: MOVES fleets: fuelTypeID -> (block sums of w, (n_days, n_blocks) block sums of w·daily
+    #: TVV), for each fuel type the chunk has (the inventory by fuel type)
+    by_fuel: dict = field(default_factory=dict)
 
 
 def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
@@ -68,6 +71,13 @@ def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
         excess = np.where(leaks > 0, res.daily["tvv_g"] - leaks * res.daily["tvg_g"], 0.0)
         leak_excess = np.stack([block_sums(w * day) for day in excess])
     sums[VENTING_SHARE] = block_sums(np.where(vents, w, 0.0))
+    by_fuel = {}
+    if chunk.fuel_type_id is not None:
+        for fuel in np.unique(chunk.fuel_type_id):
+            mine = chunk.fuel_type_id == fuel
+            by_fuel[int(fuel)] = (block_sums(np.where(mine, w, 0.0)),
+                                  np.stack([block_sums(np.where(mine, w * day, 0.0))
+                                            for day in res.daily["tvv_g"]]))
     known[VENTING_SHARE] = all_known if all_known is not None else block_sums(w)
     n_trace = res.traces["load_g"].shape[0]
     traces = {**res.traces, "vehicle_id": chunk.vehicle_id[:n_trace], "weight": w[:n_trace],
@@ -78,7 +88,7 @@ def summarize(chunk: FleetChunk, res: ChunkResult, events=None) -> ChunkSummary:
                         events.soak_table if events is not None else None,
                         events.drove_weight if events is not None else None,
                         events.soak_total if events is not None else 0.0, every,
-                        leak_excess)
+                        leak_excess, by_fuel)
 
 
 def _known_sums(w: np.ndarray, values: np.ndarray, ok: np.ndarray) -> tuple:
@@ -133,6 +143,29 @@ class GroupTotals:
             return np.zeros(n_days)
         return np.concatenate([p.leak_excess for p in parts], axis=1).sum(axis=1) \
             / self.weight_sum
+
+    def fuel_split(self) -> dict[int, tuple[float, np.ndarray]]:
+        """fuelTypeID -> (weighted share of the group's vehicles, per day the weighted mean
+        per vehicle of the group of what they vent [g]). Empty for a group that is no MOVES
+        fleet (every vehicle burns the scenario's fuel). The shares sum to 1, the means to the
+        group's daily TVV per vehicle."""
+        fuels = sorted({f for p in self.parts for f in p.by_fuel})
+        if not fuels:
+            return {}
+        n_days = next(len(p.by_fuel[fuels[0]][1]) for p in self.parts if fuels[0] in p.by_fuel)
+        total = self.weight_sum
+        out = {}
+        for fuel in fuels:
+            # A chunk without the fuel adds zero blocks, so the sums are the same bytes
+            # whatever the chunking (as every block sum here).
+            def blocks(p, i, fuel=fuel):
+                if fuel in p.by_fuel:
+                    return p.by_fuel[fuel][i]
+                return np.zeros((n_days, len(p.weight)) if i else len(p.weight))
+            w = float(self._blocks(lambda p: blocks(p, 0)).sum())
+            tvv = self._blocks(lambda p: blocks(p, 1)).sum(axis=1)
+            out[fuel] = (w / total, tvv / total)
+        return out
 
     @property
     def venting_share(self) -> float:

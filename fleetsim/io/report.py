@@ -34,12 +34,15 @@ def write_group_tables(writer: RunWriter, tables) -> list[str]:
 
 
 def write_fleet_tables(writer: RunWriter, report) -> list[str]:
-    """fleet_hourly, comparison and, where groups give a population, totals; returns the
-    tables written."""
+    """fleet_hourly, comparison and, where groups give a population, the inventories (totals,
+    inventory, inventory_monthly); returns the tables written."""
     writer.write("fleet_hourly", report.fleet_hourly)
     writer.write("comparison", report.comparison)
     written = ["fleet_hourly", "comparison"]
-    if report.totals is not None:
-        writer.write("totals", report.totals)
-        written.append("totals")
+    if report.inventories is not None:
+        for name, table in (("totals", report.inventories.totals),
+                            ("inventory", report.inventories.daily),
+                            ("inventory_monthly", report.inventories.monthly)):
+            writer.write(name, table)
+            written.append(name)
     return written

@@ -174,6 +174,37 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("aggregate_published_tvv_kg", F64, "kg/day", "the aggregate method on the published "
                                                       "curve (NaN without one)"),
     ],
+    "inventory": [
+        ("group", STR, "-", "fleet group name, a MOVES fleet, or (all) for the whole fleet "
+                            "(a combined row sums its members' rows: do not add it to them)"),
+        ("model_year", I32, "-", "the MOVES model year the group is (-1: not a MOVES model year, "
+                                 "or a combined row)"),
+        ("fuel_type", STR, "-", "gasoline, diesel, e85 or electric (MOVES' fuelTypeID 1, 2, 5, "
+                                "9); every vehicle of a group that is no MOVES fleet is gasoline"),
+        ("method", STR, "-", "as fleet_hourly's method (per-vehicle: every vehicle simulated; "
+                             "aggregate under convention = 'moves': MOVES' method)"),
+        ("day", I32, "day", "day of the run, from 1"),
+        ("population", F64, "vehicles", "vehicles of the real fleet of this fuel type the row "
+                                        "stands for (the group's population × the fuel type's "
+                                        "weighted share of its vehicles)"),
+        ("tvv_kg", F64, "kg/day", "what they vent in the day: per-vehicle, what the fuel type's "
+                                  "own vehicles vented; an aggregate method's average vehicle "
+                                  "shared over the fuel types that burn the fuel by their "
+                                  "population (under convention = 'moves', MOVES' methods are "
+                                  "gasoline's alone); diesel and electric 0"),
+    ],
+    "inventory_monthly": [
+        ("group", STR, "-", "as inventory's group"),
+        ("model_year", I32, "-", "as inventory's model_year"),
+        ("fuel_type", STR, "-", "as inventory's fuel_type"),
+        ("method", STR, "-", "as inventory's method"),
+        ("month", I32, "-", "the month the run stands for, 1..12 (its moves_zone or [moves] "
+                            "month; -1 when not known)"),
+        ("days", F64, "day", "days of that month (February 29 in a leap calendar year of the "
+                             "MOVES fleets; 365.25 / 12 when the month is not known)"),
+        ("population", F64, "vehicles", "as inventory's population"),
+        ("tvv_kg", F64, "kg/month", "the mean of the run's days of inventory's tvv_kg × days"),
+    ],
     "average_vehicles": [
         ("group", STR, "-", "fleet group name"),
         ("model_year", I32, "-", "the MOVES model year the group is (-1 otherwise)"),

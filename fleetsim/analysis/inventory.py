@@ -1,0 +1,144 @@
+"""Inventories: what the real fleet vents, in kg per day and per month.
+
+A group that gives a population (``[[groups]] population``, or a MOVES database's
+``SourceTypeYear``) stands for that many vehicles: its TVV per vehicle per day [g] × population /
+1000 is its inventory in kg/day (docs/conventions.md, "Inventories"). Three tables:
+
+- ``totals``: per group and day, one column per method (kg/day);
+- ``inventory``: the same per group, model year, fuel type, method and day (long);
+- ``inventory_monthly``: per group, model year, fuel type and method, the run's mean day × the
+  days of the run's month (kg/month).
+
+Rows of a combined group (a MOVES fleet, the whole fleet ``(all)``) sum their members' rows, where
+every member gives a population; they are not to be added to their members'.
+"""
+
+from __future__ import annotations
+
+import calendar
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from fleetsim.analysis.comparison import METHOD_COLUMNS
+from fleetsim.config import Scenario
+from fleetsim.moves.fleet import FUEL_TYPES, VENTING_FUELS
+
+#: comparison column -> totals column (per vehicle per day [g] -> the population's [kg/day]).
+TOTAL_COLUMNS = {"per_vehicle_tvv_g": "per_vehicle_tvv_kg", "aggregate_tvv_g": "aggregate_tvv_kg",
+                 "aggregate_fit_tvv_g": "aggregate_fit_tvv_kg",
+                 "aggregate_published_tvv_g": "aggregate_published_tvv_kg"}
+#: The days of a month when the run's month is not known (a mean month: 365.25 / 12).
+MEAN_MONTH_DAYS = 365.25 / 12
+#: Methods that follow MOVES under ``[aggregate] convention = "moves"``: MOVES computes a model
+#: year's venting for gasoline (fuelTypeID 1) and scales it by gasoline's share (docs/model.md
+#: §8), so their whole inventory is gasoline's.
+MOVES_METHODS = ("aggregate", "aggregate-fit", "aggregate-published")
+GASOLINE = 1
+
+
+@dataclass(frozen=True)
+class Inventories:
+    totals: pd.DataFrame
+    daily: pd.DataFrame
+    monthly: pd.DataFrame
+
+
+def month_days(month: int | None, year: int | None) -> float:
+    """The days a month's inventory counts: the month's own (February's 29 in a leap calendar
+    year; 28 when the year is not known), or :data:`MEAN_MONTH_DAYS` without a month."""
+    if month is None:
+        return MEAN_MONTH_DAYS
+    return float(calendar.monthrange(year if year is not None else 2001, month)[1])
+
+
+def inventories(comparison: pd.DataFrame, scenario: Scenario, combined: dict,
+                fuel_splits: dict) -> Inventories | None:
+    """The run's inventory tables, or None when no group gives a population.
+
+    Parameters
+    ----------
+    comparison : pandas.DataFrame
+        The run's comparison (daily TVV per vehicle of each method [g], per group and day).
+    scenario : Scenario
+    combined : dict
+        Combined group -> {member: share} (:func:`fleetsim.analysis.report.combined_groups`).
+    fuel_splits : dict
+        Group -> :meth:`fleetsim.engine.summary.GroupTotals.fuel_split` (fuelTypeID -> (share
+        of the group's vehicles, daily TVV per vehicle of the group they vent [g])); empty for a
+        group whose every vehicle burns the scenario's fuel (all gasoline).
+    """
+    population = {g.name: g.population for g in scenario.groups if g.population is not None}
+    if not population:
+        return None
+    groups = {g.name: g for g in scenario.groups}
+    convention = scenario.aggregate.convention
+    rows = []
+    for name, pop in population.items():
+        mine = comparison[comparison.group == name].sort_values("day")
+        days = mine["day"].to_numpy()
+        split = fuel_splits.get(name) or {GASOLINE: (1.0, mine["per_vehicle_tvv_g"].to_numpy())}
+        venting = sum(share for fuel, (share, _) in split.items() if fuel in VENTING_FUELS)
+        g = groups[name]
+        for method, stem in METHOD_COLUMNS.items():
+            group_g = mine[f"{stem}_tvv_g"].to_numpy()
+            if np.isnan(group_g).all():
+                continue
+            for fuel, (share, own_g) in split.items():
+                if method == "per-vehicle":
+                    fuel_g = own_g  # what the fuel's vehicles vented, per vehicle of the group
+                elif convention == "moves" and method in MOVES_METHODS:
+                    fuel_g = group_g * (fuel == GASOLINE)
+                else:  # the average vehicle stands for every vehicle that burns the fuel
+                    part = share / venting if fuel in VENTING_FUELS and venting > 0 else 0.0
+                    fuel_g = group_g * part
+                rows.append(pd.DataFrame({
+                    "group": name, "model_year": g.moves.model_year if g.moves else -1,
+                    "fuel_type": FUEL_TYPES[fuel], "method": method, "day": days,
+                    "population": pop * share, "tvv_kg": fuel_g * pop / 1000.0}))
+    daily = pd.concat(rows, ignore_index=True)
+    keys = ["fuel_type", "method", "day"]
+    for name, share in combined.items():
+        if all(m in population for m in share):
+            summed = (daily[daily.group.isin(share)].groupby(keys, sort=False)
+                      [["population", "tvv_kg"]].sum(min_count=1).reset_index())
+            rows.append(summed.assign(group=name, model_year=-1))
+    daily = pd.concat(rows, ignore_index=True)[
+        ["group", "model_year", "fuel_type", "method", "day", "population", "tvv_kg"]]
+    daily["model_year"] = daily["model_year"].astype("int32")
+    daily["day"] = daily["day"].astype("int32")
+    return Inventories(_totals(comparison, population, combined), daily,
+                       _monthly(daily, scenario))
+
+
+def _monthly(daily: pd.DataFrame, scenario: Scenario) -> pd.DataFrame:
+    """Each (group, model year, fuel type, method): the mean of the run's days × the month's
+    days."""
+    years = {g.moves.year for g in scenario.groups if g.moves is not None}
+    year = years.pop() if len(years) == 1 else None
+    month = scenario.environment.month
+    days = month_days(month, year)
+    keys = ["group", "model_year", "fuel_type", "method"]
+    out = daily.groupby(keys, sort=False)[["population", "tvv_kg"]].mean().reset_index()
+    out["tvv_kg"] = out["tvv_kg"] * days
+    out.insert(4, "month", np.int32(month if month is not None else -1))
+    out.insert(5, "days", days)
+    return out
+
+
+def _totals(comparison: pd.DataFrame, population: dict, combined: dict) -> pd.DataFrame:
+    """``totals``: per group and day, each method's kg/day (the inventory, wide)."""
+    mine = comparison[comparison.group.isin(population)]
+    out = mine[["group", "day"]].copy()
+    out["population"] = mine.group.map(population).astype(float)
+    for src, dst in TOTAL_COLUMNS.items():
+        out[dst] = mine[src] * out["population"] / 1000.0
+    rows = [out]
+    for name, share in combined.items():
+        if all(m in population for m in share):
+            part = out[out.group.isin(share)]
+            summed = part.drop(columns="group").groupby("day").sum(min_count=1).reset_index()
+            summed.insert(0, "group", name)
+            rows.append(summed[out.columns])
+    return pd.concat(rows, ignore_index=True)
