@@ -490,6 +490,10 @@ def split_events(both: StepEvents, steps: int, days: int) -> tuple[StepEvents, S
                  both.purge_offsets[:steps + 1], both.soak_table[:steps, :steps])
     then = part(slice(steps, None), slice(days, None), slice(cut, None),
                 both.purge_offsets[steps:] - cut, both.soak_table[steps:])
+    # The run's own copies, so that the spin-up's rows and purges are freed with it.
+    for name in ("parked", "purge_vehicle", "purge_retained", "trips_started", "drive_min",
+                 "soak_table"):
+        setattr(then, name, getattr(then, name).copy())
     return first, then
 
 

@@ -305,7 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "(large: 9 columns × vehicles × hours)")
     r.add_argument("--chunk-size", type=int, metavar="N",
                    help="vehicles simulated at a time (memory; results do not depend on it; "
-                        "default 250,000)")
+                        "default 250,000, or 81,920 with [activity])")
     r.add_argument("--no-figures", action="store_true", help="skip the figures")
     _figure_options(r)
     r.set_defaults(func=cmd_run)

@@ -196,11 +196,21 @@ class Activity:
     spin_up_days: int = 0
 
 
+#: Vehicles per chunk by default. A chunk with per-vehicle activity holds every trip of its
+#: days and their purges while it is built (spin-up included), two built at once: 10^6 cars on
+#: MOVES' sample days peaked at 2.4-2.8 GB in chunks of 250,000, 1.27 GB in chunks of 81,920
+#: (20 reduction blocks), and ran no slower (benchmarks/README.md).
+CHUNK_SIZE = 250_000
+ACTIVITY_CHUNK_SIZE = 81_920
+
+
 @dataclass(frozen=True)
 class Output:
     hourly_vehicles: bool = False
     trace_vehicles: int = 200
-    chunk_size: int = 250_000
+    #: vehicles per chunk; None: :data:`CHUNK_SIZE`, or :data:`ACTIVITY_CHUNK_SIZE` for a run
+    #: with per-vehicle activity (:meth:`Scenario.chunk_size`)
+    chunk_size: int | None = None
 
 
 @dataclass(frozen=True)
@@ -235,6 +245,13 @@ class Scenario:
     #: ``[moves] database``: where it is (password hidden), and each MOVES table's source.
     moves_database: str | None = None
     moves_inputs: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def chunk_size(self) -> int:
+        """Vehicles per chunk: ``[output] chunk_size``, else the default for the run's kind."""
+        if self.output.chunk_size is not None:
+            return self.output.chunk_size
+        return ACTIVITY_CHUNK_SIZE if self.activity is not None else CHUNK_SIZE
 
     @property
     def total_hours(self) -> int:

@@ -132,7 +132,7 @@ def check_run_options(scenario: Scenario, engine, chunk_size, workers, scheduler
     if workers is not None and scheduler is not None:
         raise FleetsimInputError("workers (--workers): give --workers (a local cluster) or "
                                  "--scheduler (an existing one), not both")
-    return engine, snap_chunk_size(chunk_size or scenario.output.chunk_size)
+    return engine, snap_chunk_size(chunk_size or scenario.chunk_size)
 
 
 def preflight(scenario: Scenario, *, sample: bool = False) -> tuple[FleetPlan, Timeline]:
@@ -430,7 +430,8 @@ def _simulate(scenario, plan, timeline, writer, opts: RunOptions, on_group=None)
     kept = CurveColumns(plan.n_vehicles)
     early = on_group is not None and kept.parts is not None
     previous = None
-    for gi, chunk, events in prepared_chunks(scenario, plan, timeline, opts.chunk_size):
+    for gi, chunk, events in prepared_chunks(scenario, plan, timeline, opts.chunk_size,
+                                             opts.engine):
         if early and previous is not None and gi != previous:  # chunks come group by group
             on_group(previous, totals[previous], kept)
         previous = gi

@@ -635,7 +635,7 @@ def _output(o: _Table) -> Output:
                                               default(Output, "hourly_vehicles")),
                     trace_vehicles=o.integer("trace_vehicles", default(Output, "trace_vehicles"),
                                              low=0, high=100_000),
-                    chunk_size=o.integer("chunk_size", default(Output, "chunk_size"), low=1))
+                    chunk_size=o.integer("chunk_size", None, low=1))
     o.finish()
     return output
 

@@ -414,3 +414,62 @@ def test_the_tabled_retention_is_the_exponential_of_the_same_argument(duration_m
 
     table = retention_table(tau_min, TABLE_MINUTES)
     assert tabled_retention(duration_min, tau_min, table) == math.exp(-duration_min / tau_min)
+
+
+def _sampled_scenario(n, days=2, extra=""):
+    groups = textwrap.dedent(f"""
+        [[groups]]
+        name = "g"
+        vehicles = {n}
+        tank_gal = 19.1
+        canister_g = {{ dist = "uniform", low = 40.0, high = 140.0 }}
+        capacity_fraction = {{ dist = "uniform", low = 0.4, high = 1.1 }}
+        """)
+    text = scenario_text(groups, name="s", days=days, fuel="rvp_psi = 9.0\nethanol_pct = 10.0")
+    return parse_scenario(text + '\n[activity]\nsource = "moves-sample"\n' + extra)
+
+
+@pytest.mark.parametrize("engine", ["vectorized", "agents"])
+def test_a_built_chunk_carries_its_day_one_loads_and_drops_the_spin_up(engine):
+    """Issue 35 item 3: the spin-up days are stepped as the chunk is built and their trips
+    dropped; the loads at day 1 are those of stepping the spin-up hour by hour with every
+    record (run_chunk on the spin-up's clock and events, its last day's load_end_g), to 1e-12,
+    and the run's events no longer share memory with the spin-up's."""
+    from fleetsim.activity import chunk_events
+    from fleetsim.engine import vectorized
+    from fleetsim.engine.chunks import build_chunk
+    from fleetsim.engine.timeline import spin_up_timeline
+    from fleetsim.runner import preflight
+
+    scenario = _sampled_scenario(700)
+    plan, timeline = preflight(scenario)
+    chunk, events = build_chunk(plan, timeline, 0, 0, 700, engine)
+    assert events.spin_up is None
+    again = plan.build(0, 0, 700)
+    full = chunk_events(scenario, plan.trip_table, again, timeline)
+    stepped = vectorized.run_chunk(again, spin_up_timeline(scenario),
+                                   pressure_inhg=scenario.environment.pressure_inhg,
+                                   initial_load_g=0.0, events=full.spin_up, trace_vehicles=0)
+    want = stepped.daily["load_end_g"][-1]
+    assert (want > 0).mean() > 0.5  # the spin-up loaded most canisters
+    np.testing.assert_allclose(chunk.initial_load_g, want, rtol=1e-12, atol=1e-12)
+    for name in ("parked", "purge_vehicle", "purge_retained", "soak_table"):
+        assert np.array_equal(getattr(events, name), getattr(full, name)), name
+        assert not np.shares_memory(getattr(full, name), getattr(full.spin_up, name)), name
+
+
+def test_activity_runs_take_smaller_chunks_by_default():
+    """[output] chunk_size unset: 250,000 vehicles a chunk, 81,920 with [activity] (a chunk
+    holds all its trips; benchmarks/README.md); a chunk_size given is kept."""
+    from fleetsim.config import ACTIVITY_CHUNK_SIZE, CHUNK_SIZE
+    from fleetsim.runner import check_run_options
+
+    assert (CHUNK_SIZE, ACTIVITY_CHUNK_SIZE) == (250_000, 81_920)
+    plain = parse_scenario(scenario_text())
+    assert plain.chunk_size == 250_000
+    assert check_run_options(plain, None, None, None, None)[1] == 253_952  # 62 blocks of 4096
+    active = _sampled_scenario(10)
+    assert active.chunk_size == 81_920
+    assert check_run_options(active, None, None, None, None)[1] == 81_920
+    given_size = _sampled_scenario(10, extra="\n[output]\nchunk_size = 300000\n")
+    assert given_size.chunk_size == 300_000

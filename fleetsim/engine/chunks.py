@@ -22,13 +22,22 @@ STEPPERS = {"vectorized": vectorized.run_chunk, "agents": agents.run_chunk}
 BUILD_AHEAD = 2
 
 
-def build_chunk(plan: FleetPlan, timeline: Timeline, gi: int, start: int, stop: int):
-    """Vehicles ``start..stop`` of group ``gi`` and their activity (their own trips)."""
+def build_chunk(plan: FleetPlan, timeline: Timeline, gi: int, start: int, stop: int,
+                engine: str = "vectorized"):
+    """Vehicles ``start..stop`` of group ``gi``, their activity (their own trips) and their
+    loads at the start of day 1 (``chunk.initial_load_g``: after the activity's spin-up days,
+    stepped here by ``engine``, so the spin-up's trips are dropped before the chunk waits to be
+    stepped: no output reads them)."""
     chunk = plan.build(gi, start, stop)
-    return chunk, activity.chunk_events(plan.scenario, plan.trip_table, chunk, timeline)
+    events = activity.chunk_events(plan.scenario, plan.trip_table, chunk, timeline)
+    chunk.initial_load_g = day_one_loads(plan.scenario, chunk, engine, events)
+    if events is not None:
+        events.spin_up = None
+    return chunk, events
 
 
-def prepared_chunks(scenario: Scenario, plan: FleetPlan, timeline: Timeline, chunk_size: int):
+def prepared_chunks(scenario: Scenario, plan: FleetPlan, timeline: Timeline, chunk_size: int,
+                    engine: str = "vectorized"):
     """(group index, chunk, its activity) for every chunk in order, the next one built on a
     thread while the caller steps this one.
 
@@ -38,7 +47,7 @@ def prepared_chunks(scenario: Scenario, plan: FleetPlan, timeline: Timeline, chu
     on where they are built, and the chunks come in order.
     """
     def prepare(gi, start, stop):
-        return gi, *build_chunk(plan, timeline, gi, start, stop)
+        return gi, *build_chunk(plan, timeline, gi, start, stop, engine)
 
     pool = ThreadPoolExecutor(BUILD_AHEAD, thread_name_prefix="fleetsim-build")
     try:
@@ -59,12 +68,20 @@ def step_chunk(scenario: Scenario, chunk: FleetChunk, timeline: Timeline, engine
     the activity has them: each vehicle then starts day 1 with its own load). ``on_step(n)``,
     where the stepper takes it (the agents'), is called as each park step of the run is
     struck, with the chunk's n vehicles: a progress bar moves within a chunk."""
-    initial = np.full(len(chunk), scenario.canister.initial_load_g)
-    if events is not None and events.spin_up is not None:
-        initial = spin_up_loads(scenario, chunk, engine, events.spin_up)
-    chunk.initial_load_g = initial  # vehicles.parquet records it
+    if chunk.initial_load_g is None:  # vehicles.parquet records it
+        chunk.initial_load_g = day_one_loads(scenario, chunk, engine, events)
+    initial = chunk.initial_load_g
     return _step(scenario, chunk, timeline, engine, initial, events,
                  trace_vehicles=scenario.output.trace_vehicles, on_hour=on_hour, on_step=on_step)
+
+
+def day_one_loads(scenario: Scenario, chunk: FleetChunk, engine: str,
+                  events: StepEvents | None) -> np.ndarray:
+    """Each vehicle's canister load [g] at the start of day 1: ``[canister] initial_load_g``,
+    or what the activity's spin-up days left."""
+    if events is not None and events.spin_up is not None:
+        return spin_up_loads(scenario, chunk, engine, events.spin_up)
+    return np.full(len(chunk), scenario.canister.initial_load_g)
 
 
 def spin_up_loads(scenario: Scenario, chunk: FleetChunk, engine: str,
