@@ -178,7 +178,8 @@ def cmd_plot(args) -> int:
     from fleetsim.figures import check_figure_output
     from fleetsim.plot import replot
 
-    for path in replot(args.run_dir, check_figure_output(args.figure_format, args.dpi)):
+    output = check_figure_output(args.figure_format, args.dpi, args.model_year_day)
+    for path in replot(args.run_dir, output):
         print(path)
     return 0
 
@@ -317,6 +318,10 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plot", help="(re)draw the figures of a run folder")
     pl.add_argument("run_dir", help="a run folder written by fleetsim run")
     _figure_options(pl)
+    pl.add_argument("--model-year-day", default="last", metavar="DAY",
+                    help="the day model_years.png shows: last (default: a multiday soak's "
+                         "fullest), all (a panel a day, one scale) or a day's number (1 = the "
+                         "first)")
     pl.set_defaults(func=cmd_plot)
 
     sh = sub.add_parser("show", help="print a run folder's summary, or its tables",

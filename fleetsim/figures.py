@@ -38,6 +38,8 @@ class FigureOutput:
 
     formats: tuple[str, ...] = ("png",)
     dpi: int = 0  # 0: DEFAULT_DPI
+    #: the day(s) model_years.png draws: "last" (a multiday soak's fullest), "all" or a day
+    model_year_day: str | int = "last"
 
     def files(self, path: Path) -> list[Path]:
         """The files a figure named ``path`` (``figures/NAME.png``) is written as."""
@@ -51,9 +53,10 @@ FIGURE_FORMATS = ("png", "pdf", "svg")
 DPI_RANGE = (50, 1200)
 
 
-def check_figure_output(formats=None, dpi=None) -> FigureOutput:
-    """``--figure-format`` (a comma list, or a sequence) and ``--dpi``, checked: one line naming
-    the option and what it takes."""
+def check_figure_output(formats=None, dpi=None, model_year_day="last") -> FigureOutput:
+    """``--figure-format`` (a comma list, or a sequence), ``--dpi`` and ``--model-year-day``
+    (``last``, ``all`` or a day's number; whether the run has that day is checked as it is
+    drawn), checked: one line naming the option and what it takes."""
     from fleetsim.errors import FleetsimInputError  # here: importing this module loads no NumPy
 
     if formats is None:
@@ -72,7 +75,14 @@ def check_figure_output(formats=None, dpi=None) -> FigureOutput:
                             or not DPI_RANGE[0] <= dpi <= DPI_RANGE[1]):
         raise FleetsimInputError(f"dpi (--dpi): a whole number in [{DPI_RANGE[0]}, "
                                  f"{DPI_RANGE[1]}], got {dpi!r}")
-    return FigureOutput(chosen, dpi or 0)
+    day = model_year_day.strip().lower() if isinstance(model_year_day, str) else model_year_day
+    if isinstance(day, str) and day.isdigit():
+        day = int(day)
+    if day not in ("last", "all") and (isinstance(day, bool) or not isinstance(day, int)
+                                       or day < 1):
+        raise FleetsimInputError(f"model_year_day (--model-year-day): last, all or a day of the "
+                                 f"run (1, 2, …), got {model_year_day!r}")
+    return FigureOutput(chosen, dpi or 0, day)
 
 
 class FigureWorker:

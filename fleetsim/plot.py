@@ -488,48 +488,84 @@ def _read(run_dir: Path, name: str, reader=_read_parquet, **options) -> pd.DataF
                                  "scenario to rewrite the folder") from None
 
 
-def plot_model_years(comparison: pd.DataFrame, path: Path) -> bool:
-    """Per model year of each MOVES fleet, the run's last day (a multiday soak's fullest):
-    every vehicle simulated against MOVES' own method on MOVES' curves and the aggregate on
-    the fitted curves (TVV per vehicle), with their 5–95 % bootstrap bands as error bars
-    where the run has them."""
+#: ``model_year_day`` (``fleetsim plot --model-year-day``): the run's last day, every day, or a
+#: day's number (1 = the first).
+MODEL_YEAR_DAYS = ("last", "all")
+
+
+def model_year_days(days, choice="last") -> list[int]:
+    """The days ``model_years.png`` draws: the last of ``days`` (a multiday soak's fullest),
+    every one (``"all"``), or the one given; one line naming the option otherwise."""
+    days = sorted(int(d) for d in set(days))
+    if choice == "last":
+        return days[-1:]
+    if choice == "all":
+        return days
+    if isinstance(choice, bool) or not isinstance(choice, int | np.integer) or choice not in days:
+        raise FleetsimInputError(f"model_year_day (--model-year-day): last, all or a day of the "
+                                 f"run ({days[0]}–{days[-1]}), got {choice!r}")
+    return [int(choice)]
+
+
+def plot_model_years(comparison: pd.DataFrame, path: Path, day="last") -> bool:
+    """Per model year of each MOVES fleet, on the chosen day (:func:`model_year_days`: by
+    default the run's last, a multiday soak's fullest; ``"all"``: a panel a day, on one scale):
+    every vehicle simulated against MOVES' own method on MOVES' curves and the aggregate on the
+    fitted curves (TVV per vehicle), with their 5–95 % bootstrap bands as error bars where the
+    run has them."""
     mine = comparison[comparison.group.map(is_model_year_group)]
     if mine.empty:
         return False
-    last = int(mine.day.max())
-    day = mine[mine.day == last].set_index("group")
-    of = {g: split_model_year_group(g) for g in day.index}  # group -> (fleet, model year)
+    days = model_year_days(mine.day, day)
+    of = {g: split_model_year_group(g) for g in mine.group.unique()}  # group -> (fleet, year)
     fleets = sorted({fleet for fleet, _ in of.values()})
-    fig, axes = plt.subplots(len(fleets), 1, figsize=(9.0, 3.6 * len(fleets)), squeeze=False)
+    cols = min(len(days), 3)
+    rows_per_fleet = -(-len(days) // cols)
+    fig, axes = plt.subplots(len(fleets) * rows_per_fleet, cols,
+                             figsize=(9.0 if cols == 1 else 4.6 * cols,
+                                      3.6 * len(fleets) * rows_per_fleet),
+                             squeeze=False, sharey=len(days) > 1)
+    for f, fleet in enumerate(fleets):
+        for i, d in enumerate(days):
+            ax = axes[f * rows_per_fleet + i // cols, i % cols]
+            part = mine[(mine.day == d) & mine.group.map(lambda g: of[g][0] == fleet)]
+            _model_year_panel(ax, part.set_index("group"), of, fleet, d)
+        for i in range(len(days), rows_per_fleet * cols):  # no empty panel
+            axes[f * rows_per_fleet + i // cols, i % cols].set_visible(False)
+    rows = 0
+    if len(days) == 1:
+        for ax in axes[:, 0]:
+            ax.legend(fontsize=8)
+    else:  # one legend for every panel, under the first, clear of the data
+        rows = _legend_below(axes[0, 0], *axes[0, 0].get_legend_handles_labels(), ncol=1)
+    _save(fig, path, legend_rows=rows)
+    return True
+
+
+def _model_year_panel(ax, part: pd.DataFrame, of: dict, fleet: str, day: int) -> None:
     series = (("per_vehicle", "o-", "tab:blue", "every vehicle simulated"),
               ("aggregate_published", "s--", "0.3", "MOVES' method on MOVES' curves"),
               ("aggregate_fit", "^:", "tab:red", "aggregate on fleetsim's fitted curves"))
-    for ax, fleet in zip(axes[:, 0], fleets):
-        part = day[[of[g][0] == fleet for g in day.index]]
-        years = np.array([of[g][1] for g in part.index])
-        order = np.argsort(years)
-        banded = False
-        for stem, style, colour, label in series:
-            y = part[f"{stem}_tvv_g"].to_numpy()[order]
-            if not np.isfinite(y).any():
-                continue  # aggregate-fit with [analysis] fits = false
-            lo_col, hi_col = f"{stem}_tvv_p05_g", f"{stem}_tvv_p95_g"
-            if lo_col in part and part[lo_col].notna().any():
-                lo, hi = part[lo_col].to_numpy()[order], part[hi_col].to_numpy()[order]
-                ax.errorbar(years[order], y, yerr=[np.maximum(y - lo, 0), np.maximum(hi - y, 0)],
-                            fmt=style, color=colour, ms=3, capsize=2, lw=1, label=label)
-                banded = True
-            else:
-                ax.plot(years[order], y, style, color=colour, ms=3, label=label)
-        bands = ", bars: 5–95 % bootstrap bands" if banded else ""
-        _title(ax, f"{fleet}: TVV by model year on day {last}{bands}", loc="left",
-                     fontsize=10)
-        ax.set_xlabel("model year")
-        ax.set_ylabel(f"TVV per vehicle on day {last} [g]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    _save(fig, path)
-    return True
+    years = np.array([of[g][1] for g in part.index])
+    order = np.argsort(years)
+    banded = False
+    for stem, style, colour, label in series:
+        y = part[f"{stem}_tvv_g"].to_numpy()[order]
+        if not np.isfinite(y).any():
+            continue  # aggregate-fit with [analysis] fits = false
+        lo_col, hi_col = f"{stem}_tvv_p05_g", f"{stem}_tvv_p95_g"
+        if lo_col in part and part[lo_col].notna().any():
+            lo, hi = part[lo_col].to_numpy()[order], part[hi_col].to_numpy()[order]
+            ax.errorbar(years[order], y, yerr=[np.maximum(y - lo, 0), np.maximum(hi - y, 0)],
+                        fmt=style, color=colour, ms=3, capsize=2, lw=1, label=label)
+            banded = True
+        else:
+            ax.plot(years[order], y, style, color=colour, ms=3, label=label)
+    bands = ", bars: 5–95 % bootstrap bands" if banded else ""
+    _title(ax, f"{fleet}: TVV by model year on day {day}{bands}", loc="left", fontsize=10)
+    ax.set_xlabel("model year")
+    ax.set_ylabel(f"TVV per vehicle on day {day} [g]")
+    ax.grid(alpha=0.3)
 
 
 def _fig_curves(t: dict, path: Path) -> bool:
@@ -589,7 +625,8 @@ def plot_run(run_dir, names=None) -> list[Path]:
     ``names`` picks some of :data:`FIGURES` (default: all). Reads only the small tables
     (curves, fits, fleet_hourly, comparison, traces, average_vehicles), never the per-vehicle
     files, so its memory does not grow with the fleet; all are read before anything is written,
-    so a folder that is not a run gets no ``figures/``.
+    so a folder that is not a run gets no ``figures/``. The day(s) ``model_years`` draws are
+    the :class:`FigureOutput`'s ``model_year_day`` (:func:`model_year_days`).
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -602,8 +639,13 @@ def plot_run(run_dir, names=None) -> list[Path]:
     if out.is_symlink():
         raise FleetsimInputError(f"RUN_DIR: {out} is a link; fleetsim writes only into folders "
                                  "it made")
+    draw = {name: FIGURES[name][1] for name in names}
+    day = _OUTPUT.get().model_year_day
+    if "model_years" in draw and day != "last":
+        model_year_days(tables["comparison"].day, day)  # checked before any is drawn
+        draw["model_years"] = lambda t, path: plot_model_years(t["comparison"], path, day)
     out.mkdir(exist_ok=True)
-    return [file for name in names if FIGURES[name][1](tables, out / f"{name}.png")
+    return [file for name in names if draw[name](tables, out / f"{name}.png")
             for file in _OUTPUT.get().files(out / f"{name}.png")]
 
 
