@@ -425,7 +425,7 @@ def _group(t: _Table, base_dir: Path, moves_year: int | None = None) -> Group:
         m = _Table(t.raw("moves_fleet"), t.key("moves_fleet"))
         m.expect(("source_type", "year", "im_coverage"))
         moves_fleet = (m.integer("source_type", None), m.integer("year", moves_year),
-                       m.number("im_coverage", 0.0, low=0.0, high=1.0))
+                       m.number("im_coverage", None, low=0.0, high=1.0))
         m.finish()
         if None in moves_fleet[:2]:
             raise m.required("source_type" if moves_fleet[0] is None else "year",

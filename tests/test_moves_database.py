@@ -381,3 +381,114 @@ def test_export_of_a_run_without_moves_fleets_is_one_keyed_line(tmp_path, capsys
     assert main(["export", str(run.path), "--database", "mariadb+pymysql://u@h/db"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("fleetsim: error: RUN_DIR: ") and "has no cumtvvcoeffs_moves.csv" in err
+
+
+# --- I/M programs: IMCoverage × IMFactor (MOVES' TVV-1) ---------------------------------------
+
+
+def im_programs() -> pd.DataFrame:
+    """Two of the county's I/M programs for cars (one covering 1996–2016 with 93 % compliance,
+    one 2001–2020 with 80 %), a diesel row and a program of 2019 that must not count."""
+    return pd.DataFrame({
+        "polProcessID": [112, 112, 112, 112], "stateID": [26] * 4, "countyID": [26161] * 4,
+        "yearID": [2020, 2020, 2020, 2019], "sourceTypeID": [21] * 4, "fuelTypeID": [1, 1, 2, 1],
+        "IMProgramID": [1, 2, 3, 4], "begModelYearID": [1996, 2001, 1996, 1996],
+        "endModelYearID": [2016, 2020, 2020, 2020], "inspectFreq": [1, 2, 1, 1],
+        "testStandardsID": [41, 43, 41, 41], "useIMyn": ["Y", "Y", "Y", "Y"],
+        "complianceFactor": [93.0, 80.0, 90.0, 50.0]})
+
+
+def _expected_im(model_year: int) -> float:
+    """TVV-1 written out: Σ IMFactor × complianceFactor / 100 over the programs that cover the
+    model year, IMFactor from MOVES' default table by its IM model year group and age group."""
+    factors = pd.read_csv(MOVES_DIR / "imfactor.csv")
+    groups = pd.read_csv(MOVES_DIR / "immodelyeargroups.csv").set_index("modelYearID")
+    age = 2020 - model_year
+    age_group = 3 if age <= 3 else 405 if age <= 5 else 607  # this county's ages are 0..4
+    total = 0.0
+    for p in im_programs().itertuples():
+        if p.yearID != 2020 or p.fuelTypeID != 1 or not (
+                p.begModelYearID <= model_year <= p.endModelYearID):
+            continue
+        row = factors[(factors.inspectFreq == p.inspectFreq)
+                      & (factors.testStandardsID == p.testStandardsID)
+                      & (factors.sourceTypeID == 21) & (factors.fuelTypeID == 1)
+                      & (factors.IMModelYearGroupID == groups.IMModelYearGroupID[model_year])
+                      & (factors.ageGroupID == age_group)]
+        total += float(row.IMFactor.iloc[0]) * p.complianceFactor / 100.0
+    return total
+
+
+def _check_im(s):
+    coeffs = pd.read_csv(MOVES_DIR / "cumtvvcoeffs.csv")
+    for g in s.groups:
+        want = _expected_im(g.moves.model_year)
+        assert g.moves.im_coverage == pytest.approx(want, rel=1e-12), g.name
+        row = coeffs[(coeffs.regClassID == 20) & (coeffs.ageGroupID == g.moves.age_group)
+                     & (coeffs.modelYearGroupID == g.moves.model_year_group)].iloc[0]
+        im = row.leakFractionIM if row.leakFractionIM == row.leakFractionIM else row.leakFraction
+        assert g.moves.vehicle_leak_fraction == pytest.approx(
+            (1 - want) * row.leakFraction + want * im, rel=1e-12)
+    assert {round(g.moves.im_coverage, 6) for g in s.groups} != {0.0}
+    sources = dict(s.moves_inputs)
+    assert sources["IMCoverage"] == s.moves_database
+    assert sources["IMFactor"] == "fleetsim's MOVES5 defaults"
+
+
+def test_a_countys_im_programs_set_each_model_years_im_coverage(tmp_path):
+    tables = {**washtenaw_tables(), "IMCoverage": im_programs()}
+    write_folder(tmp_path / "cdb", tables)
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb"))
+    s = load_scenario(path)
+    _check_im(s)
+    # A group's own im_coverage wins over the database's.
+    path.write_text(scenario_text("cdb").replace("source_type = 21 }",
+                                                 "source_type = 21, im_coverage = 0.25 }"))
+    assert {g.moves.im_coverage for g in load_scenario(path).groups} == {0.25}
+    # Without IMCoverage there is no I/M program, and validate says so.
+    path.write_text(scenario_text("cdb2"))
+    write_folder(tmp_path / "cdb2", washtenaw_tables())
+    plain = load_scenario(path)
+    assert {g.moves.im_coverage for g in plain.groups} == {0.0}
+    assert dict(plain.moves_inputs)["IMCoverage"].startswith("none: no I/M program")
+
+
+@pytest.mark.parametrize("column, value, message", [
+    ("complianceFactor", 120.0, "complianceFactor must be a percentage in 0..100, got 120.0"),
+    ("begModelYearID", 2030, "begModelYearID must be a model year <= endModelYearID"),
+    ("useIMyn", "maybe", "useIMyn must be Y or N, got 'maybe'"),
+])
+def test_a_bad_im_program_is_one_keyed_line(tmp_path, capsys, column, value, message):
+    programs = im_programs()
+    programs.loc[0, column] = value
+    write_folder(tmp_path / "cdb", {**washtenaw_tables(), "IMCoverage": programs})
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb"))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(
+        "fleetsim: error: moves.database: IMCoverage (row 2): sourceTypeID 21, begModelYearID ")
+    assert message in err, err
+
+
+def test_im_programs_on_mariadb_are_the_csv_folders(tmp_path, db):  # noqa: F811
+    pytest.importorskip("sqlalchemy")
+    pytest.importorskip("pymysql")
+    import sqlalchemy
+
+    db.sql("CREATE DATABASE im_cdb;")
+    url = f"mariadb+pymysql://root@localhost/im_cdb?unix_socket={db.socket}"
+    engine = sqlalchemy.create_engine(url)
+    tables = {**washtenaw_tables(), "IMCoverage": im_programs()}
+    with engine.begin() as connection:
+        for name, frame in tables.items():
+            frame.to_sql(name.lower(), connection, index=False)
+    engine.dispose()
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text(url))
+    on_server = load_scenario(path)
+    _check_im(on_server)
+    write_folder(tmp_path / "cdb", tables)
+    path.write_text(scenario_text("cdb"))
+    assert on_server.groups == load_scenario(path).groups

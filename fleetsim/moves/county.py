@@ -6,14 +6,15 @@ the name of the table it came from (:attr:`CountyInputs.sources`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
 from fleetsim.errors import FleetsimInputError
 from fleetsim.moves.database import TABLES
-from fleetsim.moves.fleet import FUEL_TYPES
+from fleetsim.moves.fleet import FUEL_TYPES, age_group_of
+from fleetsim.moves.tables import moves_table
 from fleetsim.moves.weather import ZoneWeather, zone_weather
 
 #: Where a value came from when the database lacks its table.
@@ -39,6 +40,8 @@ class CountyInputs:
     age_fractions: dict  # source type -> DataFrame (ageID, ageFraction), or absent
     populations: dict  # source type -> vehicles (SourceTypeYear.sourceTypePopulation)
     fuel_type_shares: dict  # (source type, model year) -> ((fuelTypeID, share), ...)
+    #: (source type, model year) -> MOVES' IMAdjustFract of gasoline (IMCoverage × IMFactor)
+    im_coverage: dict = field(default_factory=dict)
 
 
 def _bad(table: str, what: str, row=None) -> FleetsimInputError:
@@ -120,11 +123,74 @@ def county_inputs(db, county: int, year: int, month: int, source_types) -> Count
     if shares:
         sources["AVFT"] = db.label
     fuel = _fuel(tables, county, year, month, sources, db.label)
+    im = _im_coverage(tables, county, year, source_types, sources, db.label)
     for name in ("County", "SourceTypeAgeDistribution", "SourceTypeYear", "AVFT",
                  "FuelSupply"):
         sources.setdefault(name, DEFAULT if name != "FuelSupply" else "the scenario's [fuel]")
     return CountyInputs(county, year, month, db.label, weather, pressure, fuel,
-                        tuple(sorted(sources.items())), ages, populations, shares)
+                        tuple(sorted(sources.items())), ages, populations, shares, im)
+
+
+#: MOVES' pollutant-process of tank vapor venting: THC (1) × fuel vapor venting (12).
+TVV_POL_PROCESS = 112
+#: MOVES' model years (its modelYearID range for fuel vapor venting).
+MODEL_YEARS = (1950, 2060)
+
+
+def _im_coverage(tables, county, year, source_types, sources, label) -> dict:
+    """MOVES' IMAdjustFract of gasoline for each (source type, model year): TVV-1's
+    ``Σ IMFactor × complianceFactor × 0.01`` over the county's IMCoverage rows of the year
+    (polProcessID 112, useIMyn 'Y', fuel type 1, begModelYearID ≤ model year ≤ endModelYearID),
+    each joined to IMFactor by inspectFreq, testStandardsID, source type, fuel type, the model
+    year's IM model year group and its age's age group. A row no IMFactor matches adds nothing
+    (MOVES' inner join). IMFactor: the database's, else MOVES' default (passenger cars only)."""
+    coverage = tables["IMCoverage"]
+    if coverage is None:
+        sources["IMCoverage"] = "none: no I/M program (the database has no IMCoverage)"
+        return {}
+    for i, r in zip(coverage.index, coverage.itertuples(index=False)):
+        where = (f"sourceTypeID {r.sourceTypeID}, begModelYearID {r.begModelYearID}, "
+                 f"endModelYearID {r.endModelYearID}")
+        beg, end = pd.to_numeric(pd.Series([r.begModelYearID, r.endModelYearID]),
+                                 errors="coerce")
+        factor = pd.to_numeric(pd.Series([r.complianceFactor]), errors="coerce")[0]
+        if not (beg == beg and end == end and beg <= end):
+            raise _bad("IMCoverage", f"{where}: begModelYearID must be a model year <= "
+                                     "endModelYearID", i + 2)
+        if not (0.0 <= factor <= 100.0):
+            raise _bad("IMCoverage", f"{where}: complianceFactor must be a percentage in "
+                                     f"0..100, got {r.complianceFactor!r}", i + 2)
+        if str(r.useIMyn).strip().upper() not in ("Y", "N"):
+            raise _bad("IMCoverage", f"{where}: useIMyn must be Y or N, got {r.useIMyn!r}",
+                       i + 2)
+    mine = _rows(coverage, polProcessID=TVV_POL_PROCESS, countyID=county, yearID=year,
+                 fuelTypeID=GASOLINE_TYPE)
+    mine = mine[mine.useIMyn.astype(str).str.strip().str.upper() == "Y"]
+    sources["IMCoverage"] = label
+    factors = tables["IMFactor"]
+    sources["IMFactor"] = label if factors is not None else DEFAULT
+    if factors is None:
+        factors = moves_table("imfactor.csv")
+    groups = moves_table("immodelyeargroups.csv").set_index("modelYearID").IMModelYearGroupID
+    factors = factors.apply(pd.to_numeric, errors="coerce")
+    factors = factors[factors.polProcessID == TVV_POL_PROCESS].set_index(
+        ["inspectFreq", "testStandardsID", "sourceTypeID", "fuelTypeID", "IMModelYearGroupID",
+         "ageGroupID"]).IMFactor
+    out = {}
+    for st in source_types:
+        programs = mine[pd.to_numeric(mine.sourceTypeID) == st]
+        for my in range(max(MODEL_YEARS[0], year - 40), min(MODEL_YEARS[1], year) + 1):
+            total = 0.0
+            for r in programs.itertuples(index=False):
+                if not int(r.begModelYearID) <= my <= int(r.endModelYearID):
+                    continue
+                key = (int(r.inspectFreq), int(r.testStandardsID), st, GASOLINE_TYPE,
+                       int(groups[my]), age_group_of(year - my))
+                if key in factors.index:
+                    total += float(factors[key]) * float(r.complianceFactor) * 0.01
+            if total > 0:
+                out[(st, my)] = total
+    return out
 
 
 def _weather(db, tables, county, month, sources) -> ZoneWeather:

@@ -37,6 +37,11 @@ TABLES = {
     "RegionCounty": ("regionID", "countyID", "regionCodeID", "fuelYearID"),
     "MonthOfAnyYear": ("monthID", "monthGroupID"),
     "Year": ("yearID", "fuelYearID"),
+    "IMCoverage": ("polProcessID", "countyID", "yearID", "sourceTypeID", "fuelTypeID",
+                   "begModelYearID", "endModelYearID", "inspectFreq", "testStandardsID",
+                   "useIMyn", "complianceFactor"),
+    "IMFactor": ("polProcessID", "inspectFreq", "testStandardsID", "sourceTypeID", "fuelTypeID",
+                 "IMModelYearGroupID", "ageGroupID", "IMFactor"),
 }
 PASSWORD_VARIABLE = "FLEETSIM_MOVES_DB_PASSWORD"
 KEY = "moves.database"

@@ -194,13 +194,14 @@ def split_model_year_group(name: str) -> tuple[str, int]:
     return fleet, int(year)
 
 
-def expand(group, gi: int, seed: int, source_type: int, year: int, im_coverage: float,
+def expand(group, gi: int, seed: int, source_type: int, year: int, im_coverage: float | None,
            key: str, county=None) -> list:
     """The group's model-year groups (``NAME/MYyyyy``), MOVES' values under its own; with a
     county database's inputs (:class:`fleetsim.moves.county.CountyInputs`), its age
-    distribution, fuel-type shares (AVFT) and population where it has them. ``im_coverage``:
+    distribution, fuel-type shares (AVFT), population and I/M where it has them. ``im_coverage``:
     the share of the group under an I/M program (MOVES' IMAdjustFract), whose vehicles leak with
-    cumTVVCoeffs' leakFractionIM."""
+    cumTVVCoeffs' leakFractionIM; None: each model year's from the county's IMCoverage (0
+    without one)."""
     given = dict(group.attributes)
     ages = county.age_fractions.get(source_type) if county is not None else None
     avft = county.fuel_type_shares if county is not None else {}
@@ -208,7 +209,11 @@ def expand(group, gi: int, seed: int, source_type: int, year: int, im_coverage: 
         group = dataclasses.replace(group, population=county.populations[source_type])
     parts = []
     for age, count in model_year_counts(source_type, year, group.vehicles, seed, gi, key, ages):
-        k = dataclasses.replace(moves_key(source_type, year, age), im_coverage=im_coverage)
+        k = moves_key(source_type, year, age)
+        im = im_coverage if im_coverage is not None else (
+            county.im_coverage.get((source_type, k.model_year), 0.0) if county is not None
+            else 0.0)
+        k = dataclasses.replace(k, im_coverage=im)
         if (source_type, k.model_year) in avft:
             k = dataclasses.replace(k, fuel_shares=avft[(source_type, k.model_year)])
         moves_values = {name: float(k.value(column)) for name, column in (
