@@ -247,6 +247,13 @@ def _environment(t: _Table, county=None) -> Environment:
         weather = zone_weather(state=z.raw("state"), county=z.raw("county"),
                                month=z.raw("month"), key=z.path)
         z.finish()
+    if (weather is not None and weather.pressure_inhg is not None and altitude is None
+            and not t.has("pressure_inhg")
+            and (county is None or county.pressure_inhg is None)):
+        # MOVES runs a zone at its county's barometric pressure (County, docs/conventions.md).
+        pressure = check_number(f"{t.key('moves_zone') if t.has('moves_zone') else 'moves'}: "
+                                "County.barometricPressure", weather.pressure_inhg,
+                                *PRESSURE_RANGE_INHG)
     if weather is not None:
         # MOVES' clock (docs/model.md §8): instant t carries hourID ((t − 1) mod 24) + 1, so the
         # profile starts at instant 0 with hourID 24 and step t is hourID t's hour.

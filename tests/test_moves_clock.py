@@ -106,3 +106,29 @@ def test_the_peak_hour_is_the_earliest_of_the_rounded_maximum():
     assert int(peak_hours(day[None])[0]) == 14
     day[15] = 95.006  # 95.01 after rounding: now the later hour is the peak
     assert int(peak_hours(day[None])[0]) == 15
+
+
+@pytest.mark.parametrize("zone, pressure_inhg", [
+    # MOVES5's default County table: Arizona's state record (countyID 4000, the county of state
+    # zone 40000) and Washtenaw County, MI (26161, the pressure of the issue's Washtenaw case).
+    ('{ state = "AZ", month = 7 }', 27.6444),
+    ('{ state = 26, month = 8 }', 29.1488),
+    ('{ county = "26161", month = 8 }', 29.095),
+])
+def test_a_moves_zone_runs_at_its_countys_barometric_pressure(zone, pressure_inhg):
+    """MOVES runs a zone at County.barometricPressure of its county (docs/conventions.md,
+    Pressure); pressure_inhg or altitude given by the scenario wins."""
+    s = parse_scenario(scenario_text(environment=f"moves_zone = {zone}"))
+    assert s.environment.pressure_inhg == pressure_inhg
+    given = parse_scenario(scenario_text(environment=f"moves_zone = {zone}\npressure_inhg = 28.0"))
+    assert given.environment.pressure_inhg == 28.0
+    low = parse_scenario(scenario_text(environment=f'moves_zone = {zone}\naltitude = "low"'))
+    assert low.environment.pressure_inhg == 29.069
+    assert parse_scenario(scenario_text()).environment.pressure_inhg == 29.069  # no zone
+
+
+def test_every_bundled_zone_has_its_countys_pressure():
+    zones = pd.read_csv(MOVES_DIR / "zonemonthhour.csv").zoneID.unique()
+    counties = pd.read_csv(MOVES_DIR / "county.csv").set_index("countyID").barometricPressure
+    assert all(z // 10 in counties.index for z in zones)
+    assert counties.between(21.0, 31.0).all()

@@ -36,6 +36,9 @@ class ZoneWeather:
     temperature_f: tuple[float, ...]  # hourID 1..24
     relative_humidity_pct: tuple[float, ...]
     label: str
+    #: MOVES' County.barometricPressure [inHg] of the zone's county (zoneID // 10: a county, or
+    #: a state's own record FIPS × 1000), where the bundled County table has it
+    pressure_inhg: float | None = None
 
 
 def zone_month_hour() -> pd.DataFrame:
@@ -77,4 +80,13 @@ def zone_weather(*, state=None, county=None, month, key: str = "environment.move
                                  f"{', '.join(map(str, months))}, got {month!r}")
     rows = table[(table.zoneID == zone) & (table.monthID == month)].sort_values("hourID")
     return ZoneWeather(zone, month, tuple(rows.temperature.astype(float)),
-                       tuple(rows.relHumidity.astype(float)), f"{label}, month {month}")
+                       tuple(rows.relHumidity.astype(float)), f"{label}, month {month}",
+                       county_pressure_inhg(zone // 10))
+
+
+def county_pressure_inhg(county_id: int) -> float | None:
+    """MOVES' default County.barometricPressure [inHg] of a countyID (a state's own record is
+    FIPS × 1000), or None where the bundled table has no such county."""
+    counties = moves_table("county.csv")
+    rows = counties.loc[counties.countyID == county_id, "barometricPressure"]
+    return float(rows.iloc[0]) if len(rows) else None
