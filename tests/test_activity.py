@@ -146,7 +146,8 @@ def test_full_purge_trip_agrees_with_the_aggregate_of_one_vehicle(tmp_path):
 # ------------------------------------------------------------------------------------------------
 
 
-def sampled(tmp_path, n=600, days=3, name="s", extra="", chunk=None, engine=None):
+def sampled_text(n=600, days=3, name="s", extra="") -> str:
+    """A group of cars on MOVES' sample days from a Friday; ``extra`` goes into [activity]."""
     groups = textwrap.dedent(f"""
         [[groups]]
         name = "g"
@@ -157,9 +158,13 @@ def sampled(tmp_path, n=600, days=3, name="s", extra="", chunk=None, engine=None
         """)
     text = scenario_text(groups, name=name, days=days,
                          fuel="rvp_psi = 9.0\nethanol_pct = 10.0")
-    text += '\n[activity]\nsource = "moves-sample"\nfirst_day = "friday"\n' + extra
-    return fleetsim.run(parse_scenario(text), tmp_path / f"{name}-{chunk}-{engine}",
-                        figures=False, chunk_size=chunk, engine=engine)
+    return text + '\n[activity]\nsource = "moves-sample"\nfirst_day = "friday"\n' + extra
+
+
+def sampled(tmp_path, n=600, days=3, name="s", extra="", chunk=None, engine=None):
+    return fleetsim.run(parse_scenario(sampled_text(n, days, name, extra)),
+                        tmp_path / f"{name}-{chunk}-{engine}", figures=False, chunk_size=chunk,
+                        engine=engine)
 
 
 def test_moves_sample_is_chunk_and_engine_invariant(tmp_path):
@@ -417,16 +422,7 @@ def test_the_tabled_retention_is_the_exponential_of_the_same_argument(duration_m
 
 
 def _sampled_scenario(n, days=2, extra=""):
-    groups = textwrap.dedent(f"""
-        [[groups]]
-        name = "g"
-        vehicles = {n}
-        tank_gal = 19.1
-        canister_g = {{ dist = "uniform", low = 40.0, high = 140.0 }}
-        capacity_fraction = {{ dist = "uniform", low = 0.4, high = 1.1 }}
-        """)
-    text = scenario_text(groups, name="s", days=days, fuel="rvp_psi = 9.0\nethanol_pct = 10.0")
-    return parse_scenario(text + '\n[activity]\nsource = "moves-sample"\n' + extra)
+    return parse_scenario(sampled_text(n, days, extra=extra))
 
 
 @pytest.mark.parametrize("engine", ["vectorized", "agents"])
