@@ -592,3 +592,96 @@ def test_the_comparisons_difference_columns_are_what_their_names_say(bundled_run
         if name == "e77-nonideal":
             row = c[(c.group == "tier2") & (c.day == 3)].iloc[0]
             assert row.rel_diff > 0.2 and row.diff_g > 2.0
+
+
+def test_the_readmes_az_numbers_are_the_runs(bundled_runs):
+    """Issue 34: every number the README's prose quotes of the AZ run is the run's, computed
+    here from its comparison table (the gap split as docs/conventions.md defines its steps)."""
+    text = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    text = text[text.index("On the same cars, MOVES' own method"):]  # the AZ run's paragraphs
+    text = text[:text.index("`cumtvvcoeffs_moves.csv` in the run folder")]
+    c = pd.read_parquet(bundled_runs["az-july-2020-cars"] / "comparison.parquet")
+    fleet = c[c.group == "cars-2020"]
+    pv, ap = fleet.per_vehicle_tvv_g.to_numpy(), fleet.aggregate_published_tvv_g.to_numpy()
+    less = (1 - ap / pv) * 100
+    by_year = c[c.group.str.contains("/MY")].groupby("group")[
+        ["per_vehicle_tvv_g", "aggregate_published_tvv_g"]].mean()
+
+    def quoted(pattern):
+        m = re.search(pattern, text)
+        assert m, pattern
+        return [float(g) for g in m.groups()]
+
+    assert quoted(r"gives (\d+)–(\d+) % less than simulating every vehicle") == [
+        round(less.min()), round(less.max())]
+    assert quoted(r"the same ([\d.]+) g on every day") == [round(float(ap[0]), 2)]
+    assert np.ptp(ap) < 1e-12
+    my20 = by_year.loc["cars-2020/MY2020"]
+    assert quoted(r"MY2020: (\d+) % less, on ([\d.]+) g a day") == [
+        round((1 - my20.aggregate_published_tvv_g / my20.per_vehicle_tvv_g) * 100),
+        round(my20.per_vehicle_tvv_g, 2)]
+    my81 = by_year.loc["cars-2020/MY1981"]
+    assert quoted(r"MY1981: ([\d.]+) g a day less") == [
+        round(my81.per_vehicle_tvv_g - my81.aggregate_published_tvv_g, 2)]
+    total = fleet[["per_vehicle_tvv_g", "aggregate_tvv_g", "aggregate_fleetsim_tvv_g",
+                   "leak_canister_tvv_g", "moves_algorithm_tvv_g", "moves_weights_tvv_g",
+                   "moves_scaling_tvv_g"]].sum()
+    leak = total.leak_canister_tvv_g
+    averaging = total.aggregate_fleetsim_tvv_g - total.per_vehicle_tvv_g + leak
+    assert quoted(r"The split of the ([\d.]+) g over the run") == [
+        round(total.per_vehicle_tvv_g - total.aggregate_tvv_g, 2)]
+    assert quoted(r"leakers vent ([\d.]+) g more") == [round(leak, 2)]
+    assert quoted(r"averaging the vehicles into one adds ([\d.]+) g") == [round(averaging, 2)]
+    assert quoted(r"tail\) takes ([\d.]+) g away") == [round(-total.moves_algorithm_tvv_g, 2)]
+    assert quoted(r"capped at five days\) another ([\d.]+) g") == [
+        round(-total.moves_weights_tvv_g, 2)]
+    assert quoted(r"`average_vehicles.parquet`\) another ([\d.]+) g") == [
+        round(-total.moves_scaling_tvv_g, 2)]
+    assert quoted(r"every vehicle vents ([\d.]+)–([\d.]+) g a day") == [
+        round(float(pv.min()), 2), round(float(pv.max()), 2)]
+    assert quoted(r"Over the five days every vehicle vents ([\d.]+) g") == [
+        round(total.per_vehicle_tvv_g, 2)]
+    assert quoted(r"MOVES' curves ([\d.]+) g \(") == [round(float(ap.sum()), 2)]
+    pressure = json.loads((bundled_runs["az-july-2020-cars"] / "manifest.json").read_text())
+    assert quoted(r"Arizona's own County record, ([\d.]+) inHg") == [
+        round(pressure["scenario"]["environment"]["pressure_inhg"], 3)]
+
+
+def test_the_readmes_sample_week_numbers_are_the_runs(bundled_runs):
+    """The same for the MOVES sample week's paragraph (moves-sample-week)."""
+    text = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    text = text[text.index("The share of cars that drove stays near MOVES'"):]
+    text = text[:text.index("Trips purge canisters")]
+    c = pd.read_parquet(bundled_runs["moves-sample-week"] / "comparison.parquet")
+    g = c[c.group == "ld-2010"]
+    pv, agg, ap = (g[f"{m}_tvv_g"].to_numpy() for m in ("per_vehicle", "aggregate",
+                                                        "aggregate_published"))
+
+    def quoted(pattern):
+        m = re.search(pattern, text)
+        assert m, pattern
+        return [float(x) for x in m.groups()]
+
+    # MOVES' share that drives: 1 − F of soak day 1 (samplevehiclesoakingday), which the
+    # sampled days keep within sampling error every day.
+    soaking = pd.read_csv(ROOT / "fleetsim" / "moves" / "data" / "samplevehiclesoakingday.csv")
+    f1 = soaking[(soaking.soakDayID == 1) & (soaking.sourceTypeID == 21)].set_index("dayID").F
+    assert quoted(r"MOVES' ([\d.]+) % every day") == [round((1 - f1[5]) * 100, 1)]
+    assert quoted(r"within the sampling's ([\d.]+)–([\d.]+) %") == [
+        round(g.drove_share.min() * 100, 1), round(g.drove_share.max() * 100, 1)]
+    assert quoted(r"vents ([\d.]+)–([\d.]+) g a day from day 1") == [
+        round(float(pv.min()), 2), round(float(pv.max()), 2)]
+    above = (agg / pv - 1) * 100
+    assert quoted(r"it lies (\d+)–(\d+) % above every vehicle") == [
+        round(above.min()), round(above.max())]
+    assert quoted(r"\(\+(\d+) % over the week, ([\d.]+) vs ([\d.]+) g per vehicle\)") == [
+        round((agg.sum() / pv.sum() - 1) * 100), round(agg.sum(), 2), round(pv.sum(), 2)]
+    total = g[["per_vehicle_tvv_g", "aggregate_fleetsim_tvv_g", "leak_canister_tvv_g",
+               "moves_algorithm_tvv_g", "moves_weights_tvv_g"]].sum()
+    averaging = total.aggregate_fleetsim_tvv_g - total.per_vehicle_tvv_g + total.leak_canister_tvv_g
+    assert quoted(r"averaging the vehicles into one adds ([\d.]+) g") == [round(averaging, 2)]
+    assert quoted(r"MOVES' algorithm takes ([\d.]+) g") == [round(-total.moves_algorithm_tvv_g, 2)]
+    assert quoted(r"soak weights take ([\d.]+) g") == [round(-total.moves_weights_tvv_g, 2)]
+    less = (1 - ap / pv) * 100
+    assert quoted(r"on MOVES' weights gives ([\d.]+) g, (\d+)–(\d+) % less") == [
+        round(float(ap.sum()), 2), round(less.min()), round(less.max())]
