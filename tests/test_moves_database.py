@@ -492,3 +492,75 @@ def test_im_programs_on_mariadb_are_the_csv_folders(tmp_path, db):  # noqa: F811
     write_folder(tmp_path / "cdb", tables)
     path.write_text(scenario_text("cdb"))
     assert on_server.groups == load_scenario(path).groups
+
+
+# --- the database's own cumTVVCoeffs ---------------------------------------------------------
+
+
+def own_coeffs() -> pd.DataFrame:
+    """MOVES' default cumTVVCoeffs with passenger cars' (regClass 20) canisters doubled."""
+    coeffs = pd.read_csv(MOVES_DIR / "cumtvvcoeffs.csv")
+    coeffs.loc[coeffs.regClassID == 20, "averageCanisterCapacity"] *= 2
+    return coeffs
+
+
+def test_a_databases_own_cumtvvcoeffs_replaces_moves_defaults(tmp_path):
+    default = pd.read_csv(MOVES_DIR / "cumtvvcoeffs.csv")
+    write_folder(tmp_path / "cdb", {**washtenaw_tables(), "cumTVVCoeffs": own_coeffs()})
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb"))
+    s = load_scenario(path)
+    assert dict(s.moves_inputs)["cumTVVCoeffs"] == s.moves_database
+    for g in s.groups:
+        row = default[(default.regClassID == 20) & (default.ageGroupID == g.moves.age_group)
+                      & (default.modelYearGroupID == g.moves.model_year_group)].iloc[0]
+        assert dict(g.attributes)["canister_g"] == 2 * row.averageCanisterCapacity
+        assert g.moves.value("averageCanisterCapacity") == 2 * row.averageCanisterCapacity
+        assert g.moves.value("tankSize") == row.tankSize  # the rest as the database has it
+    write_folder(tmp_path / "plain", washtenaw_tables())
+    path.write_text(scenario_text("plain"))
+    assert "cumTVVCoeffs" not in dict(load_scenario(path).moves_inputs)  # MOVES' shipped
+
+
+@pytest.mark.parametrize("column, value, message", [
+    ("tvvEquation", "0.5*Xn", "tvvEquation '0.5*Xn' is not one of MOVES' labels fleetsim "
+                              "evaluates (T0, T1,"),
+    ("leakFraction", 1.5, "leakFraction must be 0..1, got 1.5"),
+    ("averageCanisterCapacity", -3.0, "averageCanisterCapacity must be >= 0, got -3.0"),
+])
+def test_a_bad_cumtvvcoeffs_row_is_one_keyed_line(tmp_path, capsys, column, value, message):
+    coeffs = own_coeffs()
+    coeffs[column] = coeffs[column].astype(object)
+    coeffs.loc[0, column] = value
+    write_folder(tmp_path / "cdb", {**washtenaw_tables(), "cumTVVCoeffs": coeffs})
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb"))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(
+        "fleetsim: error: moves.database: cumTVVCoeffs (row 2): regClassID 10, "
+        "modelYearGroupID 1996, ageGroupID 3: "), err
+    assert message in err, err
+
+
+def test_a_databases_cumtvvcoeffs_on_mariadb_is_the_csv_folders(tmp_path, db):  # noqa: F811
+    pytest.importorskip("sqlalchemy")
+    pytest.importorskip("pymysql")
+    import sqlalchemy
+
+    db.sql("CREATE DATABASE coeffs_cdb;")
+    url = f"mariadb+pymysql://root@localhost/coeffs_cdb?unix_socket={db.socket}"
+    engine = sqlalchemy.create_engine(url)
+    tables = {**washtenaw_tables(), "cumTVVCoeffs": own_coeffs()}
+    with engine.begin() as connection:
+        for name, frame in tables.items():
+            frame.to_sql(name.lower(), connection, index=False)
+    engine.dispose()
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text(url))
+    on_server = load_scenario(path)
+    write_folder(tmp_path / "cdb", tables)
+    path.write_text(scenario_text("cdb"))
+    from_csv = load_scenario(path)
+    assert on_server.groups == from_csv.groups
+    assert {dict(g.attributes)["canister_g"] for g in on_server.groups} == {275.0}

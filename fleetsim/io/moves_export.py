@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fleetsim.moves.tables import CUMTVVCOEFFS_COLUMNS
 from fleetsim.physics.hyperbola import Hyperbola
 
 FILE_NAME = "cumtvvcoeffs.csv"
@@ -117,13 +118,8 @@ def write_csv(path: Path, rows: list[dict], columns: list[str] | None = None) ->
 # cumtvvcoeffs_moves.csv: MOVES' own cumTVVCoeffs schema, for a run with MOVES fleets.
 
 MOVES_FILE_NAME = "cumtvvcoeffs_moves.csv"
-#: MOVES5's cumTVVCoeffs columns, in order (shared/moves/cumtvvcoeffs.csv).
-MOVES_COLUMNS = (
-    "regClassID", "modelYearGroupID", "ageGroupID", "polProcessID", "tvvTermA", "tvvTermB",
-    "tvvTermC", "tvvTermACV", "tvvTermBCV", "tvvTermCCV", "tvvTermAIM", "tvvTermBIM",
-    "tvvTermCIM", "tvvTermAIMCV", "tvvTermBIMCV", "tvvTermCIMCV", "backPurgeFactor",
-    "averageCanisterCapacity", "tvvEquation", "leakEquation", "leakFraction", "tankSize",
-    "tankFillFraction", "leakFractionIM")
+#: MOVES5's cumTVVCoeffs columns, in order.
+MOVES_COLUMNS = CUMTVVCOEFFS_COLUMNS
 #: The variables of MOVES' expressions: cumulative equivalent TVG, and the day's TVG [g].
 X_NAME, TVG_NAME = "Xn", "TVGdaily"
 

@@ -13,8 +13,8 @@ import pandas as pd
 
 from fleetsim.errors import FleetsimInputError
 from fleetsim.moves.database import TABLES
-from fleetsim.moves.fleet import FUEL_TYPES, age_group_of
-from fleetsim.moves.tables import moves_table
+from fleetsim.moves.fleet import CURVES, FUEL_TYPES, LEAK_SHARES, age_group_of
+from fleetsim.moves.tables import CUMTVVCOEFFS_COLUMNS, moves_table
 from fleetsim.moves.weather import ZoneWeather, zone_weather
 
 #: Where a value came from when the database lacks its table.
@@ -42,6 +42,8 @@ class CountyInputs:
     fuel_type_shares: dict  # (source type, model year) -> ((fuelTypeID, share), ...)
     #: (source type, model year) -> MOVES' IMAdjustFract of gasoline (IMCoverage × IMFactor)
     im_coverage: dict = field(default_factory=dict)
+    #: the database's own cumTVVCoeffs (polProcessID 112 rows, MOVES' columns), or None
+    cum_tvv_coeffs: pd.DataFrame | None = None
 
 
 def _bad(table: str, what: str, row=None) -> FleetsimInputError:
@@ -124,11 +126,53 @@ def county_inputs(db, county: int, year: int, month: int, source_types) -> Count
         sources["AVFT"] = db.label
     fuel = _fuel(tables, county, year, month, sources, db.label)
     im = _im_coverage(tables, county, year, source_types, sources, db.label)
+    coeffs = _cum_tvv_coeffs(tables["cumTVVCoeffs"])
+    if coeffs is not None:  # (without it MOVES' shipped cumTVVCoeffs, as in every run)
+        sources["cumTVVCoeffs"] = db.label
     for name in ("County", "SourceTypeAgeDistribution", "SourceTypeYear", "AVFT",
                  "FuelSupply"):
         sources.setdefault(name, DEFAULT if name != "FuelSupply" else "the scenario's [fuel]")
     return CountyInputs(county, year, month, db.label, weather, pressure, fuel,
-                        tuple(sorted(sources.items())), ages, populations, shares, im)
+                        tuple(sorted(sources.items())), ages, populations, shares, im, coeffs)
+
+
+def _cum_tvv_coeffs(table) -> pd.DataFrame | None:
+    """The database's own cumTVVCoeffs rows of tank vapor venting (polProcessID 112), checked:
+    MOVES' TVV and leak equation labels fleetsim evaluates (T0–T5, L0–L…), and values in range
+    (fractions in 0..1, capacities, tank sizes and backpurge factors >= 0). None without the
+    table or such rows: MOVES' shipped defaults then."""
+    if table is None:
+        return None
+    rows = table[pd.to_numeric(table.polProcessID, errors="coerce") == TVV_POL_PROCESS]
+    if rows.empty:
+        return None
+    out = rows.copy()
+    for column in CUMTVVCOEFFS_COLUMNS:
+        if column not in ("tvvEquation", "leakEquation"):
+            out[column] = pd.to_numeric(out[column], errors="coerce")
+    ranges = {"leakFraction": (0.0, 1.0), "leakFractionIM": (0.0, 1.0),
+              "tankFillFraction": (0.0, 1.0), "backPurgeFactor": (0.0, 1.0),
+              "averageCanisterCapacity": (0.0, None), "tankSize": (0.0, None)}
+    for i, r in zip(rows.index, out.itertuples(index=False)):
+        where = (f"regClassID {r.regClassID}, modelYearGroupID {r.modelYearGroupID}, "
+                 f"ageGroupID {r.ageGroupID}")
+        for label, known in (("tvvEquation", CURVES), ("leakEquation", LEAK_SHARES)):
+            value = str(getattr(r, label)).strip()
+            if value not in known:
+                raise _bad("cumTVVCoeffs", f"{where}: {label} {value!r} is not one of MOVES' "
+                                           f"labels fleetsim evaluates ({', '.join(known)})",
+                           i + 2)
+        for column, (low, high) in ranges.items():
+            v = getattr(r, column)
+            if column == "leakFractionIM" and v != v:
+                continue  # MOVES' coalesce(leakFractionIM, leakFraction)
+            if not (v == v and v >= low and (high is None or v <= high)):
+                allowed = f"{low:g}..{high:g}" if high is not None else f">= {low:g}"
+                raise _bad("cumTVVCoeffs", f"{where}: {column} must be {allowed}, got {v!r}",
+                           i + 2)
+    out["tvvEquation"] = out.tvvEquation.astype(str).str.strip()
+    out["leakEquation"] = out.leakEquation.astype(str).str.strip()
+    return out[list(CUMTVVCOEFFS_COLUMNS)].reset_index(drop=True)
 
 
 #: MOVES' pollutant-process of tank vapor venting: THC (1) × fuel vapor venting (12).

@@ -21,6 +21,7 @@ from pathlib import Path
 import pandas as pd
 
 from fleetsim.errors import FleetsimInputError
+from fleetsim.moves.tables import CUMTVVCOEFFS_COLUMNS
 
 #: MOVES' tables fleetsim reads, with the columns it needs in MOVES' spelling
 #: (MOVES' CreateDefault.sql; docs/conventions.md "MOVES databases").
@@ -42,6 +43,7 @@ TABLES = {
                    "useIMyn", "complianceFactor"),
     "IMFactor": ("polProcessID", "inspectFreq", "testStandardsID", "sourceTypeID", "fuelTypeID",
                  "IMModelYearGroupID", "ageGroupID", "IMFactor"),
+    "cumTVVCoeffs": CUMTVVCOEFFS_COLUMNS,
 }
 PASSWORD_VARIABLE = "FLEETSIM_MOVES_DB_PASSWORD"
 KEY = "moves.database"

@@ -108,33 +108,41 @@ def age_group_of(age: int) -> int:
     return next(g for g, lo, hi in AGE_GROUPS if lo <= age <= hi)
 
 
-@functools.cache
-def _coeffs_rows(reg: int, age_group: int) -> tuple[np.ndarray, np.ndarray]:
+def _coeffs_rows(table: pd.DataFrame, reg: int, age_group: int) -> tuple[np.ndarray, np.ndarray]:
     """(row positions, modelYearGroupID) of cumTVVCoeffs' polProcess-112 rows of a regClass
     and age group, in the table's order."""
-    table = cum_tvv_coeffs()
     at = np.flatnonzero((table.regClassID == reg) & (table.ageGroupID == age_group)
                         & (table.polProcessID == POL_PROCESS))
     return at, table.modelYearGroupID.to_numpy()[at].astype(np.int64)
 
 
-def coeffs_row(reg: int, model_year: int, age_group: int) -> pd.Series:
+#: The shipped table's row positions, read once per (regClass, age group).
+_default_rows = functools.cache(lambda reg, age_group: _coeffs_rows(cum_tvv_coeffs(), reg,
+                                                                    age_group))
+
+
+def coeffs_row(reg: int, model_year: int, age_group: int,
+               table: pd.DataFrame | None = None) -> pd.Series:
     """The cumTVVCoeffs row (polProcess 112) of a regClass, model year and age group: the
-    table's first whose model-year group contains the year (:func:`model_year_group_contains`)."""
-    at, groups = _coeffs_rows(reg, age_group)
+    table's first whose model-year group contains the year (:func:`model_year_group_contains`).
+    ``table``: a MOVES database's own cumTVVCoeffs (default: MOVES' shipped)."""
+    at, groups = (_default_rows(reg, age_group) if table is None
+                  else _coeffs_rows(table, reg, age_group))
     contains = model_year_group_contains(groups, model_year)
     if not contains.any():
         raise FleetsimInputError(f"moves_fleet: no cumTVVCoeffs row for regClass {reg}, model "
                                  f"year {model_year}, age group {age_group}")
-    return cum_tvv_coeffs().iloc[at[np.argmax(contains)]]
+    return (cum_tvv_coeffs() if table is None else table).iloc[at[np.argmax(contains)]]
 
 
-def moves_key(source_type: int, year: int, age: int) -> MovesKey:
+def moves_key(source_type: int, year: int, age: int,
+              coeffs: pd.DataFrame | None = None) -> MovesKey:
     """The cumTVVCoeffs row of a source type's vehicles of one age in a calendar year, with
-    the model year's fuel shares and MOVES' gasoline regClass terms."""
+    the model year's fuel shares and MOVES' gasoline regClass terms; ``coeffs``: a MOVES
+    database's own cumTVVCoeffs (default: MOVES' shipped)."""
     reg, my, ag = REG_CLASS[source_type], year - age, age_group_of(age)
-    r = coeffs_row(reg, my, ag)
-    gasoline = tuple((f, tuple(coeffs_row(rc, my, ag).items()))
+    r = coeffs_row(reg, my, ag, coeffs)
+    gasoline = tuple((f, tuple(coeffs_row(rc, my, ag, coeffs).items()))
                      for rc, f in gasoline_reg_class_fractions(source_type, my).items())
     return MovesKey(source_type, year, my, age, reg, int(r.modelYearGroupID), ag,
                     str(r.tvvEquation), str(r.leakEquation), float(r.leakFraction),
@@ -209,7 +217,8 @@ def expand(group, gi: int, seed: int, source_type: int, year: int, im_coverage: 
         group = dataclasses.replace(group, population=county.populations[source_type])
     parts = []
     for age, count in model_year_counts(source_type, year, group.vehicles, seed, gi, key, ages):
-        k = moves_key(source_type, year, age)
+        k = moves_key(source_type, year, age,
+                      county.cum_tvv_coeffs if county is not None else None)
         im = im_coverage if im_coverage is not None else (
             county.im_coverage.get((source_type, k.model_year), 0.0) if county is not None
             else 0.0)

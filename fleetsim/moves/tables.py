@@ -9,6 +9,14 @@ from pathlib import Path
 
 import pandas as pd
 
+#: MOVES5's cumTVVCoeffs columns, in order (fleetsim/moves/data/cumtvvcoeffs.csv's header).
+CUMTVVCOEFFS_COLUMNS = (
+    "regClassID", "modelYearGroupID", "ageGroupID", "polProcessID", "tvvTermA", "tvvTermB",
+    "tvvTermC", "tvvTermACV", "tvvTermBCV", "tvvTermCCV", "tvvTermAIM", "tvvTermBIM",
+    "tvvTermCIM", "tvvTermAIMCV", "tvvTermBIMCV", "tvvTermCIMCV", "backPurgeFactor",
+    "averageCanisterCapacity", "tvvEquation", "leakEquation", "leakFraction", "tankSize",
+    "tankFillFraction", "leakFractionIM")
+
 
 @functools.cache
 def moves_table(name: str) -> pd.DataFrame:
