@@ -476,7 +476,8 @@ def console() -> None:
 
     The command also holds BLAS and OpenMP to one thread and turns NumPy's huge-page advice off,
     unless the user set them (:mod:`fleetsim.threads`, :func:`fleetsim.process.
-    plain_pages_by_default`), keeps the memory a chunk frees for the next
+    plain_pages_by_default`), gives PyArrow the same malloc (:func:`fleetsim.process.
+    arrow_on_malloc`), keeps the memory a chunk frees for the next
     (:func:`fleetsim.process.keep_freed_memory`), and ``run`` freezes what its imports made
     once they are done (:func:`fleetsim.process.imports_without_collector`); :func:`main`
     called from Python leaves those alone too.
@@ -487,6 +488,7 @@ def console() -> None:
         # Before main() imports NumPy: the native thread pools read their settings as they load.
         one_thread_by_default()
         process.plain_pages_by_default()
+        process.arrow_on_malloc()
         process.keep_freed_memory()
         status = main()
     except KeyboardInterrupt:  # before main() took the signals over: nothing was started

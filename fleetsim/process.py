@@ -7,10 +7,11 @@ Three switches, each restored on the way out (so a caller from Python keeps its 
 * :func:`fewer_young_collections`: a larger youngest generation while a SimPy loop runs (the
   ``agents`` stepper).
 
-And two that are not restored, for the ``fleetsim`` command's own process only:
-:func:`keep_freed_memory` (glibc's malloc keeps the arrays a chunk frees for the next one) and
+And three that are not restored, for the ``fleetsim`` command's own process only:
+:func:`keep_freed_memory` (glibc's malloc keeps the arrays a chunk frees for the next one),
 :func:`plain_pages_by_default` (NumPy's transparent-huge-page advice off, through NumPy's
-documented ``NUMPY_MADVISE_HUGEPAGE``).
+documented ``NUMPY_MADVISE_HUGEPAGE``) and :func:`arrow_on_malloc` (PyArrow's buffers from the
+same malloc, through PyArrow's documented ``ARROW_DEFAULT_MEMORY_POOL``).
 
 The worker processes live in :mod:`fleetsim.concurrency` and the native thread pools' settings in
 :mod:`fleetsim.threads`. This module loads no NumPy. What
@@ -39,6 +40,25 @@ def plain_pages_by_default(environ=os.environ) -> None:
     imports fleetsim keeps its own setting.
     """
     for name, value in PLAIN_PAGES.items():
+        environ.setdefault(name, value)
+
+
+#: PyArrow's documented choice of its memory pool, read once, when PyArrow loads.
+ARROW_POOL = {"ARROW_DEFAULT_MEMORY_POOL": "system"}
+
+
+def arrow_on_malloc(environ=os.environ) -> None:
+    """Give PyArrow the C library's malloc for its buffers unless the user chose a pool, before
+    PyArrow loads.
+
+    PyArrow's own pool (mimalloc) keeps what each chunk's rows freed beside malloc's heap; on
+    malloc, which the command keeps from giving freed memory back (:func:`keep_freed_memory`),
+    the rows reuse the one heap: a lower peak and less time (both measured in
+    benchmarks/README.md). Only where memory comes from changes; no number does. The
+    ``fleetsim`` command calls it for itself (:func:`fleetsim.cli.console`); Python code that
+    imports fleetsim keeps its own pool.
+    """
+    for name, value in ARROW_POOL.items():
         environ.setdefault(name, value)
 
 

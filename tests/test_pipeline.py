@@ -477,3 +477,22 @@ def test_each_figure_is_asked_for_once_its_tables_are_written(tmp_path, monkeypa
     for names, on_disk in asked:
         assert all(set(FIGURE_TABLES[n]) <= on_disk for n in names)
     assert "comparison" not in asked[1][1]  # the curves' figures did not wait for the fleet's
+
+
+def test_the_command_gives_pyarrow_malloc_through_its_documented_switch():
+    from fleetsim import process
+
+    environ = {}
+    process.arrow_on_malloc(environ)
+    assert environ == {"ARROW_DEFAULT_MEMORY_POOL": "system"}
+    environ = {"ARROW_DEFAULT_MEMORY_POOL": "jemalloc"}  # the user's own choice stays
+    process.arrow_on_malloc(environ)
+    assert environ == {"ARROW_DEFAULT_MEMORY_POOL": "jemalloc"}
+    # PyArrow reads it when it loads: the command's process allocates from the system pool.
+    out = subprocess.run([sys.executable, "-c", "import sys; from fleetsim import process; "
+                          "process.arrow_on_malloc(); import pyarrow as pa; "
+                          "print(pa.default_memory_pool().backend_name)"],
+                         capture_output=True, text=True, check=True,
+                         env={k: v for k, v in os.environ.items()
+                              if k != "ARROW_DEFAULT_MEMORY_POOL"}).stdout.strip()
+    assert out == "system"
