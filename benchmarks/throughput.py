@@ -45,7 +45,6 @@ EXPECTED = HERE / "expected_totals.json"
 def scenario(n: int, activity: bool = False):
     import fleetsim
     from fleetsim.config import Activity
-
     from fleetsim.scenario import DEFAULT_SPIN_UP_DAYS
 
     s = fleetsim.load_scenario(HERE / "fleet.toml")

@@ -113,7 +113,8 @@ def cmd_run(args) -> int:
                      hourly_vehicles=True if args.hourly_vehicles else None,
                      chunk_size=args.chunk_size, figures=not args.no_figures,
                      workers=args.workers, scheduler=args.scheduler, plotter=plotter,
-                     figure_formats=args.figure_format, dpi=args.dpi)
+                     figure_formats=args.figure_format, dpi=args.dpi,
+                     model_year_day=args.model_year_day)
     except BaseException:
         if plotter is not None:
             plotter.kill()
@@ -225,7 +226,7 @@ def cmd_sweep(args) -> int:
     result = run_sweep_file(args.sweep, out=args.out, force=args.force, engine=args.engine,
                             workers=args.workers, scheduler=args.scheduler,
                             figures=not args.no_figures, figure_formats=args.figure_format,
-                            dpi=args.dpi)
+                            dpi=args.dpi, model_year_day=args.model_year_day)
     print(result.describe())
     return 0
 
@@ -236,6 +237,10 @@ FIGURE_OPTIONS = (
                          "png, pdf, svg (default png; pdf and svg are vector, for papers)"}),
     ("--dpi", {"type": int, "metavar": "N", "help": "the PNGs' resolution in dots per inch "
                "(default 110; 300 for print)"}),
+    ("--model-year-day", {"default": "last", "metavar": "DAY",
+                          "help": "the day model_years.png shows: last (default: a multiday "
+                                  "soak's fullest), all (a panel a day, one scale) or a day's "
+                                  "number (1 = the first)"}),
 )
 
 
@@ -252,7 +257,7 @@ def _engine_options(sp):
 
 
 def _figure_options(sp):
-    """--figure-format and --dpi."""
+    """--figure-format, --dpi and --model-year-day."""
     for flag, options in FIGURE_OPTIONS:
         sp.add_argument(flag, **options)
 
@@ -318,10 +323,6 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plot", help="(re)draw the figures of a run folder")
     pl.add_argument("run_dir", help="a run folder written by fleetsim run")
     _figure_options(pl)
-    pl.add_argument("--model-year-day", default="last", metavar="DAY",
-                    help="the day model_years.png shows: last (default: a multiday soak's "
-                         "fullest), all (a panel a day, one scale) or a day's number (1 = the "
-                         "first)")
     pl.set_defaults(func=cmd_plot)
 
     sh = sub.add_parser("show", help="print a run folder's summary, or its tables",

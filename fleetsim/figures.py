@@ -53,10 +53,22 @@ FIGURE_FORMATS = ("png", "pdf", "svg")
 DPI_RANGE = (50, 1200)
 
 
-def check_figure_output(formats=None, dpi=None, model_year_day="last") -> FigureOutput:
+def bad_model_year_day(choice, last_day: int | None = None):
+    """The one line for a ``model_year_day`` that is not ``last``, ``all`` or a day of the run
+    (days 1..``last_day``, where the run is known)."""
+    from fleetsim.errors import FleetsimInputError
+
+    days = f"1–{last_day}" if last_day is not None else "1, 2, …"
+    return FleetsimInputError(f"model_year_day (--model-year-day): last, all or a day of the "
+                              f"run ({days}), got {choice!r}")
+
+
+def check_figure_output(formats=None, dpi=None, model_year_day="last",
+                        days: int | None = None) -> FigureOutput:
     """``--figure-format`` (a comma list, or a sequence), ``--dpi`` and ``--model-year-day``
-    (``last``, ``all`` or a day's number; whether the run has that day is checked as it is
-    drawn), checked: one line naming the option and what it takes."""
+    (``last``, ``all`` or a day's number, at most ``days`` where the run's days are known;
+    otherwise checked as the figure is drawn), checked: one line naming the option and what it
+    takes."""
     from fleetsim.errors import FleetsimInputError  # here: importing this module loads no NumPy
 
     if formats is None:
@@ -79,9 +91,8 @@ def check_figure_output(formats=None, dpi=None, model_year_day="last") -> Figure
     if isinstance(day, str) and day.isdigit():
         day = int(day)
     if day not in ("last", "all") and (isinstance(day, bool) or not isinstance(day, int)
-                                       or day < 1):
-        raise FleetsimInputError(f"model_year_day (--model-year-day): last, all or a day of the "
-                                 f"run (1, 2, …), got {model_year_day!r}")
+                                       or day < 1 or (days is not None and day > days)):
+        raise bad_model_year_day(day if type(day) is int else model_year_day, days)
     return FigureOutput(chosen, dpi or 0, day)
 
 

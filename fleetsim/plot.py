@@ -23,7 +23,12 @@ from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
 from fleetsim.config import WHOLE_FLEET  # noqa: E402
 from fleetsim.errors import FleetsimInputError  # noqa: E402
-from fleetsim.figures import DEFAULT_DPI, FIGURE_TABLES, FigureOutput  # noqa: E402
+from fleetsim.figures import (  # noqa: E402
+    DEFAULT_DPI,
+    FIGURE_TABLES,
+    FigureOutput,
+    bad_model_year_day,
+)
 from fleetsim.io.folders import note_left  # noqa: E402
 from fleetsim.io.writer import rewrite  # noqa: E402
 from fleetsim.moves.fleet import is_model_year_group, split_model_year_group  # noqa: E402
@@ -502,8 +507,7 @@ def model_year_days(days, choice="last") -> list[int]:
     if choice == "all":
         return days
     if isinstance(choice, bool) or not isinstance(choice, int | np.integer) or choice not in days:
-        raise FleetsimInputError(f"model_year_day (--model-year-day): last, all or a day of the "
-                                 f"run ({days[0]}–{days[-1]}), got {choice!r}")
+        raise bad_model_year_day(choice, days[-1])
     return [int(choice)]
 
 
@@ -528,7 +532,7 @@ def plot_model_years(comparison: pd.DataFrame, path: Path, day="last") -> bool:
     for f, fleet in enumerate(fleets):
         for i, d in enumerate(days):
             ax = axes[f * rows_per_fleet + i // cols, i % cols]
-            part = mine[(mine.day == d) & mine.group.map(lambda g: of[g][0] == fleet)]
+            part = mine[(mine.day == d) & mine.group.map(lambda g, fleet=fleet: of[g][0] == fleet)]
             _model_year_panel(ax, part.set_index("group"), of, fleet, d)
         for i in range(len(days), rows_per_fleet * cols):  # no empty panel
             axes[f * rows_per_fleet + i // cols, i % cols].set_visible(False)

@@ -195,6 +195,8 @@ class RunArguments:
         (``"png,pdf"``); PDF and SVG are vector, for papers.
     dpi : int, optional
         The PNGs' resolution [dots per inch], 50–1200 (default 110; 300 for print).
+    model_year_day : {"last", "all"} or int, optional
+        The day(s) ``model_years.png`` draws: the run's last (default), every one, or day N.
     """
 
     force: bool = False
@@ -208,6 +210,7 @@ class RunArguments:
     plotter: FigureWorker | None = None
     figure_formats: object = None
     dpi: int | None = None
+    model_year_day: object = "last"
 
 
 def run(scenario: Scenario, out_dir=None, **options) -> RunResult:
@@ -222,7 +225,8 @@ def run(scenario: Scenario, out_dir=None, **options) -> RunResult:
     **options
         Keyword-only, the fields of :class:`RunArguments`: ``force``, ``engine``,
         ``hourly_vehicles``, ``chunk_size``, ``figures``, ``progress``, ``workers``,
-        ``scheduler``, ``plotter``, ``figure_formats``, ``dpi``; an unknown one is a TypeError.
+        ``scheduler``, ``plotter``, ``figure_formats``, ``dpi``, ``model_year_day``; an unknown
+        one is a TypeError.
 
     Returns
     -------
@@ -238,7 +242,9 @@ def run(scenario: Scenario, out_dir=None, **options) -> RunResult:
             tmp = tempfile.TemporaryDirectory(prefix=f"fleetsim-{scenario.name}-")
             out_dir = Path(tmp.name) / scenario.name
         opts = dataclasses.replace(_options(scenario, Path(out_dir), a),
-                                   figure_output=check_figure_output(a.figure_formats, a.dpi))
+                                   figure_output=check_figure_output(
+                                       a.figure_formats, a.dpi, a.model_year_day,
+                                       days=-(-scenario.total_hours // 24)))
         return _run(scenario, opts, plotter, tmp)
     except BaseException:
         if plotter is not None:  # taken over: a run that fails, even before it starts, stops it

@@ -262,7 +262,7 @@ class SweepArguments:
         or the address of an existing scheduler.
     figures : bool
         Draw each point's figures and the sweep's own.
-    figure_formats, dpi
+    figure_formats, dpi, model_year_day
         As :func:`fleetsim.runner.run` takes them.
     """
 
@@ -274,6 +274,7 @@ class SweepArguments:
     figures: bool = True
     figure_formats: object = None
     dpi: int | None = None
+    model_year_day: object = "last"
 
 
 def run_sweep_file(sweep_path, **options) -> SweepResult:
@@ -285,7 +286,8 @@ def run_sweep_file(sweep_path, **options) -> SweepResult:
         The sweep file.
     **options
         Keyword-only, the fields of :class:`SweepArguments`: ``out``, ``force``, ``engine``,
-        ``workers``, ``scheduler``, ``figures``, ``figure_formats``, ``dpi``.
+        ``workers``, ``scheduler``, ``figures``, ``figure_formats``, ``dpi``,
+        ``model_year_day``.
 
     Returns
     -------
@@ -295,7 +297,7 @@ def run_sweep_file(sweep_path, **options) -> SweepResult:
     from fleetsim.runner import check_run_options, keyword_options, protected_paths
 
     a = keyword_options(SweepArguments, options, "run_sweep_file")
-    output = check_figure_output(a.figure_formats, a.dpi)
+    output = check_figure_output(a.figure_formats, a.dpi, a.model_year_day)
     name, points = point_scenarios(sweep_path)
     for scenario, _ in points:
         check_run_options(scenario, a.engine, None, a.workers, a.scheduler)
@@ -386,7 +388,8 @@ def _run_point(scenario, folder: Path, a: SweepArguments, output):
         engine = "vectorized" if scenario.engine == "dask" else None
     result = run(scenario, folder, engine=engine, progress=False, figures=a.figures,
                  workers=None if a.engine == "dask" else a.workers,
-                 figure_formats=output.formats, dpi=output.dpi or None)
+                 figure_formats=output.formats, dpi=output.dpi or None,
+                 model_year_day=output.model_year_day)
     return result.summary, result.comparison
 
 

@@ -73,3 +73,27 @@ def test_fleetsim_plot_takes_the_option_and_a_bad_day_changes_nothing(banded_run
         assert err == ("fleetsim: error: model_year_day (--model-year-day): last, all or a day "
                        f"of {what}")
         assert {p.name: p.read_bytes() for p in folder.rglob("*") if p.is_file()} == before
+
+
+def test_fleetsim_run_and_sweep_take_the_option(tmp_path, capsys):
+    """The run draws model_years.png on the days asked for (every day: wider than the last
+    day's one panel); a day beyond the scenario's is refused before anything runs."""
+    import struct
+
+    path = tmp_path / "s.toml"
+    path.write_text(fleet_text(n=600, days=3, extra="[analysis]\nfits = false\n"))
+
+    def width(folder):
+        return struct.unpack(">II", (folder / "figures" / "model_years.png").read_bytes()[16:24])[0]
+
+    assert main(["run", str(path), "--out", str(tmp_path / "last")]) == 0
+    assert main(["run", str(path), "--out", str(tmp_path / "all"), "--model-year-day", "all"]) == 0
+    assert width(tmp_path / "all") > 1.4 * width(tmp_path / "last")
+    capsys.readouterr()
+    assert main(["run", str(path), "--out", str(tmp_path / "bad"), "--model-year-day", "4"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "fleetsim: error: model_year_day (--model-year-day): last, all or a day of the run "
+        "(1–3), got 4")
+    assert not (tmp_path / "bad").exists()
+    with pytest.raises(FleetsimInputError, match="model_year_day"):
+        fleetsim.run(parse_scenario(path.read_text()), tmp_path / "api", model_year_day=0)

@@ -40,14 +40,23 @@ GASOLINE = 1
 
 @dataclass(frozen=True)
 class Inventories:
+    """A run's inventory tables.
+
+    ``totals`` (wide, kg/day), ``daily`` (``inventory``: kg/day by model year, fuel type and
+    method) and ``monthly`` (``inventory_monthly``: kg/month).
+    """
+
     totals: pd.DataFrame
     daily: pd.DataFrame
     monthly: pd.DataFrame
 
 
 def month_days(month: int | None, year: int | None) -> float:
-    """The days a month's inventory counts: the month's own (February's 29 in a leap calendar
-    year; 28 when the year is not known), or :data:`MEAN_MONTH_DAYS` without a month."""
+    """Return the days a month's inventory counts.
+
+    The month's own (February's 29 in a leap calendar year; 28 when the year is not known), or
+    :data:`MEAN_MONTH_DAYS` without a month.
+    """
     if month is None:
         return MEAN_MONTH_DAYS
     return float(calendar.monthrange(year if year is not None else 2001, month)[1])
@@ -55,7 +64,7 @@ def month_days(month: int | None, year: int | None) -> float:
 
 def inventories(comparison: pd.DataFrame, scenario: Scenario, combined: dict,
                 fuel_splits: dict) -> Inventories | None:
-    """The run's inventory tables, or None when no group gives a population.
+    """Return the run's inventory tables, or None when no group gives a population.
 
     Parameters
     ----------
@@ -113,8 +122,10 @@ def inventories(comparison: pd.DataFrame, scenario: Scenario, combined: dict,
 
 
 def _monthly(daily: pd.DataFrame, scenario: Scenario) -> pd.DataFrame:
-    """Each (group, model year, fuel type, method): the mean of the run's days × the month's
-    days."""
+    """Return each (group, model year, fuel type, method)'s month.
+
+    The mean of the run's days × the month's days [kg/month].
+    """
     years = {g.moves.year for g in scenario.groups if g.moves is not None}
     year = years.pop() if len(years) == 1 else None
     month = scenario.environment.month

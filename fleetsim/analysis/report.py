@@ -43,7 +43,6 @@ from fleetsim.analysis.curves import (
     group_curves,
     simulated_curve,
 )
-from fleetsim.analysis.inventory import Inventories, inventories
 from fleetsim.analysis.fit import (
     FitResult,
     PathTarget,
@@ -53,6 +52,7 @@ from fleetsim.analysis.fit import (
     physical_check,
     score,
 )
+from fleetsim.analysis.inventory import Inventories, inventories
 from fleetsim.analysis.moves_coeffs import moves_rows
 from fleetsim.concurrency import Inline, Workers, fit_workers
 from fleetsim.config import WHOLE_FLEET, Scenario

@@ -412,10 +412,11 @@ every file matching them and the manifest its own seal), the Parquet tables belo
 else is the same. Rows per vehicle are in vehicle order; row groups hold 2^20 rows, whatever the
 chunk size. `fleetsim reconstruct` writes `shed_points.parquet` and a manifest. Runs with MOVES
 fleets also write `cumtvvcoeffs_moves.csv` (MOVES' own cumTVVCoeffs schema; `docs/conventions.md`)
-and `figures/model_years.png` (the run's last day; `fleetsim plot RUN --model-year-day all` draws
-a panel a day on one scale, `--model-year-day N` day N; bootstrap bands as error bars). A figure of groups draws at most 9 panels, each titled with its
-group, an even spread of the groups; the daily figure puts the whole fleet's `(all)` first, and
-its title says how many of the scenario's groups it draws; every group is in the tables.
+and `figures/model_years.png` (the run's last day; `--model-year-day all` on `run` or `plot`
+draws a panel a day on one scale, `--model-year-day N` day N; bootstrap bands as error bars).
+A figure of groups draws at most 9 panels, each titled with its group, an even spread of the
+groups; the daily figure puts the whole fleet's `(all)` first, and its title says how many of
+the scenario's groups it draws; every group is in the tables.
 
 A sweep folder (`fleetsim sweep`, `outputs/<sweep name>/` or `--out`) holds `manifest.json`,
 `summary.parquet` (table `sweep_summary` below: one row per point and group, `point`, then the
