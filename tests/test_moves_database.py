@@ -451,7 +451,8 @@ def test_a_countys_im_programs_set_each_model_years_im_coverage(tmp_path):
     write_folder(tmp_path / "cdb2", washtenaw_tables())
     plain = load_scenario(path)
     assert {g.moves.im_coverage for g in plain.groups} == {0.0}
-    assert dict(plain.moves_inputs)["IMCoverage"].startswith("none: no I/M program")
+    assert dict(plain.moves_inputs)["IMCoverage"] == ("nowhere (the database has no IMCoverage: "
+                                                      "no I/M program)")
 
 
 @pytest.mark.parametrize("column, value, message", [

@@ -190,7 +190,7 @@ def _im_coverage(tables, county, year, source_types, sources, label) -> dict:
     (MOVES' inner join). IMFactor: the database's, else MOVES' default (passenger cars only)."""
     coverage = tables["IMCoverage"]
     if coverage is None:
-        sources["IMCoverage"] = "none: no I/M program (the database has no IMCoverage)"
+        sources["IMCoverage"] = "nowhere (the database has no IMCoverage: no I/M program)"
         return {}
     for i, r in zip(coverage.index, coverage.itertuples(index=False)):
         where = (f"sourceTypeID {r.sourceTypeID}, begModelYearID {r.begModelYearID}, "
