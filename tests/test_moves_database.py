@@ -473,26 +473,33 @@ def test_a_bad_im_program_is_one_keyed_line(tmp_path, capsys, column, value, mes
     assert message in err, err
 
 
-def test_im_programs_on_mariadb_are_the_csv_folders(tmp_path, db):  # noqa: F811
+def on_server_and_in_a_folder(db, tmp_path, name: str, tables: dict):  # noqa: F811
+    """The scenario of ``tables`` as a database ``name`` on the test's MariaDB server and as a
+    CSV folder: (from the server, from the folder)."""
     pytest.importorskip("sqlalchemy")
     pytest.importorskip("pymysql")
     import sqlalchemy
 
-    db.sql("CREATE DATABASE im_cdb;")
-    url = f"mariadb+pymysql://root@localhost/im_cdb?unix_socket={db.socket}"
+    db.sql(f"CREATE DATABASE {name};")
+    url = f"mariadb+pymysql://root@localhost/{name}?unix_socket={db.socket}"
     engine = sqlalchemy.create_engine(url)
-    tables = {**washtenaw_tables(), "IMCoverage": im_programs()}
     with engine.begin() as connection:
-        for name, frame in tables.items():
-            frame.to_sql(name.lower(), connection, index=False)
+        for table, frame in tables.items():
+            frame.to_sql(table.lower(), connection, index=False)
     engine.dispose()
     path = tmp_path / "s.toml"
     path.write_text(scenario_text(url))
     on_server = load_scenario(path)
-    _check_im(on_server)
     write_folder(tmp_path / "cdb", tables)
     path.write_text(scenario_text("cdb"))
-    assert on_server.groups == load_scenario(path).groups
+    return on_server, load_scenario(path)
+
+
+def test_im_programs_on_mariadb_are_the_csv_folders(tmp_path, db):  # noqa: F811
+    on_server, from_csv = on_server_and_in_a_folder(
+        db, tmp_path, "im_cdb", {**washtenaw_tables(), "IMCoverage": im_programs()})
+    _check_im(on_server)
+    assert on_server.groups == from_csv.groups
 
 
 # --- the database's own cumTVVCoeffs ---------------------------------------------------------
@@ -545,23 +552,7 @@ def test_a_bad_cumtvvcoeffs_row_is_one_keyed_line(tmp_path, capsys, column, valu
 
 
 def test_a_databases_cumtvvcoeffs_on_mariadb_is_the_csv_folders(tmp_path, db):  # noqa: F811
-    pytest.importorskip("sqlalchemy")
-    pytest.importorskip("pymysql")
-    import sqlalchemy
-
-    db.sql("CREATE DATABASE coeffs_cdb;")
-    url = f"mariadb+pymysql://root@localhost/coeffs_cdb?unix_socket={db.socket}"
-    engine = sqlalchemy.create_engine(url)
-    tables = {**washtenaw_tables(), "cumTVVCoeffs": own_coeffs()}
-    with engine.begin() as connection:
-        for name, frame in tables.items():
-            frame.to_sql(name.lower(), connection, index=False)
-    engine.dispose()
-    path = tmp_path / "s.toml"
-    path.write_text(scenario_text(url))
-    on_server = load_scenario(path)
-    write_folder(tmp_path / "cdb", tables)
-    path.write_text(scenario_text("cdb"))
-    from_csv = load_scenario(path)
+    on_server, from_csv = on_server_and_in_a_folder(
+        db, tmp_path, "coeffs_cdb", {**washtenaw_tables(), "cumTVVCoeffs": own_coeffs()})
     assert on_server.groups == from_csv.groups
     assert {dict(g.attributes)["canister_g"] for g in on_server.groups} == {275.0}
