@@ -258,5 +258,10 @@ class Scenario:
         return sum(e.hours for e in self.events)
 
     @property
+    def n_days(self) -> int:
+        """Days of the run's clock: its hours in whole days, at least one."""
+        return max(1, -(-self.total_hours // 24))
+
+    @property
     def sha256(self) -> str:
         return hashlib.sha256(self.source_text.encode()).hexdigest()

@@ -244,7 +244,7 @@ def run(scenario: Scenario, out_dir=None, **options) -> RunResult:
         opts = dataclasses.replace(_options(scenario, Path(out_dir), a),
                                    figure_output=check_figure_output(
                                        a.figure_formats, a.dpi, a.model_year_day,
-                                       days=-(-scenario.total_hours // 24)))
+                                       days=scenario.n_days))
         return _run(scenario, opts, plotter, tmp)
     except BaseException:
         if plotter is not None:  # taken over: a run that fails, even before it starts, stops it

@@ -80,8 +80,7 @@ class Timeline:
 def build_timeline(scenario: Scenario) -> Timeline:
     """Lay the scenario's events on the global clock and compute tank temperatures."""
     profile = np.asarray(scenario.environment.ambient_f, dtype=float)
-    n_clock = sum(e.hours for e in scenario.events)
-    n_days = max(1, -(-n_clock // 24))
+    n_clock, n_days = scenario.total_hours, scenario.n_days
     # The clock is laid over whole days, so the last day's D_d sees the day's whole profile;
     # the cold-soak model looks only backwards, so the extra hours change no earlier value.
     # One day more than the run: MOVES' per-day tank temperatures of the last day run on into
