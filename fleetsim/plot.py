@@ -613,7 +613,9 @@ FIGURES = {name: (FIGURE_TABLES[name], draw) for name, draw in {
     "normalized_curves": _fig_normalized,
     "daily_tvv_by_method": _fig_daily,
     "load_traces": _fig_traces,
-    "model_years": lambda t, path: plot_model_years(t["comparison"], path),
+    # the day(s) the figure output asks for (``--model-year-day``)
+    "model_years": lambda t, path: plot_model_years(t["comparison"], path,
+                                                    _OUTPUT.get().model_year_day),
 }.items()}
 _TABLE_FILES = {"curves": "curves.parquet", "fits": "fits.parquet",
                 "average_vehicles": "average_vehicles.parquet",
@@ -643,13 +645,10 @@ def plot_run(run_dir, names=None) -> list[Path]:
     if out.is_symlink():
         raise FleetsimInputError(f"RUN_DIR: {out} is a link; fleetsim writes only into folders "
                                  "it made")
-    draw = {name: FIGURES[name][1] for name in names}
-    day = _OUTPUT.get().model_year_day
-    if "model_years" in draw and day != "last":
-        model_year_days(tables["comparison"].day, day)  # checked before any is drawn
-        draw["model_years"] = lambda t, path: plot_model_years(t["comparison"], path, day)
+    if "model_years" in names:  # the day asked for, checked before any figure is drawn
+        model_year_days(tables["comparison"].day, _OUTPUT.get().model_year_day)
     out.mkdir(exist_ok=True)
-    return [file for name in names if draw[name](tables, out / f"{name}.png")
+    return [file for name in names if FIGURES[name][1](tables, out / f"{name}.png")
             for file in _OUTPUT.get().files(out / f"{name}.png")]
 
 
