@@ -106,15 +106,8 @@ def inventories(comparison: pd.DataFrame, scenario: Scenario, combined: dict,
                     "group": name, "model_year": g.moves.model_year if g.moves else -1,
                     "fuel_type": FUEL_TYPES[fuel], "method": method, "day": days,
                     "population": pop * share, "tvv_kg": fuel_g * pop / 1000.0}))
-    daily = pd.concat(rows, ignore_index=True)
-    keys = ["fuel_type", "method", "day"]
-    for name, share in combined.items():
-        if all(m in population for m in share):
-            summed = (daily[daily.group.isin(share)].groupby(keys, sort=False)
-                      [["population", "tvv_kg"]].sum(min_count=1).reset_index())
-            rows.append(summed.assign(group=name, model_year=-1))
-    daily = pd.concat(rows, ignore_index=True)[
-        ["group", "model_year", "fuel_type", "method", "day", "population", "tvv_kg"]]
+    daily = _with_combined(pd.concat(rows, ignore_index=True), combined, population,
+                           ["fuel_type", "method", "day"], model_year=-1)
     daily["model_year"] = daily["model_year"].astype("int32")
     daily["day"] = daily["day"].astype("int32")
     return Inventories(_totals(comparison, population, combined), daily,
@@ -145,11 +138,20 @@ def _totals(comparison: pd.DataFrame, population: dict, combined: dict) -> pd.Da
     out["population"] = mine.group.map(population).astype(float)
     for src, dst in TOTAL_COLUMNS.items():
         out[dst] = mine[src] * out["population"] / 1000.0
-    rows = [out]
+    return _with_combined(out, combined, population, ["day"])
+
+
+def _with_combined(rows: pd.DataFrame, combined: dict, population: dict, keys: list[str],
+                   **constant) -> pd.DataFrame:
+    """Return the groups' ``rows`` and each combined group's beside them.
+
+    A combined group's rows are its members' summed by ``keys``, where every member gives a
+    population; ``constant``: columns a combined row takes as given (not summed).
+    """
+    parts = [rows]
     for name, share in combined.items():
         if all(m in population for m in share):
-            part = out[out.group.isin(share)]
-            summed = part.drop(columns="group").groupby("day").sum(min_count=1).reset_index()
-            summed.insert(0, "group", name)
-            rows.append(summed[out.columns])
-    return pd.concat(rows, ignore_index=True)
+            members = rows[rows.group.isin(share)].drop(columns=["group", *constant])
+            summed = members.groupby(keys, sort=False).sum(min_count=1).reset_index()
+            parts.append(summed.assign(group=name, **constant))
+    return pd.concat(parts, ignore_index=True)[list(rows.columns)]
