@@ -186,9 +186,17 @@ def cmd_plot(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from fleetsim.io.moves_db_export import export_coeffs
+    from fleetsim.errors import FleetsimInputError
+    from fleetsim.io.moves_db_export import export_coeffs, export_output
 
-    print(export_coeffs(args.run_dir, args.database, force=args.force))
+    if args.database is None and args.output_database is None:
+        raise FleetsimInputError("export: give --database URL (cumTVVCoeffs) and/or "
+                                 "--output-database URL (MOVESOutput)")
+    if args.database is not None:
+        print(export_coeffs(args.run_dir, args.database, force=args.force))
+    if args.output_database is not None:
+        print(export_output(args.run_dir, args.output_database, method=args.method,
+                            run_id=args.moves_run_id, force=args.force))
     return 0
 
 
@@ -292,6 +300,33 @@ def _add_reconstruct(sub):
     rc.set_defaults(func=cmd_reconstruct)
 
 
+def _add_export(sub):
+    """The export command's parser."""
+    ex = sub.add_parser("export", help="write a run's rows into MOVES databases",
+                        description="Write a run's cumtvvcoeffs_moves.csv rows into the "
+                                    "cumTVVCoeffs table of a MOVES input database, and/or one "
+                                    "method's moves_output.parquet rows into the MOVESOutput "
+                                    "table of a MOVES output database, on a MariaDB/MySQL "
+                                    "server (needs fleetsim[moves-db]). Nothing is created; "
+                                    "rows already there are replaced only with --force.")
+    ex.add_argument("run_dir", help="a run folder of a run with moves_fleet groups")
+    ex.add_argument("--database", metavar="URL",
+                    help="the MOVES input database, e.g. "
+                         "mariadb+pymysql://user@host:3306/movesinput (the password from "
+                         "FLEETSIM_MOVES_DB_PASSWORD)")
+    ex.add_argument("--output-database", metavar="URL",
+                    help="the MOVES output database whose MOVESOutput takes the rows")
+    ex.add_argument("--method", default="per-vehicle",
+                    help="the method whose moves_output rows go into MOVESOutput (default "
+                         "per-vehicle: every vehicle simulated; aggregate-published: MOVES' "
+                         "method)")
+    ex.add_argument("--moves-run-id", type=int, default=1, metavar="N",
+                    help="the MOVESRunID of the rows in MOVESOutput (default 1)")
+    ex.add_argument("--force", action="store_true",
+                    help="replace the rows whose key the table holds already")
+    ex.set_defaults(func=cmd_export)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from fleetsim.version import __version__
 
@@ -338,19 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_reconstruct(sub)
 
-    ex = sub.add_parser("export", help="write a run's cumTVVCoeffs rows into a MOVES database",
-                        description="Write a run's cumtvvcoeffs_moves.csv rows into the "
-                                    "cumTVVCoeffs table of a MOVES input database on a "
-                                    "MariaDB/MySQL server (needs fleetsim[moves-db]). Nothing "
-                                    "is created; rows already there are replaced only with "
-                                    "--force.")
-    ex.add_argument("run_dir", help="a run folder of a run with moves_fleet groups")
-    ex.add_argument("--database", required=True, metavar="URL",
-                    help="the MOVES database, e.g. mariadb+pymysql://user@host:3306/movesinput "
-                         "(the password from FLEETSIM_MOVES_DB_PASSWORD)")
-    ex.add_argument("--force", action="store_true",
-                    help="replace the rows whose key the table holds already")
-    ex.set_defaults(func=cmd_export)
+    _add_export(sub)
 
     sw = sub.add_parser("sweep", help="run a base scenario over a grid of overrides",
                         description="Run a sweep file: one run per point of a grid or list of "

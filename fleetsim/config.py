@@ -152,6 +152,9 @@ class Environment:
     #: the month the run stands for (1..12: the MOVES zone's or [moves] month; None: not known),
     #: which a month's inventory counts the days of (analysis/inventory.py)
     month: int | None = None
+    #: MOVES' zoneID of the moves_zone or [moves] county (its countyID is zoneID // 10 and its
+    #: stateID countyID // 1000; None without a MOVES zone)
+    moves_zone_id: int | None = None
 
 
 @dataclass(frozen=True)

@@ -79,6 +79,9 @@ class RunResult:
     #: the same by model year, fuel type and method (kg/day), and per month (kg/month)
     inventory = property(lambda self: self._inventory("inventory"))
     inventory_monthly = property(lambda self: self._inventory("inventory_monthly"))
+    #: MOVES' movesOutput rows (``moves_output.parquet``), or None: the run has no MOVES model
+    #: year of known population
+    moves_output = property(lambda self: self._inventory("moves_output"))
 
     average_vehicles = property(lambda self: self.table("average_vehicles"))
 

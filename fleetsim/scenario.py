@@ -283,7 +283,8 @@ def _environment(t: _Table, county=None) -> Environment:
     return Environment(pressure_inhg=pressure, ambient_f=ambient, tank_temperature=model,
                        relative_humidity_pct=humidity, moves_zone=zone_label,
                        month=(weather.month if weather is not None
-                              else county.month if county is not None else None))
+                              else county.month if county is not None else None),
+                       moves_zone_id=weather.zone_id if weather is not None else None)
 
 
 def on_moves_clock(values_by_hour_id: tuple[float, ...]) -> tuple[float, ...]:

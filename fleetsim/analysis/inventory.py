@@ -88,20 +88,15 @@ def inventories(comparison: pd.DataFrame, scenario: Scenario, combined: dict,
         mine = comparison[comparison.group == name].sort_values("day")
         days = mine["day"].to_numpy()
         split = fuel_splits.get(name) or {GASOLINE: (1.0, mine["per_vehicle_tvv_g"].to_numpy())}
-        venting = sum(share for fuel, (share, _) in split.items() if fuel in VENTING_FUELS)
         g = groups[name]
         for method, stem in METHOD_COLUMNS.items():
             group_g = mine[f"{stem}_tvv_g"].to_numpy()
             if np.isnan(group_g).all():
                 continue
+            parts = fuel_fractions(method, convention, split)
             for fuel, (share, own_g) in split.items():
-                if method == "per-vehicle":
-                    fuel_g = own_g  # what the fuel's vehicles vented, per vehicle of the group
-                elif convention == "moves" and method in MOVES_METHODS:
-                    fuel_g = group_g * (fuel == GASOLINE)
-                else:  # the average vehicle stands for every vehicle that burns the fuel
-                    part = share / venting if fuel in VENTING_FUELS and venting > 0 else 0.0
-                    fuel_g = group_g * part
+                # per-vehicle: what the fuel's vehicles vented, per vehicle of the group
+                fuel_g = own_g if method == "per-vehicle" else group_g * parts[fuel]
                 rows.append(pd.DataFrame({
                     "group": name, "model_year": g.moves.model_year if g.moves else -1,
                     "fuel_type": FUEL_TYPES[fuel], "method": method, "day": days,
@@ -112,6 +107,29 @@ def inventories(comparison: pd.DataFrame, scenario: Scenario, combined: dict,
     daily["day"] = daily["day"].astype("int32")
     return Inventories(_totals(comparison, population, combined), daily,
                        _monthly(daily, scenario))
+
+
+def fuel_fractions(method: str, convention: str, split: dict | None) -> dict:
+    """Return each fuel type's share of a method's vented mass in a group.
+
+    fuelTypeID -> the share, per day (an array) for per-vehicle, else a number. ``split``:
+    :meth:`fleetsim.engine.summary.GroupTotals.fuel_split` (empty or None: every vehicle burns
+    the scenario's fuel, gasoline). per-vehicle: what each fuel type's own vehicles vented, of
+    the day's whole; MOVES' methods under ``convention = "moves"``: gasoline's alone
+    (:data:`MOVES_METHODS`); any other aggregate: the average vehicle stands for every vehicle
+    that burns the fuel, shared by their population. Fuel types that do not vent: 0.
+    """
+    if not split:
+        return {GASOLINE: 1.0}
+    if method == "per-vehicle":
+        total = sum(own for _, own in split.values())
+        return {fuel: np.divide(own, total, out=np.zeros_like(total), where=total > 0)
+                for fuel, (_, own) in split.items()}
+    if convention == "moves" and method in MOVES_METHODS:
+        return {fuel: float(fuel == GASOLINE) for fuel in split}
+    venting = sum(share for fuel, (share, _) in split.items() if fuel in VENTING_FUELS)
+    return {fuel: (share / venting if fuel in VENTING_FUELS and venting > 0 else 0.0)
+            for fuel, (share, _) in split.items()}
 
 
 def _monthly(daily: pd.DataFrame, scenario: Scenario) -> pd.DataFrame:

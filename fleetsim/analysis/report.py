@@ -54,11 +54,12 @@ from fleetsim.analysis.fit import (
 )
 from fleetsim.analysis.inventory import Inventories, inventories
 from fleetsim.analysis.moves_coeffs import moves_rows
+from fleetsim.analysis.moves_output import moves_output
 from fleetsim.concurrency import Inline, Workers, fit_workers
 from fleetsim.config import WHOLE_FLEET, Scenario
 from fleetsim.engine.timeline import Timeline, soak_timeline
 from fleetsim.moves.sample_days import moves_day_id
-from fleetsim.moves.soak_weights import soak_weights
+from fleetsim.moves.soak_weights import cold_soak_activity, soak_weights
 from fleetsim.physics.curves import TabulatedCurve
 from fleetsim.physics.published import PUBLISHED_CURVES
 
@@ -253,6 +254,8 @@ class Report(GroupTables):
     summary: pd.DataFrame
     #: totals, inventory and inventory_monthly, for groups that give a population
     inventories: Inventories | None = None
+    #: MOVES' movesOutput rows (analysis/moves_output.py), for MOVES model years of a population
+    moves_output: pd.DataFrame | None = None
 
 
 @dataclass
@@ -338,6 +341,13 @@ class _Context:
             return soak_weights(day_ambient_f(self.timeline, d), clock.profiles[d],
                                 source_type)[int(day_ids[d])]
         return of_day
+
+    def cold_soak_activity(self, source_type: int, d: int):
+        """Return MOVES' TTG-6 of run day d's dayID and temperatures (analysis/moves_output.py)."""
+        clock = moves_clock(self.timeline)
+        day_id = int(moves_day_id(self.scenario.activity.first_day, np.arange(d + 1))[d])
+        return cold_soak_activity(day_ambient_f(self.timeline, d), clock.profiles[d],
+                                  source_type)[day_id]
 
     def method_daily(self, g, vehicle: AverageVehicle, curve, shares,
                      weights: Weighting) -> np.ndarray:
@@ -885,7 +895,7 @@ class Analysis:
         groups = _group_tables(self.scenario, self.ctx, totals, parts)
         if on_group_tables is not None:
             on_group_tables(groups)
-        return _report(self.scenario, totals, parts, groups)
+        return _report(self.scenario, totals, parts, groups, self.ctx.cold_soak_activity)
 
     def kill(self) -> None:
         """Return the run is being abandoned: stop the fits."""
@@ -927,8 +937,12 @@ def _group_tables(scenario: Scenario, ctx: _Context, totals, parts: list) -> Gro
         average_vehicles=pd.DataFrame([r for p in parts for r in p.average_vehicles]))
 
 
-def _report(scenario: Scenario, totals, parts: list, groups: GroupTables) -> Report:
-    """Return the fleet's tables from every group's analysis, beside the group tables."""
+def _report(scenario: Scenario, totals, parts: list, groups: GroupTables,
+            activity_of_day) -> Report:
+    """Return the fleet's tables from every group's analysis, beside the group tables.
+
+    ``activity_of_day``: MOVES' TTG-6 of a run day (:meth:`_Context.cold_soak_activity`).
+    """
     bands = {g.name: p.bands for g, p in zip(scenario.groups, parts) if p.bands is not None}
     fleet_hourly = rows_frame([h for p in parts for h in p.hourly])
     combined = combined_groups(scenario)
@@ -946,6 +960,7 @@ def _report(scenario: Scenario, totals, parts: list, groups: GroupTables) -> Rep
                                                                     combined[WHOLE_FLEET])],
                                  ignore_index=True)
     summary = pd.DataFrame([p.summary for p in parts])
+    fuel_splits = {g.name: tot.fuel_split() for g, tot in zip(scenario.groups, totals)}
     sums = [f"aggregate{m}{c}_tvv_g" for c in ("", "_fleetsim")
             for m in ("", "_fit", "_published")]
     totals_by_group = comparison.groupby("group", sort=False)[sums].sum(min_count=1)
@@ -953,8 +968,8 @@ def _report(scenario: Scenario, totals, parts: list, groups: GroupTables) -> Rep
         **{f.name: getattr(groups, f.name) for f in dataclasses.fields(GroupTables)},
         fleet_hourly=fleet_hourly, comparison=comparison,
         summary=summary.merge(totals_by_group.reset_index(), on="group", how="left"),
-        inventories=inventories(comparison, scenario, combined, {
-            g.name: tot.fuel_split() for g, tot in zip(scenario.groups, totals)}))
+        inventories=inventories(comparison, scenario, combined, fuel_splits),
+        moves_output=moves_output(fleet_hourly, scenario, fuel_splits, activity_of_day))
 
 
 #: The comparison's columns that split the gap between every vehicle and MOVES.

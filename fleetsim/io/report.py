@@ -35,7 +35,8 @@ def write_group_tables(writer: RunWriter, tables) -> list[str]:
 
 def write_fleet_tables(writer: RunWriter, report) -> list[str]:
     """fleet_hourly, comparison and, where groups give a population, the inventories (totals,
-    inventory, inventory_monthly); returns the tables written."""
+    inventory, inventory_monthly) and MOVES' movesOutput rows (moves_output); returns the tables
+    written."""
     writer.write("fleet_hourly", report.fleet_hourly)
     writer.write("comparison", report.comparison)
     written = ["fleet_hourly", "comparison"]
@@ -45,4 +46,7 @@ def write_fleet_tables(writer: RunWriter, report) -> list[str]:
                             ("inventory_monthly", report.inventories.monthly)):
             writer.write(name, table)
             written.append(name)
+    if report.moves_output is not None:
+        writer.write("moves_output", report.moves_output)
+        written.append("moves_output")
     return written

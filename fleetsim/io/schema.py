@@ -205,6 +205,38 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
         ("population", F64, "vehicles", "as inventory's population"),
         ("tvv_kg", F64, "kg/month", "the mean of the run's days of inventory's tvv_kg × days"),
     ],
+    "moves_output": [
+        ("yearID", I32, "-", "MOVES' calendar year of the MOVES fleet"),
+        ("monthID", I32, "-", "the month the run stands for (moves_zone or [moves] month; 0 when "
+                              "not known)"),
+        ("dayID", I32, "-", "MOVES' day type: 5 weekdays, 2 weekend days ([activity] first_day "
+                            "names day 1; Monday without [activity])"),
+        ("hourID", I32, "-", "MOVES' hourID 1..24: the hour from hourID − 1 to hourID o'clock"),
+        ("stateID", I32, "-", "MOVES' stateID of the zone (0 without a MOVES zone)"),
+        ("countyID", I32, "-", "MOVES' countyID of the zone, zoneID // 10 (a state zone's is "
+                               "FIPS × 1000; 0 without a MOVES zone)"),
+        ("zoneID", I32, "-", "MOVES' zoneID (0 without a MOVES zone)"),
+        ("pollutantID", I32, "-", "1: total gaseous hydrocarbons"),
+        ("processID", I32, "-", "12: evap fuel vapor venting"),
+        ("sourceTypeID", I32, "-", "MOVES' source type of the fleet"),
+        ("regClassID", I32, "-", "MOVES' regClass (sampleVehiclePopulation's of the fuel type)"),
+        ("fuelTypeID", I32, "-", "1 gasoline, 5 E85 (the fuel types MOVES computes venting for)"),
+        ("modelYearID", I32, "-", "the model year"),
+        ("emissionQuant", F64, "g", "what the population vents in the hour over one week's days "
+                                    "of the dayID (MOVES' emissionQuant before it is scaled to "
+                                    "the month's weeks): MOVES' TVV-8/9 product of the four "
+                                    "factors, or the vehicles' own grams (docs/conventions.md)"),
+        ("method", STR, "-", "as fleet_hourly's method"),
+        ("group", STR, "-", "the MOVES fleet ([[groups]] name) the row is of"),
+        ("hourlyTVV", F64, "g/h", "MOVES' HourlyTVV of the regClass, per cold-soaking vehicle "
+                                  "and hour (NaN in rows of the vehicles' own grams)"),
+        ("sourceBinActivityFraction", F64, "-", "Σ stmyFraction of the model year's vehicles of "
+                                                "the fuel type and regClass (NaN likewise)"),
+        ("sourceHours", F64, "h", "MOVES' off-network SHP: population × noOfRealDays × the "
+                                  "share of the hour parked in MOVES' sample (NaN likewise)"),
+        ("opModeFraction", F64, "-", "MOVES' opModeFraction of opModeID 151 (cold soak), its "
+                                     "TTG-6 soakActivityFraction (NaN likewise)"),
+    ],
     "average_vehicles": [
         ("group", STR, "-", "fleet group name"),
         ("model_year", I32, "-", "the MOVES model year the group is (-1 otherwise)"),

@@ -84,12 +84,14 @@ def fuel_shares(source_type: int, model_year: int) -> tuple[tuple[int, float], .
     return tuple((f, float(by_fuel.get(f, 0.0))) for f in FUEL_TYPES)
 
 
-def gasoline_reg_class_fractions(source_type: int, model_year: int) -> dict[int, float]:
-    """regClassFraction of fuel type 1 by regClass (stmyFraction summed over engine
-    technologies), as MOVES' regClassFractionOfSTMY: they sum to gasoline's share, not 1."""
+def reg_class_fractions(source_type: int, model_year: int,
+                        fuel_type: int = 1) -> dict[int, float]:
+    """regClassFraction of a fuel type (default gasoline, 1) by regClass (stmyFraction summed
+    over engine technologies), as MOVES' regClassFractionOfSTMY: they sum to the fuel type's
+    share, not 1."""
     sums = _stmy_sums(("sourceTypeID", "modelYearID", "fuelTypeID", "regClassID"))
     try:
-        by_reg = sums.loc[(source_type, model_year, 1)]
+        by_reg = sums.loc[(source_type, model_year, fuel_type)]
     except KeyError:
         return {}
     return {int(r): float(f) for r, f in by_reg.items() if f > 0}
@@ -143,7 +145,7 @@ def moves_key(source_type: int, year: int, age: int,
     reg, my, ag = REG_CLASS[source_type], year - age, age_group_of(age)
     r = coeffs_row(reg, my, ag, coeffs)
     gasoline = tuple((f, tuple(coeffs_row(rc, my, ag, coeffs).items()))
-                     for rc, f in gasoline_reg_class_fractions(source_type, my).items())
+                     for rc, f in reg_class_fractions(source_type, my).items())
     return MovesKey(source_type, year, my, age, reg, int(r.modelYearGroupID), ag,
                     str(r.tvvEquation), str(r.leakEquation), float(r.leakFraction),
                     LEAK_SHARES[str(r.leakEquation)], tuple(r.items()),

@@ -134,7 +134,8 @@ def hot_soak_events(by_hour: list[tuple]) -> dict:
 
 
 def hot_soak_minutes(by_hour: list[tuple], events: dict, rise: tuple[float, float],
-                     ambient_f: np.ndarray, cold_soak_f: np.ndarray) -> dict:
+                     ambient_f: np.ndarray, cold_soak_f: np.ndarray,
+                     minutes: set | None = None) -> dict:
     """MOVES' TTG-4 for one tank temperature group: the hot-soak minutes of each vehicle and hour.
 
     Along each vehicle-day's chain of trips: the key-on tank temperature (the cold-soak tank
@@ -151,6 +152,10 @@ def hot_soak_minutes(by_hour: list[tuple], events: dict, rise: tuple[float, floa
         TankTemperatureRise's tankTemperatureRiseTermA and tankTemperatureRiseTermB of the group.
     ambient_f, cold_soak_f : numpy.ndarray, shape (24,)
         ZoneMonthHour's temperature and MOVES' coldSoakTankTemperature [°F] by hourID − 1.
+
+    minutes : set, optional
+        Where to add each hot-soak minute as ``(vehID, hourID, minute)`` (MOVES'
+        HotSoakTemperature rows, whose distinct (vehID, hotSoakTime) TTG-6 counts).
 
     Returns
     -------
@@ -178,12 +183,12 @@ def hot_soak_minutes(by_hour: list[tuple], events: dict, rise: tuple[float, floa
             key_off = min(key_off, MAX_KEY_OFF_F)
             if end_of_trip:
                 left = _hot_soak(events.get((veh, day, trip), ()), key_off, ambient, cold,
-                                 out, veh)
+                                 out, veh, minutes)
                 queue.append(((veh, day, trip), left))
     return out
 
 
-def _hot_soak(event, key_off, ambient, cold, out, veh):
+def _hot_soak(event, key_off, ambient, cold, out, veh, minutes=None):
     """One trip's hot soak minute by minute (TTG-4b); the tank temperature it ends at, −1000
     if it cooled to the cold soak. Counts the minutes into ``out``."""
     soak, delta_sum, rate = key_off, F32(0.0), F32(1.4)
@@ -196,6 +201,8 @@ def _hot_soak(event, key_off, ambient, cold, out, veh):
                 return F32(-1000.0)
             count, first = out.get((veh, hour), (0, minute))
             out[(veh, hour)] = (count + 1, min(first, minute))
+            if minutes is not None:
+                minutes.add((veh, hour, minute))
     return soak
 
 
@@ -309,3 +316,65 @@ def tank_temperature_rises(source_type: int) -> list[tuple[float, float]]:
     mine = groups[groups.sourceTypeID == source_type].sort_values("tankTemperatureGroupID")
     return [(float(a), float(b)) for a, b in mine[["tankTemperatureRiseTermA",
                                                     "tankTemperatureRiseTermB"]].to_numpy()]
+
+
+@dataclass(frozen=True)
+class ColdSoakActivity:
+    """What MOVES' TTG-6 says of one dayID's hours, by hour index (MOVES' hourID − 1).
+
+    ``cold_soak[h]``: MOVES' soakActivityFraction of opModeID 151, the share of the sample's
+    parked minutes that are cold soak, ``(eMinutes − oMinutes − hotSoakOpModeCount) /
+    (eMinutes − oMinutes)``; ``parked[h]``: the share of the sample's minutes parked,
+    ``1 − oMinutes / eMinutes``.
+    """
+
+    cold_soak: np.ndarray  # (24,)
+    parked: np.ndarray  # (24,)
+
+
+def cold_soak_activity(ambient_f, cold_soak_f,
+                       source_type: int = 21) -> dict[int, ColdSoakActivity]:
+    """MOVES' TTG-6 on the bundled sample for one zone-month's temperatures, by dayID.
+
+    ``eMinutes`` is 60 × the dayID's sample vehicle-days (those that never start included),
+    ``oMinutes`` the minutes driven in the hour (sampleVehicleTripByHour, :func:`trips_by_hour`),
+    ``hotSoakOpModeCount`` the distinct (vehicle, minute) pairs hot soaking in the hour over
+    every tank temperature group (:func:`hot_soak_minutes`). On MOVES' off-network link, where
+    sourceHours is SHP and no SHO joins, MOVES' opModeFraction of 151 is this
+    soakActivityFraction × (1 − 0) (EvaporativeEmissionsOperatingModeDistributionGenerator).
+
+    References
+    ----------
+    .. [1] EPA MOVES5, TankTemperatureGenerator.java, calculateSoakActivityFraction (TTG-6).
+    .. [2] EPA MOVES5, EvaporativeEmissionsOperatingModeDistributionGenerator.java, step 010.
+    """
+    key = (tuple(np.asarray(ambient_f, dtype=float)), tuple(np.asarray(cold_soak_f, dtype=float)),
+           int(source_type))
+    return _cold_soak_activity(*key)
+
+
+@functools.lru_cache(maxsize=64)
+def _cold_soak_activity(ambient, cold, source_type):
+    days, trips, _basis = _sample(source_type)
+    by_hour = trips_by_hour(trips)
+    events = hot_soak_events(by_hour)
+    hot: set = set()
+    for rise in tank_temperature_rises(source_type):
+        hot_soak_minutes(by_hour, events, rise, np.array(ambient), np.array(cold), hot)
+    day_of = dict(zip(days.vehID.to_numpy().tolist(), days.dayID.to_numpy().tolist()))
+    out = {}
+    for day_id, group in days.groupby("dayID"):
+        e_minutes = 60.0 * len(group)
+        o_minutes = np.zeros(24)
+        for row in by_hour:
+            if row[1] == day_id:
+                o_minutes[row[4] - 1] += row[6] - row[5]
+        hot_count = np.zeros(24)
+        for veh, hour, _minute in hot:
+            if day_of.get(veh) == day_id:
+                hot_count[hour - 1] += 1
+        parked = e_minutes - o_minutes
+        out[int(day_id)] = ColdSoakActivity(
+            cold_soak=np.divide(parked - hot_count, parked, out=np.zeros(24), where=parked > 0),
+            parked=parked / e_minutes)
+    return out

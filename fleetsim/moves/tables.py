@@ -17,6 +17,13 @@ CUMTVVCOEFFS_COLUMNS = (
     "averageCanisterCapacity", "tvvEquation", "leakEquation", "leakFraction", "tankSize",
     "tankFillFraction", "leakFractionIM")
 
+#: MOVES5's MOVESOutput columns, in order (database/CreateOutput.sql).
+MOVESOUTPUT_COLUMNS = (
+    "MOVESRunID", "iterationID", "yearID", "monthID", "dayID", "hourID", "stateID", "countyID",
+    "zoneID", "linkID", "pollutantID", "processID", "sourceTypeID", "regClassID", "fuelTypeID",
+    "fuelSubTypeID", "modelYearID", "roadTypeID", "SCC", "engTechID", "sectorID", "hpID",
+    "emissionQuant", "emissionQuantMean", "emissionQuantSigma")
+
 
 @functools.cache
 def moves_table(name: str) -> pd.DataFrame:
