@@ -9,7 +9,6 @@ inventory; and the export to a MOVESOutput table made from MOVES' CreateOutput.s
 
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +21,7 @@ from fleetsim.moves import soak_weights as sw
 from fleetsim.scenario import parse_scenario
 
 from .test_mariadb import db  # noqa: F401 - the throwaway MariaDB server
-from .test_moves_soak_weights import OUTSIDE, run_table, zone_month
+from .test_moves_soak_weights import OUTSIDE, run_table, washtenaw, zone_month
 
 MOVES_DATA = Path(sw.__file__).parent / "data"
 POPULATION = 250_000
@@ -54,43 +53,13 @@ def test_the_parked_share_is_what_the_sample_does_not_drive():
         assert ours_driven <= driven + 1e-6
 
 
-def washtenaw(population: int | None = POPULATION, vehicles: int = 600) -> str:
-    pop = f"population = {population}" if population is not None else ""
-    return textwrap.dedent(f"""
-        [scenario]
-        name = "washtenaw"
-        seed = 5
-        days = 2
-        [environment]
-        moves_zone = {{ county = "26161", month = 8 }}
-        tank_temperature = "moves-cold-soak"
-        pressure_inhg = 29.095
-        [fuel]
-        rvp_psi = 9.0
-        ethanol_pct = 10.0
-        [activity]
-        source = "moves-sample"
-        first_day = "friday"
-        spin_up_days = 1
-        [aggregate]
-        convention = "moves"
-        [analysis]
-        fits = false
-        [[groups]]
-        name = "cars"
-        moves_fleet = {{ source_type = 21, year = 2020 }}
-        vehicles = {vehicles}
-        {pop}
-        """)
-
-
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return fleetsim.run(parse_scenario(washtenaw()),
+        return fleetsim.run(parse_scenario(washtenaw(600, 1, days=2, population=POPULATION)),
                             tmp_path_factory.mktemp("mo") / "run", figures=False)
 
 
@@ -245,7 +214,7 @@ def test_no_population_no_moves_output(tmp_path):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        r = fleetsim.run(parse_scenario(washtenaw(population=None, vehicles=200)),
+        r = fleetsim.run(parse_scenario(washtenaw(200, 1, days=2)),
                          tmp_path / "r", figures=False)
     assert r.moves_output is None and not (r.path / "moves_output.parquet").exists()
 

@@ -261,7 +261,9 @@ def test_hourly_tvv_is_movess_sql(db, weights, name):  # noqa: F811
 
 # ---- the run ---------------------------------------------------------------------------------
 
-def washtenaw(n: int, spin_up: int, days: int = 3) -> str:
+def washtenaw(n: int, spin_up: int, days: int = 3, population: int | None = None) -> str:
+    """The Washtenaw August 2020 cars on MOVES' sample days from a Friday (``population``: the
+    real fleet's, for its inventories and movesOutput rows)."""
     return textwrap.dedent(f"""
         [scenario]
         name = "washtenaw"
@@ -286,7 +288,7 @@ def washtenaw(n: int, spin_up: int, days: int = 3) -> str:
         name = "cars"
         moves_fleet = {{ source_type = 21, year = 2020 }}
         vehicles = {n}
-        """)
+        """) + (f"population = {population}\n" if population is not None else "")
 
 
 def published_rows(folder) -> pd.DataFrame:

@@ -278,16 +278,26 @@ def soak_weights(ambient_f, cold_soak_f, source_type: int = 21) -> dict[int, Soa
     From the bundled sample (``fleetsim/moves/data/README.md``); ``ambient_f`` and
     ``cold_soak_f`` by hourID − 1 [°F]. Computed once per profile (a few tenths of a second).
     """
-    key = (tuple(np.asarray(ambient_f, dtype=float)), tuple(np.asarray(cold_soak_f, dtype=float)),
-           int(source_type))
-    return _soak_weights(*key)
+    return _soak_weights(*_profile_key(ambient_f, cold_soak_f, source_type))
+
+
+def _profile_key(ambient_f, cold_soak_f, source_type) -> tuple:
+    """A zone-month's temperatures and the source type as a key of the caches below."""
+    return (tuple(np.asarray(ambient_f, dtype=float)),
+            tuple(np.asarray(cold_soak_f, dtype=float)), int(source_type))
+
+
+@functools.cache
+def _trip_hours(source_type: int) -> tuple[list, dict]:
+    """The sample's trips by hour (TTG-2) and hot-soak events (TTG-3): no temperature in them."""
+    by_hour = trips_by_hour(_sample(source_type)[1])
+    return by_hour, hot_soak_events(by_hour)
 
 
 @functools.lru_cache(maxsize=64)
 def _soak_weights(ambient, cold, source_type):
     days, trips, basis = _sample(source_type)
-    by_hour = trips_by_hour(trips)
-    events = hot_soak_events(by_hour)
+    by_hour, events = _trip_hours(source_type)
     hot = [hot_soak_minutes(by_hour, events, rise, np.array(ambient), np.array(cold))
            for rise in tank_temperature_rises(source_type)]
     out = {}
@@ -348,16 +358,13 @@ def cold_soak_activity(ambient_f, cold_soak_f,
     .. [1] EPA MOVES5, TankTemperatureGenerator.java, calculateSoakActivityFraction (TTG-6).
     .. [2] EPA MOVES5, EvaporativeEmissionsOperatingModeDistributionGenerator.java, step 010.
     """
-    key = (tuple(np.asarray(ambient_f, dtype=float)), tuple(np.asarray(cold_soak_f, dtype=float)),
-           int(source_type))
-    return _cold_soak_activity(*key)
+    return _cold_soak_activity(*_profile_key(ambient_f, cold_soak_f, source_type))
 
 
 @functools.lru_cache(maxsize=64)
 def _cold_soak_activity(ambient, cold, source_type):
-    days, trips, _basis = _sample(source_type)
-    by_hour = trips_by_hour(trips)
-    events = hot_soak_events(by_hour)
+    days = _sample(source_type)[0]
+    by_hour, events = _trip_hours(source_type)
     hot: set = set()
     for rise in tank_temperature_rises(source_type):
         hot_soak_minutes(by_hour, events, rise, np.array(ambient), np.array(cold), hot)
