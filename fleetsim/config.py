@@ -159,8 +159,15 @@ class Environment:
 
 @dataclass(frozen=True)
 class Fuel:
+    """The fuel the tanks hold: ``rvp_psi`` and ``ethanol_pct`` are what the physics vents."""
+
     rvp_psi: float
     ethanol_pct: float = 0.0
+    #: ``[fuel] tank_rvp``: "scenario" (the fuel's RVP is the tanks') or "moves" (MOVES'
+    #: AverageTankGasoline: weathered and commingled, moves/tank_fuel.py)
+    tank_rvp: str = "scenario"
+    #: the market fuel's RVP [psi] before MOVES' tank-fuel rule (None under "scenario")
+    market_rvp_psi: float | None = None
 
 
 @dataclass(frozen=True)

@@ -68,6 +68,8 @@ from fleetsim.physics.vapor import (
 )
 
 TANK_TEMPERATURE_MODELS = ("ambient", "moves-cold-soak")
+#: ``[fuel] tank_rvp``: the scenario's RVP in the tanks, or MOVES' in-tank rule (moves/tank_fuel.py)
+TANK_RVP_RULES = ("scenario", "moves")
 DIURNAL_SHAPES = ("sine", "triangle")
 BACKPURGE_RULES = ("nightly", "drop")
 AGGREGATE_CONVENTIONS = ("fleetsim", "moves")
@@ -582,20 +584,36 @@ def check_ethanol(key: str, ethanol_pct: float) -> None:
              "coefficients stop at E10, so the blend is treated as E10")
 
 
-def _fuel(f: _Table, county=None) -> Fuel:
-    f.expect(("rvp_psi", "ethanol_pct"))
+def _fuel(f: _Table, county, ambient_f) -> Fuel:
+    """``[fuel]``, or a ``[moves]`` database's supply; with ``tank_rvp = "moves"`` MOVES'
+    in-tank RVP of it at the run's ambient temperatures ``ambient_f`` [°F]."""
+    f.expect(("rvp_psi", "ethanol_pct", "tank_rvp"))
+    rule = f.string("tank_rvp", default(Fuel, "tank_rvp"), choices=TANK_RVP_RULES)
     if county is not None and county.fuel is not None and not f.has("rvp_psi"):
-        rvp, ethanol = county.fuel
+        from fleetsim.moves.county import linear_average
+
+        formulations = county.fuel
+        rvp, ethanol = linear_average(formulations)
         f.finish()
-        return Fuel(check_number("moves.database: FuelSupply × FuelFormulation RVP", rvp,
+        fuel = Fuel(check_number("moves.database: FuelSupply × FuelFormulation RVP", rvp,
                                  *RVP_RANGE_PSI),
                     check_number("moves.database: FuelSupply × FuelFormulation ETOHVolume",
                                  ethanol, 0.0, 100.0))
-    fuel = Fuel(f.number("rvp_psi", required=True, low=RVP_RANGE_PSI[0], high=RVP_RANGE_PSI[1]),
-                f.number("ethanol_pct", default(Fuel, "ethanol_pct"), low=0.0, high=100.0))
-    f.finish()
-    check_ethanol(f.key("ethanol_pct"), fuel.ethanol_pct)
-    return fuel
+    else:
+        fuel = Fuel(f.number("rvp_psi", required=True, low=RVP_RANGE_PSI[0],
+                             high=RVP_RANGE_PSI[1]),
+                    f.number("ethanol_pct", default(Fuel, "ethanol_pct"), low=0.0, high=100.0))
+        f.finish()
+        check_ethanol(f.key("ethanol_pct"), fuel.ethanol_pct)
+        formulations = ((fuel.rvp_psi, fuel.ethanol_pct, 1.0),)
+    if rule == "scenario":
+        return fuel
+    from fleetsim.moves.tank_fuel import average_tank_gasoline
+
+    rvp, ethanol = average_tank_gasoline(formulations, ambient_f)
+    return Fuel(check_number(f"{f.key('tank_rvp')}: MOVES' AverageTankGasoline RVP", rvp,
+                             *RVP_RANGE_PSI), ethanol, tank_rvp=rule,
+                market_rvp_psi=fuel.rvp_psi)
 
 
 def _canister(c: _Table) -> Canister:
@@ -688,7 +706,7 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
 
     county = _moves(top, base_dir)
     environment = _environment(_Table(top.raw("environment", {}), "environment"), county)
-    fuel = _fuel(_Table(top.raw("fuel", {}), "fuel"), county)
+    fuel = _fuel(_Table(top.raw("fuel", {}), "fuel"), county, environment.ambient_f)
     canister = _canister(_Table(top.raw("canister", {}), "canister"))
     events = _events(top.raw("events"), days)
     activity = None

@@ -35,7 +35,8 @@ class CountyInputs:
     label: str  # where the database is (password hidden)
     weather: ZoneWeather
     pressure_inhg: float | None
-    fuel: tuple[float, float] | None  # (RVP [psi], ethanol [vol %]) of the gasoline supply
+    #: the gasoline supply's formulations, (RVP [psi], ethanol [vol %], marketShare), or None
+    fuel: tuple[tuple[float, float, float], ...] | None
     sources: tuple[tuple[str, str], ...]  # (MOVES table, where its values came from)
     age_fractions: dict  # source type -> DataFrame (ageID, ageFraction), or absent
     populations: dict  # source type -> vehicles (SourceTypeYear.sourceTypePopulation)
@@ -323,10 +324,10 @@ def _fuel_type_shares(table, source_types) -> dict:
     return out
 
 
-def _fuel(tables, county, year, month, sources, label) -> tuple[float, float] | None:
-    """The gasoline supply's RVP [psi] and ethanol [vol %]: FuelSupply × FuelFormulation of
-    the county's fuel region, fuel year and month group, each formulation weighted by its
-    marketShare (MOVES' average tank gasoline before weathering)."""
+def _fuel(tables, county, year, month, sources, label) -> tuple | None:
+    """The gasoline supply's formulations, (RVP [psi], ethanol [vol %], marketShare) each:
+    FuelSupply × FuelFormulation of the county's fuel region, fuel year and month group
+    (:func:`linear_average` is MOVES' average before weathering)."""
     supply, formulation = tables["FuelSupply"], tables["FuelFormulation"]
     if supply is None or formulation is None:
         return None
@@ -361,8 +362,16 @@ def _fuel(tables, county, year, month, sources, label) -> tuple[float, float] | 
     if not np.isfinite(total) or abs(total - 1.0) > SHARE_TOLERANCE:
         raise _bad("FuelSupply", f"{key}: the gasoline formulations' marketShare sums to "
                                  f"{total:.6g}, not 1")
-    rvp = float(np.dot(share, pd.to_numeric(gasoline.RVP).to_numpy(dtype=float)) / total)
-    ethanol = float(np.dot(share, pd.to_numeric(gasoline.ETOHVolume).fillna(0.0)
-                           .to_numpy(dtype=float)) / total)
+    rvp = pd.to_numeric(gasoline.RVP).to_numpy(dtype=float)
+    ethanol = pd.to_numeric(gasoline.ETOHVolume).fillna(0.0).to_numpy(dtype=float)
     sources["FuelSupply"] = sources["FuelFormulation"] = label
-    return rvp, ethanol
+    return tuple(zip(rvp.tolist(), ethanol.tolist(), share.tolist()))
+
+
+def linear_average(formulations) -> tuple[float, float]:
+    """The supply's RVP [psi] and ethanol [vol %], each formulation weighted by its marketShare
+    (MOVES' linearAverageRVP and tankAverageETOHVolume)."""
+    share = np.array([s for _, _, s in formulations])
+    total = float(share.sum())
+    return (float(np.dot(share, [r for r, _, _ in formulations]) / total),
+            float(np.dot(share, [e for _, e, _ in formulations]) / total))
