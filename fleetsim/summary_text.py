@@ -275,6 +275,8 @@ def summary_text(path, seconds: float | None = None) -> str:
                                              .replace("_", "-"))), ""]
     if (f.folder / "inventory_monthly.parquet").is_file():
         lines += _monthly_lines(pd.read_parquet(f.folder / "inventory_monthly.parquet"), fleet)
+    if (f.folder / "moves_output.parquet").is_file():
+        lines += _moves_output_lines(pd.read_parquet(f.folder / "moves_output.parquet"))
     fits = fits_table(f)
     if 0 < len(fits) <= MANY:
         points = m["scenario"]["analysis"]["fit_curve"]
@@ -299,6 +301,18 @@ def _monthly_lines(monthly: pd.DataFrame, fleet: list) -> list[str]:
              .reset_index())
     return [f"Inventory per month [kg/month] ({when}; the run's mean day × its days; by model "
             "year and fuel type: inventory_monthly.parquet):", fmt_table(table), ""]
+
+
+def _moves_output_lines(rows: pd.DataFrame) -> list[str]:
+    """MOVES' movesOutput rows summed per method and dayID [kg per week's days of the type]."""
+    days = {5: "weekdays (5)", 2: "weekend (2)"}
+    table = (rows.groupby(["method", "dayID"], sort=False).emissionQuant.sum().div(1000.0)
+             .unstack("dayID").rename(columns=lambda d: days.get(int(d), str(d)))
+             .reindex([m for m in METHODS.values() if m in set(rows.method)]).reset_index())
+    return ["MOVES' movesOutput rows [kg over a week's days of each dayID] (MOVES' TVV-8/9 for "
+            "its method, every vehicle's own grams beside it; by hourID, model year, regClass "
+            "and fuel type: moves_output.parquet, fleetsim export --output-database):",
+            fmt_table(table), ""]
 
 
 #: Month names of MOVES' monthID 1..12.

@@ -116,7 +116,8 @@ def test_a_folder_of_moves_tables_gives_the_scenario_its_county_inputs(tmp_path)
     path.write_text(scenario_text("cdb"))  # relative to the scenario file
     s = load_scenario(path)
     check_washtenaw(s)
-    assert s.moves_database == f"folder {folder}"
+    # Labelled as the scenario names it (relative to its folder): the same on every machine.
+    assert folder.is_dir() and s.moves_database == "folder cdb"
 
 
 def test_the_run_and_validate_say_where_each_input_came_from(tmp_path, capsys):
@@ -128,7 +129,7 @@ def test_the_run_and_validate_say_where_each_input_came_from(tmp_path, capsys):
     assert "MOVES inputs:" in out and "ZoneMonthHour" in out and "AVFT from fleetsim's" in out
     result = fleetsim.run(load_scenario(path), tmp_path / "run", figures=False)
     manifest = json.loads((result.path / "manifest.json").read_text())
-    assert manifest["moves_inputs"]["FuelSupply"] == f"folder {tmp_path / 'cdb'}"
+    assert manifest["moves_inputs"]["FuelSupply"] == "folder cdb"
     assert manifest["moves_inputs"]["AVFT"] == "fleetsim's MOVES5 defaults"
     from fleetsim.summary_text import summary_text
 
@@ -157,7 +158,7 @@ def test_what_the_database_lacks_comes_from_moves_defaults_or_the_scenario(tmp_p
     sources = dict(s.moves_inputs)
     assert sources["SourceTypeAgeDistribution"] == "fleetsim's MOVES5 defaults"
     assert sources["FuelSupply"] == "the scenario's [fuel]"
-    assert sources["ZoneMonthHour"] == f"folder {tmp_path / 'cdb'}"
+    assert sources["ZoneMonthHour"] == "folder cdb"
 
 
 def test_the_scenario_overrides_the_database(tmp_path):
@@ -182,7 +183,7 @@ def test_the_environments_other_keys_stand_beside_the_databases_zone(tmp_path):
     path.write_text(scenario_text("cdb", '[environment]\ntank_temperature = "moves-cold-soak"\n'))
     s = load_scenario(path)
     assert s.environment.tank_temperature == "moves-cold-soak"
-    assert dict(s.moves_inputs)["ZoneMonthHour"] == f"folder {tmp_path / 'cdb'}"
+    assert dict(s.moves_inputs)["ZoneMonthHour"] == "folder cdb"
     assert s.environment.pressure_inhg == 29.095
 
 

@@ -70,7 +70,7 @@ def open_database(location: str, base_dir: Path = Path(".")):
     if not path.is_dir():
         raise FleetsimInputError(f"{KEY}: {location!r} is not a folder of MOVES tables (CSV) "
                                  "nor a database URL (mariadb+pymysql://user@host/db)")
-    return CsvFolder(path)
+    return CsvFolder(path, location)
 
 
 def _canonical(name: str, frame: pd.DataFrame, where: str) -> pd.DataFrame:
@@ -87,15 +87,18 @@ def _canonical(name: str, frame: pd.DataFrame, where: str) -> pd.DataFrame:
 class CsvFolder:
     """MOVES' tables as CSV files in one folder (``<table>.csv``, any case)."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, written: str | None = None):
         self.path = path
+        #: the folder as the scenario names it (relative to the scenario's folder), for labels
+        #: that read the same on every machine
+        self.written = written if written is not None else str(path)
         self.files = {p.stem.lower(): p for p in sorted(path.iterdir())
                       if p.suffix.lower() == ".csv" and p.is_file()}
 
     @property
     def label(self) -> str:
         """Return where the tables come from, for the manifest and the summary."""
-        return f"folder {self.path}"
+        return f"folder {self.written}"
 
     def table(self, name: str) -> pd.DataFrame | None:
         """Return MOVES table ``name`` with MOVES' column names, or None when it is absent."""
