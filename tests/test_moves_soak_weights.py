@@ -20,7 +20,7 @@ import fleetsim
 from fleetsim.aggregate.average import AverageVehicle
 from fleetsim.aggregate.moves import moves_day, moves_hourly_tvv, peak_hours
 from fleetsim.moves import soak_weights as sw
-from fleetsim.physics.published import MOVES_T0, MOVES_T1
+from fleetsim.physics.published import MOVES_T0, MOVES_T1, MOVES_T2
 from fleetsim.scenario import parse_scenario
 
 from .test_mariadb import db  # noqa: F401 - the throwaway MariaDB server
@@ -105,12 +105,13 @@ def _root(h, x: str) -> str:
     return f"greatest(0,(-{p}+sqrt(power({p},2)-4*{c}*{q}))/(2*{c}))"
 
 
-def movess_hourly_tvv(db, vehicle: dict, day_id: int) -> np.ndarray:  # noqa: F811
+def movess_hourly_tvv(db, vehicle: dict, day_id: int, tables=None) -> np.ndarray:  # noqa: F811
     """HourlyTVV of one dayID [g], TVV-2 to TVV-7 of MultidayTankVaporVentingCalculator.sql
-    for one average vehicle, on MOVES' own ColdSoakInitialHourFraction and sampleVehicleSoaking."""
+    for one average vehicle, on MOVES' own ColdSoakInitialHourFraction and sampleVehicleSoaking
+    (``tables``: other such tables, for a source type of its own weights)."""
     v = vehicle
-    weights = run_table("coldsoakinitialhourfraction")
-    soaking = run_table("samplevehiclesoaking")
+    weights, soaking = tables if tables is not None else (
+        run_table("coldsoakinitialhourfraction"), run_table("samplevehiclesoaking"))
     cold = run_table("coldsoaktanktemperature")
     values = lambda rows: ",".join("(" + ",".join(repr(x) for x in r) + ")" for r in rows)  # noqa: E731
     hours = [(h * 10 + d, h, d) for h in range(1, 25) for d in (2, 5)]
@@ -384,3 +385,52 @@ def test_trucks_weights_are_movess_rule_on_the_trucks_sample():
     for d in (2, 5):
         np.testing.assert_allclose(trucks[d].initial.sum(axis=1), 1.0, atol=1e-12)
         assert np.abs(trucks[d].initial - cars[d].initial).max() > 1e-3
+
+
+# ---- several regClasses: MOVES' TVV-5 regClass by regClass -----------------------------------
+
+def weight_tables(weights) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """MOVES' ColdSoakInitialHourFraction and sampleVehicleSoaking rows of fleetsim's weights."""
+    csihf, svs = [], []
+    for d, w in weights.items():
+        for h, i in zip(*np.nonzero(w.initial)):
+            csihf.append(((h + 1) * 10 + d, (i + 1) * 10 + d, w.initial[h, i]))
+        for n in range(2, 6):
+            svs += [(n, d, h + 1, w.days[n - 2, h]) for h in range(24)]
+    return (pd.DataFrame(csihf, columns=["hourDayID", "initialHourDayID",
+                                         "coldSoakInitialHourFraction"]),
+            pd.DataFrame(svs, columns=["soakDayID", "dayID", "hourID", "soakFraction"]))
+
+
+@OUTSIDE
+def test_a_model_year_of_two_regclasses_is_movess_sql_regclass_by_regclass(db, tmp_path):  # noqa: F811
+    """Light commercial trucks (32) of 2005 and 2007 are regClass 30 (T1) and 41 (T2), each
+    with its leak fraction: MOVES vents each regClass on its own equation with its own
+    stmyTVVEquations leak fraction (lf × regClassFraction) and weights it by its fraction."""
+    text = washtenaw(800, 1, days=1).replace("source_type = 21", "source_type = 32")
+    fleetsim.run(parse_scenario(text), tmp_path / "r", figures=False)
+    avg = pd.read_parquet(tmp_path / "r" / "average_vehicles.parquet")
+    rows = published_rows(tmp_path / "r")
+    coeffs = pd.read_csv(Path(sw.__file__).parent / "data" / "cumtvvcoeffs.csv")
+    svp = pd.read_csv(Path(sw.__file__).parent / "data" / "samplevehiclepopulation.csv")
+    tables = weight_tables(sw.soak_weights(*zone_month(), source_type=32))
+    curves = {"T1": MOVES_T1, "T2": MOVES_T2}
+    for my, age_group in ((2005, 1519), (2007, 1014)):
+        group = f"cars/MY{my}"
+        v = avg[(avg.group == group) & (avg.convention == "moves")].iloc[0]
+        mine = svp[(svp.sourceTypeID == 32) & (svp.modelYearID == my) & (svp.fuelTypeID == 1)]
+        fractions = mine.groupby("regClassID").stmyFraction.sum()
+        assert list(fractions.index) == [30, 41]
+        theirs = np.zeros(24)
+        for reg, f in fractions.items():
+            row = coeffs[(coeffs.regClassID == reg) & (coeffs.ageGroupID == age_group)
+                         & (coeffs.polProcessID == 112)
+                         & (coeffs.modelYearGroupID // 10000 <= my)
+                         & (my <= coeffs.modelYearGroupID % 10000)].iloc[0]
+            assert row.leakEquation == "L3" and row.leakFraction > 0
+            vehicle = dict(headspace_gal=v.headspace_gal, k_bar_g=v.canister_g,
+                           bp=v.backpurge_fraction, rvp_psi=9.0, ethanol_pct=10.0,
+                           pressure_inhg=29.095, curve=curves[row.tvvEquation],
+                           leak=(f * row.leakFraction, 0.524), share=f)  # L3: k = 0.524
+            theirs += movess_hourly_tvv(db, vehicle, 5, tables)  # day 1 is a Friday
+        np.testing.assert_allclose(rows.xs(group).to_numpy(), theirs, rtol=1e-3, atol=1e-9)

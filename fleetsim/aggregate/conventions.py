@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 from fleetsim.aggregate.average import AverageVehicle
 from fleetsim.config import MovesKey
+from fleetsim.moves.fleet import LEAK_SHARES
 
 #: The vehicle attributes MOVES averages, with their cumTVVCoeffs columns.
 MOVES_COLUMNS = {"tank_gal": "tankSize", "fill_fraction": "tankFillFraction",
@@ -43,6 +44,10 @@ class Weighting:
     share: float
     leak_fraction: float = 0.0
     leak_share: float = 0.0
+    #: MOVES' own TVV-5 regClass by regClass (:meth:`fleetsim.config.MovesKey.reg_class_terms`):
+    #: (weight, leak fraction, k, tvvEquation) each, for a model year of several regClasses
+    #: under MOVES' convention on MOVES' weights; empty otherwise
+    reg_class_terms: tuple = ()
 
     @property
     def leak(self) -> tuple[float, float] | None:
@@ -81,5 +86,6 @@ def weighting(convention: str, moves: MovesKey | None, venting_share: float) -> 
     if moves is None:
         return Weighting(venting_share)
     if convention == "moves":
-        return Weighting(moves.gasoline_share, moves.moves_leak_fraction(), moves.leak_share)
+        return Weighting(moves.gasoline_share, moves.moves_leak_fraction(), moves.leak_share,
+                         moves.reg_class_terms(LEAK_SHARES))
     return Weighting(venting_share, moves.vehicle_leak_fraction, moves.leak_share)

@@ -58,6 +58,7 @@ from fleetsim.analysis.moves_output import moves_output
 from fleetsim.concurrency import Inline, Workers, fit_workers
 from fleetsim.config import WHOLE_FLEET, Scenario
 from fleetsim.engine.timeline import Timeline, soak_timeline
+from fleetsim.moves.fleet import CURVES
 from fleetsim.moves.sample_days import moves_day_id
 from fleetsim.moves.soak_weights import cold_soak_activity, soak_weights
 from fleetsim.physics.curves import TabulatedCurve
@@ -299,6 +300,12 @@ class _Context:
             # MOVES' own weights of its sample days, not the fleet's shares (docs/conventions.md,
             # "MOVES' soak weights"): independent of the run's history and of its fleet.
             values = moves_weighted(days, curve, self.timeline, weights.leak)
+            if weights.reg_class_terms:
+                # Several regClasses: MOVES vents each on its own equation and leak blend.
+                values["tvv_g"] = sum(
+                    w * moves_weighted(days, reg_class_curve(g, curve, equation), self.timeline,
+                                       (lf, k) if lf > 0 else None)["tvv_g"]
+                    for w, lf, k, equation in weights.reg_class_terms)
         elif shares is not None:
             soak = soaks if soaks is not None else self.soak_paths(
                 {convention: vehicle}, shares)[convention]
@@ -576,6 +583,18 @@ def _published(ctx: _Context, g, avg: AverageVehicle, vehicles: dict, shares) ->
     return _Published(name, PUBLISHED_CURVES[name], cap,
                       {c: ctx.path(c, v) for c, v in published_vehicles.items()},
                       ctx.soak_paths(published_vehicles, shares))
+
+
+def reg_class_curve(g, curve, equation: str):
+    """Return the curve a regClass of tvvEquation ``equation`` vents on.
+
+    Where the method's curve is MOVES' published curve of the group's own regClass, that
+    regClass's own published curve; any other curve (fleetsim's, a fit, a user's) as it is.
+    """
+    own = CURVES[g.moves.tvv_equation]
+    if g.published_curve == own and curve is PUBLISHED_CURVES[own]:
+        return PUBLISHED_CURVES[CURVES[equation]]
+    return curve
 
 
 def prepare_group(ctx: _Context, gi: int, g, tot) -> PreparedGroup:
