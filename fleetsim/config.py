@@ -89,12 +89,13 @@ class MovesKey:
         """MOVES' share of fuel type 1 (gasoline) in the model year (sampleVehiclePopulation)."""
         return float(dict(self.fuel_shares).get(1, 0.0))
 
-    def reg_class_terms(self, leak_shares: dict) -> tuple[tuple[float, float, float, str], ...]:
+    def reg_class_terms(self, leak_shares: dict) -> tuple[tuple, ...]:
         """MOVES' TVV-5 of each gasoline regClass r, for a model year of several regClasses.
 
-        ``(f_r / Σf, f_r · lf_r, k_r, tvvEquation_r)``: MOVES vents each regClass on its own
-        equation with its own stmyTVVEquations leak fraction, which is lf_r scaled by f_r (I/M
-        mixed in), and weights it by f_r again; ``leak_shares``: leakEquation label -> k.
+        ``(f_r / Σf, f_r · lf_r, k_r, tvvEquation_r, regClassID)``: MOVES vents each regClass
+        on its own equation with its own stmyTVVEquations leak fraction, which is lf_r scaled by
+        f_r (I/M mixed in), and weights it by f_r again; ``leak_shares``: leakEquation label ->
+        k.
         Empty for one regClass (its term is the model year's own blend).
         """
         if len(self.gasoline_rows) < 2:
@@ -103,7 +104,7 @@ class MovesKey:
         return tuple(
             (f / total, self._mixed(f * _im_or_not(r, "leakFraction"),
                                     f * _im_or_not(r, "leakFractionIM")),
-             leak_shares[str(r["leakEquation"])], str(r["tvvEquation"]))
+             leak_shares[str(r["leakEquation"])], str(r["tvvEquation"]), int(r["regClassID"]))
             for f, r in ((f, dict(row)) for f, row in self.gasoline_rows))
 
 

@@ -406,9 +406,13 @@ def weight_tables(weights) -> tuple[pd.DataFrame, pd.DataFrame]:
 def test_a_model_year_of_two_regclasses_is_movess_sql_regclass_by_regclass(db, tmp_path):  # noqa: F811
     """Light commercial trucks (32) of 2005 and 2007 are regClass 30 (T1) and 41 (T2), each
     with its leak fraction: MOVES vents each regClass on its own equation with its own
-    stmyTVVEquations leak fraction (lf × regClassFraction) and weights it by its fraction."""
-    text = washtenaw(800, 1, days=1).replace("source_type = 21", "source_type = 32")
+    stmyTVVEquations leak fraction (lf × regClassFraction) and weights it by its fraction; the
+    run's movesOutput rows hold each regClass's own HourlyTVV."""
+    text = washtenaw(800, 1, days=1, population=50_000).replace("source_type = 21",
+                                                                "source_type = 32")
     fleetsim.run(parse_scenario(text), tmp_path / "r", figures=False)
+    out = pd.read_parquet(tmp_path / "r" / "moves_output.parquet")
+    out = out[out.method == "aggregate-published"]
     avg = pd.read_parquet(tmp_path / "r" / "average_vehicles.parquet")
     rows = published_rows(tmp_path / "r")
     coeffs = pd.read_csv(Path(sw.__file__).parent / "data" / "cumtvvcoeffs.csv")
@@ -432,5 +436,9 @@ def test_a_model_year_of_two_regclasses_is_movess_sql_regclass_by_regclass(db, t
                            bp=v.backpurge_fraction, rvp_psi=9.0, ethanol_pct=10.0,
                            pressure_inhg=29.095, curve=curves[row.tvvEquation],
                            leak=(f * row.leakFraction, 0.524), share=f)  # L3: k = 0.524
-            theirs += movess_hourly_tvv(db, vehicle, 5, tables)  # day 1 is a Friday
+            own = movess_hourly_tvv(db, vehicle, 5, tables)  # day 1 is a Friday
+            theirs += own
+            mine_rows = out[(out.modelYearID == my) & (out.regClassID == reg)
+                            & (out.dayID == 5)].sort_values("hourID")
+            np.testing.assert_allclose(mine_rows.hourlyTVV, own, rtol=1e-3, atol=1e-9)
         np.testing.assert_allclose(rows.xs(group).to_numpy(), theirs, rtol=1e-3, atol=1e-9)

@@ -45,7 +45,8 @@ class Weighting:
     leak_fraction: float = 0.0
     leak_share: float = 0.0
     #: MOVES' own TVV-5 regClass by regClass (:meth:`fleetsim.config.MovesKey.reg_class_terms`):
-    #: (weight, leak fraction, k, tvvEquation) each, for a model year of several regClasses
+    #: (weight, leak fraction, k, tvvEquation, regClassID) each, for a model year of several
+    #: regClasses
     #: under MOVES' convention on MOVES' weights; empty otherwise
     reg_class_terms: tuple = ()
 

@@ -13,7 +13,8 @@ vapor venting), so a modeller sets fleetsim's rows beside their MOVES run's (doc
 
   - ``hourlyTVV`` of regClass r: MOVES' HourlyTVV of the regClass, regClassFraction(r) × V,
     where V is the model year's vented mass per vehicle (fleetsim's, which MOVES' convention
-    weights by gasoline's share: V = tvv / share);
+    weights by gasoline's share: V = tvv / share); for a model year of several regClasses, each
+    regClass's own, as the analysis computes MOVES' TVV-5 regClass by regClass;
   - ``sourceBinActivityFraction``: Σ stmyFraction of the model year's gasoline vehicles of the
     regClass (MOVES' SourceBinDistribution for the process sums to it, to 4.8e-7 in a real run);
   - ``sourceHours``: MOVES' off-network SHP, population × noOfRealDays − SHO, with noOfRealDays
@@ -75,7 +76,7 @@ def run_day_ids(scenario: Scenario, n_days: int) -> np.ndarray:
 
 
 def moves_output(fleet_hourly: pd.DataFrame, scenario: Scenario, fuel_splits: dict,
-                 activity_of_day) -> pd.DataFrame | None:
+                 activity_of_day, reg_class_tvv: dict | None = None) -> pd.DataFrame | None:
     """Return the run's movesOutput rows, or None without a MOVES model year of known population.
 
     Parameters
@@ -88,6 +89,9 @@ def moves_output(fleet_hourly: pd.DataFrame, scenario: Scenario, fuel_splits: di
     activity_of_day : callable
         ``(source type, run day index) ->`` :class:`fleetsim.moves.soak_weights.ColdSoakActivity`
         of the day (only called where :func:`follows_moves_weights`).
+    reg_class_tvv : dict, optional
+        ``(group, method) -> {regClassID: hourly TVV [g]}``: MOVES' own HourlyTVV of each
+        regClass of a model year of several (else the model year's shared by regClassFraction).
     """
     groups = [g for g in scenario.groups if g.moves is not None and g.population is not None]
     if not groups:
@@ -109,7 +113,8 @@ def moves_output(fleet_hourly: pd.DataFrame, scenario: Scenario, fuel_splits: di
                 continue
             tvv = rows["tvv_g"].to_numpy().reshape(n_days, 24)  # [run day, hourID − 1]
             if moves_rule and method in MOVES_METHODS:
-                parts += _moves_rows(g, method, tvv, day_ids, activity)
+                own = (reg_class_tvv or {}).get((g.name, method))
+                parts += _moves_rows(g, method, tvv, day_ids, activity, own)
             else:
                 parts += _own_rows(g, method, tvv, day_ids, scenario, fuel_splits.get(g.name))
     out = pd.concat(parts, ignore_index=True)
@@ -140,18 +145,25 @@ def _frame(g, method, day_id, fuel, reg, quant, factors=None) -> pd.DataFrame:
     return frame
 
 
-def _moves_rows(g, method, tvv, day_ids, activity) -> list[pd.DataFrame]:
-    """Return TVV-8/9 on MOVES' HourlyTVV (module docstring)."""
+def _moves_rows(g, method, tvv, day_ids, activity, own=None) -> list[pd.DataFrame]:
+    """Return TVV-8/9 on MOVES' HourlyTVV (module docstring).
+
+    ``own``: regClassID -> its own hourly TVV, where the analysis computed MOVES' regClass by
+    regClass (several regClasses); else each regClass's is its fraction of the model year's.
+    """
     fractions = [(dict(row)["regClassID"], f) for f, row in g.moves.gasoline_rows]
     share = sum(f for _, f in fractions)
     per_vehicle = _by_day_id(tvv, day_ids)
+    mine = {reg: _by_day_id(np.asarray(v).reshape(tvv.shape), day_ids)
+            for reg, v in (own or {}).items()}
     parked = _by_day_id(np.stack([a.parked for a in activity]), day_ids)
     cold = _by_day_id(np.stack([a.cold_soak for a in activity]), day_ids)
     out = []
     for day_id, v in per_vehicle.items():
         hours = g.population * REAL_DAYS[day_id] * parked[day_id]
         for reg, f in fractions:
-            factors = {"hourlyTVV": f * v / share, "sourceBinActivityFraction": np.full(24, f),
+            hourly = mine[int(reg)][day_id] if mine else f * v / share
+            factors = {"hourlyTVV": hourly, "sourceBinActivityFraction": np.full(24, f),
                        "sourceHours": hours, "opModeFraction": cold[day_id]}
             quant = (factors["sourceBinActivityFraction"] * factors["hourlyTVV"]
                      * factors["sourceHours"] * factors["opModeFraction"])

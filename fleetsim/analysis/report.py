@@ -291,7 +291,7 @@ class _Context:
         estimate and every bootstrap resample call, so a band holds its estimate.
         ``path``/``soaks`` pass paths already walked (they do not depend on the curve).
         """
-        days = None
+        days, by_reg_class = None, {}
         if shares is not None and convention == "moves":
             # A bootstrap resample (no soaks walked) has a vehicle of its own: not kept.
             days = (self.moves_days_of(g, vehicle, keep=False) if soaks is None
@@ -302,10 +302,11 @@ class _Context:
             values = moves_weighted(days, curve, self.timeline, weights.leak)
             if weights.reg_class_terms:
                 # Several regClasses: MOVES vents each on its own equation and leak blend.
-                values["tvv_g"] = sum(
-                    w * moves_weighted(days, reg_class_curve(g, curve, equation), self.timeline,
-                                       (lf, k) if lf > 0 else None)["tvv_g"]
-                    for w, lf, k, equation in weights.reg_class_terms)
+                by_reg_class = {
+                    reg: w * moves_weighted(days, reg_class_curve(g, curve, equation),
+                                            self.timeline, (lf, k) if lf > 0 else None)["tvv_g"]
+                    for w, lf, k, equation, reg in weights.reg_class_terms}
+                values["tvv_g"] = sum(by_reg_class.values())
         elif shares is not None:
             soak = soaks if soaks is not None else self.soak_paths(
                 {convention: vehicle}, shares)[convention]
@@ -314,7 +315,10 @@ class _Context:
             states = path if path is not None else self.path(convention, vehicle)
             values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve, weights.leak),
                       "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
-        return _scaled(values, weights.share)
+        out = _scaled(values, weights.share)
+        if by_reg_class:  # each regClass's HourlyTVV, for moves_output (popped from the rows)
+            out[REG_CLASS_TVV] = {reg: weights.share * v for reg, v in by_reg_class.items()}
+        return out
 
     def moves_days_of(self, g, vehicle: AverageVehicle, keep: bool = True):
         """Return MOVES' days (:func:`~fleetsim.aggregate.moves.moves_days`) of the vehicle.
@@ -384,6 +388,10 @@ class _Context:
         return out
 
 
+#: The key of method_hourly's values that holds each regClass's hourly TVV (no fleet_hourly column).
+REG_CLASS_TVV = "reg_class_tvv_g"
+
+
 def _scaled(values: dict, share: float) -> dict:
     """Return the flows of an average vehicle's path weighted by the share of the group.
 
@@ -408,6 +416,8 @@ class _GroupAnalysis:
     main_fit: FitResult | None = None
     average_vehicles: list = field(default_factory=list)  # average_vehicles.parquet rows
     split: dict = field(default_factory=dict)  # comparison's split columns, per day
+    #: method -> {regClassID: hourly TVV [g]} of a model year of several regClasses (MOVES' own)
+    reg_class_tvv: dict = field(default_factory=dict)
 
 
 def average_vehicle(g, tot) -> AverageVehicle:
@@ -506,9 +516,13 @@ def _method_rows(ctx: _Context, g, order: dict, computed: dict, parked_share,
     # MOVES' convention resets the tank temperature every day: its rows say so.
     tank_f = {"moves": step_tank_f(ctx.timeline)} if any(c == "moves" for _, c in order) else {}
     for method, convention in order:
-        out.hourly.append(_hourly_rows(method_name(method, convention, ctx.scenario), g.name,
-                                       ctx.timeline, computed[method, convention],
-                                       parked_share, tank_f=tank_f.get(convention)))
+        name = method_name(method, convention, ctx.scenario)
+        values = dict(computed[method, convention])
+        by_reg_class = values.pop(REG_CLASS_TVV, None)
+        if by_reg_class:
+            out.reg_class_tvv[name] = by_reg_class
+        out.hourly.append(_hourly_rows(name, g.name, ctx.timeline, values, parked_share,
+                                       tank_f=tank_f.get(convention)))
 
 
 def _bootstrap(ctx: _Context, gi, g, grid, main_fit, published, published_cap,
@@ -988,7 +1002,9 @@ def _report(scenario: Scenario, totals, parts: list, groups: GroupTables,
         fleet_hourly=fleet_hourly, comparison=comparison,
         summary=summary.merge(totals_by_group.reset_index(), on="group", how="left"),
         inventories=inventories(comparison, scenario, combined, fuel_splits),
-        moves_output=moves_output(fleet_hourly, scenario, fuel_splits, activity_of_day))
+        moves_output=moves_output(fleet_hourly, scenario, fuel_splits, activity_of_day, {
+            (g.name, m): v for g, p in zip(scenario.groups, parts)
+            for m, v in p.reg_class_tvv.items()}))
 
 
 #: The comparison's columns that split the gap between every vehicle and MOVES.
