@@ -292,3 +292,33 @@ def test_export_without_a_database_is_one_keyed_line(run, capsys):
     assert main(["export", str(run.path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--output-database URL (MOVESOutput)" in err
+
+
+def test_emission_quant_im_is_the_i_m_path_that_tvv9_blends(tmp_path):
+    """MOVES' TVV-9: emissionQuant = emissionQuantIM × IMAdjustFract + non-I/M × (1 −
+    IMAdjustFract). A fleet under no program gives the two paths; under every program its
+    emissionQuant is the first's emissionQuantIM, and half way it is their mean (TVV is linear in
+    the leak fraction)."""
+    import warnings
+
+    quant = {}
+    for coverage in (0.0, 0.5, 1.0):
+        text = washtenaw(300, 1, days=1, population=POPULATION).replace(
+            "source_type = 21, year = 2020", f"source_type = 21, year = 2020, "
+                                             f"im_coverage = {coverage}")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = fleetsim.run(parse_scenario(text), tmp_path / str(coverage), figures=False)
+        out = r.moves_output
+        out = out[out.method == "aggregate-published"].set_index(
+            ["modelYearID", "dayID", "hourID", "regClassID"]).sort_index()
+        quant[coverage] = out
+    none, half, every = quant[0.0], quant[0.5], quant[1.0]
+    im = none.emissionQuantIM
+    assert (im != none.emissionQuant).sum() > 100  # leakFractionIM differs from leakFraction
+    np.testing.assert_allclose(every.emissionQuant, im, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(every.emissionQuantIM, im, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(half.emissionQuant, 0.5 * (none.emissionQuant + im), rtol=1e-9,
+                               atol=1e-12)
+    per_vehicle = r.moves_output[r.moves_output.method == "per-vehicle"]
+    assert per_vehicle.emissionQuantIM.isna().all()

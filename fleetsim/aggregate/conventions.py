@@ -49,6 +49,8 @@ class Weighting:
     #: regClasses
     #: under MOVES' convention on MOVES' weights; empty otherwise
     reg_class_terms: tuple = ()
+    #: the same weighting with every vehicle under I/M (MOVES' hourlyTVVIM; moves convention)
+    im: Weighting | None = None
 
     @property
     def leak(self) -> tuple[float, float] | None:
@@ -87,6 +89,9 @@ def weighting(convention: str, moves: MovesKey | None, venting_share: float) -> 
     if moves is None:
         return Weighting(venting_share)
     if convention == "moves":
+        every = dataclasses.replace(moves, im_coverage=1.0)
         return Weighting(moves.gasoline_share, moves.moves_leak_fraction(), moves.leak_share,
-                         moves.reg_class_terms(LEAK_SHARES))
+                         moves.reg_class_terms(LEAK_SHARES),
+                         Weighting(moves.gasoline_share, every.moves_leak_fraction(),
+                                   moves.leak_share, every.reg_class_terms(LEAK_SHARES)))
     return Weighting(venting_share, moves.vehicle_leak_fraction, moves.leak_share)

@@ -34,8 +34,10 @@ vapor venting), so a modeller sets fleetsim's rows beside their MOVES run's (doc
 Either way a row is the mean of the run's days of its dayID: grams in that hour of one week's
 days of that type (MOVES' hourly output before it is scaled to the month's weeks). I/M is in
 emissionQuant as MOVES' TVV-9 leaves it (``IM × IMAdjustFract + non-IM × (1 − IMAdjustFract)``:
-fleetsim mixes the leak fractions, the same blend); MOVES drops ``emissionQuantIM`` before
-MOVESOutput, and so does this table.
+fleetsim mixes the leak fractions, the same blend); ``emissionQuantIM`` is MOVES' TVV-9 column
+before that blend, every vehicle under I/M (hourlyTVVIM: cumTVVCoeffs' leakFractionIM), in MOVES'
+method's rows (NaN in the vehicles' own: a simulated vehicle leaks or not). MOVES drops it from
+MOVESOutput, and so does ``fleetsim export``.
 
 References
 ----------
@@ -76,7 +78,7 @@ def run_day_ids(scenario: Scenario, n_days: int) -> np.ndarray:
 
 
 def moves_output(fleet_hourly: pd.DataFrame, scenario: Scenario, fuel_splits: dict,
-                 activity_of_day, reg_class_tvv: dict | None = None) -> pd.DataFrame | None:
+                 activity_of_day, moves_rows: dict | None = None) -> pd.DataFrame | None:
     """Return the run's movesOutput rows, or None without a MOVES model year of known population.
 
     Parameters
@@ -89,9 +91,11 @@ def moves_output(fleet_hourly: pd.DataFrame, scenario: Scenario, fuel_splits: di
     activity_of_day : callable
         ``(source type, run day index) ->`` :class:`fleetsim.moves.soak_weights.ColdSoakActivity`
         of the day (only called where :func:`follows_moves_weights`).
-    reg_class_tvv : dict, optional
-        ``(group, method) -> {regClassID: hourly TVV [g]}``: MOVES' own HourlyTVV of each
-        regClass of a model year of several (else the model year's shared by regClassFraction).
+    moves_rows : dict, optional
+        ``(group, method) ->`` what the analysis computed beside fleet_hourly's rows on MOVES'
+        weights: ``reg_class`` (regClassID -> MOVES' own HourlyTVV of each regClass of a model
+        year of several; else the model year's is shared by regClassFraction), ``im`` and
+        ``im_reg_class`` (the same with every vehicle under I/M: emissionQuantIM).
     """
     groups = [g for g in scenario.groups if g.moves is not None and g.population is not None]
     if not groups:
@@ -113,7 +117,7 @@ def moves_output(fleet_hourly: pd.DataFrame, scenario: Scenario, fuel_splits: di
                 continue
             tvv = rows["tvv_g"].to_numpy().reshape(n_days, 24)  # [run day, hourID − 1]
             if moves_rule and method in MOVES_METHODS:
-                own = (reg_class_tvv or {}).get((g.name, method))
+                own = (moves_rows or {}).get((g.name, method), {})
                 parts += _moves_rows(g, method, tvv, day_ids, activity, own)
             else:
                 parts += _own_rows(g, method, tvv, day_ids, scenario, fuel_splits.get(g.name))
@@ -133,41 +137,52 @@ def _by_day_id(values: np.ndarray, day_ids: np.ndarray) -> dict[int, np.ndarray]
     return {int(d): values[day_ids == d].mean(axis=0) for d in sorted(set(day_ids.tolist()))}
 
 
-def _frame(g, method, day_id, fuel, reg, quant, factors=None) -> pd.DataFrame:
+def _frame(g, method, day_id, fuel, reg, quant, factors=None, quant_im=None) -> pd.DataFrame:
     name, _ = split_model_year_group(g.name)
     frame = pd.DataFrame({
         "dayID": np.int32(day_id), "hourID": np.arange(1, 25, dtype=np.int32),
         "sourceTypeID": np.int32(g.moves.source_type), "regClassID": np.int32(reg),
         "fuelTypeID": np.int32(fuel), "modelYearID": np.int32(g.moves.model_year),
-        "emissionQuant": quant, "method": method, "group": name})
+        "emissionQuant": quant, "emissionQuantIM": quant_im if quant_im is not None else np.nan,
+        "method": method, "group": name})
     for column in FACTORS:
         frame[column] = factors[column] if factors is not None else np.nan
     return frame
 
 
-def _moves_rows(g, method, tvv, day_ids, activity, own=None) -> list[pd.DataFrame]:
+def _moves_rows(g, method, tvv, day_ids, activity, own: dict) -> list[pd.DataFrame]:
     """Return TVV-8/9 on MOVES' HourlyTVV (module docstring).
 
-    ``own``: regClassID -> its own hourly TVV, where the analysis computed MOVES' regClass by
-    regClass (several regClasses); else each regClass's is its fraction of the model year's.
+    ``own``: :func:`moves_output`'s ``moves_rows`` of the group and method (each regClass's own
+    HourlyTVV, and the I/M path's), where the analysis computed them.
     """
     fractions = [(dict(row)["regClassID"], f) for f, row in g.moves.gasoline_rows]
     share = sum(f for _, f in fractions)
-    per_vehicle = _by_day_id(tvv, day_ids)
-    mine = {reg: _by_day_id(np.asarray(v).reshape(tvv.shape), day_ids)
-            for reg, v in (own or {}).items()}
+
+    def by_reg_class(total, regs):
+        """Return regClassID -> dayID -> hourly TVV (its own, else its fraction's share)."""
+        if regs:
+            return {int(r): _by_day_id(np.asarray(v).reshape(tvv.shape), day_ids)
+                    for r, v in regs.items()}
+        days = _by_day_id(np.asarray(total).reshape(tvv.shape), day_ids)
+        return {int(r): {d: f * v / share for d, v in days.items()} for r, f in fractions}
+
+    hourly = by_reg_class(tvv, own.get("reg_class"))
+    hourly_im = (by_reg_class(own["im"], own.get("im_reg_class")) if "im" in own else None)
     parked = _by_day_id(np.stack([a.parked for a in activity]), day_ids)
     cold = _by_day_id(np.stack([a.cold_soak for a in activity]), day_ids)
     out = []
-    for day_id, v in per_vehicle.items():
+    for day_id in sorted(parked):
         hours = g.population * REAL_DAYS[day_id] * parked[day_id]
         for reg, f in fractions:
-            hourly = mine[int(reg)][day_id] if mine else f * v / share
-            factors = {"hourlyTVV": hourly, "sourceBinActivityFraction": np.full(24, f),
+            factors = {"hourlyTVV": hourly[int(reg)][day_id],
+                       "sourceBinActivityFraction": np.full(24, f),
                        "sourceHours": hours, "opModeFraction": cold[day_id]}
-            quant = (factors["sourceBinActivityFraction"] * factors["hourlyTVV"]
-                     * factors["sourceHours"] * factors["opModeFraction"])
-            out.append(_frame(g, method, day_id, 1, int(reg), quant, factors))
+            weight = (factors["sourceBinActivityFraction"] * factors["sourceHours"]
+                      * factors["opModeFraction"])
+            out.append(_frame(g, method, day_id, 1, int(reg), weight * factors["hourlyTVV"],
+                              factors, (weight * hourly_im[int(reg)][day_id]
+                                        if hourly_im is not None else None)))
     return out
 
 

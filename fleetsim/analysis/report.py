@@ -291,7 +291,7 @@ class _Context:
         estimate and every bootstrap resample call, so a band holds its estimate.
         ``path``/``soaks`` pass paths already walked (they do not depend on the curve).
         """
-        days, by_reg_class = None, {}
+        days, extra = None, {}
         if shares is not None and convention == "moves":
             # A bootstrap resample (no soaks walked) has a vehicle of its own: not kept.
             days = (self.moves_days_of(g, vehicle, keep=False) if soaks is None
@@ -299,14 +299,7 @@ class _Context:
         if days is not None:
             # MOVES' own weights of its sample days, not the fleet's shares (docs/conventions.md,
             # "MOVES' soak weights"): independent of the run's history and of its fleet.
-            values = moves_weighted(days, curve, self.timeline, weights.leak)
-            if weights.reg_class_terms:
-                # Several regClasses: MOVES vents each on its own equation and leak blend.
-                by_reg_class = {
-                    reg: w * moves_weighted(days, reg_class_curve(g, curve, equation),
-                                            self.timeline, (lf, k) if lf > 0 else None)["tvv_g"]
-                    for w, lf, k, equation, reg in weights.reg_class_terms}
-                values["tvv_g"] = sum(by_reg_class.values())
+            values, extra = self._moves_tvv(g, days, curve, weights)
         elif shares is not None:
             soak = soaks if soaks is not None else self.soak_paths(
                 {convention: vehicle}, shares)[convention]
@@ -316,9 +309,36 @@ class _Context:
             values = {"tvg_g": states["tvg_g"], "tvv_g": vented(states, curve, weights.leak),
                       "backpurge_g": states["backpurge_g"], "load_g": states["load_g"]}
         out = _scaled(values, weights.share)
-        if by_reg_class:  # each regClass's HourlyTVV, for moves_output (popped from the rows)
-            out[REG_CLASS_TVV] = {reg: weights.share * v for reg, v in by_reg_class.items()}
+        if extra:  # MOVES' rows of the method, for moves_output (popped from fleet_hourly's)
+            out[MOVES_ROWS] = _scaled_rows(extra, weights.share)
         return out
+
+    def _moves_tvv(self, g, days, curve, weights: Weighting) -> tuple[dict, dict]:
+        """Return MOVES' HourlyTVV on its weighted days, and what moves_output reads beside it.
+
+        Several regClasses: MOVES vents each on its own equation and leak blend, and the
+        model year's TVV is their sum. For a group of known population (moves_output), the same
+        with every vehicle under I/M (MOVES' hourlyTVVIM, emissionQuantIM): ``extra`` holds
+        ``reg_class`` (regClassID -> TVV), ``im`` and ``im_reg_class``, unscaled.
+        """
+        values = moves_weighted(days, curve, self.timeline, weights.leak)
+        extra = {}
+        if weights.reg_class_terms:
+            extra["reg_class"] = self._reg_class_tvv(g, days, curve, weights.reg_class_terms)
+            values["tvv_g"] = sum(extra["reg_class"].values())
+        im = weights.im
+        if im is not None and g.population is not None:
+            extra["im"] = moves_weighted(days, curve, self.timeline, im.leak)["tvv_g"]
+            if im.reg_class_terms:
+                extra["im_reg_class"] = self._reg_class_tvv(g, days, curve, im.reg_class_terms)
+                extra["im"] = sum(extra["im_reg_class"].values())
+        return values, extra
+
+    def _reg_class_tvv(self, g, days, curve, terms) -> dict:
+        """Each regClass's weighted HourlyTVV on its own curve and leak blend (MOVES' TVV-5)."""
+        return {reg: w * moves_weighted(days, reg_class_curve(g, curve, equation), self.timeline,
+                                        (lf, k) if lf > 0 else None)["tvv_g"]
+                for w, lf, k, equation, reg in terms}
 
     def moves_days_of(self, g, vehicle: AverageVehicle, keep: bool = True):
         """Return MOVES' days (:func:`~fleetsim.aggregate.moves.moves_days`) of the vehicle.
@@ -388,8 +408,15 @@ class _Context:
         return out
 
 
-#: The key of method_hourly's values that holds each regClass's hourly TVV (no fleet_hourly column).
-REG_CLASS_TVV = "reg_class_tvv_g"
+#: The key of method_hourly's values that holds MOVES' rows for moves_output (no fleet_hourly
+#: column): each regClass's HourlyTVV, and the same with every vehicle under I/M.
+MOVES_ROWS = "moves_rows"
+
+
+def _scaled_rows(extra: dict, share: float) -> dict:
+    """Return :meth:`_Context._moves_tvv`'s extra rows weighted by the group's share."""
+    return {key: ({reg: share * v for reg, v in value.items()} if isinstance(value, dict)
+                  else share * value) for key, value in extra.items()}
 
 
 def _scaled(values: dict, share: float) -> dict:
@@ -416,8 +443,8 @@ class _GroupAnalysis:
     main_fit: FitResult | None = None
     average_vehicles: list = field(default_factory=list)  # average_vehicles.parquet rows
     split: dict = field(default_factory=dict)  # comparison's split columns, per day
-    #: method -> {regClassID: hourly TVV [g]} of a model year of several regClasses (MOVES' own)
-    reg_class_tvv: dict = field(default_factory=dict)
+    #: method -> MOVES' rows beside fleet_hourly's for moves_output (:meth:`_Context._moves_tvv`)
+    moves_rows: dict = field(default_factory=dict)
 
 
 def average_vehicle(g, tot) -> AverageVehicle:
@@ -518,9 +545,9 @@ def _method_rows(ctx: _Context, g, order: dict, computed: dict, parked_share,
     for method, convention in order:
         name = method_name(method, convention, ctx.scenario)
         values = dict(computed[method, convention])
-        by_reg_class = values.pop(REG_CLASS_TVV, None)
-        if by_reg_class:
-            out.reg_class_tvv[name] = by_reg_class
+        moves_rows = values.pop(MOVES_ROWS, None)
+        if moves_rows:
+            out.moves_rows[name] = moves_rows
         out.hourly.append(_hourly_rows(name, g.name, ctx.timeline, values, parked_share,
                                        tank_f=tank_f.get(convention)))
 
@@ -1004,7 +1031,7 @@ def _report(scenario: Scenario, totals, parts: list, groups: GroupTables,
         inventories=inventories(comparison, scenario, combined, fuel_splits),
         moves_output=moves_output(fleet_hourly, scenario, fuel_splits, activity_of_day, {
             (g.name, m): v for g, p in zip(scenario.groups, parts)
-            for m, v in p.reg_class_tvv.items()}))
+            for m, v in p.moves_rows.items()}))
 
 
 #: The comparison's columns that split the gap between every vehicle and MOVES.

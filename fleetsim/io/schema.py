@@ -226,6 +226,10 @@ TABLES: dict[str, list[tuple[str, pa.DataType, str, str]]] = {
                                     "of the dayID (MOVES' emissionQuant before it is scaled to "
                                     "the month's weeks): MOVES' TVV-8/9 product of the four "
                                     "factors, or the vehicles' own grams (docs/conventions.md)"),
+        ("emissionQuantIM", F64, "g", "MOVES' TVV-9 emissionQuantIM: the same with every "
+                                      "vehicle under I/M (leakFractionIM), before TVV-9 blends "
+                                      "it into emissionQuant by IMAdjustFract (NaN in rows of "
+                                      "the vehicles' own grams)"),
         ("method", STR, "-", "as fleet_hourly's method"),
         ("group", STR, "-", "the MOVES fleet ([[groups]] name) the row is of"),
         ("hourlyTVV", F64, "g/h", "MOVES' HourlyTVV of the regClass, per cold-soaking vehicle "
