@@ -196,6 +196,20 @@ class Canister:
     backpurge_rule: str = "nightly"  # docs/model.md §3: "nightly" (D_d of each day) or "drop"
 
 
+@dataclass(frozen=True)
+class MovesActivity:
+    """A MOVES database's own SourceHours and OpModeDistribution (analysis/moves_output.py).
+
+    Rows of the county's off-network link (linkID = countyID × 100 + 1), the scenario's year and
+    month: ``source_hours`` (sourceTypeID, ageID, hourDayID, sourceHours [h]) and ``cold_soak``
+    (sourceTypeID, hourDayID, opModeFraction of opModeID 151, polProcessID 112). Either may be
+    empty (the database has no such table).
+    """
+
+    source_hours: tuple[tuple[int, int, int, float], ...] = ()
+    cold_soak: tuple[tuple[int, int, float], ...] = ()
+
+
 #: ``[aggregate] moves_weights``: MOVES' own soak weights, or the simulated fleet's shares.
 MOVES_WEIGHTS = ("moves", "fleet")
 
@@ -273,6 +287,8 @@ class Scenario:
     #: ``[moves] database``: where it is (password hidden), and each MOVES table's source.
     moves_database: str | None = None
     moves_inputs: tuple[tuple[str, str], ...] = ()
+    #: a MOVES database's own activity of the county's off-network link, for moves_output
+    moves_activity: MovesActivity | None = None
 
     @property
     def chunk_size(self) -> int:

@@ -742,7 +742,8 @@ def scenario_from_data(data: dict, source_text: str, base_dir: Path = Path("."))
                     groups=groups, aggregate=aggregate, output=output, analysis=analysis,
                     activity=activity, source_text=source_text, base_dir=base_dir,
                     moves_database=county.label if county is not None else None,
-                    moves_inputs=_moves_sources(county, data))
+                    moves_inputs=_moves_sources(county, data),
+                    moves_activity=county.activity if county is not None else None)
 
 
 def load_scenario(path) -> Scenario:

@@ -322,3 +322,64 @@ def test_emission_quant_im_is_the_i_m_path_that_tvv9_blends(tmp_path):
                                atol=1e-12)
     per_vehicle = r.moves_output[r.moves_output.method == "per-vehicle"]
     assert per_vehicle.emissionQuantIM.isna().all()
+
+
+def _activity_tables(source_hours: float = 12.5):
+    """SourceHours and OpModeDistribution rows of Washtenaw's off-network link (2616101) for
+    hourIDs 13–15 of weekdays, and a road link's row that must not count."""
+    link = 26161 * 100 + 1
+    hours = pd.DataFrame(
+        [(h * 10 + 5, 8, 2020, age, link, 21, source_hours * (age + 1)) for h in (13, 14, 15)
+         for age in range(5)] + [(145, 8, 2020, 0, 26161 * 100 + 4, 21, 999.0)],
+        columns=["hourDayID", "monthID", "yearID", "ageID", "linkID", "sourceTypeID",
+                 "sourceHours"])
+    omd = pd.DataFrame([(21, h * 10 + 5, link, 112, 151, 0.25 + 0.1 * (h - 13))
+                        for h in (13, 14, 15)] + [(21, 145, link, 112, 300, 0.5)],
+                       columns=["sourceTypeID", "hourDayID", "linkID", "polProcessID",
+                                "opModeID", "opModeFraction"])
+    return {"SourceHours": hours, "OpModeDistribution": omd}
+
+
+def test_a_databases_own_source_hours_and_op_modes_are_movess_factors(tmp_path):
+    import warnings
+
+    from .test_moves_database import scenario_text, washtenaw_tables, write_folder
+
+    write_folder(tmp_path / "cdb", {**washtenaw_tables(), **_activity_tables()})
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb", '[activity]\nsource = "moves-sample"\n'
+                                         'first_day = "friday"\n'))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        s = fleetsim.load_scenario(path)
+        r = fleetsim.run(s, tmp_path / "run", figures=False)
+    assert dict(s.moves_inputs)["SourceHours"] == "folder cdb"
+    assert dict(s.moves_inputs)["OpModeDistribution"] == "folder cdb"
+    out = r.moves_output
+    mine = out[(out.method == "aggregate-published") & (out.dayID == 5)]
+    for r_ in mine.itertuples():
+        age = 2020 - r_.modelYearID
+        if r_.hourID in (13, 14, 15):  # the database's own, on its off-network link only
+            assert r_.sourceHours == 12.5 * (age + 1)
+            assert r_.opModeFraction == pytest.approx(0.25 + 0.1 * (r_.hourID - 13), abs=1e-15)
+        else:  # an hour the database does not have: no source hours, nothing vented
+            assert r_.sourceHours == 0 and r_.emissionQuant == 0
+            assert r_.opModeFraction == 0
+    hot = mine[mine.hourID == 14]
+    np.testing.assert_allclose(hot.emissionQuant, hot.sourceBinActivityFraction * hot.hourlyTVV
+                               * hot.sourceHours * hot.opModeFraction, rtol=1e-12)
+    assert hot.emissionQuant.sum() > 0
+    # The weekend's hours are not in the database: none.
+    assert (out[(out.method == "aggregate-published") & (out.dayID == 2)].sourceHours == 0).all()
+
+
+def test_a_negative_source_hours_row_is_one_keyed_line(tmp_path, capsys):
+    from .test_moves_database import scenario_text, washtenaw_tables, write_folder
+
+    write_folder(tmp_path / "cdb", {**washtenaw_tables(), **_activity_tables(-1.0)})
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb"))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "moves.database: SourceHours (row 0): linkID 2616101, " \
+        "sourceTypeID 21: sourceHours must be a number >= 0, got -1.0" in err, err

@@ -23,7 +23,9 @@ vapor venting), so a modeller sets fleetsim's rows beside their MOVES run's (doc
     :func:`fleetsim.moves.soak_weights.cold_soak_activity`). MOVES computes SHO from VMT and
     speeds, which fleetsim does not model: this is fleetsim's estimate of it;
   - ``opModeFraction``: MOVES' opModeFraction of opModeID 151 (cold soak) on the off-network
-    link, its TTG-6 soakActivityFraction (equal to a real MOVES run's to 1e-6).
+    link, its TTG-6 soakActivityFraction (equal to a real MOVES run's to 1e-6);
+  - a ``[moves]`` database's own ``SourceHours`` and ``OpModeDistribution`` of the county's
+    off-network link replace both estimates (:class:`fleetsim.config.MovesActivity`).
 
 * **The vehicles' own grams** (per-vehicle, and the aggregate methods elsewhere, whose hourly TVV
   is a mean per vehicle of the whole group, driving and hot-soaking vehicles included):
@@ -118,7 +120,8 @@ def moves_output(fleet_hourly: pd.DataFrame, scenario: Scenario, fuel_splits: di
             tvv = rows["tvv_g"].to_numpy().reshape(n_days, 24)  # [run day, hourID − 1]
             if moves_rule and method in MOVES_METHODS:
                 own = (moves_rows or {}).get((g.name, method), {})
-                parts += _moves_rows(g, method, tvv, day_ids, activity, own)
+                parts += _moves_rows(g, method, tvv, day_ids, _Activity(
+                    activity, scenario.moves_activity, g.moves.source_type, g.moves.age), own)
             else:
                 parts += _own_rows(g, method, tvv, day_ids, scenario, fuel_splits.get(g.name))
     out = pd.concat(parts, ignore_index=True)
@@ -150,7 +153,36 @@ def _frame(g, method, day_id, fuel, reg, quant, factors=None, quant_im=None) -> 
     return frame
 
 
-def _moves_rows(g, method, tvv, day_ids, activity, own: dict) -> list[pd.DataFrame]:
+class _Activity:
+    """A model year's sourceHours and opModeFraction(151) by dayID.
+
+    A MOVES database's own (``[moves]`` SourceHours, OpModeDistribution; an hour it lacks is
+    0), else fleetsim's estimate from MOVES' sample (module docstring).
+    """
+
+    def __init__(self, of_days, given, source_type: int, age: int):
+        self.of_days, self.given, self.source_type, self.age = of_days, given, source_type, age
+
+    def _given(self, rows, day_id: int, pick):
+        values = {hd: v for key, hd, v in pick(rows) if key == (self.source_type, self.age)
+                  or key == (self.source_type,)}
+        return np.array([values.get(h * 10 + day_id, 0.0) for h in range(1, 25)])
+
+    def source_hours(self, day_id: int, population: float, day_ids) -> np.ndarray:
+        if self.given is not None and self.given.source_hours:
+            return self._given(self.given.source_hours, day_id,
+                               lambda rows: (((st, age), hd, v) for st, age, hd, v in rows))
+        parked = _by_day_id(np.stack([a.parked for a in self.of_days]), day_ids)[day_id]
+        return population * REAL_DAYS[day_id] * parked
+
+    def op_mode_fraction(self, day_id: int, day_ids) -> np.ndarray:
+        if self.given is not None and self.given.cold_soak:
+            return self._given(self.given.cold_soak, day_id,
+                               lambda rows: (((st,), hd, v) for st, hd, v in rows))
+        return _by_day_id(np.stack([a.cold_soak for a in self.of_days]), day_ids)[day_id]
+
+
+def _moves_rows(g, method, tvv, day_ids, activity: _Activity, own: dict) -> list[pd.DataFrame]:
     """Return TVV-8/9 on MOVES' HourlyTVV (module docstring).
 
     ``own``: :func:`moves_output`'s ``moves_rows`` of the group and method (each regClass's own
@@ -169,15 +201,14 @@ def _moves_rows(g, method, tvv, day_ids, activity, own: dict) -> list[pd.DataFra
 
     hourly = by_reg_class(tvv, own.get("reg_class"))
     hourly_im = (by_reg_class(own["im"], own.get("im_reg_class")) if "im" in own else None)
-    parked = _by_day_id(np.stack([a.parked for a in activity]), day_ids)
-    cold = _by_day_id(np.stack([a.cold_soak for a in activity]), day_ids)
     out = []
-    for day_id in sorted(parked):
-        hours = g.population * REAL_DAYS[day_id] * parked[day_id]
+    for day_id in sorted(set(day_ids.tolist())):
+        hours = activity.source_hours(day_id, g.population, day_ids)
+        cold = activity.op_mode_fraction(day_id, day_ids)
         for reg, f in fractions:
             factors = {"hourlyTVV": hourly[int(reg)][day_id],
                        "sourceBinActivityFraction": np.full(24, f),
-                       "sourceHours": hours, "opModeFraction": cold[day_id]}
+                       "sourceHours": hours, "opModeFraction": cold}
             weight = (factors["sourceBinActivityFraction"] * factors["sourceHours"]
                       * factors["opModeFraction"])
             out.append(_frame(g, method, day_id, 1, int(reg), weight * factors["hourlyTVV"],

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from fleetsim.config import MovesActivity
 from fleetsim.errors import FleetsimInputError
 from fleetsim.moves.database import TABLES
 from fleetsim.moves.fleet import CURVES, FUEL_TYPES, LEAK_SHARES, age_group_of
@@ -45,6 +46,8 @@ class CountyInputs:
     im_coverage: dict = field(default_factory=dict)
     #: the database's own cumTVVCoeffs (polProcessID 112 rows, MOVES' columns), or None
     cum_tvv_coeffs: pd.DataFrame | None = None
+    #: the database's own SourceHours and OpModeDistribution of the off-network link, or None
+    activity: MovesActivity | None = None
 
 
 def _bad(table: str, what: str, row=None) -> FleetsimInputError:
@@ -133,8 +136,58 @@ def county_inputs(db, county: int, year: int, month: int, source_types) -> Count
     for name in ("County", "SourceTypeAgeDistribution", "SourceTypeYear", "AVFT",
                  "FuelSupply"):
         sources.setdefault(name, DEFAULT if name != "FuelSupply" else "the scenario's [fuel]")
+    activity = _activity(tables, county, year, month, source_types, sources, db.label)
     return CountyInputs(county, year, month, db.label, weather, pressure, fuel,
-                        tuple(sorted(sources.items())), ages, populations, shares, im, coeffs)
+                        tuple(sorted(sources.items())), ages, populations, shares, im, coeffs,
+                        activity)
+
+
+def _plain(value):
+    """A table's value as the user wrote it (a NumPy scalar as its Python number)."""
+    return value.item() if hasattr(value, "item") else value
+
+
+#: MOVES' polProcessID of THC from fuel vapor venting and opModeID of cold soak.
+VENTING_POL_PROCESS, COLD_SOAK = 112, 151
+
+
+def _activity(tables, county, year, month, source_types, sources, label) -> MovesActivity | None:
+    """A database's own SourceHours and OpModeDistribution (cold soak) of the county's
+    off-network link (countyID × 100 + 1, MOVES' link of road type 1) for the year and month,
+    checked: hours >= 0 and fractions in 0..1, one keyed line each."""
+    link = county * 100 + 1
+    hours, cold = (), ()
+    for st in source_types:
+        rows = _rows(tables["SourceHours"], linkID=link, yearID=year, monthID=month,
+                     sourceTypeID=st)
+        if rows is not None and len(rows):
+            values = pd.to_numeric(rows.sourceHours, errors="coerce").to_numpy(dtype=float)
+            bad = np.flatnonzero(~(np.isfinite(values) & (values >= 0)))
+            if len(bad):
+                got = _plain(rows.sourceHours.iloc[bad[0]])
+                raise _bad("SourceHours", f"linkID {link}, sourceTypeID {st}: sourceHours must "
+                                          f"be a number >= 0, got {got!r}",
+                           int(rows.index[bad[0]]))
+            hours += tuple(zip([st] * len(rows), pd.to_numeric(rows.ageID).astype(int).tolist(),
+                               pd.to_numeric(rows.hourDayID).astype(int).tolist(),
+                               values.tolist()))
+        rows = _rows(tables["OpModeDistribution"], linkID=link, sourceTypeID=st,
+                     polProcessID=VENTING_POL_PROCESS, opModeID=COLD_SOAK)
+        if rows is not None and len(rows):
+            values = pd.to_numeric(rows.opModeFraction, errors="coerce").to_numpy(dtype=float)
+            bad = np.flatnonzero(~(np.isfinite(values) & (values >= 0) & (values <= 1)))
+            if len(bad):
+                raise _bad("OpModeDistribution", f"linkID {link}, sourceTypeID {st}: "
+                                                 "opModeFraction must lie in 0..1, got "
+                                                 f"{_plain(rows.opModeFraction.iloc[bad[0]])!r}",
+                           int(rows.index[bad[0]]))
+            cold += tuple(zip([st] * len(rows), pd.to_numeric(rows.hourDayID).astype(int)
+                              .tolist(), values.tolist()))
+    if hours:
+        sources["SourceHours"] = label
+    if cold:
+        sources["OpModeDistribution"] = label
+    return MovesActivity(hours, cold) if hours or cold else None
 
 
 def _cum_tvv_coeffs(table) -> pd.DataFrame | None:

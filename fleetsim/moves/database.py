@@ -44,6 +44,11 @@ TABLES = {
     "IMFactor": ("polProcessID", "inspectFreq", "testStandardsID", "sourceTypeID", "fuelTypeID",
                  "IMModelYearGroupID", "ageGroupID", "IMFactor"),
     "cumTVVCoeffs": CUMTVVCOEFFS_COLUMNS,
+    # A MOVES execution database's activity, where a user copies it (moves_output's factors).
+    "SourceHours": ("hourDayID", "monthID", "yearID", "ageID", "linkID", "sourceTypeID",
+                    "sourceHours"),
+    "OpModeDistribution": ("sourceTypeID", "hourDayID", "linkID", "polProcessID", "opModeID",
+                           "opModeFraction"),
 }
 PASSWORD_VARIABLE = "FLEETSIM_MOVES_DB_PASSWORD"
 KEY = "moves.database"
