@@ -611,9 +611,12 @@ def _fuel(f: _Table, county, ambient_f) -> Fuel:
     from fleetsim.moves.tank_fuel import average_tank_gasoline
 
     rvp, ethanol = average_tank_gasoline(formulations, ambient_f)
-    return Fuel(check_number(f"{f.key('tank_rvp')}: MOVES' AverageTankGasoline RVP", rvp,
-                             *RVP_RANGE_PSI), ethanol, tank_rvp=rule,
-                market_rvp_psi=fuel.rvp_psi)
+    if not RVP_RANGE_PSI[0] <= rvp <= RVP_RANGE_PSI[1]:
+        raise FleetsimInputError(
+            f"{f.key('tank_rvp')}: MOVES' in-tank RVP of this fuel at these temperatures is "
+            f"{rvp:.4g} psi, outside {RVP_RANGE_PSI[0]:g}–{RVP_RANGE_PSI[1]:g} psi (the vapor "
+            f"equation's range); give a higher rvp_psi or tank_rvp = \"scenario\"")
+    return Fuel(rvp, ethanol, tank_rvp=rule, market_rvp_psi=fuel.rvp_psi)
 
 
 def _canister(c: _Table) -> Canister:

@@ -164,3 +164,13 @@ def test_an_unknown_tank_rvp_rule_is_one_keyed_line(tmp_path, capsys):
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "fuel.tank_rvp" in err and "'scenario', 'moves'" in err, err
+
+
+def test_an_in_tank_rvp_outside_the_vapor_equation_is_one_keyed_line(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(scenario("moves").replace("rvp_psi = 7.0", "rvp_psi = 4.0"))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    # AZ in July weathers 4.0 psi E10 below the 4 psi the vapor equation holds.
+    assert err.count("\n") == 1 and "fuel.tank_rvp: MOVES' in-tank RVP of this fuel" in err, err
+    assert 'tank_rvp = "scenario"' in err
