@@ -9,6 +9,7 @@ inventory; and the export to a MOVESOutput table made from MOVES' CreateOutput.s
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -383,3 +384,45 @@ def test_a_negative_source_hours_row_is_one_keyed_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "moves.database: SourceHours (row 0): linkID 2616101, " \
         "sourceTypeID 21: sourceHours must be a number >= 0, got -1.0" in err, err
+
+
+def test_a_timeline_of_partial_days_and_drives_gives_movess_hours(tmp_path):
+    """Park steps laid out by their day and MOVES hourID: a drive's hours and the last day's
+    missing hours have no park step, and a dayID's hour is the mean over the days that have it."""
+    text = textwrap.dedent("""
+        [scenario]
+        name = "events"
+        [environment]
+        moves_zone = { state = "AZ", month = 7 }
+        [fuel]
+        rvp_psi = 9.0
+        [[events]]
+        type = "park"
+        hours = 30
+        [[events]]
+        type = "drive"
+        hours = 2
+        purge_fraction = 0.5
+        [[events]]
+        type = "park"
+        hours = 20
+        [[groups]]
+        name = "cars"
+        moves_fleet = { source_type = 21, year = 2020 }
+        vehicles = 200
+        population = 1000
+        """)
+    r = fleetsim.run(parse_scenario(text), tmp_path / "r", figures=False)
+    hourly = r.fleet_hourly
+    out = r.moves_output
+    assert set(out.dayID) == {5}  # Monday to Wednesday: weekdays
+    mine = out[(out.method == "per-vehicle") & (out.modelYearID == 2015)]
+    h = hourly[(hourly.method == "per-vehicle") & (hourly.group == "cars/MY2015")]
+    pop = r.inventory
+    pop = pop[(pop.group == "cars/MY2015") & (pop.method == "per-vehicle") & (pop.day == 1)]
+    population = pop.population.sum()
+    for hour_id in (1, 7, 8, 14):  # 7, 8: the drive's on day 2; 14: not on day 3
+        rows = h[h.moves_hour_id == hour_id]
+        want = rows.tvv_g.mean() * population * 5 if len(rows) else 0.0
+        got = mine[mine.hourID == hour_id].emissionQuant.sum()
+        assert got == pytest.approx(want, rel=1e-9, abs=1e-12), hour_id

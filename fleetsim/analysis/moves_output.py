@@ -117,16 +117,18 @@ def moves_output(fleet_hourly: pd.DataFrame, scenario: Scenario, fuel_splits: di
             rows = mine[mine.method == method].sort_values("hour")
             if rows.empty or rows["tvv_g"].isna().all():
                 continue
-            tvv = rows["tvv_g"].to_numpy().reshape(n_days, 24)  # [run day, hourID − 1]
+            place = _Hours(rows["day"].to_numpy(), rows["moves_hour_id"].to_numpy(), n_days)
+            tvv = place(rows["tvv_g"].to_numpy())  # [run day, hourID − 1]
             if moves_rule and method in MOVES_METHODS:
                 own = (moves_rows or {}).get((g.name, method), {})
+                own = {k: ({r: place(v) for r, v in value.items()} if isinstance(value, dict)
+                           else place(value)) for k, value in own.items()}
                 parts += _moves_rows(g, method, tvv, day_ids, _Activity(
                     activity, scenario.moves_activity, g.moves.source_type, g.moves.age), own)
             else:
                 parts += _own_rows(g, method, tvv, day_ids, scenario, fuel_splits.get(g.name))
     out = pd.concat(parts, ignore_index=True)
     month = env.month if env.month is not None else 0
-    out.insert(0, "yearID", np.int32(groups[0].moves.year))
     out.insert(1, "monthID", np.int32(month))
     for i, (name, value) in enumerate(zip(("stateID", "countyID", "zoneID"), location)):
         out.insert(4 + i, name, np.int32(value))
@@ -135,15 +137,41 @@ def moves_output(fleet_hourly: pd.DataFrame, scenario: Scenario, fuel_splits: di
     return out
 
 
+class _Hours:
+    """A method's park steps laid out by run day and MOVES hourID.
+
+    (n_days, 24), NaN where the run has no park step (a partial last day, a drive event's hour).
+    """
+
+    def __init__(self, day: np.ndarray, hour_id: np.ndarray, n_days: int):
+        self.at, self.n_days = (day.astype(int) - 1, hour_id.astype(int) - 1), n_days
+
+    def __call__(self, values) -> np.ndarray:
+        out = np.full((self.n_days, 24), np.nan)
+        out[self.at] = np.asarray(values, dtype=float)
+        return out
+
+
 def _by_day_id(values: np.ndarray, day_ids: np.ndarray) -> dict[int, np.ndarray]:
-    """Each dayID's mean of the run days' values (rows: run days)."""
-    return {int(d): values[day_ids == d].mean(axis=0) for d in sorted(set(day_ids.tolist()))}
+    """Return each dayID's mean of the run days' values (rows: run days).
+
+    Over the days that have the hour (0 where none has it).
+    """
+    out = {}
+    for d in sorted(set(day_ids.tolist())):
+        mine = values[day_ids == d]
+        seen = np.isfinite(mine)
+        total = np.where(seen, mine, 0.0).sum(axis=0)
+        count = seen.sum(axis=0)
+        out[int(d)] = np.divide(total, count, out=np.zeros(mine.shape[1]), where=count > 0)
+    return out
 
 
 def _frame(g, method, day_id, fuel, reg, quant, factors=None, quant_im=None) -> pd.DataFrame:
     name, _ = split_model_year_group(g.name)
     frame = pd.DataFrame({
-        "dayID": np.int32(day_id), "hourID": np.arange(1, 25, dtype=np.int32),
+        "yearID": np.int32(g.moves.year), "dayID": np.int32(day_id),
+        "hourID": np.arange(1, 25, dtype=np.int32),
         "sourceTypeID": np.int32(g.moves.source_type), "regClassID": np.int32(reg),
         "fuelTypeID": np.int32(fuel), "modelYearID": np.int32(g.moves.model_year),
         "emissionQuant": quant, "emissionQuantIM": quant_im if quant_im is not None else np.nan,
@@ -194,9 +222,8 @@ def _moves_rows(g, method, tvv, day_ids, activity: _Activity, own: dict) -> list
     def by_reg_class(total, regs):
         """Return regClassID -> dayID -> hourly TVV (its own, else its fraction's share)."""
         if regs:
-            return {int(r): _by_day_id(np.asarray(v).reshape(tvv.shape), day_ids)
-                    for r, v in regs.items()}
-        days = _by_day_id(np.asarray(total).reshape(tvv.shape), day_ids)
+            return {int(r): _by_day_id(v, day_ids) for r, v in regs.items()}
+        days = _by_day_id(total, day_ids)
         return {int(r): {d: f * v / share for d, v in days.items()} for r, f in fractions}
 
     hourly = by_reg_class(tvv, own.get("reg_class"))
