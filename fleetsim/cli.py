@@ -187,16 +187,17 @@ def cmd_plot(args) -> int:
 
 def cmd_export(args) -> int:
     from fleetsim.errors import FleetsimInputError
-    from fleetsim.io.moves_db_export import export_coeffs, export_output
+    from fleetsim.io.moves_db_export import Options, export_database, export_output
 
     if args.database is None and args.output_database is None:
-        raise FleetsimInputError("export: give --database URL (cumTVVCoeffs) and/or "
-                                 "--output-database URL (MOVESOutput)")
+        raise FleetsimInputError("export: give --database URL (cumTVVCoeffs and/or MOVESOutput, "
+                                 "whichever it has) or --output-database URL (MOVESOutput)")
+    options = Options(force=args.force, method=args.method, run_id=args.moves_run_id)
     if args.database is not None:
-        print(export_coeffs(args.run_dir, args.database, force=args.force))
+        for line in export_database(args.run_dir, args.database, options):
+            print(line)
     if args.output_database is not None:
-        print(export_output(args.run_dir, args.output_database, method=args.method,
-                            run_id=args.moves_run_id, force=args.force))
+        print(export_output(args.run_dir, args.output_database, options))
     return 0
 
 
@@ -304,18 +305,20 @@ def _add_export(sub):
     """The export command's parser."""
     ex = sub.add_parser("export", help="write a run's rows into MOVES databases",
                         description="Write a run's cumtvvcoeffs_moves.csv rows into the "
-                                    "cumTVVCoeffs table of a MOVES input database, and/or one "
+                                    "cumTVVCoeffs table of a MOVES input database, and one "
                                     "method's moves_output.parquet rows into the MOVESOutput "
                                     "table of a MOVES output database, on a MariaDB/MySQL "
-                                    "server (needs fleetsim[moves-db]). Nothing is created; "
-                                    "rows already there are replaced only with --force.")
+                                    "server (needs fleetsim[moves-db]): --database writes into "
+                                    "whichever of the two tables the database has. Nothing is "
+                                    "created; rows already there are replaced only with "
+                                    "--force.")
     ex.add_argument("run_dir", help="a run folder of a run with moves_fleet groups")
     ex.add_argument("--database", metavar="URL",
-                    help="the MOVES input database, e.g. "
-                         "mariadb+pymysql://user@host:3306/movesinput (the password from "
-                         "FLEETSIM_MOVES_DB_PASSWORD)")
+                    help="a MOVES database, e.g. mariadb+pymysql://user@host:3306/movesinput "
+                         "(the password from FLEETSIM_MOVES_DB_PASSWORD): its cumTVVCoeffs "
+                         "and/or MOVESOutput take the run's rows")
     ex.add_argument("--output-database", metavar="URL",
-                    help="the MOVES output database whose MOVESOutput takes the rows")
+                    help="a MOVES output database whose MOVESOutput alone takes the rows")
     ex.add_argument("--method", default="per-vehicle",
                     help="the method whose moves_output rows go into MOVESOutput (default "
                          "per-vehicle: every vehicle simulated; aggregate-published: MOVES' "

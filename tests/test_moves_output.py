@@ -426,3 +426,39 @@ def test_a_timeline_of_partial_days_and_drives_gives_movess_hours(tmp_path):
         want = rows.tvv_g.mean() * population * 5 if len(rows) else 0.0
         got = mine[mine.hourID == hour_id].emissionQuant.sum()
         assert got == pytest.approx(want, rel=1e-9, abs=1e-12), hour_id
+
+
+def test_export_database_writes_whichever_moves_table_the_database_has(
+        db, tmp_path, capsys):  # noqa: F811
+    """`--database URL` of a MOVES output database fills its MOVESOutput; of a database with both
+    tables, both in one transaction: refused as a whole when one is refused."""
+    pytest.importorskip("pymysql")
+    import warnings
+
+    from .test_mariadb import DDL
+
+    text = washtenaw(300, 1, days=1, population=POPULATION).replace("fits = false",
+                                                                    "fits = true")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run = fleetsim.run(parse_scenario(text), tmp_path / "r", figures=False)
+    assert (run.path / "cumtvvcoeffs_moves.csv").is_file()
+
+    db.sql("DROP DATABASE IF EXISTS outdb; CREATE DATABASE outdb;")
+    db.sql(moves_output_ddl(), "outdb")
+    url = f"mariadb+pymysql://root@localhost/outdb?unix_socket={db.socket}"
+    assert main(["export", str(run.path), "--database", url]) == 0
+    mine = run.moves_output[run.moves_output.method == "per-vehicle"]
+    assert f"wrote {len(mine)} per-vehicle rows into MOVESOutput" in capsys.readouterr().out
+    assert db.sql("SELECT COUNT(*) FROM MOVESOutput", "outdb") == [[str(len(mine))]]
+    # Both tables: cumTVVCoeffs fresh, MOVESOutput holding run 1 already. Without --force the
+    # MOVESOutput rows are refused, and cumTVVCoeffs is left empty too (one transaction).
+    db.sql(DDL, "outdb")
+    assert main(["export", str(run.path), "--database", url]) == 2
+    assert "already holds" in capsys.readouterr().err
+    assert db.sql("SELECT COUNT(*) FROM cumTVVCoeffs", "outdb") == [["0"]]
+    assert main(["export", str(run.path), "--database", url, "--moves-run-id", "7"]) == 0
+    out = capsys.readouterr().out
+    coeffs = pd.read_csv(run.path / "cumtvvcoeffs_moves.csv")
+    assert f"wrote {len(coeffs)} rows into cumTVVCoeffs" in out and "MOVESRunID 7" in out
+    assert db.sql("SELECT COUNT(*) FROM cumTVVCoeffs", "outdb") == [[str(len(coeffs))]]
