@@ -69,6 +69,18 @@ def write_folder(folder, tables, lower=("SourceTypeAgeDistribution",)):
     return folder
 
 
+def refused_folder(tmp_path, capsys, tables) -> str:
+    """`fleetsim validate` of the county-database scenario on a CSV folder of ``tables``: it
+    exits 2 with one line, returned."""
+    write_folder(tmp_path / "cdb", tables)
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text("cdb"))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    return err
+
+
 def scenario_text(database, extra=""):
     return textwrap.dedent(f"""
         [scenario]
@@ -225,12 +237,8 @@ def _set(table, column, value):
 def test_a_bad_county_database_is_one_keyed_line(tmp_path, capsys, change, start):
     tables = washtenaw_tables()
     change(tables)
-    write_folder(tmp_path / "cdb", tables)
-    path = tmp_path / "s.toml"
-    path.write_text(scenario_text("cdb"))
-    assert main(["validate", str(path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith(f"fleetsim: error: {start}"), err
+    err = refused_folder(tmp_path, capsys, tables)
+    assert err.startswith(f"fleetsim: error: {start}"), err
 
 
 def test_a_database_that_is_not_there_is_one_keyed_line(tmp_path, capsys):
@@ -464,12 +472,8 @@ def test_a_countys_im_programs_set_each_model_years_im_coverage(tmp_path):
 def test_a_bad_im_program_is_one_keyed_line(tmp_path, capsys, column, value, message):
     programs = im_programs()
     programs.loc[0, column] = value
-    write_folder(tmp_path / "cdb", {**washtenaw_tables(), "IMCoverage": programs})
-    path = tmp_path / "s.toml"
-    path.write_text(scenario_text("cdb"))
-    assert main(["validate", str(path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith(
+    err = refused_folder(tmp_path, capsys, {**washtenaw_tables(), "IMCoverage": programs})
+    assert err.startswith(
         "fleetsim: error: moves.database: IMCoverage (row 2): sourceTypeID 21, begModelYearID ")
     assert message in err, err
 
@@ -541,12 +545,8 @@ def test_a_bad_cumtvvcoeffs_row_is_one_keyed_line(tmp_path, capsys, column, valu
     coeffs = own_coeffs()
     coeffs[column] = coeffs[column].astype(object)
     coeffs.loc[0, column] = value
-    write_folder(tmp_path / "cdb", {**washtenaw_tables(), "cumTVVCoeffs": coeffs})
-    path = tmp_path / "s.toml"
-    path.write_text(scenario_text("cdb"))
-    assert main(["validate", str(path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith(
+    err = refused_folder(tmp_path, capsys, {**washtenaw_tables(), "cumTVVCoeffs": coeffs})
+    assert err.startswith(
         "fleetsim: error: moves.database: cumTVVCoeffs (row 2): regClassID 10, "
         "modelYearGroupID 1996, ageGroupID 3: "), err
     assert message in err, err

@@ -375,14 +375,10 @@ def test_a_databases_own_source_hours_and_op_modes_are_movess_factors(tmp_path):
 
 
 def test_a_negative_source_hours_row_is_one_keyed_line(tmp_path, capsys):
-    from .test_moves_database import scenario_text, washtenaw_tables, write_folder
+    from .test_moves_database import refused_folder, washtenaw_tables
 
-    write_folder(tmp_path / "cdb", {**washtenaw_tables(), **_activity_tables(-1.0)})
-    path = tmp_path / "s.toml"
-    path.write_text(scenario_text("cdb"))
-    assert main(["validate", str(path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "moves.database: SourceHours (row 0): linkID 2616101, " \
+    err = refused_folder(tmp_path, capsys, {**washtenaw_tables(), **_activity_tables(-1.0)})
+    assert "moves.database: SourceHours (row 0): linkID 2616101, " \
         "sourceTypeID 21: sourceHours must be a number >= 0, got -1.0" in err, err
 
 

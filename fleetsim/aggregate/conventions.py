@@ -46,8 +46,7 @@ class Weighting:
     leak_share: float = 0.0
     #: MOVES' own TVV-5 regClass by regClass (:meth:`fleetsim.config.MovesKey.reg_class_terms`):
     #: (weight, leak fraction, k, tvvEquation, regClassID) each, for a model year of several
-    #: regClasses
-    #: under MOVES' convention on MOVES' weights; empty otherwise
+    #: regClasses under MOVES' convention on MOVES' weights; empty otherwise
     reg_class_terms: tuple = ()
     #: the same weighting with every vehicle under I/M (MOVES' hourlyTVVIM; moves convention)
     im: Weighting | None = None

@@ -54,7 +54,7 @@ import pandas as pd
 
 from fleetsim.analysis.comparison import METHOD_COLUMNS
 from fleetsim.analysis.inventory import MOVES_METHODS, fuel_fractions
-from fleetsim.config import Activity, Scenario
+from fleetsim.config import Activity, MovesActivity, Scenario
 from fleetsim.moves.fleet import VENTING_FUELS, reg_class_fractions, split_model_year_group
 from fleetsim.moves.sample_days import MOVES_WEEKDAY, MOVES_WEEKEND, moves_day_id
 
@@ -71,6 +71,15 @@ def follows_moves_weights(scenario: Scenario) -> bool:
     activity = scenario.activity
     return (scenario.aggregate.convention == "moves" and activity is not None
             and activity.source == "moves-sample" and scenario.aggregate.moves_weights == "moves")
+
+
+def map_rows(rows: dict, fn) -> dict:
+    """Return ``fn`` applied to each array of the analysis' ``moves_rows`` of a method.
+
+    The model year's arrays, and each regClass's of a ``{regClassID: array}``.
+    """
+    return {key: ({reg: fn(v) for reg, v in value.items()} if isinstance(value, dict)
+                  else fn(value)) for key, value in rows.items()}
 
 
 def run_day_ids(scenario: Scenario, n_days: int) -> np.ndarray:
@@ -120,9 +129,7 @@ def moves_output(fleet_hourly: pd.DataFrame, scenario: Scenario, fuel_splits: di
             place = _Hours(rows["day"].to_numpy(), rows["moves_hour_id"].to_numpy(), n_days)
             tvv = place(rows["tvv_g"].to_numpy())  # [run day, hourID − 1]
             if moves_rule and method in MOVES_METHODS:
-                own = (moves_rows or {}).get((g.name, method), {})
-                own = {k: ({r: place(v) for r, v in value.items()} if isinstance(value, dict)
-                           else place(value)) for k, value in own.items()}
+                own = map_rows((moves_rows or {}).get((g.name, method), {}), place)
                 parts += _moves_rows(g, method, tvv, day_ids, _Activity(
                     activity, scenario.moves_activity, g.moves.source_type, g.moves.age), own)
             else:
@@ -189,25 +196,29 @@ class _Activity:
     """
 
     def __init__(self, of_days, given, source_type: int, age: int):
-        self.of_days, self.given, self.source_type, self.age = of_days, given, source_type, age
-
-    def _given(self, rows, day_id: int, pick):
-        values = {hd: v for key, hd, v in pick(rows) if key == (self.source_type, self.age)
-                  or key == (self.source_type,)}
-        return np.array([values.get(h * 10 + day_id, 0.0) for h in range(1, 25)])
+        self.of_days = of_days
+        given = given or MovesActivity()
+        # hourDayID -> the database's value, of the model year's age and the source type
+        self.hours = {hd: v for st, a, hd, v in given.source_hours
+                      if (st, a) == (source_type, age)} if given.source_hours else None
+        self.cold = ({hd: v for st, hd, v in given.cold_soak if st == source_type}
+                     if given.cold_soak else None)
 
     def source_hours(self, day_id: int, population: float, day_ids) -> np.ndarray:
-        if self.given is not None and self.given.source_hours:
-            return self._given(self.given.source_hours, day_id,
-                               lambda rows: (((st, age), hd, v) for st, age, hd, v in rows))
+        if self.hours is not None:
+            return _by_hour_id(self.hours, day_id)
         parked = _by_day_id(np.stack([a.parked for a in self.of_days]), day_ids)[day_id]
         return population * REAL_DAYS[day_id] * parked
 
     def op_mode_fraction(self, day_id: int, day_ids) -> np.ndarray:
-        if self.given is not None and self.given.cold_soak:
-            return self._given(self.given.cold_soak, day_id,
-                               lambda rows: (((st,), hd, v) for st, hd, v in rows))
+        if self.cold is not None:
+            return _by_hour_id(self.cold, day_id)
         return _by_day_id(np.stack([a.cold_soak for a in self.of_days]), day_ids)[day_id]
+
+
+def _by_hour_id(values: dict, day_id: int) -> np.ndarray:
+    """Return a database's hourDayID -> value as hourIDs 1..24 of one dayID (0 if absent)."""
+    return np.array([values.get(h * 10 + day_id, 0.0) for h in range(1, 25)])
 
 
 def _moves_rows(g, method, tvv, day_ids, activity: _Activity, own: dict) -> list[pd.DataFrame]:

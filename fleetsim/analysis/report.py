@@ -54,12 +54,11 @@ from fleetsim.analysis.fit import (
 )
 from fleetsim.analysis.inventory import Inventories, inventories
 from fleetsim.analysis.moves_coeffs import moves_rows
-from fleetsim.analysis.moves_output import moves_output
+from fleetsim.analysis.moves_output import map_rows, moves_output, run_day_ids
 from fleetsim.concurrency import Inline, Workers, fit_workers
 from fleetsim.config import WHOLE_FLEET, Scenario
 from fleetsim.engine.timeline import Timeline, soak_timeline
 from fleetsim.moves.fleet import CURVES
-from fleetsim.moves.sample_days import moves_day_id
 from fleetsim.moves.soak_weights import cold_soak_activity, soak_weights
 from fleetsim.physics.curves import TabulatedCurve
 from fleetsim.physics.published import PUBLISHED_CURVES
@@ -328,10 +327,11 @@ class _Context:
             values["tvv_g"] = sum(extra["reg_class"].values())
         im = weights.im
         if im is not None and g.population is not None:
-            extra["im"] = moves_weighted(days, curve, self.timeline, im.leak)["tvv_g"]
             if im.reg_class_terms:
                 extra["im_reg_class"] = self._reg_class_tvv(g, days, curve, im.reg_class_terms)
                 extra["im"] = sum(extra["im_reg_class"].values())
+            else:
+                extra["im"] = moves_weighted(days, curve, self.timeline, im.leak)["tvv_g"]
         return values, extra
 
     def _reg_class_tvv(self, g, days, curve, terms) -> dict:
@@ -364,21 +364,17 @@ class _Context:
 
     def _moves_weights(self, source_type: int):
         """Run day d -> MOVES' soak weights of its dayID and temperatures."""
-        activity = self.scenario.activity
-        clock = moves_clock(self.timeline)
-        day_ids = moves_day_id(activity.first_day, np.arange(self.timeline.n_days))
-
-        def of_day(d: int):
-            return soak_weights(day_ambient_f(self.timeline, d), clock.profiles[d],
-                                source_type)[int(day_ids[d])]
-        return of_day
+        return lambda d: self._of_day(soak_weights, source_type, d)
 
     def cold_soak_activity(self, source_type: int, d: int):
         """Return MOVES' TTG-6 of run day d's dayID and temperatures (analysis/moves_output.py)."""
+        return self._of_day(cold_soak_activity, source_type, d)
+
+    def _of_day(self, table, source_type: int, d: int):
+        """One of MOVES' sample tables (by dayID, of a zone-month) for run day d."""
         clock = moves_clock(self.timeline)
-        day_id = int(moves_day_id(self.scenario.activity.first_day, np.arange(d + 1))[d])
-        return cold_soak_activity(day_ambient_f(self.timeline, d), clock.profiles[d],
-                                  source_type)[day_id]
+        day_id = int(run_day_ids(self.scenario, self.timeline.n_days)[d])
+        return table(day_ambient_f(self.timeline, d), clock.profiles[d], source_type)[day_id]
 
     def method_daily(self, g, vehicle: AverageVehicle, curve, shares,
                      weights: Weighting) -> np.ndarray:
@@ -415,8 +411,7 @@ MOVES_ROWS = "moves_rows"
 
 def _scaled_rows(extra: dict, share: float) -> dict:
     """Return :meth:`_Context._moves_tvv`'s extra rows weighted by the group's share."""
-    return {key: ({reg: share * v for reg, v in value.items()} if isinstance(value, dict)
-                  else share * value) for key, value in extra.items()}
+    return map_rows(extra, lambda v: share * v)
 
 
 def _scaled(values: dict, share: float) -> dict:

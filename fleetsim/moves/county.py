@@ -142,9 +142,21 @@ def county_inputs(db, county: int, year: int, month: int, source_types) -> Count
                         activity)
 
 
-def _plain(value):
-    """A table's value as the user wrote it (a NumPy scalar as its Python number)."""
-    return value.item() if hasattr(value, "item") else value
+def _checked(rows: pd.DataFrame, table: str, column: str, key: str, allowed: str,
+             ok) -> list[float]:
+    """Return ``rows``' ``column`` as numbers, each finite and ``ok``; else one keyed line
+    naming the table, the key, the row and what it must be."""
+    values = pd.to_numeric(rows[column], errors="coerce").to_numpy(dtype=float)
+    bad = np.flatnonzero(~(np.isfinite(values) & ok(values)))
+    if len(bad):
+        got = rows[column].iloc[bad[0]]
+        got = got.item() if hasattr(got, "item") else got  # as the user wrote it
+        raise _bad(table, f"{key}: {column} must {allowed}, got {got!r}", int(rows.index[bad[0]]))
+    return values.tolist()
+
+
+def _ints(column: pd.Series) -> list[int]:
+    return pd.to_numeric(column).astype(int).tolist()
 
 
 #: MOVES' polProcessID of THC from fuel vapor venting and opModeID of cold soak.
@@ -161,28 +173,16 @@ def _activity(tables, county, year, month, source_types, sources, label) -> Move
         rows = _rows(tables["SourceHours"], linkID=link, yearID=year, monthID=month,
                      sourceTypeID=st)
         if rows is not None and len(rows):
-            values = pd.to_numeric(rows.sourceHours, errors="coerce").to_numpy(dtype=float)
-            bad = np.flatnonzero(~(np.isfinite(values) & (values >= 0)))
-            if len(bad):
-                got = _plain(rows.sourceHours.iloc[bad[0]])
-                raise _bad("SourceHours", f"linkID {link}, sourceTypeID {st}: sourceHours must "
-                                          f"be a number >= 0, got {got!r}",
-                           int(rows.index[bad[0]]))
-            hours += tuple(zip([st] * len(rows), pd.to_numeric(rows.ageID).astype(int).tolist(),
-                               pd.to_numeric(rows.hourDayID).astype(int).tolist(),
-                               values.tolist()))
+            values = _checked(rows, "SourceHours", "sourceHours", f"linkID {link}, sourceTypeID "
+                              f"{st}", "be a number >= 0", lambda v: v >= 0)
+            hours += tuple(zip([st] * len(rows), _ints(rows.ageID), _ints(rows.hourDayID),
+                               values))
         rows = _rows(tables["OpModeDistribution"], linkID=link, sourceTypeID=st,
                      polProcessID=VENTING_POL_PROCESS, opModeID=COLD_SOAK)
         if rows is not None and len(rows):
-            values = pd.to_numeric(rows.opModeFraction, errors="coerce").to_numpy(dtype=float)
-            bad = np.flatnonzero(~(np.isfinite(values) & (values >= 0) & (values <= 1)))
-            if len(bad):
-                raise _bad("OpModeDistribution", f"linkID {link}, sourceTypeID {st}: "
-                                                 "opModeFraction must lie in 0..1, got "
-                                                 f"{_plain(rows.opModeFraction.iloc[bad[0]])!r}",
-                           int(rows.index[bad[0]]))
-            cold += tuple(zip([st] * len(rows), pd.to_numeric(rows.hourDayID).astype(int)
-                              .tolist(), values.tolist()))
+            values = _checked(rows, "OpModeDistribution", "opModeFraction", f"linkID {link}, "
+                              f"sourceTypeID {st}", "lie in 0..1", lambda v: (v >= 0) & (v <= 1))
+            cold += tuple(zip([st] * len(rows), _ints(rows.hourDayID), values))
     if hours:
         sources["SourceHours"] = label
     if cold:
